@@ -1,0 +1,1 @@
+// build placeholder until the first engine unit lands (removed then)

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs every dependency of rcnav from Debian 12 (apt-get) and, for the web page, the npm
+# registry. Idempotent and quick when everything is present: it only calls apt-get for
+# packages that dpkg does not report as installed.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git curl ca-certificates
+  libeigen3-dev libspectra-dev libopenblas-dev liblapacke-dev libsuitesparse-dev
+  nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev
+  libbenchmark-dev libgtest-dev libgmock-dev
+  python3 python3-numpy python3-scipy
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all Debian packages present"
+fi

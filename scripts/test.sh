@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Installs the dependencies, builds rcnav and runs every test suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+bash scripts/build.sh
+BUILD_DIR=${RCNAV_BUILD_DIR:-build}
+ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"

@@ -1,0 +1,133 @@
+// The rcnav program: `rcnav <command> [flags]`, `rcnav --help`, `rcnav <command> --help`.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "command.h"
+#include "rcnav/core/error.h"
+
+namespace rcnav::cli {
+
+std::map<std::string, Command>& registry() {
+  static std::map<std::string, Command> r;
+  return r;
+}
+
+Args::Args(std::vector<std::string> argv) {
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a.rfind("--", 0) == 0 && a.size() > 2) {
+      auto eq = a.find('=');
+      if (eq != std::string::npos) {
+        values_[a.substr(2, eq - 2)] = a.substr(eq + 1);
+      } else if (i + 1 < argv.size() && argv[i + 1].rfind("--", 0) != 0) {
+        values_[a.substr(2)] = argv[++i];
+      } else {
+        values_[a.substr(2)] = "";
+      }
+    } else {
+      positional_.push_back(a);
+    }
+  }
+}
+
+bool Args::has(const std::string& name) const { return values_.count(name) > 0; }
+
+std::string Args::str(const std::string& name, const std::string& fallback) {
+  used_.insert(name);
+  auto it = values_.find(name);
+  if (it == values_.end()) return fallback;
+  if (it->second.empty()) throw Error("--" + name, "needs a value");
+  return it->second;
+}
+
+long long Args::integer(const std::string& name, long long fallback) {
+  std::string s = str(name, "");
+  if (s.empty()) return fallback;
+  try {
+    std::size_t pos = 0;
+    long long v = std::stoll(s, &pos);
+    if (pos != s.size()) throw std::invalid_argument(s);
+    return v;
+  } catch (const std::exception&) {
+    throw Error("--" + name, "expected an integer, got '" + s + "'");
+  }
+}
+
+double Args::number(const std::string& name, double fallback) {
+  std::string s = str(name, "");
+  if (s.empty()) return fallback;
+  try {
+    std::size_t pos = 0;
+    double v = std::stod(s, &pos);
+    if (pos != s.size()) throw std::invalid_argument(s);
+    return v;
+  } catch (const std::exception&) {
+    throw Error("--" + name, "expected a number, got '" + s + "'");
+  }
+}
+
+bool Args::flag(const std::string& name) {
+  used_.insert(name);
+  auto it = values_.find(name);
+  if (it == values_.end()) return false;
+  if (it->second.empty() || it->second == "true" || it->second == "1") return true;
+  if (it->second == "false" || it->second == "0") return false;
+  // "--flag word": the word was a positional argument
+  positional_.push_back(it->second);
+  it->second.clear();
+  return true;
+}
+
+void Args::finish() const {
+  for (const auto& [k, v] : values_)
+    if (!used_.count(k)) throw Error("--" + k, "unknown flag (see --help)");
+}
+
+static void print_help() {
+  std::printf(
+      "rcnav %s: reservoir computing for autonomous-robot navigation\n\n"
+      "usage: rcnav <command> [flags]      rcnav <command> --help\n\ncommands:\n",
+      RCNAV_VERSION);
+  for (const auto& [name, c] : registry()) std::printf("  %-12s %s\n", name.c_str(), c.summary.c_str());
+}
+
+}  // namespace rcnav::cli
+
+int main(int argc, char** argv) {
+  using namespace rcnav::cli;
+  std::vector<std::string> words(argv + 1, argv + argc);
+  if (words.empty() || words[0] == "--help" || words[0] == "-h" || words[0] == "help") {
+    print_help();
+    return words.empty() ? 2 : 0;
+  }
+  if (words[0] == "--version") {
+    std::printf("rcnav %s\n", RCNAV_VERSION);
+    return 0;
+  }
+  auto it = registry().find(words[0]);
+  if (it == registry().end()) {
+    std::fprintf(stderr, "error: unknown command '%s'\n\n", words[0].c_str());
+    print_help();
+    return 2;
+  }
+  std::vector<std::string> rest(words.begin() + 1, words.end());
+  for (const auto& w : rest) {
+    if (w == "--help" || w == "-h") {
+      std::printf("%s\n", it->second.usage.c_str());
+      return 0;
+    }
+  }
+  try {
+    Args args(rest);
+    return it->second.run(args);
+  } catch (const rcnav::Error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+}

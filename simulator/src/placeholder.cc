@@ -1,0 +1,1 @@
+// build placeholder until the first simulator unit lands (removed then)

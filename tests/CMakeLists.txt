@@ -1,0 +1,18 @@
+# One test binary per component folder; tests mirror the source tree (one *_test.cc per unit).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(rcnav_test_dir name dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  if(srcs)
+    add_executable(${name} ${srcs})
+    target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${name} PRIVATE RCNAV_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/${dir}/data")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
+endfunction()
+
+rcnav_test_dir(core_tests core rcnav_core)
+rcnav_test_dir(engine_tests engine rcnav_engine)
+rcnav_test_dir(simulator_tests simulator rcnav_sim)
