@@ -1,1 +1,0 @@
-// build placeholder until the first engine unit lands (removed then)

@@ -1,1 +1,0 @@
-// build placeholder until the first simulator unit lands (removed then)
