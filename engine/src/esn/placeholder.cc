@@ -1,0 +1,1 @@
+// build placeholder: delete once this component has a real source file
