@@ -1,0 +1,151 @@
+// Streaming Gram statistics: DSYRK/DGEMM on row-major blocks (see gram.h).
+#include "rcnav/esn/gram.h"
+
+#include <cblas.h>
+
+#include <algorithm>
+#include <string>
+
+#include "rcnav/core/error.h"
+
+namespace rcnav::esn {
+
+GramStats::GramStats(int features, int outputs)
+    : xtx(Eigen::MatrixXd::Zero(features, features)),
+      xty(Eigen::MatrixXd::Zero(features, outputs)),
+      yty(Eigen::MatrixXd::Zero(outputs, outputs)),
+      y_sum(Eigen::VectorXd::Zero(outputs)) {}
+
+void GramStats::set_zero() {
+  xtx.setZero();
+  xty.setZero();
+  yty.setZero();
+  y_sum.setZero();
+  count = 0;
+}
+
+GramStats& GramStats::operator+=(const GramStats& o) {
+  RCNAV_ASSERT(o.features() == features() && o.outputs() == outputs());
+  xtx += o.xtx;
+  xty += o.xty;
+  yty += o.yty;
+  y_sum += o.y_sum;
+  count += o.count;
+  return *this;
+}
+
+Eigen::VectorXd GramStats::y_variance() const {
+  Eigen::VectorXd v(outputs());
+  if (count == 0) return Eigen::VectorXd::Zero(outputs());
+  const double n = static_cast<double>(count);
+  for (int i = 0; i < outputs(); ++i) {
+    double mean = y_sum(i) / n;
+    v(i) = std::max(0.0, yty(i, i) / n - mean * mean);
+  }
+  return v;
+}
+
+Eigen::VectorXd gram_mse(const GramStats& g, const Eigen::MatrixXd& w_out) {
+  RCNAV_ASSERT(w_out.rows() == g.outputs() && w_out.cols() == g.features());
+  const int m = g.outputs();
+  Eigen::VectorXd mse = Eigen::VectorXd::Zero(m);
+  if (g.count == 0) return mse;
+  Eigen::MatrixXd p = g.xtx * w_out.transpose();  // F x M
+  for (int i = 0; i < m; ++i) {
+    double cross = w_out.row(i).dot(g.xty.col(i));
+    double quad = w_out.row(i).dot(p.col(i));
+    mse(i) = std::max(0.0, (g.yty(i, i) - 2.0 * cross + quad) / static_cast<double>(g.count));
+  }
+  return mse;
+}
+
+GramAccumulator::GramAccumulator(int features, int outputs, int groups)
+    : features_(features), outputs_(outputs) {
+  if (features < 1) throw Error("gram.features", "must be >= 1, got " + std::to_string(features));
+  if (outputs < 1) throw Error("gram.outputs", "must be >= 1, got " + std::to_string(outputs));
+  if (groups < 1) throw Error("gram.groups", "must be >= 1, got " + std::to_string(groups));
+  // conversion chunk: about 512 KiB of doubles, between 16 and 256 rows
+  chunk_rows_ = std::clamp(65536 / features, 16, 256);
+  groups_.assign(groups, GramStats(features, outputs));
+  buffer_.resize(static_cast<std::size_t>(chunk_rows_) * features);
+}
+
+void GramAccumulator::add_double(const double* x, std::ptrdiff_t x_stride, const double* y,
+                                 std::ptrdiff_t y_stride, int rows, GramStats& g) {
+  // row-major rows x F with stride s == column-major F x rows with leading dimension s
+  const int f = features_, m = outputs_;
+  cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, f, rows, 1.0, x, static_cast<int>(x_stride), 1.0,
+              g.xtx.data(), f);
+  cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, f, m, rows, 1.0, x, static_cast<int>(x_stride), y,
+              static_cast<int>(y_stride), 1.0, g.xty.data(), f);
+  cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, m, rows, 1.0, y, static_cast<int>(y_stride), 1.0,
+              g.yty.data(), m);
+  for (int r = 0; r < rows; ++r) {
+    const double* yr = y + r * y_stride;
+    for (int i = 0; i < m; ++i) g.y_sum(i) += yr[i];
+  }
+  g.count += rows;
+}
+
+void GramAccumulator::add(const double* x, std::ptrdiff_t x_stride, const double* y, std::ptrdiff_t y_stride,
+                          int rows, int group) {
+  RCNAV_ASSERT(!finished_);
+  RCNAV_ASSERT(group >= 0 && group < groups());
+  RCNAV_ASSERT(x_stride >= features_ && y_stride >= outputs_);
+  if (rows <= 0) return;
+  add_double(x, x_stride, y, y_stride, rows, groups_[group]);
+}
+
+void GramAccumulator::add(const float* x, std::ptrdiff_t x_stride, const double* y, std::ptrdiff_t y_stride,
+                          int rows, int group) {
+  RCNAV_ASSERT(!finished_);
+  RCNAV_ASSERT(group >= 0 && group < groups());
+  RCNAV_ASSERT(x_stride >= features_ && y_stride >= outputs_);
+  GramStats& g = groups_[group];
+  const int f = features_;
+  for (int r0 = 0; r0 < rows; r0 += chunk_rows_) {
+    const int nr = std::min(chunk_rows_, rows - r0);
+    for (int r = 0; r < nr; ++r) {
+      const float* src = x + (r0 + r) * x_stride;
+      double* dst = buffer_.data() + static_cast<std::size_t>(r) * f;
+      for (int j = 0; j < f; ++j) dst[j] = static_cast<double>(src[j]);
+    }
+    add_double(buffer_.data(), f, y + r0 * y_stride, y_stride, nr, g);
+  }
+}
+
+void GramAccumulator::finish() {
+  RCNAV_ASSERT(!finished_);
+  auto mirror = [](Eigen::MatrixXd& a) {
+    for (Eigen::Index j = 0; j < a.cols(); ++j)
+      for (Eigen::Index i = j + 1; i < a.rows(); ++i) a(i, j) = a(j, i);
+  };
+  for (GramStats& g : groups_) {
+    mirror(g.xtx);
+    mirror(g.yty);
+  }
+  finished_ = true;
+}
+
+const GramStats& GramAccumulator::group(int g) const {
+  RCNAV_ASSERT(finished_);
+  RCNAV_ASSERT(g >= 0 && g < groups());
+  return groups_[g];
+}
+
+GramStats GramAccumulator::total() const { return total_except(-1); }
+
+GramStats GramAccumulator::total_except(int excluded) const {
+  RCNAV_ASSERT(finished_);
+  GramStats t(features_, outputs_);
+  for (int g = 0; g < groups(); ++g)
+    if (g != excluded) t += groups_[g];
+  return t;
+}
+
+void GramAccumulator::reset() {
+  for (GramStats& g : groups_) g.set_zero();
+  finished_ = false;
+}
+
+}  // namespace rcnav::esn

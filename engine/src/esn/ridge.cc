@@ -1,0 +1,221 @@
+// Ridge readouts: Cholesky backends (LAPACK from OpenBLAS, CHOLMOD) and the fallback policy.
+#include "rcnav/esn/ridge.h"
+
+#include <cholmod.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "rcnav/core/error.h"
+
+extern "C" {
+// LAPACK (Fortran symbols, provided by OpenBLAS)
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+void dpotrs_(const char* uplo, const int* n, const int* nrhs, const double* a, const int* lda, double* b,
+             const int* ldb, int* info);
+}
+
+namespace rcnav::esn {
+
+const char* ridge_backend_name(RidgeBackend b) {
+  switch (b) {
+    case RidgeBackend::kAuto: return "auto";
+    case RidgeBackend::kLapack: return "lapack";
+    case RidgeBackend::kCholmod: return "cholmod";
+  }
+  return "?";
+}
+
+RidgeBackend parse_ridge_backend(const std::string& name, const std::string& field) {
+  if (name == "auto") return RidgeBackend::kAuto;
+  if (name == "lapack") return RidgeBackend::kLapack;
+  if (name == "cholmod") return RidgeBackend::kCholmod;
+  throw Error(field, "unknown ridge backend '" + name + "' (expected auto, lapack or cholmod)");
+}
+
+void RidgeOptions::validate(const std::string& prefix) const {
+  check_nonnegative(join_field(prefix, "lambda"), lambda);
+  check_finite(join_field(prefix, "lambda"), lambda);
+  check_positive(join_field(prefix, "jitter"), jitter);
+  check_finite(join_field(prefix, "jitter"), jitter);
+}
+
+RidgeOptions RidgeOptions::from_json(const Json& j, const std::string& prefix) {
+  RidgeOptions o;
+  JsonReader r(j, prefix);
+  r.get("lambda", o.lambda);
+  r.get("penalise_bias", o.penalise_bias);
+  std::string backend;
+  if (r.get("backend", backend)) o.backend = parse_ridge_backend(backend, r.field("backend"));
+  r.get("jitter", o.jitter);
+  r.finish();
+  o.validate(prefix);
+  return o;
+}
+
+Json RidgeOptions::to_json() const {
+  return Json{{"lambda", lambda},
+              {"penalise_bias", penalise_bias},
+              {"backend", ridge_backend_name(backend)},
+              {"jitter", jitter}};
+}
+
+int bias_column(const FeatureSpec& spec, int n, int inputs, int outputs) {
+  return spec.bias ? spec.count(n, inputs, outputs) - 1 : -1;
+}
+
+namespace {
+
+class LapackCholesky final : public CholeskySolver {
+ public:
+  explicit LapackCholesky(int n) : n_(n), l_(n, n) {}
+  bool factor(const Eigen::MatrixXd& a) override {
+    RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
+    l_ = a;
+    int info = 0;
+    dpotrf_("U", &n_, l_.data(), &n_, &info);
+    return info == 0;
+  }
+  void solve(Eigen::MatrixXd& b) override {
+    RCNAV_ASSERT(b.rows() == n_);
+    int k = static_cast<int>(b.cols()), info = 0;
+    dpotrs_("U", &n_, &k, l_.data(), &n_, b.data(), &n_, &info);
+    RCNAV_ASSERT(info == 0);
+  }
+  RidgeBackend backend() const override { return RidgeBackend::kLapack; }
+
+ private:
+  int n_;
+  Eigen::MatrixXd l_;
+};
+
+// The dense matrix as a CHOLMOD sparse matrix holding every entry of the upper triangle.
+class CholmodCholesky final : public CholeskySolver {
+ public:
+  explicit CholmodCholesky(int n) : n_(n) {
+    cholmod_start(&c_);
+    c_.print = 0;
+    c_.error_handler = nullptr;
+    c_.nmethods = 1;
+    c_.method[0].ordering = CHOLMOD_NATURAL;
+    c_.postorder = 0;
+    c_.supernodal = CHOLMOD_SUPERNODAL;
+    c_.quick_return_if_not_posdef = 1;
+    const std::size_t nnz = static_cast<std::size_t>(n) * (n + 1) / 2;
+    a_ = cholmod_allocate_sparse(n, n, nnz, 1, 1, 1, CHOLMOD_REAL, &c_);
+    RCNAV_ASSERT(a_ != nullptr);
+    int* p = static_cast<int*>(a_->p);
+    int* idx = static_cast<int*>(a_->i);
+    std::size_t k = 0;
+    for (int j = 0; j < n; ++j) {
+      p[j] = static_cast<int>(k);
+      for (int i = 0; i <= j; ++i) idx[k++] = i;
+    }
+    p[n] = static_cast<int>(k);
+    l_ = cholmod_analyze(a_, &c_);
+    RCNAV_ASSERT(l_ != nullptr);
+  }
+  ~CholmodCholesky() override {
+    cholmod_free_factor(&l_, &c_);
+    cholmod_free_sparse(&a_, &c_);
+    cholmod_finish(&c_);
+  }
+  bool factor(const Eigen::MatrixXd& a) override {
+    RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
+    double* x = static_cast<double*>(a_->x);
+    std::size_t k = 0;
+    for (int j = 0; j < n_; ++j) {
+      std::memcpy(x + k, a.data() + static_cast<std::size_t>(j) * n_, sizeof(double) * (j + 1));
+      k += j + 1;
+    }
+    cholmod_factorize(a_, l_, &c_);
+    return c_.status == CHOLMOD_OK && l_->minor == static_cast<std::size_t>(n_);
+  }
+  void solve(Eigen::MatrixXd& b) override {
+    RCNAV_ASSERT(b.rows() == n_);
+    cholmod_dense bd;
+    std::memset(&bd, 0, sizeof(bd));
+    bd.nrow = n_;
+    bd.ncol = b.cols();
+    bd.nzmax = b.size();
+    bd.d = n_;
+    bd.x = b.data();
+    bd.xtype = CHOLMOD_REAL;
+    bd.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense* x = cholmod_solve(CHOLMOD_A, l_, &bd, &c_);
+    RCNAV_ASSERT(x != nullptr);
+    std::memcpy(b.data(), x->x, sizeof(double) * b.size());
+    cholmod_free_dense(&x, &c_);
+  }
+  RidgeBackend backend() const override { return RidgeBackend::kCholmod; }
+
+ private:
+  int n_;
+  cholmod_common c_;
+  cholmod_sparse* a_ = nullptr;
+  cholmod_factor* l_ = nullptr;
+};
+
+bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+
+}  // namespace
+
+std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n) {
+  RCNAV_ASSERT(n >= 1);
+  switch (backend) {
+    case RidgeBackend::kCholmod: return std::make_unique<CholmodCholesky>(n);
+    case RidgeBackend::kAuto:
+    case RidgeBackend::kLapack: return std::make_unique<LapackCholesky>(n);
+  }
+  return nullptr;
+}
+
+RidgeSolver::RidgeSolver(int features, int outputs, RidgeBackend backend)
+    : features_(features),
+      outputs_(outputs),
+      chol_(make_cholesky_solver(backend, features)),
+      a_(features, features),
+      b_(features, outputs) {}
+
+RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalised_column, double jitter,
+                               const std::string& field) {
+  RCNAV_ASSERT(g.features() == features_ && g.outputs() == outputs_);
+  if (!std::isfinite(lambda) || lambda < 0)
+    throw Error(ErrorCode::kNumerical, join_field(field, "lambda"), "must be finite and >= 0");
+  if (!all_finite(g.xtx) || !all_finite(g.xty))
+    throw Error(ErrorCode::kNumerical, field, "the Gram matrices contain non-finite values (NaN/Inf states or targets)");
+  if (g.count == 0) throw Error(ErrorCode::kNumerical, field, "no training samples");
+
+  const double mean_diag = std::max(g.xtx.diagonal().mean(), 1e-300);
+  RidgeResult res;
+  res.lambda = lambda;
+  res.backend = chol_->backend();
+  bool ok = false;
+  double extra = 0.0;
+  for (int attempt = 0; attempt < 4 && !ok; ++attempt) {
+    extra = attempt == 0 ? 0.0 : jitter * mean_diag * std::pow(100.0, attempt - 1);
+    a_ = g.xtx;
+    for (int i = 0; i < features_; ++i) a_(i, i) += (i == unpenalised_column ? 0.0 : lambda) + extra;
+    ok = chol_->factor(a_);
+  }
+  if (!ok)
+    throw Error(ErrorCode::kNumerical, join_field(field, "lambda"),
+                "XᵀX + λD is not positive definite even with a diagonal jitter of " + std::to_string(extra) +
+                    "; increase lambda or remove constant/duplicate features");
+  res.jitter = extra;
+  b_ = g.xty;
+  chol_->solve(b_);
+  if (!all_finite(b_))
+    throw Error(ErrorCode::kNumerical, join_field(field, "lambda"),
+                "the ridge solution is not finite (ill-conditioned system); increase lambda");
+  res.w_out = b_.transpose();
+  return res;
+}
+
+RidgeResult solve_ridge(const GramStats& g, const RidgeOptions& options, int bias_col, const std::string& field) {
+  options.validate(field);
+  RidgeSolver s(g.features(), g.outputs(), options.backend);
+  return s.solve(g, options.lambda, options.penalise_bias ? -1 : bias_col, options.jitter, field);
+}
+
+}  // namespace rcnav::esn

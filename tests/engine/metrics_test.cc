@@ -1,0 +1,56 @@
+#include "rcnav/esn/metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "rcnav/core/error.h"
+
+namespace rcnav::esn {
+namespace {
+
+TEST(Metrics, HandComputedMseNmseNrmse) {
+  Eigen::MatrixXd d(4, 2), p(4, 2);
+  // output 0: targets 0,1,2,3 (mean 1.5, population variance 1.25); errors 1,0,-1,0 -> MSE 0.5
+  // output 1: targets 2,2,4,4 (mean 3, variance 1);                   errors 0,0,0,2 -> MSE 1
+  d << 0, 2, 1, 2, 2, 4, 3, 4;
+  p << 1, 2, 1, 2, 1, 4, 3, 6;
+  ErrorMetrics e = compute_errors(p, d);
+  EXPECT_EQ(e.samples, 4);
+  EXPECT_DOUBLE_EQ(e.mse(0), 0.5);
+  EXPECT_DOUBLE_EQ(e.mse(1), 1.0);
+  EXPECT_DOUBLE_EQ(e.variance(0), 1.25);
+  EXPECT_DOUBLE_EQ(e.variance(1), 1.0);
+  EXPECT_DOUBLE_EQ(e.nmse(0), 0.4);
+  EXPECT_DOUBLE_EQ(e.nmse(1), 1.0);
+  EXPECT_DOUBLE_EQ(e.mean_mse, 0.75);
+  EXPECT_DOUBLE_EQ(e.nmse_mean, 0.7);
+  EXPECT_DOUBLE_EQ(e.nrmse, std::sqrt(0.7));
+  EXPECT_DOUBLE_EQ(mean_nmse(e.mse, e.variance), 0.7);
+}
+
+TEST(Metrics, ConstantTargetAndShapeErrors) {
+  EXPECT_EQ(nmse_of(0.0, 0.0), 0.0);
+  EXPECT_TRUE(std::isinf(nmse_of(1e-3, 0.0)));
+  Eigen::MatrixXd a(3, 1), b(2, 1);
+  a << 1, 2, 3;
+  b << 1, 2;
+  EXPECT_THROW(compute_errors(a, b), Error);
+  EXPECT_THROW(compute_errors(Eigen::MatrixXd(0, 1), Eigen::MatrixXd(0, 1)), Error);
+}
+
+TEST(Metrics, SquaredCorrelation) {
+  Eigen::VectorXd a(4), b(4), c(4);
+  a << 1, 2, 3, 4;
+  b << -2, -4, -6, -8;  // perfectly anti-correlated: r^2 = 1
+  c << 1, 0, 0, 1;      // symmetric around the mean of a: r = 0
+  EXPECT_DOUBLE_EQ(squared_correlation(a, b), 1.0);
+  EXPECT_NEAR(squared_correlation(a, c), 0.0, 1e-15);
+  Eigen::VectorXd d(4);
+  d << 1, 2, 2, 4;  // by hand: r = 4.5 / sqrt(5 * 4.75)
+  EXPECT_NEAR(squared_correlation(a, d), 20.25 / 23.75, 1e-15);
+  EXPECT_EQ(squared_correlation(a, Eigen::VectorXd::Ones(4)), 0.0);
+}
+
+}  // namespace
+}  // namespace rcnav::esn

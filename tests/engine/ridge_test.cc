@@ -1,0 +1,183 @@
+#include "rcnav/esn/ridge.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+
+namespace rcnav::esn {
+namespace {
+
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct Problem {
+  RowMat x, y;
+  GramStats g;
+};
+
+// n samples of f features, the last one a constant 1 (bias), targets = random linear map + noise
+Problem make_problem(int n, int f, int m, std::uint64_t seed) {
+  RngStream rng(make_key(seed, 21));
+  Problem p;
+  p.x.resize(n, f);
+  p.y.resize(n, m);
+  for (int t = 0; t < n; ++t) {
+    for (int j = 0; j + 1 < f; ++j) p.x(t, j) = rng.normal();
+    p.x(t, f - 1) = 1.0;
+  }
+  Eigen::MatrixXd w(f, m);
+  for (int j = 0; j < f; ++j)
+    for (int o = 0; o < m; ++o) w(j, o) = rng.uniform(-1, 1);
+  for (int t = 0; t < n; ++t)
+    for (int o = 0; o < m; ++o) p.y(t, o) = p.x.row(t).dot(w.col(o)) + 0.1 * rng.normal() + 2.0;
+  GramAccumulator acc(f, m, 1);
+  acc.add(p.x.data(), f, p.y.data(), m, n, 0);
+  acc.finish();
+  p.g = acc.group(0);
+  return p;
+}
+
+// reference 1: the explicit normal equations, dense LDLT
+Eigen::MatrixXd ref_normal(const Problem& p, double lambda, int unpenalised) {
+  Eigen::MatrixXd x = p.x, y = p.y;
+  Eigen::MatrixXd a = x.transpose() * x;
+  for (int i = 0; i < a.rows(); ++i)
+    if (i != unpenalised) a(i, i) += lambda;
+  return a.ldlt().solve(x.transpose() * y).transpose();
+}
+
+// reference 2: the augmented least-squares problem [X; sqrt(λ D)] W = [Y; 0], column-pivoted QR
+Eigen::MatrixXd ref_augmented(const Problem& p, double lambda, int unpenalised) {
+  const Eigen::Index n = p.x.rows(), f = p.x.cols(), m = p.y.cols();
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n + f, f), b = Eigen::MatrixXd::Zero(n + f, m);
+  a.topRows(n) = p.x;
+  b.topRows(n) = p.y;
+  for (Eigen::Index i = 0; i < f; ++i) a(n + i, i) = (i == unpenalised) ? 0.0 : std::sqrt(lambda);
+  return a.colPivHouseholderQr().solve(b).transpose();
+}
+
+double rel_diff(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).norm() / b.norm(); }
+
+class RidgeBackends : public ::testing::TestWithParam<RidgeBackend> {};
+
+TEST_P(RidgeBackends, MatchesDirectSolves) {
+  Problem p = make_problem(200, 31, 3, 1);
+  RidgeSolver s(31, 3, GetParam());
+  for (double lambda : {1e-8, 1e-3, 1.0, 100.0}) {
+    RidgeResult r = s.solve(p.g, lambda, -1, 1e-12);
+    EXPECT_EQ(r.jitter, 0.0);
+    EXPECT_EQ(r.lambda, lambda);
+    EXPECT_LT(rel_diff(r.w_out, ref_normal(p, lambda, -1)), 1e-10) << lambda;
+    EXPECT_LT(rel_diff(r.w_out, ref_augmented(p, lambda, -1)), 1e-9) << lambda;
+  }
+}
+
+TEST_P(RidgeBackends, BiasUnpenalisedMatchesReference) {
+  Problem p = make_problem(150, 12, 2, 2);
+  RidgeOptions o;
+  o.lambda = 10.0;
+  o.backend = GetParam();
+  o.penalise_bias = false;
+  RidgeResult r = solve_ridge(p.g, o, 11);
+  EXPECT_LT(rel_diff(r.w_out, ref_augmented(p, 10.0, 11)), 1e-9);
+  EXPECT_LT(rel_diff(r.w_out, ref_normal(p, 10.0, 11)), 1e-10);
+  // with a large λ the penalised bias is pulled to 0, the unpenalised one keeps the target mean
+  o.penalise_bias = true;
+  o.lambda = 1e6;
+  RidgeResult pen = solve_ridge(p.g, o, 11);
+  EXPECT_LT(rel_diff(pen.w_out, ref_augmented(p, 1e6, -1)), 1e-9);
+  o.penalise_bias = false;
+  RidgeResult unpen = solve_ridge(p.g, o, 11);
+  EXPECT_NEAR(unpen.w_out(0, 11), p.y.col(0).mean(), 0.05);
+  EXPECT_LT(std::abs(pen.w_out(0, 11)), 0.01);
+}
+
+TEST_P(RidgeBackends, SingularSystemFallsBackToJitter) {
+  // duplicate feature columns and an all-zero column, λ = 0: XᵀX is singular
+  Problem p = make_problem(60, 5, 1, 3);
+  RowMat x(60, 7);
+  x << p.x.leftCols(4), p.x.col(0), Eigen::VectorXd::Zero(60), p.x.col(4);
+  GramAccumulator acc(7, 1, 1);
+  acc.add(x.data(), 7, p.y.data(), 1, 60, 0);
+  acc.finish();
+  RidgeSolver s(7, 1, GetParam());
+  RidgeResult r = s.solve(acc.group(0), 0.0, 6, 1e-12);
+  EXPECT_GT(r.jitter, 0.0);
+  EXPECT_TRUE(r.w_out.allFinite());
+  // the fit is still (close to) the least-squares optimum: duplicates share the weight
+  Eigen::MatrixXd pred = x * r.w_out.transpose();
+  Eigen::MatrixXd ls = ref_augmented(p, 0.0, -1);
+  Eigen::MatrixXd pred_ls = p.x * ls.transpose();
+  EXPECT_LT((pred - pred_ls).norm() / pred_ls.norm(), 1e-6);
+}
+
+TEST_P(RidgeBackends, NonFiniteInputIsANumericalError) {
+  Problem p = make_problem(30, 4, 1, 4);
+  p.g.xtx(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  RidgeSolver s(4, 1, GetParam());
+  try {
+    s.solve(p.g, 1e-3, 3, 1e-12, "reservoirs[2].ridge");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNumerical);
+    EXPECT_EQ(e.field(), "reservoirs[2].ridge");
+  }
+}
+
+TEST_P(RidgeBackends, IndefiniteMatrixIsANumericalError) {
+  Problem p = make_problem(30, 4, 1, 5);
+  p.g.xtx = -p.g.xtx;  // negative definite: no jitter can fix it
+  RidgeSolver s(4, 1, GetParam());
+  try {
+    s.solve(p.g, 1e-3, -1, 1e-12);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNumerical);
+    EXPECT_EQ(e.field(), "ridge.lambda");
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, RidgeBackends, ::testing::Values(RidgeBackend::kLapack, RidgeBackend::kCholmod),
+                         [](const auto& info) { return std::string(ridge_backend_name(info.param)); });
+
+TEST(Ridge, BackendsAgreeOnLargerSystem) {
+  Problem p = make_problem(600, 257, 3, 6);
+  RidgeSolver a(257, 3, RidgeBackend::kLapack), b(257, 3, RidgeBackend::kCholmod);
+  for (double lambda : {1e-6, 1e-2}) {
+    RidgeResult ra = a.solve(p.g, lambda, 256, 1e-12), rb = b.solve(p.g, lambda, 256, 1e-12);
+    EXPECT_EQ(ra.backend, RidgeBackend::kLapack);
+    EXPECT_EQ(rb.backend, RidgeBackend::kCholmod);
+    EXPECT_LT(rel_diff(ra.w_out, rb.w_out), 1e-11);
+  }
+}
+
+TEST(Ridge, OptionsJsonAndValidation) {
+  RidgeOptions o = RidgeOptions::from_json(parse_json(R"({"lambda": 0.5, "backend": "cholmod", "penalise_bias": true})"));
+  EXPECT_EQ(o.lambda, 0.5);
+  EXPECT_EQ(o.backend, RidgeBackend::kCholmod);
+  EXPECT_TRUE(o.penalise_bias);
+  RidgeOptions back = RidgeOptions::from_json(o.to_json());
+  EXPECT_EQ(back.to_json(), o.to_json());
+  try {
+    RidgeOptions::from_json(parse_json(R"({"lambda": -1})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "ridge.lambda");
+  }
+  try {
+    RidgeOptions::from_json(parse_json(R"({"lamda": 1})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "ridge.lamda");
+  }
+  EXPECT_THROW(RidgeOptions::from_json(parse_json(R"({"backend": "mkl"})")), Error);
+  FeatureSpec spec;
+  EXPECT_EQ(bias_column(spec, 10, 3, 2), 13);
+  spec.bias = false;
+  EXPECT_EQ(bias_column(spec, 10, 3, 2), -1);
+}
+
+}  // namespace
+}  // namespace rcnav::esn
