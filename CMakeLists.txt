@@ -18,6 +18,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports false "may be used uninitialized" warnings inside Eigen's AVX-512 packet code
+add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(RCNAV_MARCH)
   add_compile_options(-march=${RCNAV_MARCH})
 endif()
@@ -38,7 +40,8 @@ find_package(ZLIB REQUIRED)
 # ---- components ------------------------------------------------------------------------------
 add_subdirectory(engine)      # rcnav_core, rcnav_engine (never depends on the others)
 add_subdirectory(simulator)   # rcnav_sim (uses rcnav_core only)
-add_subdirectory(server)      # the rcnav program
+add_subdirectory(experiments) # rcnav_exp (uses the engine and the simulator)
+add_subdirectory(server)      # the rcnav program (uses the experiments)
 
 if(RCNAV_BUILD_TESTS)
   enable_testing()

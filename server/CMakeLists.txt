@@ -2,4 +2,4 @@
 # itself (the sources are compiled into the executable, so static registration is kept).
 file(GLOB RCNAV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 add_executable(rcnav ${RCNAV_CLI_SOURCES})
-target_link_libraries(rcnav PRIVATE rcnav_engine rcnav_sim)
+target_link_libraries(rcnav PRIVATE rcnav_exp rcnav_engine rcnav_sim)

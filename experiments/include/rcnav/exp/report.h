@@ -1,0 +1,35 @@
+// rcnav/exp/report.h — `rcnav reproduce`: run every preset and write the reproduction report.
+//
+// Writes into a folder:
+//   REPORT.md                 every experiment's table next to the paper's numbers, the figures,
+//                             the per-experiment timings and the total time on this machine
+//   results/<name>.json       the full result documents (metrics, per-run values, arrays)
+//   figures/<name>_<fig>.svg  the figures the report embeds
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rcnav/exp/experiment.h"
+
+namespace rcnav::exp {
+
+struct ReproduceOptions {
+  std::string out_dir = "reproduction";
+  std::vector<std::string> names;   // presets to run; empty = all, in experiments/reproduce.json order
+  std::string experiments_dir;      // empty = the bundled folder
+  int max_runs = 0;                 // > 0: cap every experiment's "runs" (a quicker, smaller reproduction)
+};
+
+// Runs the experiments and writes the folder; returns the result documents. rc.progress receives
+// "<name>: <stage>" with the fraction of the whole reproduction.
+std::vector<Json> reproduce(const ReproduceOptions& options, const RunContext& rc);
+
+// The Markdown report for finished results (also used by reproduce()).
+std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads);
+
+// Markdown helpers for the kinds' sections.
+std::string fmt_mean_std(const Json& summary, int digits = 4);  // "0.0144 ± 0.0009"
+std::string fmt_num(double v, int digits = 4);
+
+}  // namespace rcnav::exp

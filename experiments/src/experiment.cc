@@ -1,0 +1,153 @@
+#include "rcnav/exp/experiment.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <memory>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "rcnav/core/rng.h"
+
+namespace rcnav::exp {
+
+namespace {
+std::map<std::string, ExperimentKind>& mutable_kinds() {
+  static std::map<std::string, ExperimentKind> k;
+  return k;
+}
+}  // namespace
+
+KindRegistrar::KindRegistrar(ExperimentKind kind) {
+  std::string name = kind.name;
+  mutable_kinds()[name] = std::move(kind);
+}
+
+const std::map<std::string, ExperimentKind>& kinds() { return mutable_kinds(); }
+
+const ExperimentKind& find_kind(const std::string& name) {
+  auto it = kinds().find(name);
+  if (it == kinds().end()) {
+    std::string known;
+    for (const auto& [k, v] : kinds()) known += (known.empty() ? "" : ", ") + k;
+    throw Error("kind", "unknown experiment kind '" + name + "' (known: " + known + ")");
+  }
+  return it->second;
+}
+
+void RunContext::check_cancel() const {
+  if (cancel && cancel->load(std::memory_order_relaxed))
+    throw Error(ErrorCode::kCancelled, "", "experiment cancelled");
+}
+
+static void check_name(const std::string& name) {
+  if (name.empty() || name.size() > 64) throw Error("name", "must be 1 to 64 characters");
+  for (char c : name)
+    if (!(std::islower(static_cast<unsigned char>(c)) || std::isdigit(static_cast<unsigned char>(c)) || c == '_' || c == '-'))
+      throw Error("name", "may contain only a-z, 0-9, '_' and '-'");
+}
+
+void validate_experiment(const Json& config) {
+  if (!config.is_object()) throw Error("", "an experiment must be a JSON object");
+  JsonReader r(config, "");
+  check_name(r.required<std::string>("name"));
+  const ExperimentKind& kind = find_kind(r.required<std::string>("kind"));
+  int runs = r.get_or<int>("runs", 1);
+  if (runs < 1 || runs > 1000) throw Error("runs", "must be in [1, 1000]");
+  r.get_or<std::uint64_t>("seed", 1);
+  int threads = r.get_or<int>("threads", 0);
+  if (threads < 0 || threads > 256) throw Error("threads", "must be in [0, 256]");
+  r.get_or<std::string>("description", "");
+  if (const Json* p = r.find("paper"); p && !p->is_object()) throw Error("paper", "expected an object");
+  // the kind checks the rest, including unknown keys
+  if (kind.validate) kind.validate(config);
+}
+
+std::string experiments_dir() {
+  if (const char* e = std::getenv("RCNAV_EXPERIMENTS_DIR"); e && *e) return e;
+  return RCNAV_EXPERIMENTS_DIR;
+}
+
+Json load_experiment(const std::string& name_or_path, const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::string d = dir.empty() ? experiments_dir() : dir;
+  Json j;
+  if (fs::exists(name_or_path) && fs::is_regular_file(name_or_path)) {
+    j = read_json_file(name_or_path);
+  } else {
+    bool plain = !name_or_path.empty() && name_or_path.find('/') == std::string::npos &&
+                 name_or_path.find("..") == std::string::npos;
+    fs::path p = fs::path(d) / (name_or_path + ".json");
+    if (!plain || !fs::exists(p))
+      throw Error(ErrorCode::kNotFound, "experiment", "no experiment file or preset named '" + name_or_path + "'");
+    j = read_json_file(p.string());
+  }
+  validate_experiment(j);
+  return j;
+}
+
+std::vector<std::string> preset_names(const std::string& dir) {
+  std::string d = dir.empty() ? experiments_dir() : dir;
+  Json order = read_json_file(d + "/reproduce.json");
+  JsonReader r(order, "reproduce.json");
+  auto names = r.required<std::vector<std::string>>("order");
+  r.get_or<std::string>("description", "");
+  r.finish();
+  return names;
+}
+
+std::uint64_t run_seed(std::uint64_t master, std::uint64_t purpose, std::uint64_t run) {
+  // 53 bits so the seed survives a round trip through JSON numbers in any client
+  return make_key(master, purpose, run) >> 11;
+}
+
+Json summary(const std::vector<double>& v) {
+  Json s = Json::object();
+  s["n"] = v.size();
+  if (v.empty()) return s;
+  double mean = 0;
+  for (double x : v) mean += x;
+  mean /= static_cast<double>(v.size());
+  double ss = 0;
+  for (double x : v) ss += (x - mean) * (x - mean);
+  s["mean"] = mean;
+  s["std"] = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
+  s["min"] = *std::min_element(v.begin(), v.end());
+  s["max"] = *std::max_element(v.begin(), v.end());
+  return s;
+}
+
+Json run_experiment(const Json& config, const RunContext& rc_in) {
+  validate_experiment(config);
+  const ExperimentKind& kind = find_kind(config.at("kind").get<std::string>());
+  RunContext rc = rc_in;
+  int threads = config.value("threads", 0);
+  std::unique_ptr<ExecutionContext> own;
+  if (threads > 0 || rc.ctx == nullptr) {
+    own = std::make_unique<ExecutionContext>(threads);
+    rc.ctx = own.get();
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  rc.report("start", 0.0);
+  KindOutput out = kind.run(config, rc);
+  double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rc.report("done", 1.0);
+
+  Json res = Json::object();
+  res["name"] = config.at("name");
+  res["kind"] = kind.name;
+  res["version"] = RCNAV_VERSION;
+  res["seed"] = config.value("seed", std::uint64_t{1});
+  res["threads"] = rc.ctx->threads();
+  res["config"] = config;
+  out.timings["total_s"] = total;
+  res["timings"] = std::move(out.timings);
+  res["metrics"] = std::move(out.metrics);
+  res["per_run"] = std::move(out.per_run);
+  res["arrays"] = std::move(out.arrays);
+  res["paper"] = config.contains("paper") ? config["paper"] : Json::object();
+  return res;
+}
+
+}  // namespace rcnav::exp

@@ -1,0 +1,59 @@
+// `rcnav reproduce`: run every preset and write the reproduction report.
+#include <cstdio>
+
+#include "command.h"
+#include "progress.h"
+#include "rcnav/core/error.h"
+#include "rcnav/exp/report.h"
+
+namespace {
+
+const char* kUsage =
+    "usage: rcnav reproduce [--out DIR] [--only a,b,...] [--threads N] [--max-runs N] [--quiet]\n\n"
+    "Runs every experiment preset (in the order of experiments/reproduce.json) and writes DIR/REPORT.md\n"
+    "with each table next to the paper's published numbers, DIR/figures/*.svg and DIR/results/*.json.\n\n"
+    "  --out DIR      output folder (default: reproduction)\n"
+    "  --only LIST    comma-separated preset names instead of all\n"
+    "  --threads N    threads (0 = all cores, the default; results do not depend on it)\n"
+    "  --max-runs N   cap the number of reservoirs of every experiment (a quick, smaller report)\n"
+    "  --quiet        no progress display\n";
+
+int reproduce_cmd(rcnav::cli::Args& args) {
+  using namespace rcnav;
+  exp::ReproduceOptions o;
+  o.out_dir = args.str("out", "reproduction");
+  std::string only = args.str("only", "");
+  int threads = static_cast<int>(args.integer("threads", 0));
+  o.max_runs = static_cast<int>(args.integer("max-runs", 0));
+  bool quiet = args.flag("quiet");
+  args.finish();
+  if (!args.positional().empty()) throw Error(args.positional()[0], "unexpected argument");
+  if (threads < 0) throw Error("--threads", "must be >= 0");
+  if (o.max_runs < 0) throw Error("--max-runs", "must be >= 0");
+  for (std::size_t p = 0; !only.empty() && p <= only.size();) {
+    auto q = only.find(',', p);
+    if (q == std::string::npos) q = only.size();
+    if (q > p) o.names.push_back(only.substr(p, q - p));
+    p = q + 1;
+  }
+  ExecutionContext ctx(threads);
+  cli::ProgressLine progress(!quiet);
+  exp::RunContext rc;
+  rc.ctx = &ctx;
+  rc.progress = [&](std::string_view stage, double f) { progress.update(stage, f); };
+  auto results = exp::reproduce(o, rc);
+  progress.finish();
+  double total = 0;
+  std::printf("%-28s %-16s %10s\n", "experiment", "kind", "time (s)");
+  for (const auto& r : results) {
+    double t = r["timings"]["total_s"].get<double>();
+    total += t;
+    std::printf("%-28s %-16s %10.3f\n", r["name"].get<std::string>().c_str(), r["kind"].get<std::string>().c_str(), t);
+  }
+  std::printf("%-28s %-16s %10.3f\n\nreport: %s/REPORT.md\n", "total", "", total, o.out_dir.c_str());
+  return 0;
+}
+
+}  // namespace
+
+RCNAV_COMMAND(reproduce, "run every experiment preset and write REPORT.md with figures", kUsage, reproduce_cmd);
