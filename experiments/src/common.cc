@@ -1,0 +1,140 @@
+#include "rcnav/exp/common.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "rcnav/exp/experiment.h"
+#include "rcnav/sim/simulation.h"
+
+namespace rcnav::exp {
+
+SimulationConfig SimulationConfig::from_json(const Json& j, const std::string& prefix) {
+  JsonReader r(j, prefix);
+  SimulationConfig s;
+  r.get("steps", s.steps);
+  r.get("episodes", s.episodes);
+  r.finish();
+  if (s.steps < 0 || s.steps > 50'000'000) throw Error(r.field("steps"), "must be in [0, 50000000]");
+  if (s.episodes < 0 || s.episodes > 10000) throw Error(r.field("episodes"), "must be in [0, 10000]");
+  if ((s.steps > 0) == (s.episodes > 0)) throw Error(prefix, "give exactly one of \"steps\" and \"episodes\"");
+  return s;
+}
+
+PreprocessConfig PreprocessConfig::from_json(const Json& j, const std::string& prefix) {
+  JsonReader r(j, prefix);
+  PreprocessConfig p;
+  if (const Json* n = r.find("noise")) {
+    p.noise = true;
+    p.noise_options = sim::sensor_noise_options_from_json(*n, r.field("noise"));
+  }
+  if (const Json* s = r.find("resample")) {
+    p.resample = true;
+    p.resample_options = sim::resample_options_from_json(*s, r.field("resample"));
+  }
+  if (const Json* d = r.find("decimate")) {
+    JsonReader dr(*d, r.field("decimate"));
+    p.decimate = true;
+    p.decimate_options.factor = dr.required<int>("factor");
+    dr.get("phase", p.decimate_options.phase);
+    dr.finish();
+    if (p.decimate_options.factor < 1 || p.decimate_options.factor > 100000)
+      throw Error(dr.field("factor"), "must be in [1, 100000]");
+    if (p.decimate_options.phase < 0 || p.decimate_options.phase >= p.decimate_options.factor)
+      throw Error(dr.field("phase"), "must be in [0, factor)");
+  }
+  r.finish();
+  if (p.resample && p.decimate) throw Error(prefix, "give \"resample\" or \"decimate\", not both");
+  return p;
+}
+
+std::vector<sim::Dataset> simulate_datasets(const sim::Environment& env, const SimulationConfig& s,
+                                            std::uint64_t master_seed, int count, ExecutionContext& ctx) {
+  sim::SimulateOptions o;
+  o.seed = run_seed(master_seed, kPurposeSimulation, 0);
+  o.steps = s.steps;
+  o.episodes = s.episodes;
+  o.robots = count;
+  o.first_robot_id = 0;
+  return sim::simulate(env, o, ctx);
+}
+
+sim::Dataset preprocess(const sim::Dataset& raw, const PreprocessConfig& pp, std::uint64_t master_seed,
+                        ExecutionContext& ctx) {
+  sim::Dataset ds = raw;
+  if (pp.noise) {
+    sim::SensorNoiseOptions n = pp.noise_options;
+    if (!n.seed) n.seed = run_seed(master_seed, kPurposeNoise, static_cast<std::uint64_t>(raw.robot));
+    sim::add_sensor_noise(ds, n, &ctx);
+  }
+  if (pp.resample) return sim::resample_dataset(ds, pp.resample_options, &ctx);
+  if (pp.decimate) return sim::decimate(ds, pp.decimate_options);
+  return ds;
+}
+
+esn::ReservoirParams reservoir_from_json(const Json& j, const std::string& prefix) {
+  if (!j.is_object()) throw Error(prefix, "expected an object");
+  for (const char* k : {"inputs", "outputs", "feedback", "seed"})
+    if (j.contains(k)) throw Error(join_field(prefix, k), "is set by the experiment kind; remove it");
+  return esn::ReservoirParams::from_json(j, prefix);
+}
+
+std::vector<esn::Reservoir> build_reservoirs(const esn::ReservoirParams& base, int runs, std::uint64_t master_seed,
+                                             ExecutionContext& ctx) {
+  std::vector<esn::Reservoir> out(static_cast<std::size_t>(runs));
+  ctx.parallel_for(out.size(), [&](std::size_t r) {
+    esn::ReservoirParams p = base;
+    p.seed = run_seed(master_seed, kPurposeReservoir, r);
+    out[r] = esn::build_reservoir(p);
+  });
+  return out;
+}
+
+std::vector<const esn::Reservoir*> pointers(const std::vector<esn::Reservoir>& rs) {
+  std::vector<const esn::Reservoir*> p;
+  p.reserve(rs.size());
+  for (const auto& r : rs) p.push_back(&r);
+  return p;
+}
+
+esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
+  JsonReader r(j, prefix);
+  esn::TrainOptions t;
+  if (const Json* f = r.find("features")) t.features = esn::FeatureSpec::from_json(*f, r.field("features"));
+  if (const Json* f = r.find("ridge")) t.ridge = esn::RidgeOptions::from_json(*f, r.field("ridge"));
+  if (const Json* f = r.find("cv")) {
+    t.cv = esn::CvOptions::from_json(*f, r.field("cv"));
+  } else {
+    t.cv.lambdas.clear();  // fixed λ
+  }
+  std::string prec = r.get_or<std::string>("precision", "float");
+  if (prec == "float") t.precision = esn::Precision::kFloat;
+  else if (prec == "double") t.precision = esn::Precision::kDouble;
+  else throw Error(r.field("precision"), "must be \"float\" or \"double\"");
+  r.get("free_run_steps", t.free_run_steps);
+  r.finish();
+  t.validate(prefix);
+  return t;
+}
+
+Json compact(const double* v, std::size_t n, int digits) {
+  Json a = Json::array();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(v[i])) {
+      a.push_back(nullptr);
+      continue;
+    }
+    char b[40];
+    std::snprintf(b, sizeof b, "%.*g", digits, v[i]);
+    a.push_back(std::strtod(b, nullptr));
+  }
+  return a;
+}
+Json compact(const std::vector<double>& v, int digits) { return compact(v.data(), v.size(), digits); }
+
+std::vector<double> column(const double* data, std::size_t rows, std::size_t cols, std::size_t c) {
+  std::vector<double> out(rows);
+  for (std::size_t i = 0; i < rows; ++i) out[i] = data[i * cols + c];
+  return out;
+}
+
+}  // namespace rcnav::exp
