@@ -1,1 +1,0 @@
-// build placeholder: delete once this component has a real source file
