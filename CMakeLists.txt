@@ -12,12 +12,13 @@ endif()
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-# strict ISO mode: GCC then does not contract a*b+c into FMA behind our back (-ffp-contract=off)
+# strict ISO mode; -ffp-contract=off below: for C++ GCC contracts a*b+c into FMA by default even
+# in ISO mode (only C turns it off), and contraction differs between vector and scalar loop code
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 # GCC 12 reports false "may be used uninitialized" warnings inside Eigen's AVX-512 packet code
 add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(RCNAV_MARCH)
