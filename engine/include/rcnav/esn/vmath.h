@@ -1,0 +1,33 @@
+// rcnav/esn/vmath.h — vectorisable element-wise kernels of the reservoir step.
+//
+// Plain loops over contiguous arrays, written so that the compiler turns them into SIMD code
+// (no calls into libm inside the loops). Every output element is a pure function of its input
+// (tanh) or of (key, index) (normals), so results do not depend on how an array is split into
+// calls, on alignment or on the vector width chosen for the loop body versus its remainder.
+//
+//  * tanh: Lambert's continued fraction tanh x = x / (1 + x^2 / (3 + x^2 / (5 + ...))),
+//    truncated and expanded into one rational function x P(x^2) / Q(x^2) with positive
+//    coefficients (computed at compile time, so Horner's rule has no cancellation), the
+//    argument clamped where tanh rounds to +-1. Float: max relative error ~1e-7 on [-20, 20];
+//    double: ~1e-15.
+//  * normal: Box–Muller on SplitMix64 words. Pair p of the stream `key` uses the word
+//    w = mix64(key + p * 0x9E3779B97F4A7C15): u1 = (hi32(w) + 1/2) 2^-32 gives the radius
+//    sqrt(-2 ln u1) (so |z| <= 6.66), lo32(w) gives the angle; element 2p is r cos(theta),
+//    element 2p+1 is r sin(theta). ln, sin and cos are polynomial kernels (relative error
+//    < 1e-13). The float version rounds the double values, so both precisions see the same draws.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace rcnav::vmath {
+
+// y[i] = tanh(x[i]); x == y allowed
+void tanh(const float* x, float* y, std::size_t n);
+void tanh(const double* x, double* y, std::size_t n);
+
+// out[i] = i-th standard normal of the stream `key` (i = 0 .. n-1)
+void normal(std::uint64_t key, double* out, std::size_t n);
+void normal(std::uint64_t key, float* out, std::size_t n);
+
+}  // namespace rcnav::vmath

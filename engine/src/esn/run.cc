@@ -1,0 +1,419 @@
+// Batched reservoir runs (see run.h for the model, the layout and the modes).
+//
+// Per call and reservoir (one work item): the weights are packed into a sliced-ELL operator over
+// the stacked column [x; u; y; 1] in the state precision, the readouts of the runs into one
+// interleaved matrix, and the step buffers are allocated; then all runs advance step by step.
+//
+// Sliced ELL (SELL-C, C = kSlice rows): rows are grouped in slices of C; entry k of row
+// r = s*C + l is stored at slice_ptr[s] + k*C + l, rows shorter than their slice are padded with
+// weight 0 on the constant-1 row. Row i's entries are, in this order: Wres (ascending columns),
+// the non-zeros of Win, of Wfb, then the bias. Both step kernels below accumulate exactly these
+// products in exactly this order for every column, so their results are bit-identical:
+//   * columns kernel (B >= kColumnsMinB): for each row, acc[0..B) += w * S[col*B + 0..B);
+//     vectorised over the B runs;
+//   * rows kernel (small B): for each run b and slice, acc[0..C) += w[.] * S[col[.]*B + b];
+//     vectorised over the C rows of a slice (gathers).
+#include "rcnav/esn/run.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <type_traits>
+
+#include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+#include "rcnav/esn/vmath.h"
+
+namespace rcnav::esn {
+namespace {
+
+constexpr int kSlice = 16;        // rows per SELL slice
+constexpr int kColumnsMinB = 8;   // columns kernel from this many runs per reservoir
+constexpr int kCancelEvery = 64;  // steps between polls of the cancel flag
+
+// ---- validation --------------------------------------------------------------------------
+
+std::string run_field(std::size_t k, std::size_t b, const char* name) {
+  return index_field(index_field("runs", k), b) + "." + name;
+}
+
+int resolved_end(const RunSpec& r) { return r.t_end == -1 ? r.seq.length - 1 : r.t_end; }
+
+void validate_run(const Reservoir& res, const RunSpec& r, const RunOptions& opt, std::size_t k,
+                  std::size_t b) {
+  const ReservoirParams& p = res.params;
+  auto f = [&](const char* name) { return run_field(k, b, name); };
+  if (r.seq.length < 2) throw Error(f("seq.length"), "a sequence needs at least 2 samples");
+  if (r.t_end < -1) throw Error(f("t_end"), "must be -1 (whole sequence) or a step");
+  const int t_end = resolved_end(r);
+  if (r.t_begin < 0 || r.t_begin >= t_end)
+    throw Error(f("t_begin"), "must satisfy 0 <= t_begin < t_end");
+  if (t_end > r.seq.length - 1)
+    throw Error(f("t_end"), "must be <= length - 1 (step t predicts y(t+1))");
+  if (r.washout < 0) throw Error(f("washout"), "must be >= 0");
+  if (p.inputs > 0 && r.seq.u == nullptr) throw Error(f("seq.u"), "the reservoir has inputs but u is null");
+  const bool emits = opt.sink && r.emit_features;
+  bool needs_y = r.mode != RunMode::kFree || emits || r.y0 == nullptr;
+  if (needs_y && r.seq.y == nullptr)
+    throw Error(f("seq.y"), "desired outputs are required (teacher forcing, features or y0 == null)");
+  if (r.mode == RunMode::kTeacherForced && r.y0 != nullptr)
+    throw Error(f("y0"), "teacher-forced runs take y(t_begin) from the data; y0 must be null");
+  if (r.mode == RunMode::kMixed && r.forced == nullptr) throw Error(f("forced"), "mixed runs need a mask");
+  if (r.mode != RunMode::kMixed && r.forced != nullptr) throw Error(f("forced"), "only mixed runs take a mask");
+  const bool needs_readout = r.mode != RunMode::kTeacherForced || r.predictions != nullptr ||
+                             r.final_output != nullptr;
+  if (needs_readout && r.readout == nullptr)
+    throw Error(f("readout"), "free/mixed runs and predictions need a readout");
+  if (r.readout != nullptr) {
+    const Readout& ro = *r.readout;
+    const int cols = ro.features.count(p.size, p.inputs, p.outputs);
+    if (ro.w_out.rows() != p.outputs || ro.w_out.cols() != cols)
+      throw Error(f("readout.w_out"), "has shape " + std::to_string(ro.w_out.rows()) + "x" +
+                                          std::to_string(ro.w_out.cols()) + ", expected " +
+                                          std::to_string(p.outputs) + "x" + std::to_string(cols));
+    if (!ro.w_out.allFinite()) throw Error(f("readout.w_out"), "must be finite");
+  }
+}
+
+void validate_batch(const std::vector<ReservoirRuns>& batch, const RunOptions& opt) {
+  if (opt.block_rows < 1 || opt.block_rows > 65536)
+    throw Error("options.block_rows", "must be in [1, 65536]");
+  for (std::size_t k = 0; k < batch.size(); ++k) {
+    const Reservoir* res = batch[k].reservoir;
+    if (res == nullptr) throw Error(index_field("runs", k) + ".reservoir", "is null");
+    const ReservoirParams& p = res->params;
+    if (res->w_res.rows() != p.size || res->w_res.cols() != p.size || res->w_in.rows() != p.size ||
+        res->w_in.cols() != p.inputs || res->w_fb.rows() != p.size ||
+        res->w_fb.cols() != (p.feedback ? p.outputs : 0) || res->bias.size() != p.size)
+      throw Error(index_field("runs", k) + ".reservoir", "weights do not match the parameters");
+    if (opt.sink && opt.features.count(p.size, p.inputs, p.outputs) < 1)
+      throw Error("options.features", "no feature block is switched on");
+    for (std::size_t b = 0; b < batch[k].runs.size(); ++b) validate_run(*res, batch[k].runs[b], opt, k, b);
+  }
+}
+
+// ---- packed operator -----------------------------------------------------------------------
+
+template <class S>
+struct Operator {
+  int n = 0;            // units
+  int slices = 0;
+  std::vector<int> slice_ptr;  // slices + 1 offsets into val/col
+  std::vector<int> slice_len;  // entries per row in the slice
+  std::vector<S> val;
+  std::vector<int> col;        // stacked row index times B (the column offset of the entry)
+};
+
+template <class S>
+void pack_operator(const Reservoir& res, int batch_b, Operator<S>& op) {
+  const ReservoirParams& p = res.params;
+  const int n = p.size, ni = p.inputs, no = p.feedback ? p.outputs : 0;
+  const int one_row = n + p.inputs + p.outputs;  // the constant-1 row of the stacked column
+  op.n = n;
+  op.slices = (n + kSlice - 1) / kSlice;
+  // row entries
+  std::vector<std::vector<std::pair<int, double>>> rows(static_cast<std::size_t>(op.slices) * kSlice);
+  for (int i = 0; i < n; ++i) {
+    auto& e = rows[i];
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor, int>::InnerIterator it(res.w_res, i); it; ++it)
+      e.emplace_back(it.col(), it.value());
+    for (int c = 0; c < ni; ++c)
+      if (res.w_in(i, c) != 0.0) e.emplace_back(n + c, res.w_in(i, c));
+    for (int c = 0; c < no; ++c)
+      if (res.w_fb(i, c) != 0.0) e.emplace_back(n + p.inputs + c, res.w_fb(i, c));
+    if (res.bias[i] != 0.0) e.emplace_back(one_row, res.bias[i]);
+  }
+  op.slice_ptr.assign(op.slices + 1, 0);
+  op.slice_len.assign(op.slices, 0);
+  for (int s = 0; s < op.slices; ++s) {
+    std::size_t len = 0;
+    for (int l = 0; l < kSlice; ++l) len = std::max(len, rows[s * kSlice + l].size());
+    op.slice_len[s] = static_cast<int>(len);
+    op.slice_ptr[s + 1] = op.slice_ptr[s] + static_cast<int>(len) * kSlice;
+  }
+  op.val.assign(op.slice_ptr[op.slices], S(0));
+  op.col.assign(op.slice_ptr[op.slices], one_row * batch_b);
+  for (int s = 0; s < op.slices; ++s) {
+    for (int l = 0; l < kSlice; ++l) {
+      const auto& e = rows[s * kSlice + l];
+      for (std::size_t k = 0; k < e.size(); ++k) {
+        const std::size_t at = op.slice_ptr[s] + k * kSlice + l;
+        op.val[at] = static_cast<S>(e[k].second);
+        op.col[at] = e[k].first * batch_b;
+      }
+    }
+  }
+}
+
+// A = W S for B columns, columns kernel: out is n x B row-major
+template <class S>
+void spmm_columns(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+  for (int s = 0; s < op.slices; ++s) {
+    const int len = op.slice_len[s];
+    const S* v = op.val.data() + op.slice_ptr[s];
+    const int* c = op.col.data() + op.slice_ptr[s];
+    const int lmax = std::min(kSlice, op.n - s * kSlice);
+    for (int l = 0; l < lmax; ++l) {
+      S* __restrict acc = out + static_cast<std::size_t>(s * kSlice + l) * batch_b;
+      for (int b = 0; b < batch_b; ++b) acc[b] = S(0);
+      for (int k = 0; k < len; ++k) {
+        const S w = v[k * kSlice + l];
+        const S* __restrict x = st + c[k * kSlice + l];
+        for (int b = 0; b < batch_b; ++b) acc[b] += w * x[b];
+      }
+    }
+  }
+}
+
+// A = W S for B columns, rows kernel (gathers over the rows of a slice)
+template <class S>
+void spmm_rows(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+  for (int b = 0; b < batch_b; ++b) {
+    const S* __restrict xb = st + b;
+    for (int s = 0; s < op.slices; ++s) {
+      const int len = op.slice_len[s];
+      const S* __restrict v = op.val.data() + op.slice_ptr[s];
+      const int* __restrict c = op.col.data() + op.slice_ptr[s];
+      S acc[kSlice];
+      for (int l = 0; l < kSlice; ++l) acc[l] = S(0);
+      for (int k = 0; k < len; ++k) {
+        for (int l = 0; l < kSlice; ++l) acc[l] += v[k * kSlice + l] * xb[c[k * kSlice + l]];
+      }
+      const int lmax = std::min(kSlice, op.n - s * kSlice);
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = acc[l];
+    }
+  }
+}
+
+// ---- one reservoir's runs ------------------------------------------------------------------
+
+struct RunState {
+  int steps = 0;                 // t_end - t_begin
+  bool noise = false;
+  bool emit = false;
+  bool readout = false;
+  std::vector<int> feature_rows;  // stacked rows that form the emitted feature row
+};
+
+template <class S>
+void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOptions& opt,
+             int reservoir_index) {
+  const ReservoirParams& p = res.params;
+  const int n = p.size, ni = p.inputs, no = p.outputs;
+  const int nb = static_cast<int>(runs.size());
+  if (nb == 0) return;
+  const int rows = n + ni + no + 1;  // stacked column
+  const int u_row = n, y_row = n + ni, one_row = n + ni + no;
+  const double leak = p.leak_rate;
+  const bool tanh_act = p.activation == Activation::kTanh;
+
+  Operator<S> op;
+  pack_operator(res, nb, op);
+
+  // per-run setup
+  std::vector<RunState> rs(nb);
+  int max_steps = 0;
+  bool any_readout = false;
+  const int fcols = opt.features.count(n, ni, no);
+  for (int b = 0; b < nb; ++b) {
+    const RunSpec& r = runs[b];
+    RunState& st = rs[b];
+    st.steps = resolved_end(r) - r.t_begin;
+    max_steps = std::max(max_steps, st.steps);
+    st.noise = p.state_noise > 0.0 && (r.mode == RunMode::kTeacherForced || p.noise_in_free_run);
+    st.emit = opt.sink && r.emit_features && r.washout < st.steps;
+    st.readout = r.readout != nullptr;
+    any_readout = any_readout || st.readout;
+  }
+  std::vector<int> feature_rows;
+  if (opt.features.state) for (int j = 0; j < n; ++j) feature_rows.push_back(j);
+  if (opt.features.input) for (int j = 0; j < ni; ++j) feature_rows.push_back(u_row + j);
+  if (opt.features.output) for (int j = 0; j < no; ++j) feature_rows.push_back(y_row + j);
+  if (opt.features.bias) feature_rows.push_back(one_row);
+
+  // readouts, interleaved: ro[j * no * nb + o * nb + b] = Wout_b(o, feature column of stacked row j)
+  std::vector<double> ro;
+  if (any_readout) {
+    ro.assign(static_cast<std::size_t>(rows) * no * nb, 0.0);
+    for (int b = 0; b < nb; ++b) {
+      if (!rs[b].readout) continue;
+      const Readout& rd = *runs[b].readout;
+      int fc = 0;
+      auto put = [&](int stacked_row) {
+        for (int o = 0; o < no; ++o)
+          ro[(static_cast<std::size_t>(stacked_row) * no + o) * nb + b] = rd.w_out(o, fc);
+        ++fc;
+      };
+      if (rd.features.state) for (int j = 0; j < n; ++j) put(j);
+      if (rd.features.input) for (int j = 0; j < ni; ++j) put(u_row + j);
+      if (rd.features.output) for (int j = 0; j < no; ++j) put(y_row + j);
+      if (rd.features.bias) put(one_row);
+    }
+  }
+
+  // buffers
+  const std::size_t block = static_cast<std::size_t>(rows) * nb;
+  std::vector<S> cur(block, S(0)), next(block, S(0));
+  std::vector<double> yhat(static_cast<std::size_t>(no) * nb, 0.0);
+  std::vector<S> noise;
+  bool any_noise = false;
+  for (const RunState& st : rs) any_noise = any_noise || st.noise;
+  if (any_noise) noise.resize(n);
+  std::vector<std::vector<S>> fbuf(nb);
+  std::vector<std::vector<double>> tbuf(nb);
+  std::vector<int> fcount(nb, 0), fstart(nb, 0);
+  for (int b = 0; b < nb; ++b) {
+    if (!rs[b].emit) continue;
+    const int cap = std::min(opt.block_rows, rs[b].steps - runs[b].washout);
+    fbuf[b].resize(static_cast<std::size_t>(cap) * fcols);
+    tbuf[b].resize(static_cast<std::size_t>(cap) * no);
+  }
+  auto flush = [&](int b) {
+    if (fcount[b] == 0) return;
+    FeatureBlock fb;
+    fb.reservoir = reservoir_index;
+    fb.run = b;
+    fb.run_id = runs[b].run_id;
+    fb.t_begin = fstart[b];
+    fb.rows = fcount[b];
+    fb.cols = fcols;
+    fb.stride = fcols;
+    if constexpr (std::is_same_v<S, double>) {
+      fb.precision = Precision::kDouble;
+      fb.features_f64 = fbuf[b].data();
+    } else {
+      fb.precision = Precision::kFloat;
+      fb.features_f32 = fbuf[b].data();
+    }
+    fb.targets = tbuf[b].data();
+    opt.sink(fb);
+    fcount[b] = 0;
+  };
+
+  // initial stacked columns [x(t_begin); u(t_begin); y(t_begin); 1]
+  for (int b = 0; b < nb; ++b) {
+    const RunSpec& r = runs[b];
+    const int t = r.t_begin;
+    if (r.x0 != nullptr)
+      for (int j = 0; j < n; ++j) cur[static_cast<std::size_t>(j) * nb + b] = static_cast<S>(r.x0[j]);
+    for (int j = 0; j < ni; ++j)
+      cur[static_cast<std::size_t>(u_row + j) * nb + b] = static_cast<S>(r.seq.u[static_cast<std::size_t>(t) * ni + j]);
+    for (int o = 0; o < no; ++o) {
+      const bool forced = r.mode == RunMode::kTeacherForced ||
+                          (r.mode == RunMode::kMixed && r.forced[o] != 0) || r.y0 == nullptr;
+      const double v = forced ? r.seq.y[static_cast<std::size_t>(t) * no + o] : r.y0[o];
+      cur[static_cast<std::size_t>(y_row + o) * nb + b] = static_cast<S>(v);
+    }
+    cur[static_cast<std::size_t>(one_row) * nb + b] = S(1);
+  }
+
+  const bool columns_kernel = nb >= kColumnsMinB;
+  for (int s = 0; s < max_steps; ++s) {
+    if (opt.cancel != nullptr && s % kCancelEvery == 0 && opt.cancel->load(std::memory_order_relaxed))
+      throw Error(ErrorCode::kCancelled, "", "the run was cancelled");
+    // 1. pre-activations of x(t+1) for all runs, into next's x rows
+    if (columns_kernel) spmm_columns(op, cur.data(), nb, next.data());
+    else spmm_rows(op, cur.data(), nb, next.data());
+    // 2. activation, leak
+    S* __restrict xn = next.data();
+    const S* __restrict xc = cur.data();
+    const std::size_t nx = static_cast<std::size_t>(n) * nb;
+    if (tanh_act) vmath::tanh(xn, xn, nx);
+    if (leak != 1.0) {
+      const S a = static_cast<S>(leak), ca = static_cast<S>(1.0 - leak);
+      for (std::size_t i = 0; i < nx; ++i) xn[i] = ca * xc[i] + a * xn[i];
+    }
+    // 3. state noise, per run keyed by (seed, run_id, t)
+    for (int b = 0; b < nb; ++b) {
+      if (!rs[b].noise || s >= rs[b].steps) continue;
+      const int t = runs[b].t_begin + s;
+      vmath::normal(make_key(p.seed, kStreamStateNoise, runs[b].run_id, static_cast<std::uint64_t>(t)),
+                    noise.data(), static_cast<std::size_t>(n));
+      const S sigma = static_cast<S>(p.state_noise);
+      for (int j = 0; j < n; ++j) xn[static_cast<std::size_t>(j) * nb + b] += sigma * noise[j];
+    }
+    // 4. next = z(t) = [x(t+1); u(t); y(t); 1]
+    std::memcpy(next.data() + nx, cur.data() + nx, (block - nx) * sizeof(S));
+    // 5. predictions yhat(t+1) = Wout_b z(t)
+    if (any_readout) {
+      std::fill(yhat.begin(), yhat.end(), 0.0);
+      const std::size_t wn = static_cast<std::size_t>(no) * nb;
+      for (int j = 0; j < rows; ++j) {
+        const S* __restrict z = next.data() + static_cast<std::size_t>(j) * nb;
+        const double* __restrict w = ro.data() + j * wn;
+        for (int o = 0; o < no; ++o) {
+          double* __restrict y = yhat.data() + static_cast<std::size_t>(o) * nb;
+          const double* __restrict wo = w + static_cast<std::size_t>(o) * nb;
+          for (int b = 0; b < nb; ++b) y[b] += wo[b] * static_cast<double>(z[b]);
+        }
+      }
+    }
+    // 6. per-run outputs, then the next step's u(t+1), y(t+1)
+    for (int b = 0; b < nb; ++b) {
+      const RunSpec& r = runs[b];
+      const RunState& st = rs[b];
+      if (s >= st.steps) continue;
+      const int t = r.t_begin + s;
+      const bool last = s == st.steps - 1;
+      auto z = [&](int j) { return next[static_cast<std::size_t>(j) * nb + b]; };
+      if (r.states != nullptr) {
+        double* out = r.states + static_cast<std::size_t>(s) * n;
+        for (int j = 0; j < n; ++j) out[j] = static_cast<double>(z(j));
+      }
+      if (r.predictions != nullptr)
+        for (int o = 0; o < no; ++o) r.predictions[static_cast<std::size_t>(s) * no + o] = yhat[o * nb + b];
+      if (st.emit && s >= r.washout) {
+        if (fcount[b] == 0) fstart[b] = t;
+        S* frow = fbuf[b].data() + static_cast<std::size_t>(fcount[b]) * fcols;
+        for (int c = 0; c < fcols; ++c) frow[c] = z(feature_rows[c]);
+        double* trow = tbuf[b].data() + static_cast<std::size_t>(fcount[b]) * no;
+        for (int o = 0; o < no; ++o) trow[o] = r.seq.y[static_cast<std::size_t>(t + 1) * no + o];
+        ++fcount[b];
+        if (fcount[b] * static_cast<std::size_t>(fcols) == fbuf[b].size() || last) flush(b);
+      }
+      if (last) {
+        if (r.final_state != nullptr)
+          for (int j = 0; j < n; ++j) r.final_state[j] = static_cast<double>(z(j));
+        if (r.final_output != nullptr)
+          for (int o = 0; o < no; ++o) r.final_output[o] = yhat[o * nb + b];
+        // park the finished column at zero so it stays finite while the others run on
+        for (int j = 0; j < rows; ++j) next[static_cast<std::size_t>(j) * nb + b] = S(0);
+        continue;
+      }
+      for (int j = 0; j < ni; ++j)
+        next[static_cast<std::size_t>(u_row + j) * nb + b] =
+            static_cast<S>(r.seq.u[static_cast<std::size_t>(t + 1) * ni + j]);
+      for (int o = 0; o < no; ++o) {
+        const bool forced = r.mode == RunMode::kTeacherForced || (r.mode == RunMode::kMixed && r.forced[o] != 0);
+        const double v = forced ? r.seq.y[static_cast<std::size_t>(t + 1) * no + o] : yhat[o * nb + b];
+        next[static_cast<std::size_t>(y_row + o) * nb + b] = static_cast<S>(v);
+      }
+    }
+    cur.swap(next);
+  }
+}
+
+}  // namespace
+
+void run_batch(const std::vector<ReservoirRuns>& batch, const RunOptions& options,
+               ExecutionContext& ctx) {
+  validate_batch(batch, options);
+  ctx.parallel_for(batch.size(), [&](std::size_t k) {
+    const Reservoir& res = *batch[k].reservoir;
+    if (options.precision == Precision::kFloat)
+      run_one<float>(res, batch[k].runs, options, static_cast<int>(k));
+    else
+      run_one<double>(res, batch[k].runs, options, static_cast<int>(k));
+  });
+}
+
+void run_reservoir(const Reservoir& reservoir, const std::vector<RunSpec>& runs,
+                   const RunOptions& options, ExecutionContext& ctx) {
+  std::vector<ReservoirRuns> batch(1);
+  batch[0].reservoir = &reservoir;
+  batch[0].runs = runs;
+  run_batch(batch, options, ctx);
+}
+
+}  // namespace rcnav::esn

@@ -1,0 +1,167 @@
+// Vectorisable tanh and normal draws (see vmath.h for the methods and their accuracy).
+#include "rcnav/esn/vmath.h"
+
+#include <array>
+#include <bit>
+#include <cstring>
+
+namespace rcnav::vmath {
+namespace {
+
+// Coefficients of Lambert's continued fraction truncated at depth D, as tanh x = x P(s) / Q(s),
+// s = x^2. Backwards: f_D = 2D+1, f_k = (2k+1) + s / f_{k+1}; with f_k = p_k / q_k:
+// p_k = (2k+1) p_{k+1} + s q_{k+1}, q_k = p_{k+1}; then tanh x = x / f_0 = x q_0 / p_0.
+// All coefficients are positive.
+template <int D>
+struct TanhCf {
+  static constexpr int kDeg = D / 2 + 1;  // enough room for both polynomials
+  std::array<double, kDeg + 1> num{};     // P, ascending powers of s
+  std::array<double, kDeg + 1> den{};     // Q
+  constexpr TanhCf() {
+    std::array<double, kDeg + 1> p{}, q{};
+    p[0] = 2.0 * D + 1.0;
+    q[0] = 1.0;
+    for (int k = D - 1; k >= 0; --k) {
+      std::array<double, kDeg + 1> np{};
+      for (int i = 0; i <= kDeg; ++i) np[i] = (2.0 * k + 1.0) * p[i];
+      for (int i = 0; i < kDeg; ++i) np[i + 1] += q[i];
+      q = p;
+      p = np;
+    }
+    num = q;
+    den = p;
+  }
+};
+
+// float: depth 13 (truncation error 3e-9 on |x| <= 9; tanh rounds to +-1 in float beyond)
+constexpr TanhCf<13> kCfF;
+// double: depth 26 (truncation error 2.5e-15 on |x| <= 19.5; tanh rounds to +-1 beyond)
+constexpr TanhCf<26> kCfD;
+
+template <class T, int N>
+constexpr std::array<T, N> cast_coeffs(const std::array<double, N>& a) {
+  std::array<T, N> r{};
+  for (int i = 0; i < N; ++i) r[i] = static_cast<T>(a[i]);
+  return r;
+}
+
+template <class T, int D, std::size_t K>
+inline void tanh_kernel(const T* x, T* y, std::size_t n, const std::array<T, K>& num,
+                        const std::array<T, K>& den, T clamp) {
+  for (std::size_t i = 0; i < n; ++i) {
+    T v = x[i];
+    v = v > clamp ? clamp : v;
+    v = v < -clamp ? -clamp : v;
+    const T s = v * v;
+    T p = num[K - 1], q = den[K - 1];
+    for (int k = static_cast<int>(K) - 2; k >= 0; --k) {
+      p = p * s + num[k];
+      q = q * s + den[k];
+    }
+    y[i] = v * p / q;
+  }
+}
+
+constexpr std::uint64_t kGamma = 0x9E3779B97F4A7C15ull;
+
+inline std::uint64_t splitmix(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// natural log of u in (0, 1], ~1e-14 relative: u = m 2^e with m in [sqrt(1/2), sqrt(2)),
+// ln m = 2 atanh(r), r = (m-1)/(m+1), |r| <= 0.172, odd series to r^15
+inline double log_unit(double u) {
+  std::uint64_t bits = std::bit_cast<std::uint64_t>(u);
+  std::int64_t e = static_cast<std::int64_t>(bits >> 52) - 1023;
+  double m = std::bit_cast<double>((bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull);
+  const bool big = m > 1.4142135623730951;
+  m = big ? 0.5 * m : m;
+  e = big ? e + 1 : e;
+  const double r = (m - 1.0) / (m + 1.0);
+  const double r2 = r * r;
+  double s = 1.0 / 15.0;
+  s = s * r2 + 1.0 / 13.0;
+  s = s * r2 + 1.0 / 11.0;
+  s = s * r2 + 1.0 / 9.0;
+  s = s * r2 + 1.0 / 7.0;
+  s = s * r2 + 1.0 / 5.0;
+  s = s * r2 + 1.0 / 3.0;
+  s = s * r2 + 1.0;
+  return static_cast<double>(e) * 0.6931471805599453 + 2.0 * r * s;
+}
+
+// the normal pair of one 64-bit word
+inline void box_muller(std::uint64_t w, double& z0, double& z1) {
+  const double u1 = (static_cast<double>(w >> 32) + 0.5) * 0x1.0p-32;
+  const std::uint32_t lo = static_cast<std::uint32_t>(w);
+  const double radius = __builtin_sqrt(-2.0 * log_unit(u1));
+  // angle = (quadrant + f) pi/2 = quadrant pi/2 + pi/4 + h, h in (-pi/4, pi/4)
+  const std::uint32_t quadrant = lo >> 30;
+  const double f = (static_cast<double>(lo & 0x3FFFFFFFu) + 0.5) * 0x1.0p-30;
+  const double h = (f - 0.5) * 1.5707963267948966;
+  const double h2 = h * h;
+  // Taylor series of sin and cos on |h| <= pi/4 (error < 1e-16)
+  double sn = -1.0 / 1307674368000.0;
+  sn = sn * h2 + 1.0 / 6227020800.0;
+  sn = sn * h2 - 1.0 / 39916800.0;
+  sn = sn * h2 + 1.0 / 362880.0;
+  sn = sn * h2 - 1.0 / 5040.0;
+  sn = sn * h2 + 1.0 / 120.0;
+  sn = sn * h2 - 1.0 / 6.0;
+  sn = sn * h2 + 1.0;
+  sn = sn * h;
+  double cs = 1.0 / 20922789888000.0;
+  cs = cs * h2 - 1.0 / 87178291200.0;
+  cs = cs * h2 + 1.0 / 479001600.0;
+  cs = cs * h2 - 1.0 / 3628800.0;
+  cs = cs * h2 + 1.0 / 40320.0;
+  cs = cs * h2 - 1.0 / 720.0;
+  cs = cs * h2 + 1.0 / 24.0;
+  cs = cs * h2 - 1.0 / 2.0;
+  cs = cs * h2 + 1.0;
+  // rotate by pi/4, then by the quadrant
+  const double c0 = (cs - sn) * 0.7071067811865476;
+  const double s0 = (cs + sn) * 0.7071067811865476;
+  const bool swap = (quadrant & 1u) != 0;
+  double c = swap ? s0 : c0;
+  double s = swap ? c0 : s0;
+  c = (quadrant == 1u || quadrant == 2u) ? -c : c;
+  s = (quadrant >= 2u) ? -s : s;
+  z0 = radius * c;
+  z1 = radius * s;
+}
+
+template <class T>
+void normal_impl(std::uint64_t key, T* out, std::size_t n) {
+  const std::size_t pairs = n / 2;
+  for (std::size_t p = 0; p < pairs; ++p) {
+    double z0, z1;
+    box_muller(splitmix(key + (p + 1) * kGamma), z0, z1);
+    out[2 * p] = static_cast<T>(z0);
+    out[2 * p + 1] = static_cast<T>(z1);
+  }
+  if (n % 2 != 0) {
+    double z0, z1;
+    box_muller(splitmix(key + (pairs + 1) * kGamma), z0, z1);
+    out[n - 1] = static_cast<T>(z0);
+  }
+}
+
+}  // namespace
+
+void tanh(const float* x, float* y, std::size_t n) {
+  static constexpr auto num = cast_coeffs<float, kCfF.kDeg + 1>(kCfF.num);
+  static constexpr auto den = cast_coeffs<float, kCfF.kDeg + 1>(kCfF.den);
+  tanh_kernel<float, 13>(x, y, n, num, den, 9.0f);
+}
+
+void tanh(const double* x, double* y, std::size_t n) {
+  tanh_kernel<double, 26>(x, y, n, kCfD.num, kCfD.den, 19.5);
+}
+
+void normal(std::uint64_t key, double* out, std::size_t n) { normal_impl(key, out, n); }
+void normal(std::uint64_t key, float* out, std::size_t n) { normal_impl(key, out, n); }
+
+}  // namespace rcnav::vmath
