@@ -85,6 +85,7 @@ SensorNoiseOptions sensor_noise_options_from_json(const Json& j, const std::stri
   r.get("clip", o.clip);
   std::uint64_t seed = 0;
   if (r.get("seed", seed)) o.seed = seed;
+  r.get("first_step", o.first_step);
   r.finish();
   check_nonnegative(r.field("distance_sigma"), o.distance_sigma);
   check_nonnegative(r.field("colour_sigma"), o.colour_sigma);
@@ -116,7 +117,7 @@ void add_sensor_noise(Dataset& ds, const SensorNoiseOptions& o, ExecutionContext
       for (std::size_t t = b; t < e; ++t) {
         double* row = v + t * kSensors;
         if (g.sigma != 0.0) {
-          RngStream rng(make_key(seed, g.stream, robot, t));
+          RngStream rng(make_key(seed, g.stream, robot, o.first_step + t));
           for (int j = 0; j < kSensors; ++j) row[j] += g.sigma * rng.normal();
         }
         if (o.clip)

@@ -111,6 +111,13 @@ TEST(SensorNoise, DeterministicAndIndependentOfWhatElseIsProcessed) {
   EXPECT_EQ(a.colour, b.colour);
   add_sensor_noise(prefix, {});
   for (std::size_t i = 0; i < prefix.distance.size(); ++i) ASSERT_EQ(prefix.distance[i], a.distance[i]);
+  // a slice from the middle of the run, told where it starts, gets the run's numbers
+  Dataset middle = slice_rows(make_dataset({2000, 3000}), 2500, 2600);
+  SensorNoiseOptions mo;
+  mo.first_step = 2500;
+  add_sensor_noise(middle, mo);
+  for (std::size_t i = 0; i < middle.colour.size(); ++i)
+    ASSERT_EQ(middle.colour[i], a.colour[2500 * kSensors + i]);
   SensorNoiseOptions o;
   o.colour_sigma = 0.0;
   add_sensor_noise(no_colour, o);

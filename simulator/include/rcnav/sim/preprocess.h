@@ -63,13 +63,15 @@ struct SensorNoiseOptions {
   double contact_sigma = 0.0;   // ... on contact (paper: none)
   bool clip = false;            // clip noisy values to [0, 1] (the paper does not clip)
   std::optional<std::uint64_t> seed;  // noise seed; default: the dataset's own seed
+  std::uint64_t first_step = 0;       // step number of row 0 (non-zero for a slice of a longer run)
 };
-// {"distance_sigma", "colour_sigma", "contact_sigma", "clip", "seed"}, all optional
+// {"distance_sigma", "colour_sigma", "contact_sigma", "clip", "seed", "first_step"}, all optional
 SensorNoiseOptions sensor_noise_options_from_json(const Json& j, const std::string& path);
 
 // Adds N(0, sigma²) to every sensor value of every row, in place. Row t, group g draws its 17
-// normals from RngStream(make_key(seed, kStream<g>Noise, ds.robot, t)), so each number depends
-// only on (seed, group, robot, row) — not on threads, other groups or other robots.
+// normals from RngStream(make_key(seed, kStream<g>Noise, ds.robot, first_step + t)), so each
+// number depends only on (seed, group, robot, step) — not on threads, other groups or robots,
+// nor on whether the run is processed whole or in slices.
 void add_sensor_noise(Dataset& ds, const SensorNoiseOptions& options, ExecutionContext* ctx = nullptr);
 
 // ---- resampling and decimation -----------------------------------------------------------------
