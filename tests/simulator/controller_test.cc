@@ -1,0 +1,180 @@
+// The motor-schema controller against a plainly written reference, and the behaviour it must
+// show in the real environment files (E1-E3 goals, E4 captures, E5 coverage).
+#include "rcnav/sim/controller.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "rcnav/core/rng.h"
+#include "rcnav/sim/simulation.h"
+
+namespace rcnav::sim {
+namespace {
+
+// the formula from controller.h, written out term by term
+double reference_turn(const ControllerGains& g, double max_turn, const SensorFrame& f, bool has_t, double b) {
+  double th[kSensors];
+  for (int i = 0; i < kSensors; ++i) th[i] = -90.0 + 11.25 * i;
+  bool contact = false;
+  double cside = 0;
+  for (int i = 0; i < kSensors; ++i)
+    if (f.contact[i] > 0.5) {
+      contact = true;
+      cside += std::sin(th[i] * kPi / 180);
+    }
+  double fl = 0, fr = 0;
+  for (int i = 0; i < kSensors; ++i) {
+    if (th[i] > 0) fl += f.distance[i];
+    if (th[i] < 0) fr += f.distance[i];
+  }
+  double bias = g.epsilon + (has_t ? g.target_bias * std::max(-1.0, std::min(1.0, b / 45.0)) : 0.0);
+  double side = std::max(-1.0, std::min(1.0, (fl - fr + bias) / g.side_width));
+  if (contact) {
+    double dir = cside > 1e-9 ? -1 : cside < -1e-9 ? 1 : (side >= 0 ? 1 : -1);
+    return std::max(-max_turn, std::min(max_turn, dir * g.escape_turn_deg));
+  }
+  double obs = 0, front = 0, fmin = 1, cl = 0, cr = 0;
+  int nl = 0, nr = 0;
+  for (int i = 0; i < kSensors; ++i) {
+    double d = f.distance[i];
+    obs += -(1 - d) * (1 - d) * std::sin(th[i] * kPi / 180);
+    if (std::abs(th[i]) <= g.front_half_angle_deg) {
+      front += (1 - d) * (1 - d);
+      fmin = std::min(fmin, d);
+    }
+    if (th[i] >= g.centre_min_angle_deg) cl += d, ++nl;
+    if (th[i] <= -g.centre_min_angle_deg) cr += d, ++nr;
+  }
+  double u = g.k_obstacle * obs + g.k_front * front * side + g.k_centre * (cl / nl - cr / nr);
+  if (has_t) u += g.k_target * b * std::pow(fmin, g.target_gate_power);
+  return std::max(-max_turn, std::min(max_turn, u));
+}
+
+TEST(Controller, MatchesReferenceOnRandomFrames) {
+  ControllerGains g = load_environment("e1").controller;
+  RngStream rng(make_key(11, 2));
+  for (int trial = 0; trial < 2000; ++trial) {
+    SensorFrame f{};
+    for (int i = 0; i < kSensors; ++i) {
+      f.distance[i] = rng.uniform() < 0.3 ? 1.0 : rng.uniform();
+      f.contact[i] = rng.uniform() < 0.02 ? 1.0 : 0.0;
+    }
+    bool has_t = rng.uniform() < 0.5;
+    double b = rng.uniform(-180, 180);
+    double max_turn = trial % 2 ? 15.0 : 1000.0;  // also check the unclipped sum
+    EXPECT_NEAR(controller_turn(g, max_turn, f, has_t, b), reference_turn(g, max_turn, f, has_t, b), 1e-9) << trial;
+  }
+}
+
+TEST(Controller, ClipsAndEscapesContact) {
+  ControllerGains g;
+  SensorFrame f{};
+  for (int i = 0; i < kSensors; ++i) f.distance[i] = 1.0, f.contact[i] = 0.0;
+  EXPECT_NEAR(controller_turn(g, 15, f, false, 0), 0.0, 1e-12);  // open space: straight on
+  EXPECT_EQ(controller_turn(g, 15, f, true, 170), 15.0);         // target behind-left: full left
+  EXPECT_EQ(controller_turn(g, 15, f, true, -170), -15.0);
+  f.contact[14] = 1.0;  // contact on the left: turn right
+  f.distance[14] = 0.0;
+  EXPECT_EQ(controller_turn(g, 15, f, true, 90), -g.escape_turn_deg);
+  f.contact[14] = 0.0, f.distance[14] = 1.0;
+  f.contact[3] = 1.0, f.distance[3] = 0.0;  // on the right: turn left
+  EXPECT_EQ(controller_turn(g, 15, f, false, 0), g.escape_turn_deg);
+  // wall close on the right only: repulsion turns left
+  SensorFrame w{};
+  for (int i = 0; i < kSensors; ++i) w.distance[i] = i < 4 ? 0.1 : 1.0;
+  EXPECT_GT(controller_turn(g, 15, w, false, 0), 0.0);
+}
+
+// last row of every episode must lie in the capture zone of the goal of that episode's side
+void check_tmaze(const char* name, double calibration) {
+  Environment env = load_environment(name);
+  ExecutionContext ctx(2);
+  RobotSpec spec;
+  spec.seed = 2008;
+  spec.robot_id = 3;
+  spec.max_episodes = 60;
+  Simulation sim({env}, {spec});
+  sim.run(ctx, 2'000'000);
+  ASSERT_TRUE(sim.done(0)) << name;
+  ASSERT_EQ(sim.episodes(0), 60);
+  const Dataset& d = sim.dataset(0);
+  std::map<int, std::size_t> last, length;
+  for (std::size_t t = 0; t < d.steps(); ++t) last[d.episode[t]] = t, ++length[d.episode[t]];
+  ASSERT_EQ(last.size(), 60u);
+  int left = 0;
+  double mean = 0;
+  const auto& obj = env.world.objects();
+  for (const auto& [e, t] : last) {
+    int side = sim.sign_side(0, e);
+    left += side == 0;
+    const Object& goal = obj[env.protocol.sides[side].goal];
+    const Object& wrong = obj[env.protocol.sides[1 - side].goal];
+    double reach = goal.radius + env.robot.radius + env.protocol.capture_gap + env.robot.speed;
+    EXPECT_LE(norm(Vec2{d.x[t], d.y[t]} - goal.centre), reach) << name << " episode " << e;
+    EXPECT_GT(norm(Vec2{d.x[t], d.y[t]} - wrong.centre), 300.0) << name << " episode " << e;
+    mean += length[e] / 60.0;
+  }
+  EXPECT_EQ(left, 30) << name;  // balanced 30/30
+  // near the calibration of the notes (E1 1300, E2 1900, E3 2800 raw steps)
+  EXPECT_NEAR(mean, calibration, 0.15 * calibration) << name;
+  // no contact: the controller keeps off the walls
+  EXPECT_EQ(*std::max_element(d.contact.begin(), d.contact.end()), 0.0) << name;
+}
+
+TEST(ControllerBehaviour, TMazeE1EveryEpisodeReachesItsGoal) { check_tmaze("e1", 1300); }
+TEST(ControllerBehaviour, TMazeE2EveryEpisodeReachesItsGoal) { check_tmaze("e2", 1900); }
+TEST(ControllerBehaviour, TMazeE3EveryEpisodeReachesItsGoal) { check_tmaze("e3", 2800); }
+
+void check_targets(const char* name, int min_captures) {
+  Environment env = load_environment(name);
+  ExecutionContext ctx(1);
+  RobotSpec spec;
+  spec.seed = 5;
+  Simulation sim({env}, {spec});
+  sim.step(ctx, 20000);
+  const Dataset& d = sim.dataset(0);
+  // the active target changes only on a capture, never to itself
+  std::vector<int> seq{d.target[0]};
+  for (std::size_t t = 1; t < d.steps(); ++t)
+    if (d.target[t] != d.target[t - 1]) {
+      seq.push_back(d.target[t]);
+      const Object& prev = env.world.objects()[d.target[t - 1]];
+      double gap = norm(Vec2{d.x[t], d.y[t]} - prev.centre) - prev.radius - env.robot.radius;
+      EXPECT_LE(gap, env.protocol.capture_gap + 1e-9) << "switched away from target " << d.target[t - 1];
+    }
+  EXPECT_GE(static_cast<int>(seq.size()) - 1, min_captures) << name;
+  EXPECT_EQ(sim.captures(0), static_cast<int>(seq.size()) - 1);
+  std::set<int> distinct(seq.begin(), seq.end());
+  EXPECT_GE(distinct.size(), 3u) << name;  // both arms and the stem end
+  for (std::size_t k = 1; k < seq.size(); ++k) EXPECT_NE(seq[k], seq[k - 1]);
+}
+
+TEST(ControllerBehaviour, E4CapturesTargetsContinuously) { check_targets("e4", 5); }
+TEST(ControllerBehaviour, E4TargetsCapturesTargetsContinuously) { check_targets("e4_targets", 6); }
+
+TEST(ControllerBehaviour, E5ExploresTheRoom) {
+  Environment env = load_environment("e5");
+  ExecutionContext ctx(1);
+  RobotSpec spec;
+  spec.seed = 1;
+  Simulation sim({env}, {spec});
+  sim.step(ctx, 320000);
+  const Dataset& d = sim.dataset(0);
+  std::set<int> seen(d.location.begin(), d.location.end());
+  EXPECT_GE(seen.size(), static_cast<std::size_t>(std::ceil(0.8 * env.world.locations().size())));
+  // never stuck: every 20k-step window visits several locations and the robot keeps moving
+  for (std::size_t t0 = 0; t0 + 20000 <= d.steps(); t0 += 20000) {
+    std::set<int> w(d.location.begin() + t0, d.location.begin() + t0 + 20000);
+    EXPECT_GE(w.size(), 4u) << "window at " << t0;
+    double path = 0;
+    for (std::size_t t = t0 + 1; t < t0 + 20000; ++t) path += std::hypot(d.x[t] - d.x[t - 1], d.y[t] - d.y[t - 1]);
+    EXPECT_GT(path, 0.9 * 20000 * env.robot.speed);
+  }
+}
+
+}  // namespace
+}  // namespace rcnav::sim

@@ -1,0 +1,134 @@
+// Bundled environment files load; malformed or inconsistent files give errors naming the field.
+#include "rcnav/sim/environment.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <set>
+
+namespace rcnav::sim {
+namespace {
+
+Json bundled_json(const std::string& name) {
+  return read_json_file(std::string(RCNAV_ENV_DIR) + "/" + name + ".json");
+}
+
+// the field path of the error thrown by parsing j
+std::string error_field(const Json& j) {
+  try {
+    parse_environment(j, "test");
+  } catch (const Error& e) {
+    return e.field();
+  }
+  return "<no error>";
+}
+
+TEST(Environment, AllBundledLoad) {
+  std::vector<std::string> names = bundled_environments();
+  std::set<std::string> have(names.begin(), names.end());
+  for (const char* n : {"e1", "e2", "e3", "e4", "e4_targets", "e5"}) {
+    ASSERT_TRUE(have.count(n)) << n;
+    Environment env = load_environment(n);
+    EXPECT_EQ(env.name, n);
+    EXPECT_FALSE(env.world.walls().empty());
+  }
+}
+
+TEST(Environment, PaperDimensionsAndProtocols) {
+  // T-maze stem lengths 900 / 1500 / 2400, bar 1050 wide; corridor 150
+  const std::pair<const char*, double> stems[] = {{"e1", 900}, {"e2", 1500}, {"e3", 2400}};
+  for (const auto& [n, stem] : stems) {
+    Environment env = load_environment(n);
+    EXPECT_EQ(env.protocol.kind, ProtocolKind::kTMaze);
+    EXPECT_DOUBLE_EQ(env.world.hi().y - env.world.lo().y, stem + 150) << n;
+    EXPECT_DOUBLE_EQ(env.world.hi().x - env.world.lo().x, 1050) << n;
+    ASSERT_EQ(env.protocol.sides.size(), 2u);
+    // the left cross and goal lie left of the right ones; the cross is controller-only
+    const auto& obj = env.world.objects();
+    EXPECT_LT(obj[env.protocol.sides[0].goal].centre.x, obj[env.protocol.sides[1].goal].centre.x);
+    EXPECT_FALSE(obj[env.protocol.sides[0].cross].sensed);
+    EXPECT_TRUE(obj[env.protocol.sides[0].sign].sensed);
+  }
+  Environment e4 = load_environment("e4");
+  EXPECT_EQ(e4.protocol.kind, ProtocolKind::kTargets);
+  EXPECT_GE(e4.world.locations().size(), 12u);
+  EXPECT_LE(e4.world.locations().size(), 16u);
+  std::set<double> hues;
+  for (const Wall& w : e4.world.walls()) hues.insert(w.hue);
+  EXPECT_EQ(hues.size(), e4.world.walls().size());  // a distinct hue per wall segment
+  Environment e4t = load_environment("e4_targets");
+  EXPECT_EQ(e4t.protocol.targets.size(), e4.protocol.targets.size() + 4);
+  EXPECT_GT(e4t.robot.motor_noise_deg, 0.0);
+  Environment e5 = load_environment("e5");
+  EXPECT_EQ(e5.protocol.kind, ProtocolKind::kExplore);
+  EXPECT_GE(e5.world.locations().size(), 30u);
+  EXPECT_LT(e5.world.walls().size(), 200u);
+  EXPECT_GT(e5.robot.motor_noise_deg, 0.0);
+  // two blinking blocks, at locations 8 and 30
+  int blinking = 0;
+  for (const Object& o : e5.world.objects())
+    if (o.blinks) {
+      ++blinking;
+      int loc = e5.world.nearest_location(o.centre);
+      EXPECT_TRUE(loc == 8 || loc == 30) << o.name << " at location " << loc;
+    }
+  EXPECT_EQ(blinking, 2);
+}
+
+TEST(Environment, ErrorsNameTheField) {
+  const Json base = bundled_json("e1");
+  auto with = [&](auto edit) {
+    Json j = base;
+    edit(j);
+    return error_field(j);
+  };
+  EXPECT_EQ(with([](Json&) {}), "<no error>");
+  EXPECT_EQ(with([](Json& j) { j["walls"][3]["x1"] = j["walls"][3]["x0"]; j["walls"][3]["y1"] = j["walls"][3]["y0"]; }),
+            "walls[3].x1");  // zero length
+  EXPECT_EQ(with([](Json& j) { j["walls"][2]["y1"] = 99999; }), "walls[2].y1");  // outside bounds
+  EXPECT_EQ(with([](Json& j) { j["walls"][1]["x0"] = "left"; }), "walls[1].x0");  // wrong type
+  EXPECT_EQ(with([](Json& j) { j["walls"][0]["colour"] = 3; }), "walls[0].colour");  // unknown key
+  EXPECT_EQ(with([](Json& j) { j["walls"][0]["hue"] = 0; }), "walls[0].hue");  // hue 0 is reserved
+  EXPECT_EQ(with([](Json& j) { j["locations"][2]["x"] = -5; }), "locations[2].x");
+  EXPECT_EQ(with([](Json& j) { j["locations"][2]["id"] = j["locations"][1]["id"]; }), "locations[2].id");
+  EXPECT_EQ(with([](Json& j) { j["protocol"]["sides"][1]["goal"] = 17; }), "protocol.sides[1].goal");
+  EXPECT_EQ(with([](Json& j) { j["protocol"]["sides"][0]["cross"] = 0; }), "protocol.sides[0].cross");  // a sign, not a target
+  EXPECT_EQ(with([](Json& j) { j["robot"]["range"] = -300; }), "robot.range");
+  EXPECT_EQ(with([](Json& j) { j["robot"]["radius"] = 0; }), "robot.radius");
+  EXPECT_EQ(with([](Json& j) { j["controller"]["k_front"] = -1; }), "controller.k_front");
+  EXPECT_EQ(with([](Json& j) { j["controller"]["gain"] = 1; }), "controller.gain");
+  EXPECT_EQ(with([](Json& j) { j["objects"][2]["shape"] = "triangle"; }), "objects[2].shape");
+  EXPECT_EQ(with([](Json& j) { j["objects"][2]["r"] = -1; }), "objects[2].r");
+  EXPECT_EQ(with([](Json& j) { j["objects"][0]["x1"] = 440; }), "objects[0].x1");  // x1 < x0
+  EXPECT_EQ(with([](Json& j) { j["protocol"]["kind"] = "race"; }), "protocol.kind");
+  EXPECT_EQ(with([](Json& j) { j["protocol"]["start"]["x"] = 455; }), "protocol.start");  // inside a wall
+  EXPECT_EQ(with([](Json& j) { j["protocol"]["balance_block"] = 7; }), "protocol.balance_block");
+  EXPECT_EQ(with([](Json& j) { j.erase("walls"); }), "walls");
+  EXPECT_EQ(with([](Json& j) { j["bounds"]["x1"] = -1; }), "bounds.x1");
+
+  const Json e4 = bundled_json("e4");
+  Json t = e4;
+  t["protocol"]["targets"][2] = 9;
+  EXPECT_EQ(error_field(t), "protocol.targets[2]");
+  t = e4;
+  t["protocol"]["targets"] = Json::array({0});
+  EXPECT_EQ(error_field(t), "protocol.targets");
+  const Json e5 = bundled_json("e5");
+  t = e5;
+  t["protocol"]["blink"]["max_steps"] = 100;
+  EXPECT_EQ(error_field(t), "protocol.blink.max_steps");
+}
+
+TEST(Environment, LoadByPathAndUnknownName) {
+  EXPECT_NO_THROW(load_environment(std::string(RCNAV_ENV_DIR) + "/e2.json"));
+  try {
+    load_environment("no_such_env");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+    EXPECT_NE(std::string(e.what()).find("e1"), std::string::npos);  // lists the bundled ones
+  }
+}
+
+}  // namespace
+}  // namespace rcnav::sim
