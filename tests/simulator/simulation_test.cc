@@ -1,0 +1,199 @@
+// The batched simulation: bit-identical across thread counts and batch compositions, dataset
+// rows consistent with the motion model, protocol schedules from the seeded generator.
+#include "rcnav/sim/simulation.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+namespace rcnav::sim {
+namespace {
+
+void expect_identical(const Dataset& a, const Dataset& b, const std::string& what) {
+  ASSERT_EQ(a.steps(), b.steps()) << what;
+  EXPECT_EQ(a.environment, b.environment) << what;
+  EXPECT_EQ(a.seed, b.seed) << what;
+  // bit-identical: compare exactly (no tolerance)
+  EXPECT_EQ(a.distance, b.distance) << what;
+  EXPECT_EQ(a.colour, b.colour) << what;
+  EXPECT_EQ(a.contact, b.contact) << what;
+  EXPECT_EQ(a.actuator, b.actuator) << what;
+  EXPECT_EQ(a.x, b.x) << what;
+  EXPECT_EQ(a.y, b.y) << what;
+  EXPECT_EQ(a.heading, b.heading) << what;
+  EXPECT_EQ(a.location, b.location) << what;
+  EXPECT_EQ(a.target, b.target) << what;
+  EXPECT_EQ(a.episode, b.episode) << what;
+}
+
+struct Mixed {
+  std::vector<Environment> envs;
+  std::vector<RobotSpec> specs;
+};
+Mixed mixed_batch() {
+  Mixed m;
+  for (const char* n : {"e1", "e4_targets", "e5", "e3"}) m.envs.push_back(load_environment(n));
+  for (int i = 0; i < 8; ++i) {
+    RobotSpec s;
+    s.env = i % 4;
+    s.seed = 100 + i / 3;
+    s.robot_id = 40 + i;
+    m.specs.push_back(s);
+  }
+  // add sensor noise to one environment so that stream is exercised too
+  m.envs[2].robot.distance_noise = 0.05;
+  return m;
+}
+
+TEST(Simulation, BitIdenticalAcrossThreadCounts) {
+  Mixed m = mixed_batch();
+  Simulation one(m.envs, m.specs), two(m.envs, m.specs);
+  ExecutionContext c1(1), c2(2);
+  one.step(c1, 3000);
+  two.step(c2, 1234);  // stepping in slices must not matter either
+  two.step(c2, 3000 - 1234);
+  for (int r = 0; r < one.size(); ++r) expect_identical(one.dataset(r), two.dataset(r), "robot " + std::to_string(r));
+}
+
+TEST(Simulation, RobotAloneEqualsRobotInABatch) {
+  Mixed m = mixed_batch();
+  ExecutionContext ctx(2);
+  Simulation batch(m.envs, m.specs);
+  batch.step(ctx, 3000);
+  for (int r : {0, 2, 5}) {
+    Simulation alone({m.envs[m.specs[r].env]}, {RobotSpec{0, m.specs[r].seed, m.specs[r].robot_id, 0, true}});
+    ExecutionContext c1(1);
+    alone.step(c1, 3000);
+    expect_identical(alone.dataset(0), batch.dataset(r), "robot " + std::to_string(r));
+  }
+}
+
+TEST(Simulation, SeedsAndIdsGiveDifferentRuns) {
+  Environment env = load_environment("e5");
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {RobotSpec{0, 1, 0, 0, true}, RobotSpec{0, 1, 1, 0, true}, RobotSpec{0, 2, 0, 0, true}});
+  sim.step(ctx, 2000);
+  EXPECT_NE(sim.dataset(0).actuator, sim.dataset(1).actuator);
+  EXPECT_NE(sim.dataset(0).actuator, sim.dataset(2).actuator);
+}
+
+TEST(Simulation, RowsFollowTheMotionModel) {
+  Environment env = load_environment("e5");
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {RobotSpec{}});
+  sim.step(ctx, 5000);
+  const Dataset& d = sim.dataset(0);
+  ASSERT_EQ(d.steps(), 5000u);
+  ASSERT_EQ(d.distance.size(), 5000u * kSensors);
+  EXPECT_EQ(d.sample_period, 1.0);
+  for (std::size_t t = 0; t + 1 < d.steps(); ++t) {
+    EXPECT_LE(std::abs(d.actuator[t]), env.robot.max_turn_deg);
+    EXPECT_EQ(d.heading[t + 1], wrap_angle(d.heading[t] + deg2rad(d.actuator[t])));
+    double step = std::hypot(d.x[t + 1] - d.x[t], d.y[t + 1] - d.y[t]);
+    EXPECT_TRUE(step == 0.0 || std::abs(step - env.robot.speed) < 1e-9) << t;
+    if (step > 0) {
+      EXPECT_NEAR(d.x[t + 1] - d.x[t], env.robot.speed * std::cos(d.heading[t + 1]), 1e-9);
+      EXPECT_NEAR(d.y[t + 1] - d.y[t], env.robot.speed * std::sin(d.heading[t + 1]), 1e-9);
+    }
+  }
+  // location = nearest labelled triangle (brute force)
+  for (std::size_t t = 0; t < d.steps(); t += 97) {
+    double best = 1e300;
+    int id = -1;
+    for (const Location& l : env.world.locations()) {
+      double q = std::hypot(d.x[t] - l.p.x, d.y[t] - l.p.y);
+      if (q < best) best = q, id = l.id;
+    }
+    EXPECT_EQ(d.location[t], id);
+  }
+  for (double v : d.distance) ASSERT_TRUE(v >= 0.0 && v <= 1.0);
+  for (double v : d.colour) ASSERT_TRUE(v >= 0.0 && v < 1.0);
+  for (int v : d.target) ASSERT_EQ(v, -1);  // explore: no target
+}
+
+TEST(Simulation, BlinkScheduleWithinBounds) {
+  Environment env = load_environment("e5");
+  ExecutionContext ctx(1);
+  RobotSpec spec;
+  spec.record = false;
+  Simulation sim({env}, {spec});
+  const std::uint64_t mask = env.world.blinking();
+  ASSERT_NE(mask, 0u);
+  std::vector<std::int64_t> toggles[kMaxObjects];
+  std::uint64_t prev = sim.visible(0);
+  for (int t = 1; t <= 60000; ++t) {
+    sim.step(ctx, 1);
+    std::uint64_t now = sim.visible(0);
+    EXPECT_EQ((now ^ prev) & ~mask, 0u);  // only blinking objects change
+    for (int k = 0; k < kMaxObjects; ++k)
+      if (((now ^ prev) >> k) & 1u) toggles[k].push_back(t);
+    prev = now;
+  }
+  EXPECT_EQ(sim.dataset(0).steps(), 0u);  // not recording
+  for (int k = 0; k < kMaxObjects; ++k) {
+    if (!((mask >> k) & 1u)) continue;
+    ASSERT_GE(toggles[k].size(), 60000u / 8000 - 1) << k;
+    for (std::size_t i = 0; i < toggles[k].size(); ++i) {
+      std::int64_t gap = toggles[k][i] - (i ? toggles[k][i - 1] : 0);
+      EXPECT_GE(gap, env.protocol.blink_min_steps) << k;
+      // retries (the robot under a block being switched on) may delay a toggle a little
+      EXPECT_LE(gap, env.protocol.blink_max_steps + 200) << k;
+    }
+  }
+}
+
+TEST(Simulation, TMazeSidesBalancedPerBlockAndEpisodesContinuous) {
+  Environment env = load_environment("e1");
+  Simulation sim({env}, {RobotSpec{0, 9, 0, 0, true}, RobotSpec{0, 9, 1, 0, true}});
+  for (int block = 0; block < 3; ++block) {
+    int left = 0;
+    for (int e = block * 60; e < (block + 1) * 60; ++e) left += sim.sign_side(0, e) == 0;
+    EXPECT_EQ(left, 30);
+  }
+  bool differ = false;
+  for (int e = 0; e < 60; ++e) differ |= sim.sign_side(0, e) != sim.sign_side(1, e);
+  EXPECT_TRUE(differ);
+  ExecutionContext ctx(1);
+  sim.step(ctx, 6000);
+  const Dataset& d = sim.dataset(0);
+  const Pose start = env.protocol.start;
+  for (std::size_t t = 1; t < d.steps(); ++t) {
+    int de = d.episode[t] - d.episode[t - 1];
+    ASSERT_TRUE(de == 0 || de == 1);
+    if (de == 1) {  // re-placed at the jittered start
+      EXPECT_LE(std::abs(d.x[t] - start.x), env.protocol.start_jitter);
+      EXPECT_LE(std::abs(d.y[t] - start.y), env.protocol.start_jitter);
+      EXPECT_LE(std::abs(wrap_angle(d.heading[t] - start.heading)), deg2rad(env.protocol.heading_jitter_deg) + 1e-12);
+      // the episode starts with the cross of its sign side active
+      int side = sim.sign_side(0, d.episode[t]);
+      EXPECT_EQ(d.target[t], env.protocol.sides[side].cross);
+    }
+  }
+  EXPECT_GE(d.episode.back(), 3);
+}
+
+TEST(Simulation, SimulateConvenienceAndErrors) {
+  Environment env = load_environment("e1");
+  ExecutionContext ctx(2);
+  SimulateOptions o;
+  o.episodes = 3;
+  o.robots = 2;
+  std::vector<Dataset> ds = simulate(env, o, ctx);
+  ASSERT_EQ(ds.size(), 2u);
+  EXPECT_EQ(ds[0].episode.back(), 2);
+  EXPECT_EQ(ds[1].robot, 1);
+  EXPECT_NE(ds[0].actuator, ds[1].actuator);
+  SimulateOptions bad;
+  EXPECT_THROW(simulate(env, bad, ctx), Error);  // neither steps nor episodes
+  bad.episodes = 2;
+  EXPECT_THROW(simulate(load_environment("e5"), bad, ctx), Error);
+  try {
+    Simulation s({env}, {RobotSpec{3}});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "robots[0].env");
+  }
+}
+
+}  // namespace
+}  // namespace rcnav::sim
