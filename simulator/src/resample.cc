@@ -75,29 +75,47 @@ Resampler::Resampler(int p, int q, const ResampleOptions& options) {
   for (double& v : taps_) v *= p_;
 }
 
+namespace {
+// ceil(a / b) for b > 0
+inline std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); }
+// floor(a / b) for b > 0
+inline std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+}  // namespace
+
 void Resampler::apply_rows(const double* x, std::size_t rows, std::size_t cols, double* out,
                            std::size_t j0, std::size_t j1) const {
-  const std::int64_t p = p_, half = half_, last = static_cast<std::int64_t>(rows) - 1;
+  if (j0 >= j1) return;
+  // output j sits on upsampled index q·j; input i (at upsampled i·p) meets tap q·j + half - i·p,
+  // for |q·j - i·p| <= half
+  const std::int64_t p = p_, q = q_, half = half_, last = static_cast<std::int64_t>(rows) - 1;
   const double* h = taps_.data();
-  for (std::size_t j = j0; j < j1; ++j) {
-    // output j sits on upsampled index c = q·j; input i (at upsampled i·p) meets tap c + half - i·p
-    const std::int64_t c = static_cast<std::int64_t>(q_) * static_cast<std::int64_t>(j);
-    std::int64_t lo = c - half;
-    std::int64_t i_lo = lo >= 0 ? (lo + p - 1) / p : -((-lo) / p);  // ceil(lo / p)
-    std::int64_t i_hi = (c + half) / p;                             // c + half >= 0
-    i_lo = std::max<std::int64_t>(i_lo, 0);
-    i_hi = std::min(i_hi, last);
-    double* o = out + j * cols;
-    if (cols == 1) {
+  if (cols == 1) {
+    // one channel: a dot product per output
+    for (std::size_t j = j0; j < j1; ++j) {
+      const std::int64_t c = q * static_cast<std::int64_t>(j);
+      const std::int64_t i_lo = std::max<std::int64_t>(ceil_div(c - half, p), 0);
+      const std::int64_t i_hi = std::min(floor_div(c + half, p), last);
       double acc = 0.0;
       for (std::int64_t i = i_lo; i <= i_hi; ++i) acc += h[c + half - i * p] * x[i];
-      o[0] = acc;
-      continue;
+      out[j] = acc;
     }
-    std::fill(o, o + cols, 0.0);
-    for (std::int64_t i = i_lo; i <= i_hi; ++i) {
-      const double w = h[c + half - i * p];
-      const double* xi = x + static_cast<std::size_t>(i) * cols;
+    return;
+  }
+  // several channels: walk the inputs once and add each row into the ~L/q outputs it reaches;
+  // those output rows stay in L1 while the input streams by. Every output still sums its
+  // inputs in increasing i, as the one-channel loop does.
+  const std::int64_t jb = static_cast<std::int64_t>(j0), je = static_cast<std::int64_t>(j1) - 1;
+  std::fill(out + j0 * cols, out + j1 * cols, 0.0);
+  const std::int64_t i_first = std::max<std::int64_t>(ceil_div(q * jb - half, p), 0);
+  const std::int64_t i_last = std::min(floor_div(q * je + half, p), last);
+  for (std::int64_t i = i_first; i <= i_last; ++i) {
+    const std::int64_t u = i * p;
+    const std::int64_t j_lo = std::max(ceil_div(u - half, q), jb);
+    const std::int64_t j_hi = std::min(floor_div(u + half, q), je);
+    const double* xi = x + static_cast<std::size_t>(i) * cols;
+    for (std::int64_t j = j_lo; j <= j_hi; ++j) {
+      const double w = h[q * j + half - u];
+      double* o = out + static_cast<std::size_t>(j) * cols;
       for (std::size_t k = 0; k < cols; ++k) o[k] += w * xi[k];
     }
   }
