@@ -238,6 +238,23 @@ TEST(ResampleDataset, HeadingIsUnwrappedBeforeFiltering) {
   EXPECT_GT(worst, 0.5);  // filtering across the ±pi jump is wrong
 }
 
+TEST(ResampleDataset, EmptyAndTinyDatasets) {
+  Dataset empty;
+  DatasetResampleOptions o;
+  o.q = 30;
+  EXPECT_EQ(resample_dataset(empty, o).steps(), 0u);
+  o.per_episode = true;
+  EXPECT_EQ(resample_dataset(empty, o).steps(), 0u);
+  EXPECT_EQ(decimate(empty, {.factor = 4}).steps(), 0u);
+  Dataset one = make_dataset({1});
+  Dataset r = resample_dataset(one, o);
+  ASSERT_EQ(r.steps(), 1u);
+  // a single sample meets only the centre tap: sinc(0) * window(centre) / sum * p
+  Resampler rs(1, 30);
+  EXPECT_NEAR(r.x[0], one.x[0] * rs.taps()[rs.half_length()], 1e-12);
+  EXPECT_EQ(r.episode[0], 0);
+}
+
 TEST(ResampleDataset, Validation) {
   Dataset d = make_dataset({100});
   DatasetResampleOptions o;
