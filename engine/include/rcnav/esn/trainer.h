@@ -1,0 +1,102 @@
+// rcnav/esn/trainer.h — training readouts for a batch of reservoirs, and evaluating them.
+//
+// train(): K reservoirs (same inputs/outputs, any sizes) x R training runs. One teacher-forced
+// harvest through the batched runner (run.h) streams the feature rows z(t) with targets
+// y_d(t+1) of every run into one GramAccumulator per reservoir, grouped by the run's CV fold; the
+// state matrix is never materialised. Then, per reservoir (work items of the ExecutionContext):
+//   * no λ grid (options.cv.lambdas empty): ridge with options.ridge.lambda on all samples;
+//   * CvOptions::Validation::kGram: λ by k-fold CV on the Gram statistics (cv.h), refit;
+//   * CvOptions::Validation::kFreeRun: every (λ, fold) candidate readout runs free on the
+//     held-out runs of its fold, all candidates of a reservoir in ONE batched runner call (one
+//     column per candidate and held-out run). A held-out run is teacher-forced for its washout
+//     steps (the state x(t_begin + washout) is taken in the harvest call, from an extra
+//     teacher-forced column with the same run_id, hence the same state noise), then runs free
+//     for free_run_steps steps (0: to the run's end); the errors of those free-run predictions,
+//     normalised by the variance of their targets, score the candidate.
+// With folds, run r belongs to fold TrainingRun::fold in [0, cv.folds); every fold needs a run.
+//
+// evaluate(): teacher-forced or free-run predictions of trained readouts on test runs, with the
+// metrics (metrics.h) over the scored steps of all runs of a reservoir.
+//
+// Determinism: every number depends only on the inputs, never on the thread count (the runner
+// and the Gram accumulation are ordered by reservoir, run and step).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rcnav/core/context.h"
+#include "rcnav/esn/cv.h"
+#include "rcnav/esn/metrics.h"
+#include "rcnav/esn/readout.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/ridge.h"
+#include "rcnav/esn/run.h"
+
+namespace rcnav::esn {
+
+// One teacher-forced training run (a sequence, or a segment [t_begin, t_end) of one).
+struct TrainingRun {
+  SequenceView seq;          // u (T x inputs) and y_d (T x outputs), row-major
+  int t_begin = 0;           // first step
+  int t_end = -1;            // one past the last step (-1: T-1)
+  int washout = 0;           // leading steps whose features are not used
+  int fold = 0;              // CV fold in [0, cv.folds) (ignored without a λ grid)
+  std::uint64_t run_id = 0;  // keys the state noise (distinct runs should differ)
+};
+
+struct TrainOptions {
+  Precision precision = Precision::kDouble;  // state precision of the runs
+  FeatureSpec features;                      // what the readout reads
+  RidgeOptions ridge;                        // λ (without grid), bias penalty, backend
+  CvOptions cv;                              // λ grid and folds; lambdas empty = fixed λ
+  int free_run_steps = 0;   // kFreeRun: free steps scored per held-out run (0: to its end)
+  int block_rows = 256;     // rows per feature block of the harvest
+  bool keep_final_states = false;  // return x(t_end) of every training run (to continue from)
+  const std::atomic<bool>* cancel = nullptr;  // polled by the runner
+
+  void validate(const std::string& prefix = "train") const;
+};
+
+struct TrainedReadout {
+  Readout readout;             // w_out, λ, features, bias penalty
+  double jitter = 0.0;         // diagonal jitter the ridge fallback added (0: none)
+  bool cross_validated = false;
+  CvReport cv;                 // valid when cross_validated
+  double train_nmse = 0.0;     // teacher-forced one-step NMSE on all training samples (from Gram)
+  Eigen::VectorXd train_mse;   // per output
+  std::int64_t samples = 0;    // training rows used
+  std::vector<Eigen::VectorXd> final_states;  // per training run, when keep_final_states
+};
+
+// Trains one readout per reservoir. Errors (rcnav::Error) name "runs[r].field" or the option.
+std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                  const std::vector<TrainingRun>& runs, const TrainOptions& options);
+
+// One test run.
+struct EvalRun {
+  SequenceView seq;
+  int t_begin = 0;
+  int t_end = -1;          // -1: T-1
+  int warmup = 0;          // leading teacher-forced steps that are not scored
+  RunMode mode = RunMode::kFree;  // after the warm-up: kFree (own outputs fed back) or kTeacherForced
+  std::uint64_t run_id = 0;
+  // optional x(t_begin) per reservoir (empty, or one pointer of N values per reservoir)
+  std::vector<const double*> x0;
+};
+
+struct EvalResult {
+  std::vector<Eigen::MatrixXd> predictions;  // per run: scored steps x outputs, yhat(t+1)
+  std::vector<Eigen::MatrixXd> desired;      // per run: the matching y_d(t+1)
+  ErrorMetrics metrics;                      // over the scored rows of all runs
+};
+
+// Predictions of readouts[k] on reservoir k for every run (all runs of a reservoir in one batch).
+std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                 const std::vector<const Readout*>& readouts, const std::vector<EvalRun>& runs,
+                                 Precision precision = Precision::kDouble);
+
+}  // namespace rcnav::esn

@@ -1,0 +1,345 @@
+// Readout training for a batch of reservoirs (harvest -> Gram -> CV/ridge) and evaluation.
+#include "rcnav/esn/trainer.h"
+
+#include <algorithm>
+#include <memory>
+#include <string>
+
+#include "rcnav/core/error.h"
+
+namespace rcnav::esn {
+
+void TrainOptions::validate(const std::string& prefix) const {
+  ridge.validate(join_field(prefix, "ridge"));
+  if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
+  if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
+  if (block_rows < 1 || block_rows > 65536) throw Error(join_field(prefix, "block_rows"), "must be in [1, 65536]");
+}
+
+namespace {
+
+int resolved_end(const SequenceView& s, int t_end) { return t_end == -1 ? s.length - 1 : t_end; }
+
+void check_reservoirs(const std::vector<const Reservoir*>& reservoirs) {
+  if (reservoirs.empty()) throw Error("reservoirs", "at least one reservoir is needed");
+  for (std::size_t k = 0; k < reservoirs.size(); ++k) {
+    if (reservoirs[k] == nullptr) throw Error(index_field("reservoirs", k), "is null");
+    if (reservoirs[k]->params.inputs != reservoirs[0]->params.inputs ||
+        reservoirs[k]->params.outputs != reservoirs[0]->params.outputs)
+      throw Error(index_field("reservoirs", k), "all reservoirs must have the same inputs and outputs");
+  }
+}
+
+// running sums of target rows: population variance per output
+struct Moments {
+  Eigen::VectorXd sum, sq;
+  std::int64_t n = 0;
+  explicit Moments(int m) : sum(Eigen::VectorXd::Zero(m)), sq(Eigen::VectorXd::Zero(m)) {}
+  void add(const double* y, int m) {
+    for (int o = 0; o < m; ++o) sum(o) += y[o], sq(o) += y[o] * y[o];
+    ++n;
+  }
+  Eigen::VectorXd variance() const {
+    Eigen::VectorXd v(sum.size());
+    for (Eigen::Index o = 0; o < v.size(); ++o) {
+      double mean = sum(o) / static_cast<double>(n);
+      v(o) = std::max(0.0, sq(o) / static_cast<double>(n) - mean * mean);
+    }
+    return v;
+  }
+};
+
+}  // namespace
+
+std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                  const std::vector<TrainingRun>& runs, const TrainOptions& options) {
+  options.validate("train");
+  check_reservoirs(reservoirs);
+  if (runs.empty()) throw Error("runs", "at least one training run is needed");
+  const int nk = static_cast<int>(reservoirs.size()), nr = static_cast<int>(runs.size());
+  const int m = reservoirs[0]->params.outputs, ni = reservoirs[0]->params.inputs;
+  const bool use_cv = !options.cv.lambdas.empty();
+  const bool free_run_cv = use_cv && options.cv.validation == CvOptions::Validation::kFreeRun;
+  const int groups = use_cv ? options.cv.folds : 1;
+
+  std::vector<int> runs_per_fold(groups, 0);
+  for (int r = 0; r < nr; ++r) {
+    const TrainingRun& tr = runs[r];
+    const std::string f = index_field("runs", r);
+    const int end = resolved_end(tr.seq, tr.t_end);
+    if (tr.t_begin < 0 || end <= tr.t_begin || end > tr.seq.length - 1)
+      throw Error(join_field(f, "t_end"), "the run needs t_begin < t_end <= T-1");
+    if (tr.washout < 0 || tr.washout >= end - tr.t_begin)
+      throw Error(join_field(f, "washout"), "must be in [0, steps of the run)");
+    if (use_cv) {
+      if (tr.fold < 0 || tr.fold >= groups)
+        throw Error(join_field(f, "fold"), "must be in [0, " + std::to_string(groups) + ")");
+      ++runs_per_fold[tr.fold];
+    }
+  }
+  for (int g = 0; use_cv && g < groups; ++g)
+    if (runs_per_fold[g] == 0) throw Error("train.cv.folds", "fold " + std::to_string(g) + " has no training run");
+
+  // accumulators, warm states (free-run CV), final states
+  std::vector<std::unique_ptr<GramAccumulator>> acc(nk);
+  std::vector<TrainedReadout> out(nk);
+  std::vector<std::vector<Eigen::VectorXd>> warm(nk);
+  for (int k = 0; k < nk; ++k) {
+    const int n = reservoirs[k]->params.size;
+    acc[k] = std::make_unique<GramAccumulator>(options.features.count(n, ni, m), m, groups);
+    if (free_run_cv) warm[k].assign(nr, Eigen::VectorXd::Zero(n));
+    if (options.keep_final_states) out[k].final_states.assign(nr, Eigen::VectorXd::Zero(n));
+  }
+
+  // 1. harvest: one teacher-forced batch, main columns first (so FeatureBlock::run indexes runs)
+  std::vector<ReservoirRuns> batch(nk);
+  for (int k = 0; k < nk; ++k) {
+    batch[k].reservoir = reservoirs[k];
+    for (int r = 0; r < nr; ++r) {
+      RunSpec s;
+      s.seq = runs[r].seq;
+      s.run_id = runs[r].run_id;
+      s.t_begin = runs[r].t_begin;
+      s.t_end = runs[r].t_end;
+      s.washout = runs[r].washout;
+      s.mode = RunMode::kTeacherForced;
+      if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
+      batch[k].runs.push_back(s);
+    }
+    if (free_run_cv)
+      for (int r = 0; r < nr; ++r) {
+        if (runs[r].washout == 0) continue;  // warm state = zeros
+        RunSpec s;
+        s.seq = runs[r].seq;
+        s.run_id = runs[r].run_id;
+        s.t_begin = runs[r].t_begin;
+        s.t_end = runs[r].t_begin + runs[r].washout;
+        s.mode = RunMode::kTeacherForced;
+        s.emit_features = false;
+        s.final_state = warm[k][r].data();
+        batch[k].runs.push_back(s);
+      }
+  }
+  RunOptions ro;
+  ro.precision = options.precision;
+  ro.features = options.features;
+  ro.block_rows = options.block_rows;
+  ro.cancel = options.cancel;
+  ro.sink = [&](const FeatureBlock& b) {
+    GramAccumulator& a = *acc[b.reservoir];
+    const int group = use_cv ? runs[b.run].fold : 0;
+    if (b.precision == Precision::kFloat) a.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
+    else a.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
+  };
+  run_batch(batch, ro, ctx);
+
+  // 2. per reservoir: CV and ridge
+  ctx.parallel_for(nk, [&](std::size_t ki) {
+    const int k = static_cast<int>(ki);
+    const Reservoir& res = *reservoirs[k];
+    GramAccumulator& a = *acc[k];
+    a.finish();
+    const int n = res.params.size;
+    const int bias_col = bias_column(options.features, n, ni, m);
+    const std::string field = index_field("reservoirs", k);
+    TrainedReadout& tr = out[k];
+    RidgeResult rr;
+    if (!use_cv) {
+      RidgeSolver solver(a.features(), m, options.ridge.backend);
+      rr = solver.solve(a.total(), options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
+                        options.ridge.jitter, join_field(field, "ridge"));
+    } else {
+      CandidateValidator validator;
+      if (free_run_cv) {
+        validator = [&](const std::vector<CvCandidate>& cands, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
+          std::vector<Readout> readouts(cands.size());
+          std::vector<RunSpec> specs;
+          std::vector<std::pair<int, int>> who;  // (candidate, run) of each column
+          std::vector<std::vector<double>> pred;
+          for (std::size_t c = 0; c < cands.size(); ++c) {
+            readouts[c].features = options.features;
+            readouts[c].w_out = cands[c].w_out;
+            readouts[c].lambda = options.cv.lambdas[cands[c].lambda_index];
+            readouts[c].bias_penalised = options.ridge.penalise_bias;
+            for (int r = 0; r < nr; ++r) {
+              if (runs[r].fold != cands[c].fold) continue;
+              RunSpec s;
+              s.seq = runs[r].seq;
+              s.run_id = runs[r].run_id;
+              s.t_begin = runs[r].t_begin + runs[r].washout;
+              const int end = resolved_end(runs[r].seq, runs[r].t_end);
+              s.t_end = options.free_run_steps > 0 ? std::min(end, s.t_begin + options.free_run_steps) : end;
+              s.mode = RunMode::kFree;
+              s.x0 = warm[k][r].data();
+              s.readout = &readouts[c];
+              s.emit_features = false;
+              specs.push_back(s);
+              who.emplace_back(static_cast<int>(c), r);
+            }
+          }
+          pred.resize(specs.size());
+          for (std::size_t i = 0; i < specs.size(); ++i) {
+            pred[i].resize(static_cast<std::size_t>(specs[i].t_end - specs[i].t_begin) * m);
+            specs[i].predictions = pred[i].data();
+          }
+          RunOptions fo;
+          fo.precision = options.precision;
+          fo.cancel = options.cancel;
+          run_reservoir(res, specs, fo, ctx);
+          // errors per candidate, variance of the scored targets per fold
+          std::vector<Moments> fold_moments(groups, Moments(m));
+          mse.setZero();
+          std::vector<std::int64_t> count(cands.size(), 0);
+          for (std::size_t i = 0; i < specs.size(); ++i) {
+            const int c = who[i].first, fold = cands[c].fold;
+            const int steps = specs[i].t_end - specs[i].t_begin;
+            for (int s = 0; s < steps; ++s) {
+              const double* yd = specs[i].seq.y + static_cast<std::size_t>(specs[i].t_begin + s + 1) * m;
+              for (int o = 0; o < m; ++o) {
+                const double d = pred[i][static_cast<std::size_t>(s) * m + o] - yd[o];
+                mse(c, o) += d * d;
+              }
+              // the scored targets of a fold are the same for every λ: count them once
+              if (cands[c].lambda_index == 0) fold_moments[fold].add(yd, m);
+            }
+            count[c] += steps;
+          }
+          for (std::size_t c = 0; c < cands.size(); ++c) {
+            const Eigen::VectorXd var = fold_moments[cands[c].fold].variance();
+            for (int o = 0; o < m; ++o) {
+              mse(c, o) /= static_cast<double>(count[c]);
+              nmse(c, o) = nmse_of(mse(c, o), var(o));
+            }
+          }
+        };
+      }
+      CvOptions cv = options.cv;
+      CvResult r = cross_validate(a, cv, options.ridge, bias_col, validator, &ctx, field);
+      rr = std::move(r.readout);
+      tr.cross_validated = true;
+      tr.cv = std::move(r.report);
+    }
+    tr.readout.features = options.features;
+    tr.readout.w_out = std::move(rr.w_out);
+    tr.readout.lambda = rr.lambda;
+    tr.readout.bias_penalised = options.ridge.penalise_bias;
+    tr.jitter = rr.jitter;
+    GramStats all = a.total();
+    tr.samples = all.count;
+    tr.train_mse = gram_mse(all, tr.readout.w_out);
+    tr.train_nmse = mean_nmse(tr.train_mse, all.y_variance());
+  });
+  return out;
+}
+
+std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                 const std::vector<const Readout*>& readouts, const std::vector<EvalRun>& runs,
+                                 Precision precision) {
+  check_reservoirs(reservoirs);
+  const int nk = static_cast<int>(reservoirs.size()), nr = static_cast<int>(runs.size());
+  if (static_cast<int>(readouts.size()) != nk) throw Error("readouts", "needs one readout per reservoir");
+  if (runs.empty()) throw Error("runs", "at least one run is needed");
+  const int m = reservoirs[0]->params.outputs;
+  for (int k = 0; k < nk; ++k) {
+    if (readouts[k] == nullptr) throw Error(index_field("readouts", k), "is null");
+    const int f = readouts[k]->features.count(reservoirs[k]->params.size, reservoirs[k]->params.inputs, m);
+    if (readouts[k]->w_out.rows() != m || readouts[k]->w_out.cols() != f)
+      throw Error(join_field(index_field("readouts", k), "w_out"), "shape does not match the reservoir and features");
+  }
+  for (int r = 0; r < nr; ++r) {
+    const EvalRun& e = runs[r];
+    const std::string f = index_field("runs", r);
+    const int end = resolved_end(e.seq, e.t_end);
+    if (e.t_begin < 0 || end <= e.t_begin || end > e.seq.length - 1)
+      throw Error(join_field(f, "t_end"), "the run needs t_begin < t_end <= T-1");
+    if (e.warmup < 0 || e.warmup >= end - e.t_begin) throw Error(join_field(f, "warmup"), "must be in [0, steps)");
+    if (e.mode == RunMode::kMixed) throw Error(join_field(f, "mode"), "must be teacher-forced or free");
+    if (!e.x0.empty() && static_cast<int>(e.x0.size()) != nk)
+      throw Error(join_field(f, "x0"), "needs one state per reservoir (or none)");
+  }
+
+  // 1. teacher-forced warm-up columns give x(t_begin + warmup)
+  std::vector<std::vector<Eigen::VectorXd>> warm(nk);
+  bool any_warm = false;
+  std::vector<ReservoirRuns> wb(nk);
+  for (int k = 0; k < nk; ++k) {
+    wb[k].reservoir = reservoirs[k];
+    warm[k].assign(nr, Eigen::VectorXd());
+    for (int r = 0; r < nr; ++r) {
+      if (runs[r].warmup == 0) continue;
+      any_warm = true;
+      warm[k][r] = Eigen::VectorXd::Zero(reservoirs[k]->params.size);
+      RunSpec s;
+      s.seq = runs[r].seq;
+      s.run_id = runs[r].run_id;
+      s.t_begin = runs[r].t_begin;
+      s.t_end = runs[r].t_begin + runs[r].warmup;
+      s.mode = RunMode::kTeacherForced;
+      s.x0 = runs[r].x0.empty() ? nullptr : runs[r].x0[k];
+      s.emit_features = false;
+      s.final_state = warm[k][r].data();
+      wb[k].runs.push_back(s);
+    }
+  }
+  RunOptions ro;
+  ro.precision = precision;
+  if (any_warm) run_batch(wb, ro, ctx);
+
+  // 2. scored runs
+  std::vector<EvalResult> out(nk);
+  std::vector<ReservoirRuns> batch(nk);
+  for (int k = 0; k < nk; ++k) {
+    batch[k].reservoir = reservoirs[k];
+    out[k].predictions.resize(nr);
+    out[k].desired.resize(nr);
+    for (int r = 0; r < nr; ++r) {
+      const EvalRun& e = runs[r];
+      RunSpec s;
+      s.seq = e.seq;
+      s.run_id = e.run_id;
+      s.t_begin = e.t_begin + e.warmup;
+      s.t_end = resolved_end(e.seq, e.t_end);
+      s.mode = e.mode;
+      s.x0 = e.warmup > 0 ? warm[k][r].data() : (e.x0.empty() ? nullptr : e.x0[k]);
+      s.readout = readouts[k];
+      s.emit_features = false;
+      out[k].predictions[r].resize(s.t_end - s.t_begin, m);
+      batch[k].runs.push_back(s);
+    }
+  }
+  // the runner writes row-major; keep row-major scratch and copy into the Eigen matrices
+  std::vector<std::vector<std::vector<double>>> scratch(nk, std::vector<std::vector<double>>(nr));
+  for (int k = 0; k < nk; ++k)
+    for (int r = 0; r < nr; ++r) {
+      RunSpec& s = batch[k].runs[r];
+      scratch[k][r].resize(static_cast<std::size_t>(s.t_end - s.t_begin) * m);
+      s.predictions = scratch[k][r].data();
+    }
+  run_batch(batch, ro, ctx);
+
+  for (int k = 0; k < nk; ++k) {
+    std::int64_t total = 0;
+    for (int r = 0; r < nr; ++r) total += batch[k].runs[r].t_end - batch[k].runs[r].t_begin;
+    Eigen::MatrixXd all_p(total, m), all_d(total, m);
+    Eigen::Index row = 0;
+    for (int r = 0; r < nr; ++r) {
+      const RunSpec& s = batch[k].runs[r];
+      const int steps = s.t_end - s.t_begin;
+      Eigen::MatrixXd& p = out[k].predictions[r];
+      Eigen::MatrixXd& d = out[k].desired[r];
+      d.resize(steps, m);
+      for (int i = 0; i < steps; ++i)
+        for (int o = 0; o < m; ++o) {
+          p(i, o) = scratch[k][r][static_cast<std::size_t>(i) * m + o];
+          d(i, o) = s.seq.y[static_cast<std::size_t>(s.t_begin + i + 1) * m + o];
+        }
+      all_p.middleRows(row, steps) = p;
+      all_d.middleRows(row, steps) = d;
+      row += steps;
+    }
+    out[k].metrics = compute_errors(all_p, all_d, index_field("runs", 0));
+  }
+  return out;
+}
+
+}  // namespace rcnav::esn

@@ -1,0 +1,121 @@
+// Standard reservoir-computing sanity tasks through the whole engine (build -> harvest ->
+// ridge -> evaluate): NARMA-10 and Jaeger's (2001) short-term memory capacity. The figures are
+// recorded in docs/engine-readout.md.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <vector>
+
+#include "rcnav/core/rng.h"
+#include "rcnav/esn/metrics.h"
+#include "rcnav/esn/trainer.h"
+
+namespace rcnav::esn {
+namespace {
+
+// NARMA-10 (Atiya & Parlos 2000): y(t+1) = 0.3 y(t) + 0.05 y(t) Σ_{i=0..9} y(t-i)
+//                                          + 1.5 u(t-9) u(t) + 0.1,   u(t) ~ U(0, 0.5)
+// Row t of the sequence holds u(t) and y(t); the readout at step t (state after u(t)) predicts
+// y(t+1), exactly the NARMA recursion's next value.
+void narma10(int length, std::uint64_t seed, std::vector<double>& u, std::vector<double>& y) {
+  RngStream rng(make_key(seed, 10));
+  u.assign(length, 0.0);
+  y.assign(length, 0.0);
+  for (int t = 0; t < length; ++t) u[t] = rng.uniform(0.0, 0.5);
+  for (int t = 9; t + 1 < length; ++t) {
+    double s = 0.0;
+    for (int i = 0; i < 10; ++i) s += y[t - i];
+    y[t + 1] = 0.3 * y[t] + 0.05 * y[t] * s + 1.5 * u[t - 9] * u[t] + 0.1;
+  }
+}
+
+TEST(Tasks, Narma10) {
+  ReservoirParams p;
+  p.size = 200;
+  p.inputs = 1;
+  p.outputs = 1;
+  p.connectivity = 0.1;
+  p.spectral_radius = 0.9;
+  p.input = {InputWeights::Kind::kUniform, 0.5, 0.0, 0.0};
+  p.bias_scale = 0.2;
+  ExecutionContext ctx(2);
+  std::vector<double> u, y;
+  narma10(4001, 42, u, y);
+  TrainOptions o;
+  o.cv.lambdas = CvOptions::log_grid(1e-9, 1e-2, 8);
+  o.cv.folds = 3;
+  // train on steps 0..2999 in three folds (each with its own washout), test on 3000..3999
+  std::vector<TrainingRun> runs;
+  for (int f = 0; f < 3; ++f)
+    runs.push_back(TrainingRun{SequenceView{u.data(), y.data(), 4001}, 1000 * f, 1000 * (f + 1), 100, f,
+                               static_cast<std::uint64_t>(f)});
+  std::vector<double> nmse;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    p.seed = seed;
+    Reservoir res = build_reservoir(p);
+    std::vector<TrainedReadout> tr = train(ctx, {&res}, runs, o);
+    EvalRun test{SequenceView{u.data(), y.data(), 4001}, 2900, 4000, 100, RunMode::kTeacherForced, 9, {}};
+    std::vector<EvalResult> ev = evaluate(ctx, {&res}, {&tr[0].readout}, {test});
+    nmse.push_back(ev[0].metrics.nmse_mean);
+    std::printf("NARMA-10 N=200 seed %llu: lambda %.1e train NMSE %.4f test NMSE %.4f\n",
+                static_cast<unsigned long long>(seed), tr[0].readout.lambda, tr[0].train_nmse, nmse.back());
+    // a working ESN gets ~0.03-0.06 here; the readout without the reservoir state (below) ~0.5+
+    EXPECT_LT(nmse.back(), 0.1);
+    EXPECT_GT(nmse.back(), 0.0);
+  }
+  // baseline: the same readout with the state switched off (u(t) and bias only) must fail
+  TrainOptions no_state = o;
+  no_state.features.state = false;
+  Reservoir res = build_reservoir(p);
+  std::vector<TrainedReadout> tr = train(ctx, {&res}, runs, no_state);
+  EvalRun test{SequenceView{u.data(), y.data(), 4001}, 2900, 4000, 100, RunMode::kTeacherForced, 9, {}};
+  const double baseline = evaluate(ctx, {&res}, {&tr[0].readout}, {test})[0].metrics.nmse_mean;
+  std::printf("NARMA-10 baseline without state: test NMSE %.4f\n", baseline);
+  EXPECT_GT(baseline, 0.3);
+}
+
+// Memory capacity (Jaeger 2001): MC = Σ_k r²(u(t-k), y_k(t)), k = 1..2N, i.i.d. input
+// u ~ U(-0.5, 0.5), readouts from the state only (plus bias). Row t+1 of the target holds
+// u(t-k) in column k-1 (the state after u(t) recalls u(t-k)). Theory: MC <= N.
+TEST(Tasks, MemoryCapacity) {
+  const int n = 50, delays = 2 * n, length = 4001;
+  ReservoirParams p;
+  p.size = n;
+  p.inputs = 1;
+  p.outputs = delays;
+  p.connectivity = 0.2;
+  p.spectral_radius = 0.95;
+  p.input = {InputWeights::Kind::kUniform, 0.05, 0.0, 0.0};  // small: nearly linear units
+  p.seed = 5;
+  Reservoir res = build_reservoir(p);
+  RngStream rng(make_key(17, 1));
+  std::vector<double> u(length), y(static_cast<std::size_t>(length) * delays, 0.0);
+  for (int t = 0; t < length; ++t) u[t] = rng.uniform(-0.5, 0.5);
+  for (int t = 0; t + 1 < length; ++t)
+    for (int k = 1; k <= delays; ++k)
+      if (t - k >= 0) y[static_cast<std::size_t>(t + 1) * delays + (k - 1)] = u[t - k];
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.features.input = false;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-9;
+  std::vector<TrainedReadout> tr =
+      train(ctx, {&res}, {TrainingRun{SequenceView{u.data(), y.data(), length}, 0, 3000, 2 * delays, 0, 1}}, o);
+  EvalRun test{SequenceView{u.data(), y.data(), length}, 2800, 4000, 200, RunMode::kTeacherForced, 2, {}};
+  std::vector<EvalResult> ev = evaluate(ctx, {&res}, {&tr[0].readout}, {test});
+  const Eigen::MatrixXd& pred = ev[0].predictions[0];
+  const Eigen::MatrixXd& des = ev[0].desired[0];
+  double mc = 0.0, mc10 = 0.0;
+  for (int k = 0; k < delays; ++k) {
+    const double r2 = squared_correlation(pred.col(k), des.col(k));
+    mc += r2;
+    if (k < 10) mc10 += r2;
+  }
+  std::printf("memory capacity N=%d: MC = %.2f (first 10 delays %.2f)\n", n, mc, mc10);
+  EXPECT_GT(mc, 0.3 * n);
+  EXPECT_LE(mc, n);
+  EXPECT_GT(mc10, 9.0);  // the first delays are recalled almost perfectly
+}
+
+}  // namespace
+}  // namespace rcnav::esn

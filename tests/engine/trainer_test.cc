@@ -1,0 +1,348 @@
+#include "rcnav/esn/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <cmath>
+
+#include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+#include "engine/reference_esn.h"
+
+namespace rcnav::esn {
+namespace {
+
+using testing::reference_run;
+
+struct Seq {
+  std::vector<double> u, y;
+  int length = 0;
+  SequenceView view() const { return SequenceView{u.data(), y.data(), length}; }
+};
+
+Seq make_seq(int length, std::uint64_t seed) {
+  Seq s;
+  s.length = length;
+  RngStream rng(make_key(seed, 3));
+  s.u.resize(static_cast<std::size_t>(length) * 2);
+  s.y.resize(static_cast<std::size_t>(length) * 2);
+  const double phase = rng.uniform(0, 6.28);
+  for (int t = 0; t < length; ++t) {
+    s.u[2 * t] = rng.uniform(-1, 1);
+    s.u[2 * t + 1] = std::sin(0.1 * t + phase);
+    s.y[2 * t] = 0.5 * std::sin(0.23 * t + phase) + 0.1 * (t > 0 ? s.u[2 * (t - 1)] : 0.0);
+    s.y[2 * t + 1] = 0.4 * std::cos(0.11 * t) + 0.2;
+  }
+  return s;
+}
+
+Reservoir make_reservoir(int n, std::uint64_t seed) {
+  ReservoirParams p;
+  p.size = n;
+  p.inputs = 2;
+  p.outputs = 2;
+  p.connectivity = 0.3;
+  p.spectral_radius = 0.8;
+  p.feedback = true;
+  p.feedback_weights.scale = 0.2;
+  p.bias_scale = 0.1;
+  p.state_noise = 0.01;
+  p.seed = seed;
+  return build_reservoir(p);
+}
+
+struct Fixture {
+  std::vector<Seq> seqs;
+  std::vector<Reservoir> res;
+  std::vector<TrainingRun> runs;
+  std::vector<const Reservoir*> ptrs() const {
+    std::vector<const Reservoir*> p;
+    for (const Reservoir& r : res) p.push_back(&r);
+    return p;
+  }
+};
+
+Fixture make_fixture() {
+  Fixture f;
+  for (int i = 0; i < 4; ++i) f.seqs.push_back(make_seq(60 + 7 * i, 100 + i));
+  f.res.push_back(make_reservoir(12, 7));
+  f.res.push_back(make_reservoir(15, 8));
+  for (int i = 0; i < 4; ++i) {
+    TrainingRun r;
+    r.seq = f.seqs[i].view();
+    r.washout = 5;
+    r.fold = i % 2;
+    r.run_id = 1000 + i;
+    r.t_begin = i == 3 ? 4 : 0;  // one run starts later
+    f.runs.push_back(r);
+  }
+  return f;
+}
+
+RunSpec ref_spec(const TrainingRun& r) {
+  RunSpec s;
+  s.seq = r.seq;
+  s.run_id = r.run_id;
+  s.t_begin = r.t_begin;
+  s.t_end = r.t_end;
+  s.washout = r.washout;
+  return s;
+}
+
+// the naive pipeline: explicit feature matrices from reference_esn.h
+void reference_matrices(const Reservoir& res, const Fixture& f, const FeatureSpec& spec, int fold_filter,
+                        bool exclude, Eigen::MatrixXd& x, Eigen::MatrixXd& y) {
+  std::vector<std::vector<double>> rows, targets;
+  for (const TrainingRun& r : f.runs) {
+    if (fold_filter >= 0 && ((r.fold == fold_filter) == exclude)) continue;
+    testing::ReferenceResult rr = reference_run(res, ref_spec(r), spec, true);
+    rows.insert(rows.end(), rr.features.begin(), rr.features.end());
+    targets.insert(targets.end(), rr.targets.begin(), rr.targets.end());
+  }
+  x.resize(rows.size(), rows[0].size());
+  y.resize(rows.size(), 2);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (std::size_t j = 0; j < rows[i].size(); ++j) x(i, j) = rows[i][j];
+    for (int o = 0; o < 2; ++o) y(i, o) = targets[i][o];
+  }
+}
+
+Eigen::MatrixXd direct_ridge(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y, double lambda, int unpenalised) {
+  Eigen::MatrixXd a = x.transpose() * x;
+  for (int i = 0; i < a.rows(); ++i)
+    if (i != unpenalised) a(i, i) += lambda;
+  return a.colPivHouseholderQr().solve(x.transpose() * y).transpose();
+}
+
+double rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).norm() / b.norm(); }
+
+TEST(Trainer, FixedLambdaMatchesNaivePipeline) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-4;
+  o.features.output = true;
+  o.block_rows = 16;  // several blocks per run
+  std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
+  ASSERT_EQ(tr.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    Eigen::MatrixXd x, y;
+    reference_matrices(f.res[k], f, o.features, -1, false, x, y);
+    const int bias = static_cast<int>(x.cols()) - 1;
+    Eigen::MatrixXd w = direct_ridge(x, y, 1e-4, bias);
+    EXPECT_LT(rel(tr[k].readout.w_out, w), 1e-9) << k;
+    EXPECT_EQ(tr[k].samples, x.rows());
+    EXPECT_FALSE(tr[k].cross_validated);
+    // training NMSE from Gram equals the explicit one
+    Eigen::MatrixXd pred = x * w.transpose();
+    ErrorMetrics e = compute_errors(pred, y);
+    EXPECT_NEAR(tr[k].train_nmse, e.nmse_mean, 1e-8 * e.nmse_mean);
+  }
+}
+
+TEST(Trainer, GramCvMatchesNaivePipeline) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas = {1e-6, 1e-3, 1e-1, 10.0};
+  o.cv.folds = 2;
+  std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(tr[k].cross_validated);
+    const CvReport& rep = tr[k].cv;
+    std::vector<double> mean(4, 0.0);
+    for (int l = 0; l < 4; ++l)
+      for (int fold = 0; fold < 2; ++fold) {
+        Eigen::MatrixXd xt, yt, xv, yv;
+        reference_matrices(f.res[k], f, o.features, fold, true, xt, yt);
+        reference_matrices(f.res[k], f, o.features, fold, false, xv, yv);
+        Eigen::MatrixXd w = direct_ridge(xt, yt, o.cv.lambdas[l], static_cast<int>(xt.cols()) - 1);
+        ErrorMetrics e = compute_errors(xv * w.transpose(), yv);
+        for (int out = 0; out < 2; ++out) {
+          EXPECT_NEAR(rep.mse[rep.index(l, fold, out)], e.mse(out), 1e-8 * e.mse(out));
+          EXPECT_NEAR(rep.nmse[rep.index(l, fold, out)], e.nmse(out), 1e-8 * e.nmse(out));
+        }
+        mean[l] += e.nmse_mean / 2;
+      }
+    const int best = static_cast<int>(std::min_element(mean.begin(), mean.end()) - mean.begin());
+    EXPECT_EQ(rep.best, best);
+    Eigen::MatrixXd x, y;
+    reference_matrices(f.res[k], f, o.features, -1, false, x, y);
+    EXPECT_LT(rel(tr[k].readout.w_out, direct_ridge(x, y, o.cv.lambdas[best], static_cast<int>(x.cols()) - 1)), 1e-9);
+    EXPECT_EQ(tr[k].readout.lambda, o.cv.lambdas[best]);
+  }
+}
+
+TEST(Trainer, FreeRunCvMatchesNaivePipeline) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas = {1e-5, 1e-2, 1.0};
+  o.cv.folds = 2;
+  o.cv.validation = CvOptions::Validation::kFreeRun;
+  o.free_run_steps = 20;
+  std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
+  for (int k = 0; k < 2; ++k) {
+    const CvReport& rep = tr[k].cv;
+    for (int l = 0; l < 3; ++l)
+      for (int fold = 0; fold < 2; ++fold) {
+        Eigen::MatrixXd xt, yt;
+        reference_matrices(f.res[k], f, o.features, fold, true, xt, yt);
+        Readout rd;
+        rd.features = o.features;
+        rd.w_out = direct_ridge(xt, yt, o.cv.lambdas[l], static_cast<int>(xt.cols()) - 1);
+        // held-out runs: teacher-forced washout, then 20 free steps from that state
+        std::vector<double> se(2, 0.0), sum(2, 0.0), sq(2, 0.0);
+        int n = 0;
+        for (const TrainingRun& r : f.runs) {
+          if (r.fold != fold) continue;
+          RunSpec warm = ref_spec(r);
+          warm.t_end = r.t_begin + r.washout;
+          std::vector<double> x0 = reference_run(f.res[k], warm, o.features, false).states.back();
+          RunSpec fr = ref_spec(r);
+          fr.t_begin = r.t_begin + r.washout;
+          fr.t_end = fr.t_begin + 20;
+          fr.washout = 0;
+          fr.mode = RunMode::kFree;
+          fr.x0 = x0.data();
+          fr.readout = &rd;
+          testing::ReferenceResult rr = reference_run(f.res[k], fr, o.features, false);
+          for (int s = 0; s < 20; ++s)
+            for (int out = 0; out < 2; ++out) {
+              const double yd = r.seq.y[(fr.t_begin + s + 1) * 2 + out];
+              se[out] += (rr.predictions[s][out] - yd) * (rr.predictions[s][out] - yd);
+              sum[out] += yd;
+              sq[out] += yd * yd;
+            }
+          n += 20;
+        }
+        for (int out = 0; out < 2; ++out) {
+          const double mse = se[out] / n, var = sq[out] / n - (sum[out] / n) * (sum[out] / n);
+          EXPECT_NEAR(rep.mse[rep.index(l, fold, out)], mse, 1e-7 * mse) << k << l << fold << out;
+          EXPECT_NEAR(rep.nmse[rep.index(l, fold, out)], mse / var, 1e-7 * mse / var);
+        }
+      }
+  }
+}
+
+TEST(Trainer, IdenticalForOneAndTwoThreads) {
+  Fixture f = make_fixture();
+  for (Precision prec : {Precision::kDouble, Precision::kFloat})
+    for (auto v : {CvOptions::Validation::kGram, CvOptions::Validation::kFreeRun}) {
+      TrainOptions o;
+      o.precision = prec;
+      o.cv.folds = 2;
+      o.cv.lambdas = {1e-4, 1e-2};
+      o.cv.validation = v;
+      o.free_run_steps = 10;
+      o.keep_final_states = true;
+      ExecutionContext one(1), two(2);
+      std::vector<TrainedReadout> a = train(one, f.ptrs(), f.runs, o), b = train(two, f.ptrs(), f.runs, o);
+      for (int k = 0; k < 2; ++k) {
+        EXPECT_EQ(a[k].readout.w_out, b[k].readout.w_out);
+        EXPECT_EQ(a[k].cv.mse, b[k].cv.mse);
+        ASSERT_EQ(a[k].final_states.size(), 4u);
+        for (int r = 0; r < 4; ++r) EXPECT_EQ(a[k].final_states[r], b[k].final_states[r]);
+      }
+    }
+}
+
+TEST(Trainer, FloatStatesAreCloseToDouble) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-2;
+  std::vector<TrainedReadout> d = train(ctx, f.ptrs(), f.runs, o);
+  o.precision = Precision::kFloat;
+  std::vector<TrainedReadout> s = train(ctx, f.ptrs(), f.runs, o);
+  for (int k = 0; k < 2; ++k) EXPECT_LT(rel(s[k].readout.w_out, d[k].readout.w_out), 1e-3);
+}
+
+TEST(Trainer, EvaluateMatchesReferenceRuns) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-3;
+  std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
+  Seq test = make_seq(50, 999);
+  EvalRun forced{test.view(), 0, -1, 5, RunMode::kTeacherForced, 77, {}};
+  EvalRun free_run{test.view(), 0, 40, 10, RunMode::kFree, 78, {}};
+  std::vector<const Readout*> rd{&tr[0].readout, &tr[1].readout};
+  std::vector<EvalResult> ev = evaluate(ctx, f.ptrs(), rd, {forced, free_run});
+  for (int k = 0; k < 2; ++k) {
+    // teacher-forced: one reference run, scored after the warm-up
+    RunSpec s;
+    s.seq = test.view();
+    s.run_id = 77;
+    s.readout = &tr[k].readout;
+    testing::ReferenceResult rr = reference_run(f.res[k], s, o.features, false);
+    ASSERT_EQ(ev[k].predictions[0].rows(), 49 - 5);
+    for (int i = 0; i < 44; ++i)
+      for (int out = 0; out < 2; ++out) {
+        EXPECT_NEAR(ev[k].predictions[0](i, out), rr.predictions[5 + i][out], 1e-10);
+        EXPECT_EQ(ev[k].desired[0](i, out), test.y[(5 + i + 1) * 2 + out]);
+      }
+    // free: warm-up 10 teacher-forced steps, then free to step 40
+    RunSpec w;
+    w.seq = test.view();
+    w.run_id = 78;
+    w.t_end = 10;
+    std::vector<double> x0 = reference_run(f.res[k], w, o.features, false).states.back();
+    RunSpec fr;
+    fr.seq = test.view();
+    fr.run_id = 78;
+    fr.t_begin = 10;
+    fr.t_end = 40;
+    fr.mode = RunMode::kFree;
+    fr.x0 = x0.data();
+    fr.readout = &tr[k].readout;
+    testing::ReferenceResult rf = reference_run(f.res[k], fr, o.features, false);
+    ASSERT_EQ(ev[k].predictions[1].rows(), 30);
+    for (int i = 0; i < 30; ++i)
+      for (int out = 0; out < 2; ++out) EXPECT_NEAR(ev[k].predictions[1](i, out), rf.predictions[i][out], 1e-9);
+    // metrics over both runs
+    Eigen::MatrixXd p(74, 2), d(74, 2);
+    p << ev[k].predictions[0], ev[k].predictions[1];
+    d << ev[k].desired[0], ev[k].desired[1];
+    EXPECT_DOUBLE_EQ(ev[k].metrics.nmse_mean, compute_errors(p, d).nmse_mean);
+  }
+}
+
+TEST(Trainer, ValidationNamesTheField) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(1);
+  TrainOptions o;
+  o.cv.folds = 3;  // fold 2 is empty
+  try {
+    train(ctx, f.ptrs(), f.runs, o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "train.cv.folds");
+  }
+  o.cv.folds = 2;
+  std::vector<TrainingRun> bad = f.runs;
+  bad[1].washout = 1000;
+  try {
+    train(ctx, f.ptrs(), bad, o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "runs[1].washout");
+  }
+  bad = f.runs;
+  bad[2].fold = 5;
+  try {
+    train(ctx, f.ptrs(), bad, o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "runs[2].fold");
+  }
+  o.ridge.lambda = -1;
+  EXPECT_THROW(train(ctx, f.ptrs(), f.runs, o), Error);
+}
+
+}  // namespace
+}  // namespace rcnav::esn
