@@ -33,32 +33,31 @@ struct TanhCf {
   }
 };
 
-// float: depth 13 (truncation error 3e-9 on |x| <= 9; tanh rounds to +-1 in float beyond)
+// float: depth 13 (truncation error 3e-9 on |x| <= 9.1; tanh rounds to +-1 in float beyond)
 constexpr TanhCf<13> kCfF;
 // double: depth 26 (truncation error 2.5e-15 on |x| <= 19.5; tanh rounds to +-1 beyond)
 constexpr TanhCf<26> kCfD;
 
-template <class T, int N>
-constexpr std::array<T, N> cast_coeffs(const std::array<double, N>& a) {
-  std::array<T, N> r{};
-  for (int i = 0; i < N; ++i) r[i] = static_cast<T>(a[i]);
-  return r;
-}
-
-template <class T, int D, std::size_t K>
-inline void tanh_kernel(const T* x, T* y, std::size_t n, const std::array<T, K>& num,
-                        const std::array<T, K>& den, T clamp) {
+// T: input/output type; the rational function is evaluated in double (for float that costs one
+// conversion each way and keeps the error at the final rounding, < 1 float ulp)
+template <class T, std::size_t K>
+inline void tanh_kernel(const T* x, T* y, std::size_t n, const std::array<double, K>& num,
+                        const std::array<double, K>& den, double clamp) {
   for (std::size_t i = 0; i < n; ++i) {
-    T v = x[i];
+    double v = static_cast<double>(x[i]);
     v = v > clamp ? clamp : v;
     v = v < -clamp ? -clamp : v;
-    const T s = v * v;
-    T p = num[K - 1], q = den[K - 1];
+    const double s = v * v;
+    double p = num[K - 1], q = den[K - 1];
     for (int k = static_cast<int>(K) - 2; k >= 0; --k) {
       p = p * s + num[k];
       q = q * s + den[k];
     }
-    y[i] = v * p / q;
+    double r = v * p / q;
+    // the rounding of P/Q can overshoot 1 by an ulp next to the clamp
+    r = r > 1.0 ? 1.0 : r;
+    r = r < -1.0 ? -1.0 : r;
+    y[i] = static_cast<T>(r);
   }
 }
 
@@ -151,15 +150,9 @@ void normal_impl(std::uint64_t key, T* out, std::size_t n) {
 
 }  // namespace
 
-void tanh(const float* x, float* y, std::size_t n) {
-  static constexpr auto num = cast_coeffs<float, kCfF.kDeg + 1>(kCfF.num);
-  static constexpr auto den = cast_coeffs<float, kCfF.kDeg + 1>(kCfF.den);
-  tanh_kernel<float, 13>(x, y, n, num, den, 9.0f);
-}
+void tanh(const float* x, float* y, std::size_t n) { tanh_kernel(x, y, n, kCfF.num, kCfF.den, 9.1); }
 
-void tanh(const double* x, double* y, std::size_t n) {
-  tanh_kernel<double, 26>(x, y, n, kCfD.num, kCfD.den, 19.5);
-}
+void tanh(const double* x, double* y, std::size_t n) { tanh_kernel(x, y, n, kCfD.num, kCfD.den, 19.5); }
 
 void normal(std::uint64_t key, double* out, std::size_t n) { normal_impl(key, out, n); }
 void normal(std::uint64_t key, float* out, std::size_t n) { normal_impl(key, out, n); }

@@ -8,8 +8,8 @@
 //  * tanh: Lambert's continued fraction tanh x = x / (1 + x^2 / (3 + x^2 / (5 + ...))),
 //    truncated and expanded into one rational function x P(x^2) / Q(x^2) with positive
 //    coefficients (computed at compile time, so Horner's rule has no cancellation), the
-//    argument clamped where tanh rounds to +-1. Float: max relative error ~1e-7 on [-20, 20];
-//    double: ~1e-15.
+//    argument clamped where tanh rounds to +-1, evaluated in double for both types. Max relative
+//    error against std::tanh on [-20, 20]: float < 1e-7 (the final rounding), double ~1e-15.
 //  * normal: Box–Muller on SplitMix64 words. Pair p of the stream `key` uses the word
 //    w = mix64(key + p * 0x9E3779B97F4A7C15): u1 = (hi32(w) + 1/2) 2^-32 gives the radius
 //    sqrt(-2 ln u1) (so |z| <= 6.66), lo32(w) gives the angle; element 2p is r cos(theta),

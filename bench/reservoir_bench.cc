@@ -1,0 +1,292 @@
+// Reservoir step throughput and the E4 workload.
+//   ./build/bench/reservoir_bench --benchmark_counters_tabular=true --benchmark_repetitions=5 \
+//       --benchmark_report_aggregates_only=true
+//
+//  * BM_Step/N/conn%/B/prec/threads: teacher-forced steps (E4 shape: 17 inputs, 3 fed-back outputs,
+//    no readout, no features) of K = 2 x threads reservoirs with B runs each, through run_batch;
+//    one iteration = kSteps steps (setup — packing the weights — included, amortised over them).
+//    items/s = unit updates per second (K N B per step); GFLOP/s counts 2 flops per stored
+//    non-zero of [Wres | Win | Wfb | bias] per run and step (the dense tanh/leak are not counted).
+//  * BM_FreeRun24/prec/threads: N = 400, 24 free runs per reservoir, each with its own readout
+//    (8 lambdas x 3 folds), K = 2 x threads.
+//  * BM_E4Workload/prec/threads: 30 reservoirs N = 400: 2400 teacher-forced steps with state noise,
+//    features streamed into a Gram accumulator, ridge, then 1200 free-run steps.
+//  * vectorised tanh / normals versus std::tanh and RngStream::normal.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "rcnav/core/context.h"
+#include "rcnav/core/rng.h"
+#include "rcnav/esn/gram.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/ridge.h"
+#include "rcnav/esn/run.h"
+#include "rcnav/esn/vmath.h"
+
+namespace {
+
+using namespace rcnav;
+using namespace rcnav::esn;
+
+constexpr int kSteps = 200;
+
+ReservoirParams e4_params(int n, double connectivity, std::uint64_t seed) {
+  ReservoirParams p;
+  p.size = n;
+  p.inputs = 17;
+  p.outputs = 3;
+  p.connectivity = connectivity;
+  p.spectral_radius = 0.9;
+  p.input = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
+  p.feedback = true;
+  p.feedback_weights = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
+  p.state_noise = std::sqrt(0.001);
+  p.seed = seed;
+  return p;
+}
+
+struct Seq {
+  std::vector<double> u, y;
+  int length;
+  SequenceView view() const { return {u.data(), y.data(), length}; }
+};
+
+Seq make_seq(int length, int ni, int no, std::uint64_t key) {
+  RngStream rng(key);
+  Seq s{{}, {}, length};
+  for (int t = 0; t < length; ++t) {
+    for (int j = 0; j < ni; ++j) s.u.push_back(0.5 + 0.4 * std::sin(0.05 * t * (j + 1)) + 0.05 * rng.uniform());
+    for (int o = 0; o < no; ++o) s.y.push_back(0.5 + 0.3 * std::cos(0.03 * t * (o + 1)));
+  }
+  return s;
+}
+
+std::int64_t operator_nonzeros(const Reservoir& r) {
+  return r.w_res.nonZeros() + (r.w_in.array() != 0).count() + (r.w_fb.array() != 0).count() +
+         (r.bias.array() != 0).count();
+}
+
+void BM_Step(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const double conn = state.range(1) / 100.0;
+  const int nb = static_cast<int>(state.range(2));
+  const Precision prec = state.range(3) == 0 ? Precision::kDouble : Precision::kFloat;
+  const int threads = static_cast<int>(state.range(4));
+  const int nk = 2 * threads;
+  ExecutionContext ctx(threads);
+  std::vector<Reservoir> res;
+  std::int64_t nnz = 0;
+  for (int k = 0; k < nk; ++k) {
+    ReservoirParams p = e4_params(n, conn, 1 + k);
+    p.state_noise = 0;
+    res.push_back(build_reservoir(p));
+    nnz += operator_nonzeros(res.back());
+  }
+  const Seq seq = make_seq(kSteps + 1, 17, 3, make_key(1));
+  std::vector<ReservoirRuns> batch(nk);
+  for (int k = 0; k < nk; ++k) {
+    batch[k].reservoir = &res[k];
+    for (int b = 0; b < nb; ++b) {
+      RunSpec r;
+      r.seq = seq.view();
+      r.run_id = b;
+      batch[k].runs.push_back(r);
+    }
+  }
+  RunOptions opt;
+  opt.precision = prec;
+  run_batch(batch, opt, ctx);  // warm-up
+  for (auto _ : state) {
+    run_batch(batch, opt, ctx);
+    benchmark::ClobberMemory();
+  }
+  const double steps = static_cast<double>(state.iterations()) * kSteps;
+  state.SetItemsProcessed(static_cast<std::int64_t>(steps * nk * n * nb));
+  state.counters["GFLOP/s"] = benchmark::Counter(steps * 2.0 * nnz * nb * 1e-9, benchmark::Counter::kIsRate);
+  state.counters["us/step"] =
+      benchmark::Counter(steps / 1e6, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void step_args(benchmark::internal::Benchmark* b) {
+  for (int n : {100, 400, 800})
+    for (int c : {5, 10, 20})
+      for (int nb : {1, 8, 32})
+        for (int prec : {0, 1})
+          for (int threads : {1, 2}) b->Args({n, c, nb, prec, threads});
+}
+BENCHMARK(BM_Step)->Apply(step_args)->ArgNames({"N", "conn%", "B", "f32", "thr"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+Readout random_readout(const ReservoirParams& p, const FeatureSpec& spec, std::uint64_t key) {
+  RngStream rng(key);
+  Readout r;
+  r.features = spec;
+  const int f = spec.count(p.size, p.inputs, p.outputs);
+  r.w_out.resize(p.outputs, f);
+  for (int o = 0; o < p.outputs; ++o)
+    for (int c = 0; c < f; ++c) r.w_out(o, c) = rng.uniform(-1, 1) * 0.5 / std::sqrt(1.0 * f);
+  return r;
+}
+
+void BM_FreeRun24(benchmark::State& state) {
+  const Precision prec = state.range(0) == 0 ? Precision::kDouble : Precision::kFloat;
+  const int threads = static_cast<int>(state.range(1));
+  const int nk = 2 * threads, nb = 24, n = 400;
+  ExecutionContext ctx(threads);
+  std::vector<Reservoir> res;
+  std::vector<Readout> ro;
+  for (int k = 0; k < nk; ++k) res.push_back(build_reservoir(e4_params(n, 0.1, 1 + k)));
+  for (int b = 0; b < nb; ++b) ro.push_back(random_readout(res[0].params, FeatureSpec{}, make_key(2, b)));
+  const Seq seq = make_seq(kSteps + 1, 17, 3, make_key(1));
+  std::vector<double> pred(static_cast<std::size_t>(nk) * nb * kSteps * 3);
+  std::vector<ReservoirRuns> batch(nk);
+  for (int k = 0; k < nk; ++k) {
+    batch[k].reservoir = &res[k];
+    for (int b = 0; b < nb; ++b) {
+      RunSpec r;
+      r.seq = seq.view();
+      r.run_id = b;
+      r.mode = RunMode::kFree;
+      r.readout = &ro[b];
+      r.predictions = pred.data() + (static_cast<std::size_t>(k) * nb + b) * kSteps * 3;
+      batch[k].runs.push_back(r);
+    }
+  }
+  RunOptions opt;
+  opt.precision = prec;
+  run_batch(batch, opt, ctx);
+  for (auto _ : state) {
+    run_batch(batch, opt, ctx);
+    benchmark::DoNotOptimize(pred.data());
+    benchmark::ClobberMemory();
+  }
+  const double steps = static_cast<double>(state.iterations()) * kSteps;
+  state.SetItemsProcessed(static_cast<std::int64_t>(steps * nk * n * nb));
+  state.counters["us/step"] =
+      benchmark::Counter(steps / 1e6, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FreeRun24)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"f32", "thr"})->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_E4Workload(benchmark::State& state) {
+  const Precision prec = state.range(0) == 0 ? Precision::kDouble : Precision::kFloat;
+  const int threads = static_cast<int>(state.range(1));
+  const int nk = 30, n = 400, train = 2400, test = 1200;
+  ExecutionContext ctx(threads);
+  std::vector<Reservoir> res;
+  for (int k = 0; k < nk; ++k) res.push_back(build_reservoir(e4_params(n, 0.1, 1 + k)));
+  const Seq seq = make_seq(train + test + 1, 17, 3, make_key(1));
+  const FeatureSpec spec;  // [x; u; 1]
+  const int f = spec.count(n, 17, 3);
+  std::vector<std::unique_ptr<GramAccumulator>> gram;
+  for (int k = 0; k < nk; ++k) gram.push_back(std::make_unique<GramAccumulator>(f, 3, 1));
+  std::vector<Readout> ro(nk);
+  std::vector<double> states(static_cast<std::size_t>(nk) * n), pred(static_cast<std::size_t>(nk) * test * 3);
+  for (auto _ : state) {
+    // harvest
+    std::vector<ReservoirRuns> batch(nk);
+    for (int k = 0; k < nk; ++k) {
+      gram[k]->reset();
+      batch[k].reservoir = &res[k];
+      RunSpec r;
+      r.seq = seq.view();
+      r.t_end = train;
+      r.washout = 50;
+      r.final_state = states.data() + static_cast<std::size_t>(k) * n;
+      batch[k].runs = {r};
+    }
+    RunOptions opt;
+    opt.precision = prec;
+    opt.features = spec;
+    opt.sink = [&](const FeatureBlock& fb) {
+      if (fb.precision == Precision::kFloat)
+        gram[fb.reservoir]->add(fb.features_f32, fb.stride, fb.targets, 3, fb.rows, 0);
+      else
+        gram[fb.reservoir]->add(fb.features_f64, fb.stride, fb.targets, 3, fb.rows, 0);
+    };
+    run_batch(batch, opt, ctx);
+    // ridge, one reservoir per work item
+    ctx.parallel_for(nk, [&](std::size_t k) {
+      gram[k]->finish();
+      RidgeOptions ropt;
+      ropt.lambda = 1e-4;
+      ro[k].features = spec;
+      ro[k].w_out = solve_ridge(gram[k]->total(), ropt, bias_column(spec, n, 17, 3)).w_out;
+    });
+    // free run from the training state
+    for (int k = 0; k < nk; ++k) {
+      RunSpec r;
+      r.seq = seq.view();
+      r.t_begin = train;
+      r.mode = RunMode::kFree;
+      r.readout = &ro[k];
+      r.x0 = states.data() + static_cast<std::size_t>(k) * n;
+      r.predictions = pred.data() + static_cast<std::size_t>(k) * test * 3;
+      batch[k].runs = {r};
+    }
+    run_batch(batch, RunOptions{prec, {}, {}, 256, nullptr}, ctx);
+    benchmark::DoNotOptimize(pred.data());
+  }
+  state.SetItemsProcessed(state.iterations() * nk * (train + test));
+}
+BENCHMARK(BM_E4Workload)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"f32", "thr"})->UseRealTime()->Unit(benchmark::kMillisecond);
+
+template <class T>
+void BM_TanhVmath(benchmark::State& state) {
+  std::vector<T> x(4096), y(4096);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<T>(-4.0 + 8.0 * i / x.size());
+  for (auto _ : state) {
+    vmath::tanh(x.data(), y.data(), x.size());
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * x.size());
+}
+BENCHMARK_TEMPLATE(BM_TanhVmath, float);
+BENCHMARK_TEMPLATE(BM_TanhVmath, double);
+
+template <class T>
+void BM_StdTanh(benchmark::State& state) {
+  std::vector<T> x(4096), y(4096);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<T>(-4.0 + 8.0 * i / x.size());
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < x.size(); ++i) y[i] = std::tanh(x[i]);
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * x.size());
+}
+BENCHMARK_TEMPLATE(BM_StdTanh, float);
+BENCHMARK_TEMPLATE(BM_StdTanh, double);
+
+template <class T>
+void BM_NormalVmath(benchmark::State& state) {
+  std::vector<T> z(4096);
+  std::uint64_t step = 0;
+  for (auto _ : state) {
+    vmath::normal(make_key(1, step++), z.data(), z.size());
+    benchmark::DoNotOptimize(z.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * z.size());
+}
+BENCHMARK_TEMPLATE(BM_NormalVmath, float);
+BENCHMARK_TEMPLATE(BM_NormalVmath, double);
+
+void BM_RngStreamNormal(benchmark::State& state) {
+  std::vector<double> z(4096);
+  std::uint64_t step = 0;
+  for (auto _ : state) {
+    RngStream rng(make_key(1, step++));
+    for (double& v : z) v = rng.normal();
+    benchmark::DoNotOptimize(z.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * z.size());
+}
+BENCHMARK(BM_RngStreamNormal);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,110 @@
+// Vectorised tanh against std::tanh, normal draws against their definition and their moments.
+#include "rcnav/esn/vmath.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "engine/reference_esn.h"
+#include "rcnav/core/rng.h"
+
+namespace rcnav::vmath {
+namespace {
+
+std::vector<double> grid() {
+  std::vector<double> x;
+  for (int i = -200000; i <= 200000; ++i) x.push_back(i * 1e-4);  // [-20, 20], step 1e-4
+  for (double v : {1e-30, 1e-12, 1e-7, 3e-4, 0.55, 8.99, 9.0, 9.01, 19.4, 19.6, 25.0, 700.0, 1e300})
+    x.push_back(v), x.push_back(-v);
+  return x;
+}
+
+TEST(Vmath, TanhDoubleMatchesStdTanh) {
+  const std::vector<double> x = grid();
+  std::vector<double> y(x.size());
+  tanh(x.data(), y.data(), x.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double want = std::tanh(x[i]);
+    const double rel = want == 0 ? std::abs(y[i]) : std::abs(y[i] - want) / std::abs(want);
+    worst = std::max(worst, rel);
+  }
+  std::printf("max relative error of vmath::tanh (double): %.3g\n", worst);
+  EXPECT_LT(worst, 1e-14);
+  EXPECT_EQ(y[200000], 0.0);  // tanh(0)
+}
+
+TEST(Vmath, TanhFloatMatchesStdTanh) {
+  const std::vector<double> xd = grid();
+  std::vector<float> x(xd.begin(), xd.end()), y(x.size());
+  tanh(x.data(), y.data(), x.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double want = std::tanh(static_cast<double>(x[i]));
+    const double rel = want == 0 ? std::abs(y[i]) : std::abs(y[i] - want) / std::abs(want);
+    worst = std::max(worst, rel);
+    ASSERT_LE(std::abs(y[i]), 1.0f);
+  }
+  std::printf("max relative error of vmath::tanh (float): %.3g\n", worst);
+  EXPECT_LT(worst, 1e-7);  // the final rounding to float (0.5 ulp = 6e-8 near 1)
+}
+
+TEST(Vmath, TanhIsOddAndInPlaceSafe) {
+  std::vector<double> x = {-3.0, -0.5, 0.25, 4.0};
+  std::vector<double> y(4);
+  tanh(x.data(), y.data(), 4);
+  tanh(x.data(), x.data(), 4);
+  EXPECT_EQ(x, y);
+  double three = 3.0, t3 = 0.0;
+  tanh(&three, &t3, 1);
+  EXPECT_EQ(y[0], -t3);
+}
+
+TEST(Vmath, NormalMatchesDefinition) {
+  const std::uint64_t key = make_key(3, 4, 5);
+  std::vector<double> z(1001);
+  normal(key, z.data(), z.size());
+  for (std::size_t j = 0; j < z.size(); ++j)
+    ASSERT_NEAR(z[j], esn::testing::reference_normal(key, j), 1e-12 * std::max(1.0, std::abs(z[j]))) << j;
+  // a prefix is the same draws; float rounds the same doubles
+  std::vector<double> head(7);
+  normal(key, head.data(), head.size());
+  for (int j = 0; j < 7; ++j) EXPECT_EQ(head[j], z[j]);
+  std::vector<float> zf(1001);
+  normal(key, zf.data(), zf.size());
+  for (std::size_t j = 0; j < z.size(); ++j) ASSERT_EQ(zf[j], static_cast<float>(z[j]));
+  // different keys, different draws
+  std::vector<double> other(8);
+  normal(make_key(3, 4, 6), other.data(), other.size());
+  EXPECT_NE(other[0], z[0]);
+}
+
+TEST(Vmath, NormalMoments) {
+  const int n = 1 << 20;
+  std::vector<double> z(n);
+  normal(make_key(99), z.data(), z.size());
+  double m1 = 0, m2 = 0, m3 = 0, m4 = 0, pair = 0;
+  for (int i = 0; i < n; ++i) {
+    m1 += z[i];
+    m2 += z[i] * z[i];
+    m3 += z[i] * z[i] * z[i];
+    m4 += z[i] * z[i] * z[i] * z[i];
+    if (i % 2 == 0) pair += z[i] * z[i + 1];
+  }
+  m1 /= n, m2 /= n, m3 /= n, m4 /= n, pair /= n / 2;
+  // standard errors: 1/sqrt(n) = 0.001, sqrt(2/n) = 0.0014, sqrt(15/n) = 0.0038, sqrt(96/n) = 0.0096
+  EXPECT_NEAR(m1, 0.0, 0.005);
+  EXPECT_NEAR(m2, 1.0, 0.007);
+  EXPECT_NEAR(m3, 0.0, 0.02);
+  EXPECT_NEAR(m4, 3.0, 0.05);
+  EXPECT_NEAR(pair, 0.0, 0.007);  // the two values of a Box–Muller pair are uncorrelated
+  // tail mass beyond 3 sigma: 0.0027
+  int tail = 0;
+  for (double v : z) tail += std::abs(v) > 3.0;
+  EXPECT_NEAR(static_cast<double>(tail) / n, 0.0026998, 0.0003);
+}
+
+}  // namespace
+}  // namespace rcnav::vmath
