@@ -6,6 +6,19 @@
 
 namespace rcnav::sim {
 
+namespace {
+struct AngleTable {
+  double deg[kSensors], sin[kSensors];
+  AngleTable() {
+    for (int i = 0; i < kSensors; ++i) {
+      deg[i] = -90.0 + 11.25 * i;
+      sin[i] = std::sin(deg2rad(deg[i]));
+    }
+  }
+};
+const AngleTable kAngles;
+}  // namespace
+
 double controller_turn(const ControllerGains& g, double max_turn_deg, const SensorFrame& f,
                        bool has_target, double bearing_deg) {
   double u_obs = 0.0, front = 0.0, front_min = 1.0, free_left = 0.0, free_right = 0.0;
@@ -13,8 +26,8 @@ double controller_turn(const ControllerGains& g, double max_turn_deg, const Sens
   int n_left = 0, n_right = 0;
   bool contact = false;
   for (int i = 0; i < kSensors; ++i) {
-    const double th_deg = -90.0 + 11.25 * i;
-    const double s = std::sin(deg2rad(th_deg));
+    const double th_deg = kAngles.deg[i];
+    const double s = kAngles.sin[i];
     const double d = f.distance[i];
     u_obs -= (1.0 - d) * (1.0 - d) * s;
     if (std::abs(th_deg) <= g.front_half_angle_deg) {
@@ -46,7 +59,10 @@ double controller_turn(const ControllerGains& g, double max_turn_deg, const Sens
   }
   double u = g.k_obstacle * u_obs + g.k_front * front * side;
   if (n_left > 0 && n_right > 0) u += g.k_centre * (ctr_left / n_left - ctr_right / n_right);
-  if (has_target) u += g.k_target * bearing_deg * std::pow(front_min, g.target_gate_power);
+  if (has_target) {
+    const double gate = g.target_gate_power == 1.0 ? front_min : std::pow(front_min, g.target_gate_power);
+    u += g.k_target * bearing_deg * gate;
+  }
   return std::clamp(u, -max_turn_deg, max_turn_deg);
 }
 

@@ -2,6 +2,7 @@
 #include "rcnav/sim/world.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "rcnav/core/error.h"
 
@@ -29,12 +30,32 @@ World::World(std::vector<Wall> walls, std::vector<Object> objects, std::vector<L
   ex_.assign(padded, 0.0f);
   ey_.assign(padded, 0.0f);
   hue_.assign(padded, 0.0f);
+  inv_len2_.assign(padded, 0.0f);
   for (std::size_t k = 0; k < n; ++k) {
     ax_[k] = static_cast<float>(walls_[k].a.x);
     ay_[k] = static_cast<float>(walls_[k].a.y);
     ex_[k] = static_cast<float>(walls_[k].b.x - walls_[k].a.x);
     ey_[k] = static_cast<float>(walls_[k].b.y - walls_[k].a.y);
     hue_[k] = static_cast<float>(walls_[k].hue);
+    inv_len2_[k] = 1.0f / (ex_[k] * ex_[k] + ey_[k] * ey_[k]);
+  }
+  // box edges, four per object slot (unused for circles), same SoA layout as the walls
+  bx_.assign(4 * objects_.size(), kFar);
+  by_.assign(4 * objects_.size(), kFar);
+  bex_.assign(4 * objects_.size(), 0.0f);
+  bey_.assign(4 * objects_.size(), 0.0f);
+  bhue_.assign(4 * objects_.size(), 0.0f);
+  for (std::size_t k = 0; k < objects_.size(); ++k) {
+    const Object& o = objects_[k];
+    if (o.shape != Shape::kBox) continue;
+    const Vec2 c[5] = {o.lo, {o.hi.x, o.lo.y}, o.hi, {o.lo.x, o.hi.y}, o.lo};
+    for (int e = 0; e < 4; ++e) {
+      bx_[4 * k + e] = static_cast<float>(c[e].x);
+      by_[4 * k + e] = static_cast<float>(c[e].y);
+      bex_[4 * k + e] = static_cast<float>(c[e + 1].x - c[e].x);
+      bey_[4 * k + e] = static_cast<float>(c[e + 1].y - c[e].y);
+      bhue_[4 * k + e] = static_cast<float>(o.hue);
+    }
   }
 }
 
@@ -52,21 +73,17 @@ int World::nearest_location(Vec2 p) const {
   return best;
 }
 
-void World::cast_walls(RayBatch* rays) const {
-  const int n = padded_walls();
-  const float* __restrict ax = ax_.data();
-  const float* __restrict ay = ay_.data();
-  const float* __restrict ex = ex_.data();
-  const float* __restrict ey = ey_.data();
-  const float* __restrict hu = hue_.data();
+namespace {
+// rays x segments: outer loop over segments, inner over ray lanes. Lanes are independent, so the
+// inner loop is a plain element-wise update (vectorised, branch-free selects).
+inline void cast_segments(const float* __restrict ax, const float* __restrict ay, const float* __restrict ex,
+                          const float* __restrict ey, const float* __restrict hu, int n, RayBatch* rays) {
   float* __restrict t = rays->t;
   float* __restrict h = rays->hue;
   const float* __restrict ox = rays->ox;
   const float* __restrict oy = rays->oy;
   const float* __restrict dx = rays->dx;
   const float* __restrict dy = rays->dy;
-  // outer loop over segments, inner over ray lanes: lanes are independent, so the inner loop is
-  // a plain element-wise update (vectorised, branch-free selects)
   for (int k = 0; k < n; ++k) {
     const float sax = ax[k], say = ay[k], sex = ex[k], sey = ey[k], shu = hu[k];
     for (int j = 0; j < kRayLanes; ++j) {
@@ -82,35 +99,65 @@ void World::cast_walls(RayBatch* rays) const {
   }
 }
 
+// rays x one circle, vectorised over lanes; a ray starting inside hits at t = 0
+inline void cast_circle(float cx, float cy, float r, float hue, RayBatch* rays) {
+  float* __restrict t = rays->t;
+  float* __restrict h = rays->hue;
+  for (int j = 0; j < kRayLanes; ++j) {
+    float mx = rays->ox[j] - cx, my = rays->oy[j] - cy;
+    float cc = mx * mx + my * my - r * r;
+    float b = mx * rays->dx[j] + my * rays->dy[j];
+    float disc = b * b - cc;
+    float tt = cc <= 0.0f ? 0.0f : -b - std::sqrt(std::max(disc, 0.0f));
+    bool live = (rays->dx[j] != 0.0f) | (rays->dy[j] != 0.0f);
+    bool hit = live & ((cc <= 0.0f) | ((b < 0.0f) & (disc >= 0.0f))) & (tt < t[j]);
+    t[j] = hit ? tt : t[j];
+    h[j] = hit ? hue : h[j];
+  }
+}
+}  // namespace
+
+void World::cast_walls(RayBatch* rays) const {
+  cast_segments(ax_.data(), ay_.data(), ex_.data(), ey_.data(), hue_.data(), padded_walls(), rays);
+}
+
 void World::cast_objects(std::uint64_t visible, RayBatch* rays) const {
   for (std::size_t k = 0; k < objects_.size(); ++k) {
     const Object& o = objects_[k];
     if (!o.sensed || !((visible >> k) & 1u)) continue;
-    for (int j = 0; j < kRayLanes; ++j) {
-      if (rays->dx[j] == 0.0f && rays->dy[j] == 0.0f) continue;
-      Vec2 org{rays->ox[j], rays->oy[j]}, dir{rays->dx[j], rays->dy[j]};
-      double tt = o.shape == Shape::kCircle ? ray_circle(org, dir, o.centre, o.radius)
-                                            : ray_box(org, dir, o.lo, o.hi);
-      if (tt < rays->t[j]) {
-        rays->t[j] = static_cast<float>(tt);
-        rays->hue[j] = static_cast<float>(o.hue);
-      }
+    if (o.shape == Shape::kCircle) {
+      cast_circle(static_cast<float>(o.centre.x), static_cast<float>(o.centre.y), static_cast<float>(o.radius),
+                  static_cast<float>(o.hue), rays);
+    } else {
+      const std::size_t b = 4 * k;  // the box's four edges
+      cast_segments(&bx_[b], &by_[b], &bex_[b], &bey_[b], &bhue_[b], 4, rays);
     }
   }
 }
 
 double World::clearance(std::uint64_t visible, Vec2 p) const {
-  const int n = padded_walls();
+  const int n = padded_walls();  // a multiple of kWallPad
   const float px = static_cast<float>(p.x), py = static_cast<float>(p.y);
-  float best = kFar * kFar;
-  for (int k = 0; k < n; ++k) {
-    float wx = px - ax_[k], wy = py - ay_[k];
-    float ee = ex_[k] * ex_[k] + ey_[k] * ey_[k];
-    float s = (wx * ex_[k] + wy * ey_[k]) / (ee > 0.0f ? ee : 1.0f);
-    s = std::clamp(s, 0.0f, 1.0f);
-    float qx = wx - s * ex_[k], qy = wy - s * ey_[k];
-    best = std::min(best, qx * qx + qy * qy);
+  const float* __restrict ax = ax_.data();
+  const float* __restrict ay = ay_.data();
+  const float* __restrict ex = ex_.data();
+  const float* __restrict ey = ey_.data();
+  const float* __restrict iee = inv_len2_.data();
+  // kWallPad running minima (an element-wise update the compiler vectorises), reduced at the end
+  float m[kWallPad];
+  for (int l = 0; l < kWallPad; ++l) m[l] = kFar * kFar;
+  for (int k0 = 0; k0 < n; k0 += kWallPad) {
+    for (int l = 0; l < kWallPad; ++l) {
+      const int k = k0 + l;
+      float wx = px - ax[k], wy = py - ay[k];
+      float s = std::min(1.0f, std::max(0.0f, (wx * ex[k] + wy * ey[k]) * iee[k]));
+      float qx = wx - s * ex[k], qy = wy - s * ey[k];
+      float d2 = qx * qx + qy * qy;
+      m[l] = d2 < m[l] ? d2 : m[l];
+    }
   }
+  float best = m[0];
+  for (int l = 1; l < kWallPad; ++l) best = std::min(best, m[l]);
   double c = std::sqrt(static_cast<double>(best));
   for (std::size_t k = 0; k < objects_.size(); ++k) {
     const Object& o = objects_[k];

@@ -67,6 +67,57 @@ TEST(RayCast, KernelMatchesScalarReference) {
   }
 }
 
+TEST(RayCast, ObjectKernelMatchesScalarReference) {
+  // random circles and boxes (all visible, sensed) against min over ray_circle / ray_box
+  RngStream rng(make_key(7, 2));
+  std::vector<Object> objs;
+  for (int k = 0; k < 12; ++k) {
+    Object o;
+    o.hue = 10.0 + k;
+    if (k % 2) {
+      o.shape = Shape::kCircle;
+      o.centre = {rng.uniform(0, 1000), rng.uniform(0, 1000)};
+      o.radius = rng.uniform(5, 80);
+    } else {
+      o.shape = Shape::kBox;
+      o.lo = {rng.uniform(0, 900), rng.uniform(0, 900)};
+      o.hi = o.lo + Vec2{rng.uniform(5, 100), rng.uniform(5, 100)};
+    }
+    objs.push_back(o);
+  }
+  World w = box_world(objs);
+  const auto& placed = w.objects();
+  for (int trial = 0; trial < 50; ++trial) {
+    RayBatch r;
+    std::vector<Vec2> o(kRayLanes), d(kRayLanes);
+    for (int j = 0; j < kRayLanes; ++j) {
+      // origins outside every object (as for a robot's perimeter)
+      bool inside;
+      do {
+        o[j] = {rng.uniform(0, 1000), rng.uniform(0, 1000)};
+        inside = false;
+        for (const Object& ob : placed)
+          inside |= (ob.shape == Shape::kCircle ? point_circle_distance(o[j], ob.centre, ob.radius)
+                                                 : point_box_distance(o[j], ob.lo, ob.hi)) < 1.0;
+      } while (inside);
+      d[j] = unit(rng.uniform(-kPi, kPi));
+      set_ray(&r, j, o[j], d[j], 300);
+    }
+    w.cast_objects(~std::uint64_t{0}, &r);
+    for (int j = 0; j < kRayLanes; ++j) {
+      Vec2 of{static_cast<float>(o[j].x), static_cast<float>(o[j].y)};
+      Vec2 df{static_cast<float>(d[j].x), static_cast<float>(d[j].y)};
+      double best = 300, hue = 0;
+      for (const Object& ob : placed) {
+        double t = ob.shape == Shape::kCircle ? ray_circle(of, df, ob.centre, ob.radius) : ray_box(of, df, ob.lo, ob.hi);
+        if (t < best) best = t, hue = ob.hue;
+      }
+      EXPECT_NEAR(r.t[j], best, 2e-3 * std::max(1.0, best)) << trial << " " << j;
+      if (std::abs(r.t[j] - best) < 1e-3) EXPECT_EQ(r.hue[j], hue);
+    }
+  }
+}
+
 TEST(RayCast, StraightAheadAngledCornerOutOfRange) {
   World w = box_world();
   RayBatch r = empty_rays();

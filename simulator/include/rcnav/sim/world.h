@@ -87,7 +87,8 @@ class World {
 
   // Ray casts. Updates rays->t / rays->hue lane by lane where a nearer hit is found.
   void cast_walls(RayBatch* rays) const;
-  // visible objects that the sensors see (scalar, exact)
+  // visible objects that the sensors see: circles exactly (t = 0 from inside), boxes as their
+  // four edges (a ray starting inside a box hits its far side; robots never start inside one)
   void cast_objects(std::uint64_t visible, RayBatch* rays) const;
   // distance from p to the nearest wall or visible blocking object (0 inside an object)
   double clearance(std::uint64_t visible, Vec2 p) const;
@@ -102,7 +103,9 @@ class World {
   Vec2 lo_, hi_;
   std::uint64_t initial_mask_ = 0, blink_mask_ = 0;
   // SoA float walls: a, e = b - a, hue; padded
-  std::vector<float> ax_, ay_, ex_, ey_, hue_;
+  std::vector<float> ax_, ay_, ex_, ey_, hue_, inv_len2_;  // inv_len2 = 1 / |e|^2 (0 for padding)
+  // box objects as four edges each (slot 4k..4k+3 for object k), same layout
+  std::vector<float> bx_, by_, bex_, bey_, bhue_;
 };
 
 }  // namespace rcnav::sim
