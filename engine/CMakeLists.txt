@@ -13,3 +13,5 @@ target_include_directories(rcnav_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
                                         PRIVATE ${SPECTRA_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(rcnav_engine PUBLIC rcnav_core PkgConfig::OPENBLAS
                                    PRIVATE ${CHOLMOD_LIBRARY} ${LAPACKE_LIBRARY})
+# vmath's normal generator needs sqrt without errno handling to vectorise (its argument is >= 0)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/esn/vmath.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -21,6 +21,10 @@
 #include <string>
 #include <type_traits>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/vmath.h"
@@ -186,6 +190,137 @@ void spmm_rows(const Operator<S>& op, const S* __restrict st, int batch_b, S* __
   }
 }
 
+#if defined(__AVX512F__)
+// AVX-512 versions of the two kernels: the same products added in the same order per
+// (row, run) as the portable loops above (no FMA: mul then add), hence the same bits.
+template <class S>
+struct Simd;
+template <>
+struct Simd<float> {
+  using V = __m512;
+  static constexpr int kW = 16;
+  static V zero() { return _mm512_setzero_ps(); }
+  static V set1(float a) { return _mm512_set1_ps(a); }
+  static V load(const float* p) { return _mm512_loadu_ps(p); }
+  static V maskload(__mmask16 m, const float* p) { return _mm512_maskz_loadu_ps(m, p); }
+  static void store(float* p, V v) { _mm512_storeu_ps(p, v); }
+  static void maskstore(float* p, __mmask16 m, V v) { _mm512_mask_storeu_ps(p, m, v); }
+  static V madd(V acc, V a, V b) { return _mm512_add_ps(acc, _mm512_mul_ps(a, b)); }
+};
+template <>
+struct Simd<double> {
+  using V = __m512d;
+  static constexpr int kW = 8;
+  static V zero() { return _mm512_setzero_pd(); }
+  static V set1(double a) { return _mm512_set1_pd(a); }
+  static V load(const double* p) { return _mm512_loadu_pd(p); }
+  static V maskload(__mmask8 m, const double* p) { return _mm512_maskz_loadu_pd(m, p); }
+  static void store(double* p, V v) { _mm512_storeu_pd(p, v); }
+  static void maskstore(double* p, __mmask8 m, V v) { _mm512_mask_storeu_pd(p, m, v); }
+  static V madd(V acc, V a, V b) { return _mm512_add_pd(acc, _mm512_mul_pd(a, b)); }
+};
+
+// R rows of one slice (starting at lane l), all B runs, vector over runs
+template <class S, int R>
+inline void columns_rows(const S* __restrict v, const int* __restrict c, int len, int l,
+                         const S* __restrict st, int batch_b, S* __restrict out) {
+  using X = Simd<S>;
+  constexpr int W = X::kW;
+  for (int b0 = 0; b0 < batch_b; b0 += W) {
+    const int rem = std::min(W, batch_b - b0);
+    const auto mask = static_cast<std::conditional_t<W == 16, __mmask16, __mmask8>>((1u << rem) - 1u);
+    typename X::V acc[R];
+    for (int r = 0; r < R; ++r) acc[r] = X::zero();
+    if (rem == W) {
+      for (int k = 0; k < len; ++k)
+        for (int r = 0; r < R; ++r)
+          acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::load(st + c[k * kSlice + l + r] + b0));
+      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(r) * batch_b + b0, acc[r]);
+    } else {
+      for (int k = 0; k < len; ++k)
+        for (int r = 0; r < R; ++r)
+          acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::maskload(mask, st + c[k * kSlice + l + r] + b0));
+      for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(r) * batch_b + b0, mask, acc[r]);
+    }
+  }
+}
+
+template <class S>
+void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+  for (int s = 0; s < op.slices; ++s) {
+    const int len = op.slice_len[s];
+    const S* v = op.val.data() + op.slice_ptr[s];
+    const int* c = op.col.data() + op.slice_ptr[s];
+    const int lmax = std::min(kSlice, op.n - s * kSlice);
+    int l = 0;
+    for (; l + 4 <= lmax; l += 4)
+      columns_rows<S, 4>(v, c, len, l, st, batch_b, out + static_cast<std::size_t>(s * kSlice + l) * batch_b);
+    for (; l < lmax; ++l)
+      columns_rows<S, 1>(v, c, len, l, st, batch_b, out + static_cast<std::size_t>(s * kSlice + l) * batch_b);
+  }
+}
+
+// rows kernel: 16 rows of a slice per vector (float) or two vectors (double), gathers
+inline void spmm_rows_simd(const Operator<float>& op, const float* __restrict st, int batch_b,
+                           float* __restrict out) {
+  for (int b = 0; b < batch_b; ++b) {
+    const float* xb = st + b;
+    for (int s = 0; s < op.slices; ++s) {
+      const int len = op.slice_len[s];
+      const float* v = op.val.data() + op.slice_ptr[s];
+      const int* c = op.col.data() + op.slice_ptr[s];
+      __m512 acc0 = _mm512_setzero_ps();
+      for (int k = 0; k < len; ++k) {
+        const __m512i idx = _mm512_loadu_si512(c + k * kSlice);
+        const __m512 x = _mm512_i32gather_ps(idx, xb, 4);
+        acc0 = _mm512_add_ps(acc0, _mm512_mul_ps(_mm512_loadu_ps(v + k * kSlice), x));
+      }
+      const int lmax = std::min(kSlice, op.n - s * kSlice);
+      alignas(64) float tmp[kSlice];
+      _mm512_store_ps(tmp, acc0);
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+    }
+  }
+}
+
+inline void spmm_rows_simd(const Operator<double>& op, const double* __restrict st, int batch_b,
+                           double* __restrict out) {
+  for (int b = 0; b < batch_b; ++b) {
+    const double* xb = st + b;
+    for (int s = 0; s < op.slices; ++s) {
+      const int len = op.slice_len[s];
+      const double* v = op.val.data() + op.slice_ptr[s];
+      const int* c = op.col.data() + op.slice_ptr[s];
+      __m512d acc0 = _mm512_setzero_pd(), acc1 = _mm512_setzero_pd();
+      for (int k = 0; k < len; ++k) {
+        const __m512i idx = _mm512_loadu_si512(c + k * kSlice);
+        const __m512d x0 = _mm512_i32gather_pd(_mm512_castsi512_si256(idx), xb, 8);
+        const __m512d x1 = _mm512_i32gather_pd(_mm512_extracti64x4_epi64(idx, 1), xb, 8);
+        acc0 = _mm512_add_pd(acc0, _mm512_mul_pd(_mm512_loadu_pd(v + k * kSlice), x0));
+        acc1 = _mm512_add_pd(acc1, _mm512_mul_pd(_mm512_loadu_pd(v + k * kSlice + 8), x1));
+      }
+      const int lmax = std::min(kSlice, op.n - s * kSlice);
+      alignas(64) double tmp[kSlice];
+      _mm512_store_pd(tmp, acc0);
+      _mm512_store_pd(tmp + 8, acc1);
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+    }
+  }
+}
+#endif
+
+// dispatch: the columns kernel from kColumnsMinB runs on, the rows kernel below
+template <class S>
+void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+#if defined(__AVX512F__)
+  if (batch_b >= kColumnsMinB) spmm_columns_simd(op, st, batch_b, out);
+  else spmm_rows_simd(op, st, batch_b, out);
+#else
+  if (batch_b >= kColumnsMinB) spmm_columns(op, st, batch_b, out);
+  else spmm_rows(op, st, batch_b, out);
+#endif
+}
+
 // ---- one reservoir's runs ------------------------------------------------------------------
 
 struct RunState {
@@ -308,13 +443,11 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
     cur[static_cast<std::size_t>(one_row) * nb + b] = S(1);
   }
 
-  const bool columns_kernel = nb >= kColumnsMinB;
   for (int s = 0; s < max_steps; ++s) {
     if (opt.cancel != nullptr && s % kCancelEvery == 0 && opt.cancel->load(std::memory_order_relaxed))
       throw Error(ErrorCode::kCancelled, "", "the run was cancelled");
     // 1. pre-activations of x(t+1) for all runs, into next's x rows
-    if (columns_kernel) spmm_columns(op, cur.data(), nb, next.data());
-    else spmm_rows(op, cur.data(), nb, next.data());
+    spmm(op, cur.data(), nb, next.data());
     // 2. activation, leak
     S* __restrict xn = next.data();
     const S* __restrict xc = cur.data();

@@ -1,6 +1,7 @@
 // Vectorisable tanh and normal draws (see vmath.h for the methods and their accuracy).
 #include "rcnav/esn/vmath.h"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstring>
@@ -39,25 +40,44 @@ constexpr TanhCf<13> kCfF;
 constexpr TanhCf<26> kCfD;
 
 // T: input/output type; the rational function is evaluated in double (for float that costs one
-// conversion each way and keeps the error at the final rounding, < 1 float ulp)
-template <class T, std::size_t K>
-inline void tanh_kernel(const T* x, T* y, std::size_t n, const std::array<double, K>& num,
-                        const std::array<double, K>& den, double clamp) {
+// conversion each way and keeps the error at the final rounding, < 1 float ulp). Cf is a
+// TanhCf constant; Horner's loop is unrolled so that the outer loop vectorises.
+template <class T, const auto& Cf>
+inline void tanh_kernel(const T* __restrict x, T* __restrict y, std::size_t n, double clamp) {
+  constexpr int K = static_cast<int>(Cf.num.size());
   for (std::size_t i = 0; i < n; ++i) {
     double v = static_cast<double>(x[i]);
     v = v > clamp ? clamp : v;
     v = v < -clamp ? -clamp : v;
     const double s = v * v;
-    double p = num[K - 1], q = den[K - 1];
-    for (int k = static_cast<int>(K) - 2; k >= 0; --k) {
-      p = p * s + num[k];
-      q = q * s + den[k];
+    double p = Cf.num[K - 1], q = Cf.den[K - 1];
+#pragma GCC unroll 32
+    for (int k = K - 2; k >= 0; --k) {
+      p = p * s + Cf.num[k];
+      q = q * s + Cf.den[k];
     }
     double r = v * p / q;
     // the rounding of P/Q can overshoot 1 by an ulp next to the clamp
     r = r > 1.0 ? 1.0 : r;
     r = r < -1.0 ? -1.0 : r;
     y[i] = static_cast<T>(r);
+  }
+}
+
+// in place (x == y) goes through this copy-free path; __restrict above is for distinct arrays
+template <class T, const auto& Cf>
+inline void tanh_any(const T* x, T* y, std::size_t n, double clamp) {
+  if (x == y) {
+    // chunked through a small stack buffer so that the kernel sees distinct arrays
+    constexpr std::size_t kChunk = 256;
+    T buf[kChunk];
+    for (std::size_t i = 0; i < n; i += kChunk) {
+      const std::size_t m = std::min(kChunk, n - i);
+      std::memcpy(buf, x + i, m * sizeof(T));
+      tanh_kernel<T, Cf>(buf, y + i, m, clamp);
+    }
+  } else {
+    tanh_kernel<T, Cf>(x, y, n, clamp);
   }
 }
 
@@ -132,27 +152,28 @@ inline void box_muller(std::uint64_t w, double& z0, double& z1) {
   z1 = radius * s;
 }
 
+// pairs in chunks: the radius/angle loop writes two plain arrays (vectorisable), then the
+// values are interleaved
 template <class T>
 void normal_impl(std::uint64_t key, T* out, std::size_t n) {
-  const std::size_t pairs = n / 2;
-  for (std::size_t p = 0; p < pairs; ++p) {
-    double z0, z1;
-    box_muller(splitmix(key + (p + 1) * kGamma), z0, z1);
-    out[2 * p] = static_cast<T>(z0);
-    out[2 * p + 1] = static_cast<T>(z1);
-  }
-  if (n % 2 != 0) {
-    double z0, z1;
-    box_muller(splitmix(key + (pairs + 1) * kGamma), z0, z1);
-    out[n - 1] = static_cast<T>(z0);
+  constexpr std::size_t kChunk = 128;
+  double z0[kChunk], z1[kChunk];
+  const std::size_t pairs = (n + 1) / 2;
+  for (std::size_t p0 = 0; p0 < pairs; p0 += kChunk) {
+    const std::size_t m = std::min(kChunk, pairs - p0);
+    for (std::size_t i = 0; i < m; ++i) box_muller(splitmix(key + (p0 + i + 1) * kGamma), z0[i], z1[i]);
+    for (std::size_t i = 0; i < m; ++i) {
+      const std::size_t j = 2 * (p0 + i);
+      out[j] = static_cast<T>(z0[i]);
+      if (j + 1 < n) out[j + 1] = static_cast<T>(z1[i]);
+    }
   }
 }
-
 }  // namespace
 
-void tanh(const float* x, float* y, std::size_t n) { tanh_kernel(x, y, n, kCfF.num, kCfF.den, 9.1); }
+void tanh(const float* x, float* y, std::size_t n) { tanh_any<float, kCfF>(x, y, n, 9.1); }
 
-void tanh(const double* x, double* y, std::size_t n) { tanh_kernel(x, y, n, kCfD.num, kCfD.den, 19.5); }
+void tanh(const double* x, double* y, std::size_t n) { tanh_any<double, kCfD>(x, y, n, 19.5); }
 
 void normal(std::uint64_t key, double* out, std::size_t n) { normal_impl(key, out, n); }
 void normal(std::uint64_t key, float* out, std::size_t n) { normal_impl(key, out, n); }
