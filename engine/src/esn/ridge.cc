@@ -69,11 +69,11 @@ namespace {
 class LapackCholesky final : public CholeskySolver {
  public:
   explicit LapackCholesky(int n) : n_(n), l_(n, n) {}
-  bool factor(const Eigen::MatrixXd& a) override {
+  bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
-    l_ = a;
     int info = 0;
-    dpotrf_("U", &n_, l_.data(), &n_, &info);
+    dpotrf_("U", &n_, a.data(), &n_, &info);
+    l_.swap(a);  // keep the factor; a gets the previous buffer (same size)
     return info == 0;
   }
   void solve(Eigen::MatrixXd& b) override {
@@ -120,7 +120,7 @@ class CholmodCholesky final : public CholeskySolver {
     cholmod_free_sparse(&a_, &c_);
     cholmod_finish(&c_);
   }
-  bool factor(const Eigen::MatrixXd& a) override {
+  bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     double* x = static_cast<double*>(a_->x);
     std::size_t k = 0;
@@ -182,7 +182,9 @@ RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalise
   RCNAV_ASSERT(g.features() == features_ && g.outputs() == outputs_);
   if (!std::isfinite(lambda) || lambda < 0)
     throw Error(ErrorCode::kNumerical, join_field(field, "lambda"), "must be finite and >= 0");
-  if (!all_finite(g.xtx) || !all_finite(g.xty))
+  // a NaN/Inf feature makes its diagonal entry of XᵀX non-finite, and |(XᵀX)_ij| <= sqrt(d_i d_j)
+  // bounds the rest, so the diagonal and XᵀY are enough (O(F M) instead of O(F²))
+  if (!g.xtx.diagonal().allFinite() || !all_finite(g.xty))
     throw Error(ErrorCode::kNumerical, field, "the Gram matrices contain non-finite values (NaN/Inf states or targets)");
   if (g.count == 0) throw Error(ErrorCode::kNumerical, field, "no training samples");
 
@@ -194,7 +196,10 @@ RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalise
   double extra = 0.0;
   for (int attempt = 0; attempt < 4 && !ok; ++attempt) {
     extra = attempt == 0 ? 0.0 : jitter * mean_diag * std::pow(100.0, attempt - 1);
-    a_ = g.xtx;
+    // the upper triangle only (all that potrf reads)
+    for (int j = 0; j < features_; ++j)
+      std::memcpy(a_.data() + static_cast<std::size_t>(j) * features_, g.xtx.data() + static_cast<std::size_t>(j) * features_,
+                  sizeof(double) * (j + 1));
     for (int i = 0; i < features_; ++i) a_(i, i) += (i == unpenalised_column ? 0.0 : lambda) + extra;
     ok = chol_->factor(a_);
   }

@@ -143,10 +143,14 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     const int bias_col = bias_column(options.features, n, ni, m);
     const std::string field = index_field("reservoirs", k);
     TrainedReadout& tr = out[k];
+    // all samples: group 0 itself without folds (no F x F copy)
+    GramStats total_copy;
+    if (a.groups() > 1) total_copy = a.total();
+    const GramStats& all = a.groups() > 1 ? total_copy : a.group(0);
     RidgeResult rr;
     if (!use_cv) {
       RidgeSolver solver(a.features(), m, options.ridge.backend);
-      rr = solver.solve(a.total(), options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
+      rr = solver.solve(all, options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
                         options.ridge.jitter, join_field(field, "ridge"));
     } else {
       CandidateValidator validator;
@@ -224,7 +228,6 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     tr.readout.lambda = rr.lambda;
     tr.readout.bias_penalised = options.ridge.penalise_bias;
     tr.jitter = rr.jitter;
-    GramStats all = a.total();
     tr.samples = all.count;
     tr.train_mse = gram_mse(all, tr.readout.w_out);
     tr.train_nmse = mean_nmse(tr.train_mse, all.y_variance());

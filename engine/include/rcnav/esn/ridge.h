@@ -62,8 +62,9 @@ int bias_column(const FeatureSpec& spec, int n, int inputs, int outputs);
 class CholeskySolver {
  public:
   virtual ~CholeskySolver() = default;
-  // Factors a (n x n; only the upper triangle is read). False when not positive definite.
-  virtual bool factor(const Eigen::MatrixXd& a) = 0;
+  // Factors a (n x n; only the upper triangle is read). a is used as workspace and left with
+  // unspecified contents of the same size (no copy for LAPACK). False when not positive definite.
+  virtual bool factor(Eigen::MatrixXd& a) = 0;
   // b (n x k) := A⁻¹ b, with the last successful factorisation
   virtual void solve(Eigen::MatrixXd& b) = 0;
   virtual RidgeBackend backend() const = 0;
