@@ -171,7 +171,17 @@ void normal_impl(std::uint64_t key, T* out, std::size_t n) {
 }
 }  // namespace
 
-void tanh(const float* x, float* y, std::size_t n) { tanh_any<float, kCfF>(x, y, n, 9.1); }
+void tanh(const float* x, float* y, std::size_t n) {
+  // through double chunks: three plain loops, each of which vectorises
+  constexpr std::size_t kChunk = 256;
+  double in[kChunk], out[kChunk];
+  for (std::size_t i = 0; i < n; i += kChunk) {
+    const std::size_t m = std::min(kChunk, n - i);
+    for (std::size_t j = 0; j < m; ++j) in[j] = static_cast<double>(x[i + j]);
+    tanh_kernel<double, kCfF>(in, out, m, 9.1);
+    for (std::size_t j = 0; j < m; ++j) y[i + j] = static_cast<float>(out[j]);
+  }
+}
 
 void tanh(const double* x, double* y, std::size_t n) { tanh_any<double, kCfD>(x, y, n, 19.5); }
 
