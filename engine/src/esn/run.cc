@@ -390,6 +390,8 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
   // buffers
   const std::size_t block = static_cast<std::size_t>(rows) * nb;
   std::vector<S> cur(block, S(0)), next(block, S(0));
+  const std::size_t nx = static_cast<std::size_t>(n) * nb;  // the x rows of a stacked block
+  std::vector<S> pre(nx);                                    // pre-activations W s
   std::vector<double> yhat(static_cast<std::size_t>(no) * nb, 0.0);
   std::vector<S> noise;
   bool any_noise = false;
@@ -447,12 +449,12 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
     if (opt.cancel != nullptr && s % kCancelEvery == 0 && opt.cancel->load(std::memory_order_relaxed))
       throw Error(ErrorCode::kCancelled, "", "the run was cancelled");
     // 1. pre-activations of x(t+1) for all runs, into next's x rows
-    spmm(op, cur.data(), nb, next.data());
+    spmm(op, cur.data(), nb, pre.data());
     // 2. activation, leak
     S* __restrict xn = next.data();
     const S* __restrict xc = cur.data();
-    const std::size_t nx = static_cast<std::size_t>(n) * nb;
-    if (tanh_act) vmath::tanh(xn, xn, nx);
+    if (tanh_act) vmath::tanh(pre.data(), xn, nx);
+    else std::memcpy(xn, pre.data(), nx * sizeof(S));
     if (leak != 1.0) {
       const S a = static_cast<S>(leak), ca = static_cast<S>(1.0 - leak);
       for (std::size_t i = 0; i < nx; ++i) xn[i] = ca * xc[i] + a * xn[i];
