@@ -10,6 +10,7 @@ PACKAGES=(
   nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
+  chromium wrk nodejs
 )
 
 missing=()
@@ -28,4 +29,27 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "setup: all Debian packages present"
+fi
+
+# web page (web/): the plotting library and the browser driver from the npm registry, only when
+# web/node_modules is missing or older than web/package-lock.json
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if ! command -v npm >/dev/null 2>&1; then
+  # Debian's nodejs ships npm separately (a NodeSource nodejs already includes it)
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends npm
+fi
+if [ -f "$ROOT/web/package.json" ] && command -v npm >/dev/null 2>&1; then
+  if [ ! -d "$ROOT/web/node_modules" ] || [ ! -f "$ROOT/web/node_modules/.package-lock.json" ] ||
+     [ "$ROOT/web/package-lock.json" -nt "$ROOT/web/node_modules/.package-lock.json" ]; then
+    echo "setup: installing the web page's npm packages"
+    if [ -f "$ROOT/web/package-lock.json" ]; then
+      (cd "$ROOT/web" && npm ci --no-audit --no-fund --loglevel=error)
+    else
+      (cd "$ROOT/web" && npm install --no-audit --no-fund --loglevel=error)
+    fi
+  else
+    echo "setup: web npm packages present"
+  fi
 fi

@@ -1,0 +1,48 @@
+// rcnav/server/options.h — configuration of the job service (`rcnav serve`).
+//
+// ServiceOptions is filled from the command line (server/cli/cmd_serve.cc) or by a test, and
+// checked once by validate() before anything starts. Limits are the resource caps that every
+// job request is checked against at submission (a request over a limit is a 422 naming the
+// field; a body over max_body_bytes is a 413).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace rcnav::server {
+
+// Resource caps applied to every submitted job.
+struct Limits {
+  std::size_t max_body_bytes = 4u << 20;  // largest request body (413 above)
+  int max_reservoir_size = 5000;          // largest reservoir N in a train/experiment job
+  std::int64_t max_steps = 2'000'000;     // largest number of raw simulator / reservoir steps per run
+  int max_runs = 100;                     // largest "runs" (reservoirs) of an experiment job
+  int max_robots = 64;                    // largest number of robots in a simulate job
+  int max_list = 200;                     // largest page size of the list routes
+};
+
+// What happens at start-up to a job that was running when the previous process died.
+enum class InterruptedPolicy { kRequeue, kFail };
+
+struct ServiceOptions {
+  std::string host = "127.0.0.1";  // bind address (loopback by default)
+  int port = 8080;                 // 0 = any free port (see Service::port())
+  std::string data_dir = "rcnav-data";  // SQLite store, datasets and models live here
+  std::string web_dir;             // static files served at / (empty: no web page)
+  std::string token;               // bearer token required on every route but /healthz (empty: none)
+  int workers = 1;                 // jobs running at once (the bounded worker pool)
+  int job_threads = 0;             // threads of each job's ExecutionContext (0: cores / workers)
+  int http_threads = 8;            // HTTP handler threads
+  int queue_capacity = 64;         // queued (not yet running) jobs before 429
+  int retry_after_s = 5;           // Retry-After of a 429 / 503
+  double shutdown_grace_s = 10.0;  // on stop: how long running jobs may finish before being re-queued
+  InterruptedPolicy interrupted = InterruptedPolicy::kRequeue;  // jobs found running at start-up
+  bool log_requests = true;        // one line per request on stderr
+  bool log_jobs = true;            // one line per job transition on stderr
+  Limits limits;
+
+  // throws rcnav::Error naming the option ("workers", "limits.max_steps", ...)
+  void validate() const;
+};
+
+}  // namespace rcnav::server

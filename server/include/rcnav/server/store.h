@@ -1,0 +1,105 @@
+// rcnav/server/store.h — the durable store of the job service: SQLite (WAL) in a data directory.
+//
+// Layout of a data directory:
+//   rcnav.db              SQLite database (journal_mode=WAL, synchronous=NORMAL), tables
+//                           jobs(id, kind, state, request, created_at, started_at, finished_at,
+//                                stage, fraction, metrics, error, result, attempts)
+//                           datasets(id, job_id, created_at, meta)
+//                           models(id, job_id, created_at, meta)
+//   datasets/<id>.npz     one dataset per file (sim::write_dataset, npz)
+//   models/<id>/          one model directory per model (esn::save_model)
+// Files are written under a temporary name and renamed before their row is inserted, so a row
+// always points at a complete file. Clients only ever see ids, never paths.
+//
+// Times are seconds since the Unix epoch (double). JSON columns hold compact JSON text; "result"
+// holds the full result document of a finished job (it can be large) and is read only on demand.
+// One connection serialised by a mutex: every call is short; thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rcnav/core/json_read.h"
+
+struct sqlite3;
+
+namespace rcnav::server {
+
+enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
+const char* job_state_name(JobState s);
+// "queued" -> kQueued; Error(field, ...) on anything else
+JobState parse_job_state(const std::string& s, const std::string& field = "state");
+inline bool is_terminal(JobState s) { return s != JobState::kQueued && s != JobState::kRunning; }
+
+// One row of the jobs table, without the (large) result.
+struct JobRecord {
+  std::string id;
+  std::string kind;                // simulate | train | evaluate | dream | experiment
+  JobState state = JobState::kQueued;
+  Json request = Json::object();   // the validated request as submitted
+  double created_at = 0, started_at = 0, finished_at = 0;  // 0 = not yet
+  std::string stage;               // progress stage
+  double fraction = 0;             // progress in [0, 1]
+  Json metrics;                    // summary metrics when succeeded (null otherwise)
+  Json error;                      // {"code", "message", "field"} when failed (null otherwise)
+  int attempts = 0;                // times the job was started
+};
+
+// A stored dataset or model: its id, the job that made it and its metadata (shape, seed, ...).
+struct ArtifactRecord {
+  std::string id;
+  std::string job_id;
+  double created_at = 0;
+  Json meta = Json::object();
+};
+
+class Store {
+ public:
+  // Opens (creating if needed) the data directory and its database. Error(kIo, "data_dir", ...).
+  explicit Store(const std::string& data_dir);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  const std::string& data_dir() const { return dir_; }
+
+  // ---- jobs
+  void insert_job(const JobRecord& job);
+  // writes every column of the record (not the result)
+  void update_job(const JobRecord& job);
+  // the state and the result together (one transaction)
+  void finish_job(const JobRecord& job, const Json* result);
+  std::optional<JobRecord> get_job(const std::string& id);
+  // the stored result document; nullopt when the job has none
+  std::optional<std::string> get_result(const std::string& id);
+  // newest first; state filter optional; `offset` rows skipped
+  std::vector<JobRecord> list_jobs(std::optional<JobState> state, int limit, int offset);
+  std::int64_t count_jobs(std::optional<JobState> state);
+  // jobs in a state, oldest first (recovery at start-up)
+  std::vector<JobRecord> jobs_in_state(JobState state);
+
+  // ---- datasets and models (files under data_dir, rows here)
+  std::string dataset_path(const std::string& id) const;  // datasets/<id>.npz
+  std::string model_path(const std::string& id) const;    // models/<id>
+  void insert_artifact(const std::string& table, const ArtifactRecord& rec);
+  std::optional<ArtifactRecord> get_artifact(const std::string& table, const std::string& id);
+  std::vector<ArtifactRecord> list_artifacts(const std::string& table, int limit, int offset);
+  std::int64_t count_artifacts(const std::string& table);
+
+ private:
+  void exec(const char* sql);
+
+  std::string dir_;
+  sqlite3* db_ = nullptr;
+  std::mutex mu_;
+};
+
+// A fresh id "<prefix>_<16 hex digits>" (random; ids are names, not experiment randomness).
+std::string new_id(const std::string& prefix);
+// Seconds since the Unix epoch.
+double now_seconds();
+
+}  // namespace rcnav::server

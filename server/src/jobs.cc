@@ -1,0 +1,318 @@
+#include "rcnav/server/jobs.h"
+
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+namespace rcnav::server {
+
+Json job_json(const JobRecord& j, bool with_request) {
+  Json o = {{"id", j.id},
+            {"kind", j.kind},
+            {"state", job_state_name(j.state)},
+            {"url", "/v1/jobs/" + j.id},
+            {"result_url", "/v1/jobs/" + j.id + "/result"},
+            {"attempts", j.attempts},
+            {"progress", {{"stage", j.stage}, {"fraction", j.fraction}}}};
+  Json t = {{"created_at", j.created_at}};
+  if (j.started_at > 0) {
+    t["started_at"] = j.started_at;
+    t["queued_s"] = j.started_at - j.created_at;
+  }
+  if (j.finished_at > 0) {
+    t["finished_at"] = j.finished_at;
+    if (j.started_at > 0) t["run_s"] = j.finished_at - j.started_at;
+  } else if (j.started_at > 0) {
+    t["run_s"] = now_seconds() - j.started_at;
+  }
+  o["timings"] = t;
+  o["metrics"] = j.metrics;
+  o["error"] = j.error;
+  if (with_request) o["request"] = j.request;
+  return o;
+}
+
+JobManager::JobManager(const ServiceOptions& options, Store& store) : opt_(options), store_(store) {
+  buckets_ = {0.1, 0.5, 1, 5, 10, 30, 60, 300, 1800};
+  bucket_counts_.assign(buckets_.size() + 1, 0);
+}
+
+JobManager::~JobManager() { shutdown(0); }
+
+void JobManager::log(const JobRecord& j, const char* what, const std::string& extra) {
+  if (!opt_.log_jobs) return;
+  std::fprintf(stderr, "job %s kind=%s %s%s%s\n", j.id.c_str(), j.kind.c_str(), what, extra.empty() ? "" : " ",
+               extra.c_str());
+}
+
+void JobManager::start() {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (started_) return;
+  started_ = true;
+  // jobs that were running when the previous process stopped
+  for (JobRecord j : store_.jobs_in_state(JobState::kRunning)) {
+    if (opt_.interrupted == InterruptedPolicy::kFail) {
+      j.state = JobState::kFailed;
+      j.finished_at = now_seconds();
+      j.error = {{"code", "interrupted"}, {"message", "the server stopped while the job was running"}, {"field", ""}};
+      store_.update_job(j);
+      log(j, "failed", "(interrupted by a server stop)");
+    } else {
+      j.state = JobState::kQueued;
+      j.stage = "requeued";
+      j.fraction = 0;
+      store_.update_job(j);
+      log(j, "requeued", "(interrupted by a server stop)");
+    }
+  }
+  // every queued job goes back into the queue, oldest first (the capacity applies to new ones)
+  for (JobRecord j : store_.jobs_in_state(JobState::kQueued)) {
+    auto a = std::make_shared<Active>();
+    a->rec = j;
+    active_[j.id] = a;
+    queue_.push_back(j.id);
+  }
+  stop_ = false;
+  accepting_ = true;
+  int n = std::max(1, opt_.workers);
+  for (int w = 0; w < n; ++w) workers_.emplace_back([this, w] { worker_loop(w); });
+}
+
+JobRecord JobManager::submit(const Json& request) {
+  JobRecord j;
+  j.id = new_id("job");
+  j.kind = request.at("kind").get<std::string>();
+  j.state = JobState::kQueued;
+  j.request = request;
+  j.created_at = now_seconds();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!accepting_) throw ShuttingDown();
+    if (static_cast<int>(queue_.size()) >= opt_.queue_capacity) throw QueueFull();
+    store_.insert_job(j);
+    auto a = std::make_shared<Active>();
+    a->rec = j;
+    active_[j.id] = a;
+    queue_.push_back(j.id);
+  }
+  cv_.notify_one();
+  log(j, "queued");
+  return j;
+}
+
+std::optional<JobRecord> JobManager::get(const std::string& id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = active_.find(id);
+    if (it != active_.end()) return it->second->rec;
+  }
+  return store_.get_job(id);
+}
+
+JobRecord JobManager::cancel(const std::string& id) {
+  std::unique_lock<std::mutex> lock(mu_);
+  auto it = active_.find(id);
+  if (it == active_.end()) {
+    lock.unlock();
+    auto j = store_.get_job(id);
+    if (!j) throw Error(ErrorCode::kNotFound, "id", "no job with id '" + id + "'");
+    throw AlreadyFinished("job " + id + " already " + job_state_name(j->state));
+  }
+  std::shared_ptr<Active> a = it->second;
+  a->user_cancel = true;
+  a->cancel = true;
+  if (!a->running) {
+    // still queued: cancelled at once
+    for (auto q = queue_.begin(); q != queue_.end(); ++q)
+      if (*q == id) {
+        queue_.erase(q);
+        break;
+      }
+    a->rec.state = JobState::kCancelled;
+    a->rec.finished_at = now_seconds();
+    a->rec.stage = "cancelled";
+    store_.finish_job(a->rec, nullptr);
+    active_.erase(it);
+    log(a->rec, "cancelled", "(while queued)");
+  }
+  return a->rec;
+}
+
+void JobManager::worker_loop(int w) {
+  int threads = opt_.job_threads;
+  if (threads <= 0) {
+    int cores = static_cast<int>(std::thread::hardware_concurrency());
+    threads = std::max(1, cores / std::max(1, opt_.workers));
+  }
+  ExecutionContext ctx(threads);
+  for (;;) {
+    std::shared_ptr<Active> a;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      std::string id = queue_.front();
+      queue_.pop_front();
+      a = active_.at(id);
+      a->running = true;
+      a->rec.state = JobState::kRunning;
+      a->rec.started_at = now_seconds();
+      a->rec.finished_at = 0;
+      a->rec.attempts += 1;
+      a->rec.stage = "start";
+      a->rec.fraction = 0;
+      a->rec.error = Json();
+      a->rec.metrics = Json();
+      ++running_;
+      store_.update_job(a->rec);
+    }
+    log(a->rec, "running", "worker=" + std::to_string(w) + " threads=" + std::to_string(ctx.threads()));
+    run_one(a, ctx);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      --running_;
+      active_.erase(a->rec.id);
+    }
+    idle_cv_.notify_all();
+  }
+}
+
+void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx) {
+  JobEnv env;
+  env.store = &store_;
+  env.ctx = &ctx;
+  env.cancel = &a->cancel;
+  env.job_id = a->rec.id;
+  env.reservoir_steps = &reservoir_steps_;
+  env.sim_steps = &sim_steps_;
+  env.progress = [this, a](std::string_view stage, double f) {
+    JobRecord snapshot;
+    bool flush = false;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      a->rec.stage = std::string(stage);
+      a->rec.fraction = std::min(1.0, std::max(0.0, f));
+      double now = now_seconds();
+      if (now - a->last_flush > 1.0) {
+        a->last_flush = now;
+        snapshot = a->rec;
+        flush = true;
+      }
+    }
+    if (flush) store_.update_job(snapshot);  // so a crash shows how far the job got
+  };
+  JobRecord rec;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    rec = a->rec;
+  }
+  std::int64_t steps0 = reservoir_steps_.load();
+  std::optional<JobOutput> out;
+  Json error;
+  bool cancelled = false;
+  try {
+    out = run_job(rec.request, env);
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kCancelled) cancelled = true;
+    else error = {{"code", error_code_name(e.code())}, {"message", e.message()}, {"field", e.field()}};
+  } catch (const std::exception& e) {
+    error = {{"code", "internal"}, {"message", e.what()}, {"field", ""}};
+  } catch (...) {
+    error = {{"code", "internal"}, {"message", "unknown error"}, {"field", ""}};
+  }
+  if (out && a->cancel.load()) cancelled = true;  // finished just as it was cancelled: keep the cancel
+  double end = now_seconds();
+  std::lock_guard<std::mutex> lock(mu_);
+  rec = a->rec;
+  rec.finished_at = end;
+  const char* what;
+  if (cancelled && !a->user_cancel) {
+    // shutdown: back to the queue for the next start (its work so far is discarded)
+    rec.state = JobState::kQueued;
+    rec.stage = "requeued";
+    rec.fraction = 0;
+    rec.finished_at = 0;
+    rec.started_at = 0;
+    store_.update_job(rec);
+    a->rec = rec;
+    log(rec, "requeued", "(server shutdown)");
+    return;
+  }
+  if (cancelled) {
+    rec.state = JobState::kCancelled;
+    rec.stage = "cancelled";
+    store_.finish_job(rec, nullptr);
+    what = "cancelled";
+  } else if (out) {
+    rec.state = JobState::kSucceeded;
+    rec.stage = "done";
+    rec.fraction = 1.0;
+    rec.metrics = out->metrics;
+    Json result = std::move(out->result);
+    result["job"] = {{"id", rec.id}, {"kind", rec.kind}};
+    store_.finish_job(rec, &result);
+    what = "succeeded";
+  } else {
+    rec.state = JobState::kFailed;
+    rec.error = error;
+    store_.finish_job(rec, nullptr);
+    what = "failed";
+  }
+  a->rec = rec;
+  double dur = rec.finished_at - rec.started_at;
+  duration_sum_ += dur;
+  ++duration_count_;
+  for (std::size_t b = 0; b < buckets_.size(); ++b)
+    if (dur <= buckets_[b]) ++bucket_counts_[b];
+  ++bucket_counts_.back();
+  std::int64_t steps = reservoir_steps_.load() - steps0;
+  if (steps > 0 && dur > 0) last_rate_ = static_cast<double>(steps) / dur;
+  char extra[256];
+  std::snprintf(extra, sizeof extra, "duration=%.3fs", dur);
+  std::string msg = extra;
+  if (!rec.error.is_null()) msg += " error=" + rec.error.dump();
+  log(rec, what, msg);
+}
+
+void JobManager::shutdown(double grace_s) {
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!started_) return;
+    accepting_ = false;
+    // let the running jobs finish within the grace period; queued ones stay queued in the store
+    queue_.clear();
+    idle_cv_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, grace_s)), [&] { return running_ == 0; });
+    // the rest: cancel (they go back to "queued" in the store)
+    for (auto& [id, a] : active_)
+      if (a->running) a->cancel = true;
+    stop_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : workers_) t.join();
+  workers_.clear();
+  std::lock_guard<std::mutex> lock(mu_);
+  active_.clear();
+  started_ = false;
+}
+
+JobStats JobManager::stats() {
+  JobStats s;
+  for (JobState st : {JobState::kQueued, JobState::kRunning, JobState::kSucceeded, JobState::kFailed,
+                      JobState::kCancelled})
+    s.by_state[job_state_name(st)] = store_.count_jobs(st);
+  std::lock_guard<std::mutex> lock(mu_);
+  s.queued = static_cast<std::int64_t>(queue_.size());
+  s.running = running_;
+  s.duration_buckets = buckets_;
+  s.duration_counts = bucket_counts_;
+  s.duration_sum = duration_sum_;
+  s.duration_count = duration_count_;
+  s.reservoir_steps = reservoir_steps_.load();
+  s.sim_steps = sim_steps_.load();
+  s.reservoir_steps_per_second = last_rate_;
+  s.workers = std::max(1, opt_.workers);
+  s.queue_capacity = opt_.queue_capacity;
+  return s;
+}
+
+}  // namespace rcnav::server

@@ -1,0 +1,160 @@
+// The OpenAPI 3.0 document of the job service (GET /v1/openapi.json). A test requests every path
+// listed here and checks that the server routes it, and that every route is listed.
+#include "rcnav/server/service.h"
+
+namespace rcnav::server {
+
+namespace {
+
+Json ref(const std::string& name) { return {{"$ref", "#/components/schemas/" + name}}; }
+
+Json json_response(const std::string& description, const Json& schema) {
+  return {{"description", description}, {"content", {{"application/json", {{"schema", schema}}}}}};
+}
+
+Json error_response(const std::string& description) { return json_response(description, ref("Error")); }
+
+Json path_param(const std::string& name, const std::string& description) {
+  return {{"name", name}, {"in", "path"}, {"required", true}, {"description", description},
+          {"schema", {{"type", "string"}}}};
+}
+
+Json query_param(const std::string& name, const std::string& type, const std::string& description) {
+  return {{"name", name}, {"in", "query"}, {"required", false}, {"description", description},
+          {"schema", {{"type", type}}}};
+}
+
+Json op(const std::string& summary, Json responses, Json params = Json::array()) {
+  Json o = {{"summary", summary}, {"responses", std::move(responses)}};
+  if (!params.empty()) o["parameters"] = std::move(params);
+  return o;
+}
+
+Json list_of(const std::string& item) {
+  return {{"type", "object"},
+          {"properties",
+           {{"items", {{"type", "array"}, {"items", ref(item)}}},
+            {"total", {{"type", "integer"}}},
+            {"limit", {{"type", "integer"}}},
+            {"offset", {{"type", "integer"}}},
+            {"next_offset", {{"type", "integer"}, {"nullable", true}}}}}};
+}
+
+}  // namespace
+
+Json openapi_document() {
+  const Json paging = Json::array({query_param("limit", "integer", "page size (1 ... limits.max_list, default 50)"),
+                                   query_param("offset", "integer", "items to skip (default 0)")});
+  Json job_params = Json::array({path_param("id", "job id")});
+  Json paths = Json::object();
+
+  paths["/healthz"]["get"] = op("Liveness; never needs the token", {{"200", json_response("alive", {{"type", "object"}})}});
+  paths["/metrics"]["get"] =
+      op("Prometheus metrics: jobs by state, queue length, job durations, reservoir steps per second",
+         {{"200", {{"description", "text exposition format"}, {"content", {{"text/plain", {{"schema", {{"type", "string"}}}}}}}}},
+          {"401", error_response("token required")}});
+  paths["/v1/openapi.json"]["get"] = op("This document", {{"200", json_response("OpenAPI 3 document", {{"type", "object"}})}});
+
+  Json submit = op("Submit a job (simulate, train, evaluate, dream, experiment)",
+                   {{"202", json_response("accepted; Location: /v1/jobs/{id}", ref("Job"))},
+                    {"400", error_response("malformed JSON, unknown field, wrong type or value")},
+                    {"404", error_response("an id or name in the request does not exist")},
+                    {"413", error_response("body too large")},
+                    {"422", error_response("over a resource limit")},
+                    {"429", error_response("queue full; see Retry-After")},
+                    {"503", error_response("shutting down; see Retry-After")}});
+  submit["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", ref("JobRequest")}}}}}};
+  paths["/v1/jobs"]["post"] = submit;
+  Json list_params = paging;
+  list_params.push_back(query_param("state", "string", "queued | running | succeeded | failed | cancelled"));
+  paths["/v1/jobs"]["get"] = op("List jobs, newest first", {{"200", json_response("a page of jobs", list_of("Job"))},
+                                                           {"400", error_response("bad query parameter")}},
+                                list_params);
+  paths["/v1/jobs/{id}"]["get"] =
+      op("State, progress, timings, metrics, error of a job",
+         {{"200", json_response("the job", ref("Job"))}, {"404", error_response("unknown id")}}, job_params);
+  paths["/v1/jobs/{id}"]["delete"] =
+      op("Cancel a job (a running job stops at its next step)",
+         {{"200", json_response("cancelled", ref("Job"))},
+          {"202", json_response("cancel requested; the running job stops at its next step", ref("Job"))},
+          {"404", error_response("unknown id")},
+          {"409", error_response("the job already finished")}},
+         job_params);
+  paths["/v1/jobs/{id}/result"]["get"] =
+      op("The full result document of a succeeded job (metrics and arrays for plots)",
+         {{"200", json_response("result", {{"type", "object"}})},
+          {"404", error_response("unknown id")},
+          {"409", error_response("not finished yet")},
+          {"410", error_response("failed or cancelled: there is no result")}},
+         job_params);
+
+  auto resource = [&](const std::string& name, const std::string& item, const std::string& what, bool paged) {
+    paths["/v1/" + name]["get"] = op("List " + what, {{"200", json_response("a page", list_of(item))}},
+                                     paged ? paging : Json::array());
+    paths["/v1/" + name + "/{id}"]["get"] =
+        op("One of the " + what, {{"200", json_response("found", ref(item))}, {"404", error_response("unknown")}},
+           Json::array({path_param("id", "id or name")}));
+  };
+  resource("environments", "Environment", "bundled environments (geometry for plots)", false);
+  resource("experiments", "Experiment", "bundled experiment presets", false);
+  resource("datasets", "Artifact", "stored datasets", true);
+  resource("models", "Artifact", "stored models", true);
+
+  Json schemas = Json::object();
+  schemas["Error"] = {{"type", "object"},
+                      {"required", {"error"}},
+                      {"properties",
+                       {{"error",
+                         {{"type", "object"},
+                          {"required", {"code", "message", "field"}},
+                          {"properties",
+                           {{"code", {{"type", "string"}}},
+                            {"message", {{"type", "string"}}},
+                            {"field", {{"type", "string"}, {"description", "path of the offending field, '' if none"}}}}}}}}}};
+  schemas["JobRequest"] = {
+      {"type", "object"},
+      {"required", {"kind"}},
+      {"description",
+       "kind-specific fields: experiment {preset | config, runs}; simulate {environment, seed, steps | episodes, "
+       "robots, sensor_noise}; train {dataset, inputs, outputs, reservoir, features, lambda, washout, begin, end}; "
+       "evaluate {model, dataset, mode, warmup, begin, end, broken_sensors}; dream {model, dataset, prefix, steps}. "
+       "Unknown fields are rejected."},
+      {"properties", {{"kind", {{"type", "string"}, {"enum", {"simulate", "train", "evaluate", "dream", "experiment"}}}}}},
+      {"additionalProperties", true}};
+  schemas["Job"] = {
+      {"type", "object"},
+      {"properties",
+       {{"id", {{"type", "string"}}},
+        {"kind", {{"type", "string"}}},
+        {"state", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
+        {"url", {{"type", "string"}}},
+        {"result_url", {{"type", "string"}}},
+        {"attempts", {{"type", "integer"}}},
+        {"progress", {{"type", "object"}, {"properties", {{"stage", {{"type", "string"}}}, {"fraction", {{"type", "number"}}}}}}},
+        {"timings", {{"type", "object"}}},
+        {"metrics", {{"type", "object"}, {"nullable", true}}},
+        {"error", {{"allOf", Json::array({ref("Error")})}, {"nullable", true}}},
+        {"request", {{"type", "object"}}}}}};
+  schemas["Environment"] = {{"type", "object"}, {"description", "bounds, walls, objects, locations, protocol"}};
+  schemas["Experiment"] = {{"type", "object"}, {"description", "name and the experiment configuration"}};
+  schemas["Artifact"] = {{"type", "object"},
+                         {"properties",
+                          {{"id", {{"type", "string"}}},
+                           {"url", {{"type", "string"}}},
+                           {"job_id", {{"type", "string"}}},
+                           {"created_at", {{"type", "number"}}},
+                           {"meta", {{"type", "object"}}}}}};
+
+  return {{"openapi", "3.0.3"},
+          {"info", {{"title", "rcnav job service"}, {"version", RCNAV_VERSION},
+                    {"description", "Reservoir computing for robot navigation: submit simulate, train, evaluate, "
+                                    "dream and experiment jobs and read their results."}}},
+          {"servers", Json::array({{{"url", "/"}}})},
+          {"components",
+           {{"schemas", schemas},
+            {"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}},
+          {"security", Json::array({{{"bearer", Json::array()}}})},
+          {"paths", paths}};
+}
+
+}  // namespace rcnav::server
