@@ -91,6 +91,10 @@ void validate_batch(const std::vector<ReservoirRuns>& batch, const RunOptions& o
         res->w_in.cols() != p.inputs || res->w_fb.rows() != p.size ||
         res->w_fb.cols() != (p.feedback ? p.outputs : 0) || res->bias.size() != p.size)
       throw Error(index_field("runs", k) + ".reservoir", "weights do not match the parameters");
+    const double stacked = static_cast<double>(p.size + p.inputs + p.outputs + 1);
+    if (stacked * static_cast<double>(batch[k].runs.size()) > 2e9)
+      throw Error(ErrorCode::kLimit, index_field("runs", k),
+                  "(size + inputs + outputs + 1) x runs must stay below 2e9 (32-bit offsets)");
     if (opt.sink && opt.features.count(p.size, p.inputs, p.outputs) < 1)
       throw Error("options.features", "no feature block is switched on");
     for (std::size_t b = 0; b < batch[k].runs.size(); ++b) validate_run(*res, batch[k].runs[b], opt, k, b);
