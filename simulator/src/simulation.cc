@@ -79,6 +79,13 @@ int Simulation::sign_side(int r, int e) const {
   return sides[e % block];
 }
 
+void Simulation::set_object_visible(int r, int k, bool visible) {
+  if (r < 0 || r >= size()) throw Error("robot", "no robot " + std::to_string(r) + " in this batch");
+  if (k < 0 || k >= static_cast<int>(environment(r).world.objects().size()))
+    throw Error("object", "no object " + std::to_string(k) + " in environment '" + environment(r).name + "'");
+  visible_[r] = visible ? (visible_[r] | bit(k)) : (visible_[r] & ~bit(k));
+}
+
 void Simulation::start_episode(int r) {
   const RobotSpec& s = specs_[r];
   const Environment& env = envs_[s.env];

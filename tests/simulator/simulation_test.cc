@@ -172,6 +172,26 @@ TEST(Simulation, TMazeSidesBalancedPerBlockAndEpisodesContinuous) {
   EXPECT_GE(d.episode.back(), 3);
 }
 
+TEST(Simulation, HidingAnObjectAtRunTime) {
+  // E5 robot 0 with both blocks hidden from the start never sees the block hue (30 / 360)
+  Environment env = load_environment("e5");
+  ExecutionContext ctx(1);
+  env.protocol.blink_min_steps = env.protocol.blink_max_steps = 1e9;  // no blinking
+  Simulation a({env}, {RobotSpec{}}), b({env}, {RobotSpec{}});
+  for (int k = 0; k < 2; ++k) b.set_object_visible(0, k, false);
+  EXPECT_EQ(b.visible(0) & 3u, 0u);
+  a.step(ctx, 30000);
+  b.step(ctx, 30000);
+  auto sees_block = [](const Dataset& d) {
+    for (double c : d.colour)
+      if (std::abs(c - 30.0 / 360.0) < 1e-6) return true;
+    return false;
+  };
+  EXPECT_TRUE(sees_block(a.dataset(0)));
+  EXPECT_FALSE(sees_block(b.dataset(0)));
+  EXPECT_THROW(b.set_object_visible(0, 5, true), Error);
+}
+
 TEST(Simulation, SimulateConvenienceAndErrors) {
   Environment env = load_environment("e1");
   ExecutionContext ctx(2);

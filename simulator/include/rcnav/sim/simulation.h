@@ -60,6 +60,9 @@ class Simulation {
   int target(int r) const { return target_[r]; }         // active target object, -1 if none
   std::uint64_t visible(int r) const { return visible_[r]; }
   Pose pose(int r) const { return {x_[r], y_[r], heading_[r]}; }
+  // shows or hides object k for robot r from its next step on (Error for a bad index); the
+  // protocol and blink schedule keep acting on it afterwards
+  void set_object_visible(int r, int k, bool visible);
   // tmaze: sign side of episode e of robot r (0 = left, 1 = right), from the seeded generator
   int sign_side(int r, int e) const;
   // the recorded rows (empty when the robot does not record)
