@@ -273,15 +273,20 @@ inline void spmm_rows_simd(const Operator<float>& op, const float* __restrict st
       const int len = op.slice_len[s];
       const float* v = op.val.data() + op.slice_ptr[s];
       const int* c = op.col.data() + op.slice_ptr[s];
-      __m512 acc0 = _mm512_setzero_ps();
+      // two 8-lane gathers: faster than one 16-lane gather on the Zen cores measured
+      __m256 acc0 = _mm256_setzero_ps(), acc1 = _mm256_setzero_ps();
       for (int k = 0; k < len; ++k) {
-        const __m512i idx = _mm512_loadu_si512(c + k * kSlice);
-        const __m512 x = _mm512_i32gather_ps(idx, xb, 4);
-        acc0 = _mm512_add_ps(acc0, _mm512_mul_ps(_mm512_loadu_ps(v + k * kSlice), x));
+        const __m256i i0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + k * kSlice));
+        const __m256i i1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + k * kSlice + 8));
+        const __m256 x0 = _mm256_i32gather_ps(xb, i0, 4);
+        const __m256 x1 = _mm256_i32gather_ps(xb, i1, 4);
+        acc0 = _mm256_add_ps(acc0, _mm256_mul_ps(_mm256_loadu_ps(v + k * kSlice), x0));
+        acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(_mm256_loadu_ps(v + k * kSlice + 8), x1));
       }
       const int lmax = std::min(kSlice, op.n - s * kSlice);
       alignas(64) float tmp[kSlice];
-      _mm512_store_ps(tmp, acc0);
+      _mm256_store_ps(tmp, acc0);
+      _mm256_store_ps(tmp + 8, acc1);
       for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
     }
   }
