@@ -95,13 +95,13 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
   rep.nmse.assign(rep.mse.size(), 0.0);
 
   std::vector<CvCandidate> candidates(static_cast<std::size_t>(n_lambda) * folds);
-  // one item per fold: training statistics, then every λ
-  auto run_fold = [&](std::size_t fi) {
-    const int f = static_cast<int>(fi);
-    GramStats train = gram.total_except(f);
+  // one item per fold: training statistics (sum of the other groups, in group order), every λ
+  auto run_fold = [&](int f, GramStats& train, RidgeSolver& solver) {
+    train.set_zero();
+    for (int g = 0; g < folds; ++g)
+      if (g != f) train += gram.group(g);
     const GramStats& held = gram.group(f);
     const Eigen::VectorXd var = held.y_variance();
-    RidgeSolver solver(f_count, m, ridge.backend);
     for (int l = 0; l < n_lambda; ++l) {
       RidgeResult r = solver.solve(train, cv.lambdas[l], unpenalised, ridge.jitter, ridge_field);
       if (free_run) {
@@ -118,8 +118,19 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
       }
     }
   };
-  if (ctx) ctx->parallel_for(folds, run_fold);
-  else for (int f = 0; f < folds; ++f) run_fold(f);
+  // serial: one set of F x F buffers reused for every fold and the refit (no page faults from
+  // fresh allocations); parallel: buffers per fold
+  GramStats train(f_count, m);
+  RidgeSolver solver(f_count, m, ridge.backend);
+  if (ctx != nullptr && ctx->threads() > 1) {
+    ctx->parallel_for(folds, [&](std::size_t fi) {
+      GramStats t(f_count, m);
+      RidgeSolver s(f_count, m, ridge.backend);
+      run_fold(static_cast<int>(fi), t, s);
+    });
+  } else {
+    for (int f = 0; f < folds; ++f) run_fold(f, train, solver);
+  }
 
   if (free_run) {
     Eigen::MatrixXd mse = Eigen::MatrixXd::Zero(candidates.size(), m);
@@ -153,9 +164,9 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
   }
   rep.lambda = cv.lambdas[rep.best];
 
-  GramStats all = gram.total();
-  RidgeSolver solver(f_count, m, ridge.backend);
-  out.readout = solver.solve(all, rep.lambda, unpenalised, ridge.jitter, ridge_field);
+  train.set_zero();
+  for (int g = 0; g < folds; ++g) train += gram.group(g);
+  out.readout = solver.solve(train, rep.lambda, unpenalised, ridge.jitter, ridge_field);
   return out;
 }
 

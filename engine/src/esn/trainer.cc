@@ -143,14 +143,10 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     const int bias_col = bias_column(options.features, n, ni, m);
     const std::string field = index_field("reservoirs", k);
     TrainedReadout& tr = out[k];
-    // all samples: group 0 itself without folds (no F x F copy)
-    GramStats total_copy;
-    if (a.groups() > 1) total_copy = a.total();
-    const GramStats& all = a.groups() > 1 ? total_copy : a.group(0);
     RidgeResult rr;
     if (!use_cv) {
       RidgeSolver solver(a.features(), m, options.ridge.backend);
-      rr = solver.solve(all, options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
+      rr = solver.solve(a.group(0), options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
                         options.ridge.jitter, join_field(field, "ridge"));
     } else {
       CandidateValidator validator;
@@ -218,7 +214,8 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
         };
       }
       CvOptions cv = options.cv;
-      CvResult r = cross_validate(a, cv, options.ridge, bias_col, validator, &ctx, field);
+      // serial inside this work item: one set of buffers for every fold
+      CvResult r = cross_validate(a, cv, options.ridge, bias_col, validator, nullptr, field);
       rr = std::move(r.readout);
       tr.cross_validated = true;
       tr.cv = std::move(r.report);
@@ -228,9 +225,21 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     tr.readout.lambda = rr.lambda;
     tr.readout.bias_penalised = options.ridge.penalise_bias;
     tr.jitter = rr.jitter;
-    tr.samples = all.count;
-    tr.train_mse = gram_mse(all, tr.readout.w_out);
-    tr.train_nmse = mean_nmse(tr.train_mse, all.y_variance());
+    // training error over all groups: the Gram sums are additive, so combine per group
+    tr.samples = 0;
+    tr.train_mse = Eigen::VectorXd::Zero(m);
+    Eigen::VectorXd y_sum = Eigen::VectorXd::Zero(m), y_sq = Eigen::VectorXd::Zero(m);
+    for (int g = 0; g < a.groups(); ++g) {
+      const GramStats& gs = a.group(g);
+      tr.samples += gs.count;
+      tr.train_mse += gram_mse(gs, tr.readout.w_out) * static_cast<double>(gs.count);
+      y_sum += gs.y_sum;
+      y_sq += gs.yty.diagonal();
+    }
+    const double n_all = static_cast<double>(tr.samples);
+    tr.train_mse /= n_all;
+    Eigen::VectorXd var = (y_sq / n_all - (y_sum / n_all).cwiseAbs2()).cwiseMax(0.0);
+    tr.train_nmse = mean_nmse(tr.train_mse, var);
   });
   return out;
 }

@@ -78,8 +78,9 @@ struct CvResult {
 };
 
 // Cross-validates over cv.lambdas with the groups of gram (finished, >= 2 groups) as folds and
-// refits. validator is required for kFreeRun. ctx (optional) runs the folds in parallel; inside
-// a parallel_for item it runs serially. bias_col: see ridge.h (unpenalised unless
+// refits. validator is required for kFreeRun. ctx (optional, > 1 thread) runs the folds in
+// parallel with buffers per fold; without it the folds run serially and reuse one set of buffers
+// (what the trainer does inside its per-reservoir work items). Results are identical either way. bias_col: see ridge.h (unpenalised unless
 // ridge.penalise_bias). field names the options in errors.
 CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const RidgeOptions& ridge, int bias_col,
                         const CandidateValidator& validator = {}, ExecutionContext* ctx = nullptr,
