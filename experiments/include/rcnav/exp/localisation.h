@@ -1,0 +1,151 @@
+// rcnav/exp/localisation.h — position detection, Setup (b) of the paper, and its faulty-sensor
+// variant (Fig. 7): the parts shared by the kinds "localisation" and "faulty_sensors".
+//
+// The task (section 4): the 17 distance sensors are the inputs u(t); the outputs y(t) are the
+// normalised pose (x_norm, y_norm, heading_norm) — or (x_norm, y_norm, sin h, cos h) with
+// "heading": "sincos" — fed back through Wfb. Training is teacher-forced with state noise and
+// ridge (λ by validation); the test runs free (own outputs fed back) after a short
+// teacher-forced warm-up.
+//
+// Data: one recorded run of the environment, noisy sensors, resampled; rows
+//   [offset, offset + train_samples)                    training
+//   [offset + train_samples, ... + test_samples)        test
+// of the matrices U (T x 17) and Y (T x outputs), row-major. With a CV grid the training rows are
+// cut into cv.folds contiguous segments (one TrainingRun per fold, each starting from the zero
+// state and discarding its first `washout` samples); without one the training rows are a single
+// run. The test run starts from the zero state at its first row, is teacher-forced for `warmup`
+// steps (not scored) and then runs free to its last row.
+//
+// The experiment JSON (common fields in experiment.h, blocks in common.h):
+//   "environment": "e4", "simulation": {"steps": N}, "preprocessing": {...},
+//   "protocol": { "train_samples", "test_samples", "offset", "washout", "warmup",
+//                 "heading": "normalised" | "sincos", "test_mode": "free" | "teacher_forced" },
+//   "reservoir": {...}, "readout": {...}
+// plus, for faulty_sensors, "broken": { "k": [0, 1, ..., 17] }.
+//
+// Faulty sensors, Setup 2 versus Setup 4 (see docs/experiments-localisation.md): every test
+// model is expressed as one "substituted" reservoir R' with no external input whose outputs are
+// [pose ; 17 sensors] and whose feedback matrix is [Wfb | Win]. A working sensor's channel is
+// teacher-forced to its reading (so Win u(t) enters through the feedback path exactly as
+// before); a broken sensor's channel runs free, i.e. takes the readout's own prediction of that
+// sensor. For Setup 2 the readout's sensor rows are zero (the broken sensor reads 0); for
+// Setup 4 they are the trained sensor predictions. Both run through the engine's mixed mode.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rcnav/core/context.h"
+#include "rcnav/core/json_read.h"
+#include "rcnav/esn/readout.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/exp/common.h"
+#include "rcnav/exp/experiment.h"
+#include "rcnav/sim/preprocess.h"
+
+namespace rcnav::exp::loc {
+
+enum class HeadingEncoding { kNormalised, kSinCos };
+
+// The "protocol" block.
+struct Protocol {
+  int train_samples = 2400;  // resampled samples used for training (E4: 2400, E5: 5600)
+  int test_samples = 1200;   // the following samples, tested in free run (E4: 1200, E5: 800)
+  int offset = 0;            // samples skipped at the start of the stream
+  int washout = 50;          // leading samples of every training segment whose states are not used
+  int warmup = 50;           // leading teacher-forced test steps, not scored (the paper does not say)
+  HeadingEncoding heading = HeadingEncoding::kNormalised;  // the paper: normalised heading
+  bool free_run = true;      // test in free run (the paper); false: teacher-forced one-step (diagnostic)
+
+  static Protocol from_json(const Json& j, const std::string& prefix = "protocol");
+};
+
+// A localisation experiment's own fields, validated.
+struct Config {
+  std::string environment;         // bundled name or path
+  SimulationConfig simulation;     // raw steps of the one recorded run
+  PreprocessConfig preprocessing;  // sensor noise, resampling
+  Protocol protocol;
+  esn::ReservoirParams reservoir;  // inputs 17, outputs 3 (4 with sincos), feedback on
+  esn::TrainOptions readout;       // features, ridge, λ grid
+  int runs = 30;                   // reservoirs
+  std::uint64_t seed = 1;          // master seed
+};
+
+// Reads the common fields and the blocks above from the experiment JSON (r is the top-level
+// reader; the caller reads its own extra keys and calls r.finish()).
+Config parse_config(JsonReader& r);
+
+// The prepared matrices of one experiment.
+struct Data {
+  sim::PoseTransform pose;                 // world box of the environment -> [0, 1]
+  HeadingEncoding heading = HeadingEncoding::kNormalised;
+  std::vector<std::string> output_names;   // "x_norm", "y_norm", "heading_norm" | "heading_sin", ...
+  int rows = 0;                            // T = train_samples + test_samples
+  std::vector<double> u;                   // T x 17, the noisy resampled distance sensors
+  std::vector<double> y;                   // T x outputs, the normalised pose targets
+  int outputs = 0;
+  int train_begin = 0, train_end = 0;      // row ranges in U and Y
+  int test_begin = 0, test_end = 0;
+  double sample_period = 1.0;              // raw steps per row
+  std::int64_t raw_steps = 0;              // recorded raw steps
+};
+
+// Simulates, preprocesses and splits (Error naming "protocol.*" when the stream is too short).
+Data prepare_data(const Config& cfg, ExecutionContext& ctx);
+
+// The training runs of the training rows (segments = cv.folds with a λ grid, else 1).
+// y_cols: the target matrix to train on (T x y_cols), u: T x 17.
+std::vector<esn::TrainingRun> training_runs(const Config& cfg, const Data& data, const double* y, int y_cols);
+
+// Reservoir parameters of the localisation reservoir (inputs 17, outputs, feedback on).
+esn::ReservoirParams reservoir_params(const Config& cfg, int outputs);
+
+// World-frame pose of a predicted output row (inverse of the normalisation; heading in radians).
+struct WorldPose {
+  double x = 0, y = 0, heading = 0;
+};
+WorldPose world_pose(const Data& data, const double* out_row);
+
+// Errors of one run's free-run pose predictions (rows x pose outputs, row-major, the first
+// `data.outputs` columns of rows with stride `stride`) against the desired rows.
+struct PoseErrors {
+  double nmse = 0;                 // the paper's NMSE: mean over the pose outputs
+  std::vector<double> nmse_per_output;
+  double position_error = 0;       // mean Euclidean distance in d.u.
+  double heading_error_deg = 0;    // mean |wrapped heading difference|, degrees
+};
+PoseErrors pose_errors(const Data& data, const double* predicted, const double* desired, int rows, int stride);
+
+// ---- the substituted test model (faulty sensors) ---------------------------------------------
+
+// R' of a localisation reservoir R (inputs 17, outputs P = pose outputs): no inputs, outputs
+// P + 17, feedback [Wfb | Win], no state noise.
+esn::Reservoir substituted_reservoir(const esn::Reservoir& r);
+
+// The readout of R' equivalent to `trained` (trained on R with `trained_outputs` outputs:
+// P for Setup 2, P + 17 for Setup 4, whose extra 17 targets are the sensors at the same step).
+// Rows of outputs the trained readout does not have (the sensors for Setup 2) are zero.
+esn::Readout substituted_readout(const esn::Readout& trained, int n, int pose_outputs, int trained_outputs);
+
+// A test run of R' with the given broken sensors: teacher-forced pose and working sensors for
+// `warmup` steps, then free pose, working sensors forced, broken sensors free throughout.
+// yd: T x (P + 17) row-major desired [pose ; sensors]. Predictions of the scored steps
+// (t = t_begin + warmup .. t_end - 1), (steps x (P + 17)) row-major, are written to `pred`.
+struct MaskedRun {
+  const esn::Readout* readout = nullptr;
+  std::vector<int> broken;  // sensor indices 0..16
+  std::uint64_t run_id = 0;
+  std::vector<double> predictions;  // output
+};
+// Runs, for each substituted reservoir k, all its masked runs in two batched runner calls.
+void run_masked(ExecutionContext& ctx, const std::vector<const esn::Reservoir*>& substituted,
+                std::vector<std::vector<MaskedRun>>& runs, const double* yd, int length, int t_begin, int t_end,
+                int warmup, int pose_outputs, esn::Precision precision, const std::atomic<bool>* cancel);
+
+// "environment" -> loaded sim::Environment bounds helpers for figures
+std::string track_figure(const Json& result, const std::string& title);
+
+}  // namespace rcnav::exp::loc

@@ -1,0 +1,569 @@
+// Position detection, Setup (b) (kind "localisation"), and the helpers shared with the
+// faulty-sensor kind (rcnav/exp/localisation.h).
+#include "rcnav/exp/localisation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "rcnav/core/error.h"
+#include "rcnav/esn/metrics.h"
+#include "rcnav/esn/run.h"
+#include "rcnav/exp/plot.h"
+#include "rcnav/exp/report.h"
+#include "rcnav/sim/environment.h"
+#include "rcnav/sim/svg.h"
+
+namespace rcnav::exp::loc {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+// ---- configuration -----------------------------------------------------------------------------
+
+Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
+  JsonReader r(j, prefix);
+  Protocol p;
+  r.get("train_samples", p.train_samples);
+  r.get("test_samples", p.test_samples);
+  r.get("offset", p.offset);
+  r.get("washout", p.washout);
+  r.get("warmup", p.warmup);
+  std::string h;
+  if (r.get("heading", h)) {
+    if (h == "normalised") p.heading = HeadingEncoding::kNormalised;
+    else if (h == "sincos") p.heading = HeadingEncoding::kSinCos;
+    else throw Error(r.field("heading"), "must be \"normalised\" or \"sincos\", got \"" + h + "\"");
+  }
+  std::string mode;
+  if (r.get("test_mode", mode)) {
+    if (mode == "free") p.free_run = true;
+    else if (mode == "teacher_forced") p.free_run = false;
+    else throw Error(r.field("test_mode"), "must be \"free\" or \"teacher_forced\", got \"" + mode + "\"");
+  }
+  r.finish();
+  if (p.train_samples < 10 || p.train_samples > 10'000'000) throw Error(r.field("train_samples"), "must be in [10, 10000000]");
+  if (p.test_samples < 3 || p.test_samples > 10'000'000) throw Error(r.field("test_samples"), "must be in [3, 10000000]");
+  if (p.offset < 0) throw Error(r.field("offset"), "must be >= 0");
+  if (p.washout < 0 || p.washout >= p.train_samples - 2) throw Error(r.field("washout"), "must be in [0, train_samples - 2)");
+  if (p.warmup < 0 || p.warmup > p.test_samples - 3) throw Error(r.field("warmup"), "must be in [0, test_samples - 3]");
+  return p;
+}
+
+Config parse_config(JsonReader& r) {
+  Config c;
+  // common fields (validated by validate_experiment); marked read here
+  r.find("name");
+  r.find("kind");
+  r.find("description");
+  r.find("threads");
+  r.find("paper");
+  c.runs = r.get_or<int>("runs", 1);
+  c.seed = r.get_or<std::uint64_t>("seed", 1);
+
+  c.environment = r.required<std::string>("environment");
+  try {
+    (void)sim::load_environment(c.environment);
+  } catch (const Error& e) {
+    throw Error(e.code(), "environment", (e.field().empty() ? "" : e.field() + ": ") + e.message());
+  }
+  c.simulation = SimulationConfig::from_json(r.require("simulation"), "simulation");
+  if (c.simulation.episodes > 0) throw Error("simulation.episodes", "position detection records one run: give \"steps\"");
+  const Json* pp = r.find("preprocessing");
+  c.preprocessing = PreprocessConfig::from_json(pp ? *pp : Json::object(), "preprocessing");
+  const Json* pr = r.find("protocol");
+  c.protocol = Protocol::from_json(pr ? *pr : Json::object(), "protocol");
+  c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
+  const Json* ro = r.find("readout");
+  c.readout = readout_from_json(ro ? *ro : Json::object(), "readout");
+  if (!c.readout.cv.lambdas.empty()) {
+    const int seg = c.protocol.train_samples / c.readout.cv.folds;
+    if (seg - c.protocol.washout < 3)
+      throw Error("protocol.washout", "every CV segment (train_samples / readout.cv.folds = " + std::to_string(seg) +
+                                          " samples) must keep at least 3 samples after the washout");
+  }
+  return c;
+}
+
+esn::ReservoirParams reservoir_params(const Config& cfg, int outputs) {
+  esn::ReservoirParams p = cfg.reservoir;
+  p.inputs = sim::kSensors;
+  p.outputs = outputs;
+  p.feedback = true;
+  return p;
+}
+
+// ---- data --------------------------------------------------------------------------------------
+
+Data prepare_data(const Config& cfg, ExecutionContext& ctx) {
+  const sim::Environment env = sim::load_environment(cfg.environment);
+  std::vector<sim::Dataset> raw = simulate_datasets(env, cfg.simulation, cfg.seed, 1, ctx);
+  const sim::Dataset ds = preprocess(raw[0], cfg.preprocessing, cfg.seed, ctx);
+  const Protocol& p = cfg.protocol;
+  const std::size_t need = static_cast<std::size_t>(p.offset) + p.train_samples + p.test_samples;
+  if (ds.steps() < need)
+    throw Error("simulation.steps", "the preprocessed stream has " + std::to_string(ds.steps()) +
+                                        " samples but offset + train_samples + test_samples = " + std::to_string(need));
+  Data d;
+  d.raw_steps = static_cast<std::int64_t>(raw[0].steps());
+  d.sample_period = ds.sample_period;
+  d.heading = p.heading;
+  d.pose = sim::PoseTransform::from_box(env.world.lo().x, env.world.hi().x, env.world.lo().y, env.world.hi().y);
+  d.output_names = p.heading == HeadingEncoding::kNormalised
+                       ? std::vector<std::string>{"x_norm", "y_norm", "heading_norm"}
+                       : std::vector<std::string>{"x_norm", "y_norm", "heading_sin", "heading_cos"};
+  d.outputs = static_cast<int>(d.output_names.size());
+  const std::size_t b = static_cast<std::size_t>(p.offset), e = b + p.train_samples + p.test_samples;
+  sim::ChannelMatrixOptions mo;
+  mo.pose = d.pose;
+  sim::ChannelMatrix u = sim::channel_matrix(ds, {"distance"}, mo, b, e);
+  sim::ChannelMatrix y = sim::channel_matrix(ds, d.output_names, mo, b, e);
+  d.rows = static_cast<int>(e - b);
+  d.u = std::move(u.data);
+  d.y = std::move(y.data);
+  d.train_begin = 0;
+  d.train_end = p.train_samples;
+  d.test_begin = p.train_samples;
+  d.test_end = d.rows;
+  return d;
+}
+
+std::vector<esn::TrainingRun> training_runs(const Config& cfg, const Data& data, const double* y, int y_cols) {
+  (void)y_cols;
+  const bool cv = !cfg.readout.cv.lambdas.empty();
+  const int segments = cv ? cfg.readout.cv.folds : 1;
+  const int n = data.train_end - data.train_begin;
+  std::vector<esn::TrainingRun> runs;
+  for (int s = 0; s < segments; ++s) {
+    const int b = data.train_begin + static_cast<int>(static_cast<std::int64_t>(n) * s / segments);
+    const int e = data.train_begin + static_cast<int>(static_cast<std::int64_t>(n) * (s + 1) / segments);
+    esn::TrainingRun tr;
+    tr.seq.u = data.u.data();
+    tr.seq.y = y;
+    tr.seq.length = data.rows;
+    tr.t_begin = b;
+    tr.t_end = e - 1;  // the last step predicts row e - 1, still a training row
+    tr.washout = cfg.protocol.washout;
+    tr.fold = cv ? s : 0;
+    tr.run_id = static_cast<std::uint64_t>(s);
+    runs.push_back(tr);
+  }
+  return runs;
+}
+
+WorldPose world_pose(const Data& data, const double* row) {
+  WorldPose w;
+  w.x = data.pose.world_x(row[0]);
+  w.y = data.pose.world_y(row[1]);
+  w.heading = data.heading == HeadingEncoding::kNormalised ? sim::PoseTransform::world_heading(row[2])
+                                                           : sim::heading_from_sincos(row[2], row[3]);
+  return w;
+}
+
+PoseErrors pose_errors(const Data& data, const double* predicted, const double* desired, int rows, int stride) {
+  const int m = data.outputs;
+  Eigen::MatrixXd p(rows, m), d(rows, m);
+  PoseErrors e;
+  double pos = 0, head = 0;
+  for (int i = 0; i < rows; ++i) {
+    const double* pr = predicted + static_cast<std::size_t>(i) * stride;
+    const double* dr = desired + static_cast<std::size_t>(i) * stride;
+    for (int o = 0; o < m; ++o) p(i, o) = pr[o], d(i, o) = dr[o];
+    WorldPose wp = world_pose(data, pr), wd = world_pose(data, dr);
+    pos += std::hypot(wp.x - wd.x, wp.y - wd.y);
+    head += std::abs(sim::wrap_angle(wp.heading - wd.heading));
+  }
+  esn::ErrorMetrics em = esn::compute_errors(p, d, "predictions");
+  e.nmse = em.nmse_mean;
+  e.nmse_per_output.assign(em.nmse.data(), em.nmse.data() + em.nmse.size());
+  e.position_error = pos / rows;
+  e.heading_error_deg = head / rows * 180.0 / kPi;
+  return e;
+}
+
+// ---- substituted model -------------------------------------------------------------------------
+
+esn::Reservoir substituted_reservoir(const esn::Reservoir& r) {
+  RCNAV_ASSERT(r.params.feedback && r.params.inputs == sim::kSensors);
+  const int n = r.size(), p = r.params.outputs;
+  esn::Reservoir s;
+  s.params = r.params;
+  s.params.inputs = 0;
+  s.params.outputs = p + sim::kSensors;
+  s.params.feedback = true;
+  s.params.state_noise = 0.0;
+  s.params.noise_in_free_run = false;
+  s.w_res = r.w_res;
+  s.w_in = Eigen::MatrixXd(n, 0);
+  s.w_fb.resize(n, p + sim::kSensors);
+  s.w_fb.leftCols(p) = r.w_fb;
+  s.w_fb.rightCols(sim::kSensors) = r.w_in;
+  s.bias = r.bias;
+  s.unscaled_radius = r.unscaled_radius;
+  return s;
+}
+
+esn::Readout substituted_readout(const esn::Readout& trained, int n, int pose_outputs, int trained_outputs) {
+  const esn::FeatureSpec& f = trained.features;
+  const int ns = sim::kSensors, mp = pose_outputs, mt = trained_outputs, m = mp + ns;
+  RCNAV_ASSERT(trained.w_out.rows() == mt && trained.w_out.cols() == f.count(n, ns, mt));
+  // trained column offsets
+  const int t_state = 0, t_in = f.state ? n : 0, t_out = t_in + (f.input ? ns : 0), t_bias = t_out + (f.output ? mt : 0);
+  esn::Readout s;
+  s.features = esn::FeatureSpec{f.state, false, true, f.bias};
+  s.lambda = trained.lambda;
+  s.bias_penalised = trained.bias_penalised;
+  const int c_out = f.state ? n : 0, c_bias = c_out + m;
+  s.w_out = Eigen::MatrixXd::Zero(m, s.features.count(n, 0, m));
+  for (int o = 0; o < std::min(mt, m); ++o) {
+    if (f.state)
+      for (int j = 0; j < n; ++j) s.w_out(o, j) = trained.w_out(o, t_state + j);
+    if (f.output)
+      for (int q = 0; q < mp; ++q) s.w_out(o, c_out + q) = trained.w_out(o, t_out + q);
+    for (int j = 0; j < ns; ++j) {
+      double w = 0;
+      if (f.input) w += trained.w_out(o, t_in + j);
+      if (f.output && mt > mp) w += trained.w_out(o, t_out + mp + j);  // duplicate feature y_d = u
+      s.w_out(o, c_out + mp + j) = w;
+    }
+    if (f.bias) s.w_out(o, c_bias) = trained.w_out(o, t_bias);
+  }
+  return s;
+}
+
+void run_masked(ExecutionContext& ctx, const std::vector<const esn::Reservoir*>& substituted,
+                std::vector<std::vector<MaskedRun>>& runs, const double* yd, int length, int t_begin, int t_end,
+                int warmup, int mp, esn::Precision precision, const std::atomic<bool>* cancel) {
+  const int ns = sim::kSensors, m = mp + ns;
+  const int nk = static_cast<int>(substituted.size());
+  RCNAV_ASSERT(static_cast<int>(runs.size()) == nk);
+  const int t_free = t_begin + warmup;
+  // per-run buffers, allocated before any spec points into them
+  struct Buffers {
+    std::vector<std::uint8_t> forced_warm, forced_free;
+    std::vector<double> y0_warm, y0_free, x_warm, yhat_warm;
+  };
+  std::vector<std::vector<Buffers>> buf(nk);
+  for (int k = 0; k < nk; ++k) {
+    const int n = substituted[k]->size();
+    buf[k].resize(runs[k].size());
+    for (std::size_t b = 0; b < runs[k].size(); ++b) {
+      Buffers& B = buf[k][b];
+      std::vector<std::uint8_t> broken(ns, 0);
+      for (int s : runs[k][b].broken) broken[s] = 1;
+      B.forced_warm.assign(m, 1);
+      B.forced_free.assign(m, 0);
+      B.y0_warm.assign(yd + static_cast<std::size_t>(t_begin) * m, yd + static_cast<std::size_t>(t_begin + 1) * m);
+      for (int s = 0; s < ns; ++s) {
+        B.forced_warm[mp + s] = broken[s] ? 0 : 1;
+        B.forced_free[mp + s] = broken[s] ? 0 : 1;
+        if (broken[s]) B.y0_warm[mp + s] = 0.0;  // nothing is known of a broken sensor at the start
+      }
+      B.x_warm.assign(n, 0.0);
+      B.yhat_warm.assign(m, 0.0);
+      runs[k][b].predictions.assign(static_cast<std::size_t>(t_end - t_free) * m, 0.0);
+    }
+  }
+  esn::RunOptions ro;
+  ro.precision = precision;
+  ro.cancel = cancel;
+  // 1. warm-up: pose and working sensors teacher-forced, broken sensors from the readout
+  if (warmup > 0) {
+    std::vector<esn::ReservoirRuns> batch(nk);
+    for (int k = 0; k < nk; ++k) {
+      batch[k].reservoir = substituted[k];
+      for (std::size_t b = 0; b < runs[k].size(); ++b) {
+        esn::RunSpec s;
+        s.seq = esn::SequenceView{nullptr, yd, length};
+        s.run_id = runs[k][b].run_id;
+        s.t_begin = t_begin;
+        s.t_end = t_free;
+        s.mode = esn::RunMode::kMixed;
+        s.forced = buf[k][b].forced_warm.data();
+        s.y0 = buf[k][b].y0_warm.data();
+        s.readout = runs[k][b].readout;
+        s.emit_features = false;
+        s.final_state = buf[k][b].x_warm.data();
+        s.final_output = buf[k][b].yhat_warm.data();
+        batch[k].runs.push_back(s);
+      }
+    }
+    esn::run_batch(batch, ro, ctx);
+  }
+  // 2. scored: pose free from y_d(t_free) (as after a teacher-forced warm-up), sensors as before
+  std::vector<esn::ReservoirRuns> batch(nk);
+  for (int k = 0; k < nk; ++k) {
+    batch[k].reservoir = substituted[k];
+    for (std::size_t b = 0; b < runs[k].size(); ++b) {
+      Buffers& B = buf[k][b];
+      B.y0_free.assign(yd + static_cast<std::size_t>(t_free) * m, yd + static_cast<std::size_t>(t_free + 1) * m);
+      for (int s = 0; s < ns; ++s)
+        if (!B.forced_free[mp + s]) B.y0_free[mp + s] = warmup > 0 ? B.yhat_warm[mp + s] : 0.0;
+      esn::RunSpec s;
+      s.seq = esn::SequenceView{nullptr, yd, length};
+      s.run_id = runs[k][b].run_id;
+      s.t_begin = t_free;
+      s.t_end = t_end;
+      s.mode = esn::RunMode::kMixed;
+      s.forced = B.forced_free.data();
+      s.y0 = B.y0_free.data();
+      s.x0 = warmup > 0 ? B.x_warm.data() : nullptr;
+      s.readout = runs[k][b].readout;
+      s.emit_features = false;
+      s.predictions = runs[k][b].predictions.data();
+      batch[k].runs.push_back(s);
+    }
+  }
+  esn::run_batch(batch, ro, ctx);
+}
+
+// ---- figures -----------------------------------------------------------------------------------
+
+std::string track_figure(const Json& result, const std::string& title) {
+  (void)title;
+  const Json& a = result.at("arrays");
+  if (!a.contains("true") || !a.contains("predicted")) return "";
+  sim::Environment env = sim::load_environment(result.at("config").at("environment").get<std::string>());
+  auto track = [](const Json& t) {
+    sim::Dataset d;
+    for (std::size_t i = 0; i < t.at("x").size(); ++i) {
+      if (t["x"][i].is_null() || t["y"][i].is_null()) continue;
+      d.x.push_back(t["x"][i].get<double>());
+      d.y.push_back(t["y"][i].get<double>());
+      d.heading.push_back(t["heading"][i].is_null() ? 0.0 : t["heading"][i].get<double>());
+    }
+    return d;
+  };
+  sim::Dataset truth = track(a["true"]), pred = track(a["predicted"]);
+  sim::SvgOptions o;
+  o.scale = 400.0 / std::max(env.world.hi().x - env.world.lo().x, env.world.hi().y - env.world.lo().y);
+  o.locations = false;
+  return sim::render_svg(env, {&truth, &pred}, o);
+}
+
+// ---- the "localisation" kind -------------------------------------------------------------------
+
+namespace {
+
+Config config_of(const Json& config) {
+  JsonReader r(config, "");
+  Config c = parse_config(r);
+  r.finish();
+  return c;
+}
+
+// median index of values (the lower middle one)
+std::size_t median_index(const std::vector<double>& v) {
+  std::vector<std::size_t> idx(v.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
+    return v[a] < v[b] || (v[a] == v[b] && a < b);
+  });
+  return idx[(idx.size() - 1) / 2];
+}
+
+KindOutput run_localisation(const Json& config, const RunContext& rc) {
+  const Config cfg = config_of(config);
+  ExecutionContext& ctx = *rc.ctx;
+  KindOutput out;
+  auto t0 = std::chrono::steady_clock::now();
+
+  rc.report("simulate", 0.0);
+  const Data data = prepare_data(cfg, ctx);
+  out.timings["data_s"] = seconds_since(t0);
+  rc.check_cancel();
+
+  rc.report("reservoirs", 0.15);
+  t0 = std::chrono::steady_clock::now();
+  std::vector<esn::Reservoir> res = build_reservoirs(reservoir_params(cfg, data.outputs), cfg.runs, cfg.seed, ctx);
+  out.timings["reservoirs_s"] = seconds_since(t0);
+  rc.check_cancel();
+
+  rc.report("train", 0.3);
+  t0 = std::chrono::steady_clock::now();
+  esn::TrainOptions topt = cfg.readout;
+  topt.cancel = rc.cancel;
+  std::vector<esn::TrainedReadout> trained =
+      esn::train(ctx, pointers(res), training_runs(cfg, data, data.y.data(), data.outputs), topt);
+  out.timings["train_s"] = seconds_since(t0);
+  rc.check_cancel();
+
+  // test: the state noise is a training regulariser only (also during the warm-up)
+  rc.report("test", 0.8);
+  t0 = std::chrono::steady_clock::now();
+  for (auto& r : res) r.params.state_noise = 0.0;
+  std::vector<const esn::Readout*> ro;
+  for (const auto& t : trained) ro.push_back(&t.readout);
+  esn::EvalRun er;
+  er.seq = esn::SequenceView{data.u.data(), data.y.data(), data.rows};
+  er.t_begin = data.test_begin;
+  er.t_end = data.test_end - 1;
+  er.warmup = cfg.protocol.warmup;
+  er.mode = cfg.protocol.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
+  er.run_id = 1000;
+  std::vector<esn::EvalResult> ev = esn::evaluate(ctx, pointers(res), ro, {er}, cfg.readout.precision);
+  out.timings["test_s"] = seconds_since(t0);
+
+  // metrics
+  const int m = data.outputs;
+  std::vector<double> nmse, pos, head, lambdas, train_nmse;
+  std::vector<std::vector<double>> per_out(m);
+  for (int k = 0; k < cfg.runs; ++k) {
+    // evaluate() returns column-major Eigen matrices; make them row-major for pose_errors
+    const Eigen::MatrixXd& p = ev[k].predictions[0];
+    const Eigen::MatrixXd& d = ev[k].desired[0];
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> pr = p, dr = d;
+    PoseErrors e = pose_errors(data, pr.data(), dr.data(), static_cast<int>(p.rows()), m);
+    nmse.push_back(e.nmse);
+    pos.push_back(e.position_error);
+    head.push_back(e.heading_error_deg);
+    lambdas.push_back(trained[k].readout.lambda);
+    train_nmse.push_back(trained[k].train_nmse);
+    Json pr_json = Json::object();
+    pr_json["run"] = k;
+    pr_json["nmse"] = e.nmse;
+    pr_json["nmse_per_output"] = e.nmse_per_output;
+    pr_json["position_error"] = e.position_error;
+    pr_json["heading_error_deg"] = e.heading_error_deg;
+    pr_json["train_nmse"] = trained[k].train_nmse;
+    pr_json["lambda"] = trained[k].readout.lambda;
+    pr_json["jitter"] = trained[k].jitter;
+    out.per_run.push_back(pr_json);
+    for (int o = 0; o < m; ++o) per_out[o].push_back(e.nmse_per_output[o]);
+  }
+  out.metrics["nmse"] = summary(nmse);
+  Json po = Json::object();
+  for (int o = 0; o < m; ++o) po[data.output_names[o]] = summary(per_out[o]);
+  out.metrics["nmse_per_output"] = po;
+  out.metrics["position_error"] = summary(pos);
+  out.metrics["heading_error_deg"] = summary(head);
+  out.metrics["train_nmse"] = summary(train_nmse);
+  out.metrics["lambda"] = summary(lambdas);
+  out.metrics["outputs"] = data.output_names;
+  out.metrics["scored_steps"] = ev[0].predictions[0].rows();
+  out.metrics["sample_period"] = data.sample_period;
+  out.metrics["raw_steps"] = data.raw_steps;
+
+  // arrays: the median reservoir's test track (world units) and its normalised outputs
+  const std::size_t med = median_index(nmse);
+  const Eigen::MatrixXd& p = ev[med].predictions[0];
+  const Eigen::MatrixXd& d = ev[med].desired[0];
+  Json tr = Json::object(), pd = Json::object(), outs_p = Json::object(), outs_d = Json::object();
+  std::vector<double> tx, ty, th, px, py, ph, step;
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    std::vector<double> prow(m), drow(m);
+    for (int o = 0; o < m; ++o) prow[o] = p(i, o), drow[o] = d(i, o);
+    WorldPose wp = world_pose(data, prow.data()), wd = world_pose(data, drow.data());
+    tx.push_back(wd.x), ty.push_back(wd.y), th.push_back(wd.heading);
+    px.push_back(wp.x), py.push_back(wp.y), ph.push_back(wp.heading);
+    step.push_back(static_cast<double>(cfg.protocol.warmup + 1 + i));  // row index within the test set
+  }
+  tr["x"] = compact(tx), tr["y"] = compact(ty), tr["heading"] = compact(th);
+  pd["x"] = compact(px), pd["y"] = compact(py), pd["heading"] = compact(ph);
+  for (int o = 0; o < m; ++o) {
+    std::vector<double> cp(p.rows()), cd(p.rows());
+    for (Eigen::Index i = 0; i < p.rows(); ++i) cp[i] = p(i, o), cd[i] = d(i, o);
+    outs_p[data.output_names[o]] = compact(cp);
+    outs_d[data.output_names[o]] = compact(cd);
+  }
+  out.arrays["run"] = med;
+  out.arrays["test_step"] = compact(step);
+  out.arrays["true"] = tr;
+  out.arrays["predicted"] = pd;
+  out.arrays["desired_outputs"] = outs_d;
+  out.arrays["predicted_outputs"] = outs_p;
+  return out;
+}
+
+std::string markdown(const Json& res) {
+  const Json& m = res.at("metrics");
+  const Json& paper = res.at("paper");
+  const std::string name = res.at("name").get<std::string>();
+  const Json& cfg = res.at("config");
+  std::string env = cfg.at("environment").get<std::string>();
+  std::string md = "### Position detection, Setup (b), " + env + " (`" + name + "`)\n\n";
+  std::string paper_nmse = "–";
+  if (paper.contains("nmse") && paper["nmse"].is_object())
+    paper_nmse = fmt_num(paper["nmse"].value("mean", 0.0), 3) + " ± " + fmt_num(paper["nmse"].value("std", 0.0), 3);
+  md += "| measure | rcnav (" + std::to_string(m.at("nmse").value("n", 0)) + " reservoirs) | paper |\n|---|---|---|\n";
+  md += "| test NMSE, free run (mean over " + std::to_string(m.at("outputs").size()) + " outputs) | " +
+        fmt_mean_std(m.at("nmse")) + " | " + paper_nmse + " |\n";
+  for (const auto& [k, v] : m.at("nmse_per_output").items())
+    md += "| NMSE " + k + " | " + fmt_mean_std(v) + " | – |\n";
+  md += "| position error (d.u.) | " + fmt_mean_std(m.at("position_error"), 1) + " | – |\n";
+  md += "| heading error (degrees) | " + fmt_mean_std(m.at("heading_error_deg"), 1) + " | – |\n";
+  md += "| training NMSE (teacher-forced, one step) | " + fmt_mean_std(m.at("train_nmse")) + " | – |\n";
+  md += "| ridge λ chosen by validation (median run) | " + fmt_num(m.at("lambda").value("mean", 0.0), 3) +
+        " (mean; range " + fmt_num(m.at("lambda").value("min", 0.0), 2) + " … " +
+        fmt_num(m.at("lambda").value("max", 0.0), 2) + ") | not given |\n\n";
+  const Json& pr = cfg.value("protocol", Json::object());
+  md += "Test: " + std::to_string(m.value("scored_steps", 0)) + " scored free-run steps after a teacher-forced warm-up of " +
+        std::to_string(pr.value("warmup", 50)) +
+        " samples from the zero state (the paper does not say how its free run starts). ";
+  if (cfg.value("protocol", Json::object()).value("heading", std::string("normalised")) == "normalised")
+    md += "The normalised heading (h + π)/2π jumps between 0 and 1 whenever the robot's heading crosses ±180°; "
+          "a smooth free-running readout cannot follow the jump, so the heading output dominates the mean NMSE "
+          "(compare its column with x and y); `\"protocol\": {\"heading\": \"sincos\"}` trains on (sin h, cos h) "
+          "instead. ";
+  md += "Figure: the median reservoir's predicted track (second colour) over the true one.\n";
+  return md;
+}
+
+std::map<std::string, std::string> figures(const Json& res) {
+  std::map<std::string, std::string> f;
+  std::string svg = track_figure(res, "");
+  if (!svg.empty()) f["tracks"] = svg;
+  // the outputs over time, like the paper's Fig. 8
+  const Json& a = res.at("arrays");
+  if (a.contains("test_step")) {
+    std::vector<Series> s;
+    const char* colours[] = {"#1f77b4", "#2ca02c", "#d62728", "#9467bd"};
+    int c = 0;
+    for (const auto& [k, v] : a.at("desired_outputs").items()) {
+      Series d, p;
+      d.label = k + " target";
+      p.label = k + " predicted";
+      d.color = p.color = colours[c++ % 4];
+      d.opacity = 0.45;
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        double t = a["test_step"][i].get<double>();
+        d.x.push_back(t);
+        d.y.push_back(v[i].is_null() ? NAN : v[i].get<double>());
+        const Json& pv = a["predicted_outputs"][k][i];
+        p.x.push_back(t);
+        p.y.push_back(pv.is_null() ? NAN : pv.get<double>());
+      }
+      s.push_back(d);
+      s.push_back(p);
+    }
+    PlotOptions o;
+    o.title = "Position detection on test data, " + res["config"]["environment"].get<std::string>() + " (median run)";
+    o.xlabel = "test step";
+    o.ylabel = "normalised output";
+    o.width = 760;
+    f["outputs"] = svg_plot(s, o);
+  }
+  return f;
+}
+
+ExperimentKind make_kind() {
+  ExperimentKind k;
+  k.name = "localisation";
+  k.summary = "Position detection, Setup (b): distance sensors in, normalised pose out and fed back; free-run test NMSE";
+  k.validate = [](const Json& c) { (void)config_of(c); };
+  k.run = run_localisation;
+  k.report_markdown = markdown;
+  k.figures = figures;
+  return k;
+}
+
+KindRegistrar reg(make_kind());
+
+}  // namespace
+}  // namespace rcnav::exp::loc

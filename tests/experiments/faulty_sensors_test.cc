@@ -1,0 +1,75 @@
+// Tests of the faulty-sensor kind (experiments/src/faulty_sensors.cc): config validation and a
+// reduced Fig. 7 run (Setup 2 degrades as sensors break, Setup 4 much less; same numbers with 1
+// and 2 threads). The substituted model itself is checked against a plain loop in
+// localisation_test.cc.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "rcnav/core/error.h"
+#include "rcnav/exp/experiment.h"
+
+namespace rcnav::exp {
+namespace {
+
+void expect_field_error(const Json& cfg, const std::string& field) {
+  try {
+    validate_experiment(cfg);
+    ADD_FAILURE() << "no error, expected one naming " << field;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), field) << e.what();
+  }
+}
+
+TEST(FaultySensorsConfig, PresetValidatesAndErrorsNameTheField) {
+  Json c = load_experiment("faulty_sensors_e5");
+  EXPECT_EQ(c["broken"]["k"].size(), 18u);
+  c["broken"]["k"] = Json::array({0, 18});
+  expect_field_error(c, "broken.k[1]");
+  c["broken"]["k"] = Json::array({3, 2});
+  expect_field_error(c, "broken.k[1]");
+  c["broken"] = Json{{"k", Json::array({1})}, {"sensors", 2}};
+  expect_field_error(c, "broken.sensors");
+  c = load_experiment("faulty_sensors_e5");
+  c["readout"]["precision"] = "half";
+  expect_field_error(c, "readout.precision");
+}
+
+Json reduced() {
+  Json c = load_experiment("faulty_sensors_e5");
+  c["runs"] = 3;
+  c["reservoir"]["size"] = 300;
+  c["protocol"]["train_samples"] = 1500;
+  c["protocol"]["test_samples"] = 300;
+  c["protocol"]["washout"] = 30;
+  c["protocol"]["warmup"] = 30;
+  c["simulation"]["steps"] = (1500 + 300) * 50 + 100;
+  c["readout"]["cv"]["lambda_count"] = 4;
+  c["broken"]["k"] = Json::array({0, 6, 12});
+  return c;
+}
+
+TEST(FaultySensorsReduced, Setup4CopesWhereSetup2Degrades) {
+  Json c = reduced();
+  RunContext rc1, rc2;
+  ExecutionContext one(1), two(2);
+  rc1.ctx = &one;
+  rc2.ctx = &two;
+  Json a = run_experiment(c, rc1);
+  Json b = run_experiment(c, rc2);
+  EXPECT_EQ(a["per_run"], b["per_run"]);
+  EXPECT_EQ(a["metrics"], b["metrics"]);
+  const Json& curve = a["metrics"]["curve"];
+  ASSERT_EQ(curve.size(), 3u);
+  auto mean = [&](int i, const char* s) { return curve[i][s]["mean"].get<double>(); };
+  // Setup 2 degrades as sensors break
+  EXPECT_GT(mean(2, "setup2"), mean(0, "setup2"));
+  // with 12 broken sensors Setup 4 (predicting them) beats Setup 2 (reading 0)
+  EXPECT_LT(mean(2, "setup4"), mean(2, "setup2"));
+  // and its increase over k = 0 is smaller than Setup 2's
+  EXPECT_LT(mean(2, "setup4") - mean(0, "setup4"), mean(2, "setup2") - mean(0, "setup2"));
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(std::isfinite(mean(i, "setup4")));
+}
+
+}  // namespace
+}  // namespace rcnav::exp

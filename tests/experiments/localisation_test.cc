@@ -1,0 +1,308 @@
+// Tests of the position-detection kind (experiments/src/localisation.cc): pose error metrics on
+// hand-made cases, the substituted test model against a plain stepping loop, config validation,
+// and a reduced run of the E4 preset (findings, determinism over thread counts).
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/exp/experiment.h"
+#include "rcnav/exp/localisation.h"
+
+namespace rcnav::exp::loc {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Data hand_data(HeadingEncoding h) {
+  Data d;
+  d.pose = sim::PoseTransform::from_box(0, 100, 0, 200);
+  d.heading = h;
+  d.outputs = h == HeadingEncoding::kNormalised ? 3 : 4;
+  return d;
+}
+
+TEST(LocalisationMetrics, ConstantOffsetGivesClosedFormErrors) {
+  Data d = hand_data(HeadingEncoding::kNormalised);
+  // desired x_norm = t/10 (t = 0..9), y_norm = 0.5 + 0.04 t, heading_norm = 0.3 + 0.01 t
+  const int n = 10;
+  std::vector<double> des(n * 3), pred(n * 3);
+  for (int t = 0; t < n; ++t) {
+    des[t * 3 + 0] = t / 10.0;
+    des[t * 3 + 1] = 0.5 + 0.04 * t;
+    des[t * 3 + 2] = 0.3 + 0.01 * t;
+    pred[t * 3 + 0] = des[t * 3 + 0] + 0.1;  // +10 d.u. in x
+    pred[t * 3 + 1] = des[t * 3 + 1];
+    pred[t * 3 + 2] = des[t * 3 + 2];
+  }
+  PoseErrors e = pose_errors(d, pred.data(), des.data(), n, 3);
+  // population variance of t/10 over t = 0..9 is 8.25 / 100
+  const double nmse_x = 0.01 / 0.0825;
+  ASSERT_EQ(e.nmse_per_output.size(), 3u);
+  EXPECT_NEAR(e.nmse_per_output[0], nmse_x, 1e-12);
+  EXPECT_NEAR(e.nmse_per_output[1], 0.0, 1e-15);
+  EXPECT_NEAR(e.nmse, nmse_x / 3.0, 1e-12);
+  EXPECT_NEAR(e.position_error, 10.0, 1e-9);
+  EXPECT_NEAR(e.heading_error_deg, 0.0, 1e-9);
+}
+
+TEST(LocalisationMetrics, HeadingErrorWrapsAroundTheJump) {
+  Data d = hand_data(HeadingEncoding::kNormalised);
+  // desired just below +pi, predicted just above -pi: 2 degrees apart, not 358
+  const double des[3] = {0.5, 0.5, 0.5 + (kPi - 0.01) / (2 * kPi)};
+  const double pred[3] = {0.5, 0.5, 0.5 + (-kPi + 0.0249066) / (2 * kPi)};
+  const double des2[6] = {des[0], des[1], des[2], 0.6, 0.6, 0.2};
+  const double pred2[6] = {pred[0], pred[1], pred[2], 0.6, 0.6, 0.2};
+  PoseErrors e = pose_errors(d, pred2, des2, 2, 3);
+  const double gap = 2 * kPi - (kPi - 0.01) - (kPi - 0.0249066);  // radians
+  EXPECT_NEAR(e.heading_error_deg, gap * 180 / kPi / 2.0, 1e-6);
+  EXPECT_LT(e.heading_error_deg, 2.0);
+
+  Data s = hand_data(HeadingEncoding::kSinCos);
+  const double a = 0.3, b = 0.5;  // headings in radians
+  const double ds[8] = {0.2, 0.2, std::sin(a), std::cos(a), 0.3, 0.3, std::sin(a), std::cos(a)};
+  const double ps[8] = {0.2, 0.2, std::sin(b), std::cos(b), 0.3, 0.3, std::sin(b), std::cos(b)};
+  PoseErrors es = pose_errors(s, ps, ds, 2, 4);
+  EXPECT_NEAR(es.heading_error_deg, 0.2 * 180 / kPi, 1e-9);
+  EXPECT_NEAR(es.position_error, 0.0, 1e-12);
+}
+
+// ---- the substituted model against a plain loop ------------------------------------------------
+
+// A small random localisation reservoir (inputs 17, outputs 3, feedback) and data.
+struct Toy {
+  esn::Reservoir r;
+  int T = 60, mp = 3, ns = 17;
+  std::vector<double> u, yd;  // T x 17, T x (3 + 17) = [pose ; sensors]
+};
+
+Toy make_toy() {
+  Toy t;
+  esn::ReservoirParams p;
+  p.size = 30;
+  p.inputs = 17;
+  p.outputs = 3;
+  p.feedback = true;
+  p.connectivity = 0.3;
+  p.spectral_radius = 0.8;
+  p.input = {esn::InputWeights::Kind::kTernary, 0.3, 0.2, 0.2};
+  p.feedback_weights = {esn::InputWeights::Kind::kTernary, 0.3, 0.2, 0.2};
+  p.bias_scale = 0.1;
+  p.seed = 11;
+  t.r = esn::build_reservoir(p);
+  const int m = t.mp + t.ns;
+  t.u.resize(t.T * t.ns);
+  t.yd.resize(t.T * m);
+  RngStream rng(make_key(5, 6));
+  for (int s = 0; s < t.T; ++s) {
+    for (int o = 0; o < t.mp; ++o) t.yd[s * m + o] = 0.5 + 0.4 * std::sin(0.1 * s + o);
+    for (int j = 0; j < t.ns; ++j) {
+      t.u[s * t.ns + j] = rng.uniform();
+      t.yd[s * m + t.mp + j] = t.u[s * t.ns + j];
+    }
+  }
+  return t;
+}
+
+esn::Readout random_readout(int n, int outputs, std::uint64_t seed) {
+  esn::Readout ro;
+  ro.features = esn::FeatureSpec{true, true, true, true};
+  ro.w_out.resize(outputs, ro.features.count(n, 17, outputs));
+  RngStream rng(make_key(seed, 1));
+  for (Eigen::Index i = 0; i < ro.w_out.rows(); ++i)
+    for (Eigen::Index j = 0; j < ro.w_out.cols(); ++j) ro.w_out(i, j) = 0.08 * (rng.uniform() - 0.5);
+  return ro;
+}
+
+// The meaning of Setups 2 and 4, stepped plainly on the original reservoir R: the input of a
+// broken sensor is the readout's last prediction of it (0 without sensor outputs, and 0 before
+// the first prediction); the fed-back pose is y_d during the warm-up, then the readout's own;
+// readout features [x(t+1); u~(t); y(t); 1] with y(t) = [pose ; u~(t)] when it has sensor outputs.
+std::vector<double> reference(const Toy& t, const esn::Readout& ro, int mt, const std::vector<int>& broken,
+                              int t_begin, int t_end, int warmup) {
+  const int n = t.r.size(), m = t.mp + t.ns;
+  Eigen::MatrixXd wres = Eigen::MatrixXd(t.r.w_res);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  std::vector<double> pose(t.yd.begin() + t_begin * m, t.yd.begin() + t_begin * m + t.mp);
+  std::vector<double> shat(t.ns, 0.0);
+  std::vector<bool> is_broken(t.ns, false);
+  for (int b : broken) is_broken[b] = true;
+  std::vector<double> out;
+  for (int s = t_begin; s < t_end; ++s) {
+    if (s == t_begin + warmup) {
+      for (int o = 0; o < t.mp; ++o) pose[o] = t.yd[s * m + o];  // free run starts from y_d
+    }
+    Eigen::VectorXd ut(t.ns);
+    for (int j = 0; j < t.ns; ++j) ut(j) = is_broken[j] ? shat[j] : t.u[s * t.ns + j];
+    Eigen::VectorXd pv = Eigen::Map<const Eigen::VectorXd>(pose.data(), t.mp);
+    Eigen::VectorXd xn = (wres * x + t.r.w_in * ut + t.r.w_fb * pv + t.r.bias).array().tanh().matrix();
+    Eigen::VectorXd z(ro.w_out.cols());
+    int c = 0;
+    for (int j = 0; j < n; ++j) z(c++) = xn(j);
+    for (int j = 0; j < t.ns; ++j) z(c++) = ut(j);
+    for (int o = 0; o < t.mp; ++o) z(c++) = pose[o];
+    if (mt > t.mp)
+      for (int j = 0; j < t.ns; ++j) z(c++) = ut(j);
+    z(c++) = 1.0;
+    Eigen::VectorXd yh = ro.w_out * z;
+    x = xn;
+    if (s >= t_begin + warmup) {
+      for (int o = 0; o < m; ++o) out.push_back(o < mt ? yh(o) : 0.0);
+    }
+    for (int o = 0; o < t.mp; ++o) pose[o] = s + 1 < t_begin + warmup ? t.yd[(s + 1) * m + o] : yh(o);
+    for (int j = 0; j < t.ns; ++j) shat[j] = mt > t.mp ? yh(t.mp + j) : 0.0;
+  }
+  return out;
+}
+
+TEST(LocalisationSubstituted, MaskedRunsMatchAPlainLoop) {
+  Toy t = make_toy();
+  const int n = t.r.size(), m = t.mp + t.ns;
+  esn::Readout ro2 = random_readout(n, t.mp, 1), ro4 = random_readout(n, m, 2);
+  esn::Readout s2 = substituted_readout(ro2, n, t.mp, t.mp), s4 = substituted_readout(ro4, n, t.mp, m);
+  esn::Reservoir sub = substituted_reservoir(t.r);
+  const int t_begin = 7, t_end = t.T - 1, warmup = 9;
+  const std::vector<std::vector<int>> sets = {{}, {3}, {0, 5, 8, 16}, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}};
+  std::vector<std::vector<MaskedRun>> runs(1);
+  for (const auto& b : sets)
+    for (int setup = 0; setup < 2; ++setup) {
+      MaskedRun mr;
+      mr.readout = setup == 0 ? &s2 : &s4;
+      mr.broken = b;
+      mr.run_id = 3;
+      runs[0].push_back(mr);
+    }
+  ExecutionContext ctx(2);
+  run_masked(ctx, {&sub}, runs, t.yd.data(), t.T, t_begin, t_end, warmup, t.mp, esn::Precision::kDouble, nullptr);
+  for (std::size_t i = 0; i < runs[0].size(); ++i) {
+    const bool s4run = i % 2 == 1;
+    std::vector<double> ref = reference(t, s4run ? ro4 : ro2, s4run ? m : t.mp, runs[0][i].broken, t_begin, t_end, warmup);
+    ASSERT_EQ(ref.size(), runs[0][i].predictions.size()) << i;
+    double worst = 0;
+    for (std::size_t j = 0; j < ref.size(); ++j) worst = std::max(worst, std::abs(ref[j] - runs[0][i].predictions[j]));
+    EXPECT_LT(worst, 1e-10) << "run " << i;
+  }
+  // broken sensors change Setup 2's pose predictions (the test is not vacuous)
+  double diff = 0;
+  for (std::size_t j = 0; j < runs[0][0].predictions.size(); ++j)
+    diff = std::max(diff, std::abs(runs[0][0].predictions[j] - runs[0][4].predictions[j]));
+  EXPECT_GT(diff, 1e-4);
+}
+
+TEST(LocalisationSubstituted, NoBrokenSensorEqualsTheEnginesFreeRun) {
+  Toy t = make_toy();
+  const int n = t.r.size(), m = t.mp + t.ns;
+  esn::Readout ro2 = random_readout(n, t.mp, 4);
+  // pose-only targets for the engine's evaluate()
+  std::vector<double> yp(t.T * t.mp);
+  for (int s = 0; s < t.T; ++s)
+    for (int o = 0; o < t.mp; ++o) yp[s * t.mp + o] = t.yd[s * m + o];
+  esn::EvalRun er;
+  er.seq = esn::SequenceView{t.u.data(), yp.data(), t.T};
+  er.t_begin = 5;
+  er.t_end = t.T - 1;
+  er.warmup = 10;
+  er.mode = esn::RunMode::kFree;
+  ExecutionContext ctx(1);
+  std::vector<esn::EvalResult> ev = esn::evaluate(ctx, {&t.r}, {&ro2}, {er}, esn::Precision::kDouble);
+  esn::Reservoir sub = substituted_reservoir(t.r);
+  esn::Readout s2 = substituted_readout(ro2, n, t.mp, t.mp);
+  std::vector<std::vector<MaskedRun>> runs(1, std::vector<MaskedRun>(1));
+  runs[0][0].readout = &s2;
+  run_masked(ctx, {&sub}, runs, t.yd.data(), t.T, er.t_begin, er.t_end, er.warmup, t.mp, esn::Precision::kDouble,
+             nullptr);
+  const Eigen::MatrixXd& p = ev[0].predictions[0];
+  ASSERT_EQ(static_cast<std::size_t>(p.rows()) * m, runs[0][0].predictions.size());
+  for (Eigen::Index i = 0; i < p.rows(); ++i)
+    for (int o = 0; o < t.mp; ++o) EXPECT_NEAR(p(i, o), runs[0][0].predictions[i * m + o], 1e-10);
+}
+
+// ---- configuration ----------------------------------------------------------------------------
+
+Json preset() { return load_experiment("localisation_e4"); }
+
+void expect_field_error(const Json& cfg, const std::string& field) {
+  try {
+    validate_experiment(cfg);
+    ADD_FAILURE() << "no error, expected one naming " << field;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), field) << e.what();
+  }
+}
+
+TEST(LocalisationConfig, PresetsValidate) {
+  EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4")));
+  EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e5")));
+}
+
+TEST(LocalisationConfig, ErrorsNameTheField) {
+  Json c = preset();
+  c["protocol"]["headings"] = "sincos";
+  expect_field_error(c, "protocol.headings");
+  c = preset();
+  c["protocol"]["heading"] = "degrees";
+  expect_field_error(c, "protocol.heading");
+  c = preset();
+  c["protocol"]["warmup"] = 5000;
+  expect_field_error(c, "protocol.warmup");
+  c = preset();
+  c["reservoir"]["inputs"] = 17;
+  expect_field_error(c, "reservoir.inputs");
+  c = preset();
+  c["simulation"] = Json{{"episodes", 3}};
+  expect_field_error(c, "simulation.episodes");
+  c = preset();
+  c["extra"] = 1;
+  expect_field_error(c, "extra");
+  c = preset();
+  c["protocol"]["washout"] = 799;  // 2400 / 3 folds = 800 samples per CV segment
+  expect_field_error(c, "protocol.washout");
+  c = preset();
+  c.erase("environment");
+  expect_field_error(c, "environment");
+}
+
+// ---- reduced experiments ----------------------------------------------------------------------
+
+Json reduced(const std::string& name, int train, int test, int q) {
+  Json c = load_experiment(name);
+  c["runs"] = 3;
+  c["simulation"]["steps"] = (train + test) * q + 100;
+  c["protocol"]["train_samples"] = train;
+  c["protocol"]["test_samples"] = test;
+  c["protocol"]["washout"] = 30;
+  c["protocol"]["warmup"] = 30;
+  c["readout"]["cv"]["lambda_count"] = 4;
+  return c;
+}
+
+TEST(LocalisationReduced, E4IsDeterministicOverThreadsAndLearnsThePoseOneStepAhead) {
+  Json c = reduced("localisation_e4", 900, 400, 30);
+  RunContext rc1, rc2;
+  ExecutionContext one(1), two(2);
+  rc1.ctx = &one;
+  rc2.ctx = &two;
+  Json a = run_experiment(c, rc1);
+  Json b = run_experiment(c, rc2);
+  EXPECT_EQ(a["per_run"], b["per_run"]);
+  EXPECT_EQ(a["arrays"], b["arrays"]);
+  const Json& m = a["metrics"];
+  EXPECT_TRUE(std::isfinite(m["nmse"]["mean"].get<double>()));
+  EXPECT_EQ(a["per_run"].size(), 3u);
+  EXPECT_EQ(a["arrays"]["true"]["x"].size(), a["arrays"]["predicted"]["x"].size());
+  // Teacher-forced (one step ahead) the readout localises the robot well: the pipeline (data,
+  // normalisation, feedback, readout) is right. The free run is much harder on our simulator
+  // (see docs/experiments-localisation.md), so no free-run threshold is asserted here.
+  c["protocol"]["test_mode"] = "teacher_forced";
+  Json t = run_experiment(c, rc2);
+  EXPECT_LT(t["metrics"]["nmse_per_output"]["x_norm"]["mean"].get<double>(), 0.05);
+  EXPECT_LT(t["metrics"]["nmse_per_output"]["y_norm"]["mean"].get<double>(), 0.05);
+  EXPECT_LT(t["metrics"]["position_error"]["mean"].get<double>(),
+            a["metrics"]["position_error"]["mean"].get<double>());
+}
+
+}  // namespace
+}  // namespace rcnav::exp::loc
