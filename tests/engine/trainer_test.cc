@@ -344,5 +344,36 @@ TEST(Trainer, ValidationNamesTheField) {
   EXPECT_THROW(train(ctx, f.ptrs(), f.runs, o), Error);
 }
 
+TEST(Trainer, OptionsJson) {
+  TrainOptions o = TrainOptions::from_json(parse_json(
+      R"({"precision": "float", "features": {"output": true}, "ridge": {"lambda": 0.01},
+          "cv": {"lambdas": [1e-3, 1e-1], "folds": 4, "validation": "free_run"}, "free_run_steps": 50})"));
+  EXPECT_EQ(o.precision, Precision::kFloat);
+  EXPECT_TRUE(o.features.output);
+  EXPECT_EQ(o.ridge.lambda, 0.01);
+  EXPECT_EQ(o.cv.lambdas, (std::vector<double>{1e-3, 1e-1}));
+  EXPECT_EQ(o.cv.folds, 4);
+  EXPECT_EQ(o.cv.validation, CvOptions::Validation::kFreeRun);
+  EXPECT_EQ(o.free_run_steps, 50);
+  EXPECT_EQ(TrainOptions::from_json(o.to_json()).to_json(), o.to_json());
+  TrainOptions fixed = TrainOptions::from_json(parse_json(R"({"cv": null})"));
+  EXPECT_TRUE(fixed.cv.lambdas.empty());
+  EXPECT_EQ(TrainOptions::from_json(fixed.to_json()).to_json(), fixed.to_json());
+  EXPECT_FALSE(TrainOptions::from_json(parse_json("{}")).cv.lambdas.empty());
+  try {
+    TrainOptions::from_json(parse_json(R"({"ridge": {"lambda": -2}})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "train.ridge.lambda");
+  }
+  try {
+    TrainOptions::from_json(parse_json(R"({"precision": "half"})"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "train.precision");
+  }
+  EXPECT_THROW(TrainOptions::from_json(parse_json(R"({"folds": 3})")), Error);
+}
+
 }  // namespace
 }  // namespace rcnav::esn

@@ -16,6 +16,40 @@ void TrainOptions::validate(const std::string& prefix) const {
   if (block_rows < 1 || block_rows > 65536) throw Error(join_field(prefix, "block_rows"), "must be in [1, 65536]");
 }
 
+TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
+  TrainOptions o;
+  JsonReader r(j, prefix);
+  std::string prec;
+  if (r.get("precision", prec)) {
+    if (prec == "double") o.precision = Precision::kDouble;
+    else if (prec == "float") o.precision = Precision::kFloat;
+    else throw Error(r.field("precision"), "must be \"double\" or \"float\", got \"" + prec + "\"");
+  }
+  if (r.has("features")) o.features = FeatureSpec::from_json(r.require("features"), r.field("features"));
+  if (r.has("ridge")) o.ridge = RidgeOptions::from_json(r.require("ridge"), r.field("ridge"));
+  if (r.has("cv")) o.cv = CvOptions::from_json(r.require("cv"), r.field("cv"));
+  else if (j.contains("cv")) {  // "cv": null -> no λ grid, ridge.lambda is used
+    r.find("cv");
+    o.cv.lambdas.clear();
+  }
+  r.get("free_run_steps", o.free_run_steps);
+  r.get("block_rows", o.block_rows);
+  r.get("keep_final_states", o.keep_final_states);
+  r.finish();
+  o.validate(prefix);
+  return o;
+}
+
+Json TrainOptions::to_json() const {
+  return Json{{"precision", precision == Precision::kFloat ? "float" : "double"},
+              {"features", features.to_json()},
+              {"ridge", ridge.to_json()},
+              {"cv", cv.lambdas.empty() ? Json(nullptr) : cv.to_json()},
+              {"free_run_steps", free_run_steps},
+              {"block_rows", block_rows},
+              {"keep_final_states", keep_final_states}};
+}
+
 namespace {
 
 int resolved_end(const SequenceView& s, int t_end) { return t_end == -1 ? s.length - 1 : t_end; }

@@ -59,6 +59,10 @@ struct TrainOptions {
   const std::atomic<bool>* cancel = nullptr;  // polled by the runner
 
   void validate(const std::string& prefix = "train") const;
+  // strict JSON: {"precision": "double"|"float", "features": {...}, "ridge": {...}, "cv": {...}
+  // or null (no grid), "free_run_steps", "block_rows", "keep_final_states"}
+  static TrainOptions from_json(const Json& j, const std::string& prefix = "train");
+  Json to_json() const;
 };
 
 struct TrainedReadout {
