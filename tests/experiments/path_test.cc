@@ -1,0 +1,88 @@
+// The "path" kind (Setup (d)) in a reduced form: short data, small reservoirs, two runs; the
+// qualitative findings that survive the reduction, determinism across thread counts, validation.
+#include <gtest/gtest.h>
+
+#include "rcnav/core/context.h"
+#include "rcnav/core/error.h"
+#include "rcnav/exp/experiment.h"
+
+namespace rcnav::exp {
+namespace {
+
+Json reduced() {
+  Json c = load_experiment("path_e4");
+  c["runs"] = 2;
+  c["simulation"]["steps"] = 30 * 1300;
+  c["split"] = {{"train", 900}, {"test", 300}, {"washout", 30}};
+  c["dream"] = {{"steps", 600}, {"pose_threshold", 100}, {"windows", {50, 300}}, {"visit_radius", 150}};
+  c["reservoir"]["size"] = 200;
+  c["readout"]["cv"]["lambda_count"] = 3;
+  return c;
+}
+
+Json run(const Json& c, int threads) {
+  ExecutionContext ctx(threads);
+  RunContext rc;
+  rc.ctx = &ctx;
+  return run_experiment(c, rc);
+}
+
+std::string error_field(const Json& c) {
+  try {
+    validate_experiment(c);
+  } catch (const Error& e) {
+    return e.field();
+  }
+  return "(no error)";
+}
+
+TEST(PathKind, ReducedDreamAndTeacherForcedVariants) {
+  Json r = run(reduced(), 2);
+  const Json& m = r["metrics"];
+  ASSERT_EQ(r["per_run"].size(), 2u);
+  // the dream starts from the training state at the true pose: its first step is close
+  EXPECT_GE(m["steps_close"]["min"].get<double>(), 1.0);
+  // forcing the sensors localises better than dreaming the pose
+  EXPECT_LT(m["force_sensors_mean_pose_error"]["max"].get<double>(), m["mean_pose_error"]["min"].get<double>());
+  EXPECT_GT(m["dream_map"]["within"]["n"].get<int>(), 0);
+  EXPECT_EQ(r["arrays"]["dream_path"]["x"].size(), 600u);
+  const auto& k = find_kind("path");
+  EXPECT_NE(k.report_markdown(r).find("dream"), std::string::npos);
+  auto figs = k.figures(r);
+  EXPECT_EQ(figs.size(), 3u);
+  EXPECT_NE(figs["path"].find("<svg"), std::string::npos);
+}
+
+TEST(PathKind, SameNumbersWithOneAndTwoThreads) {
+  Json c = reduced();
+  c["reservoir"]["size"] = 100;
+  Json a = run(c, 1), b = run(c, 2);
+  EXPECT_EQ(a["per_run"].dump(), b["per_run"].dump());
+  EXPECT_EQ(a["arrays"]["dream_path"].dump(), b["arrays"]["dream_path"].dump());
+}
+
+TEST(PathKind, ValidationNamesTheField) {
+  Json c = load_experiment("path_e4");
+  EXPECT_EQ(c["runs"], 30);
+  Json bad = c;
+  bad["dream"]["steps"] = 10;  // shorter than the test window
+  EXPECT_EQ(error_field(bad), "dream.steps");
+  bad = c;
+  bad["dream"]["windows"] = {200, 5000};
+  EXPECT_EQ(error_field(bad), "dream.windows[1]");
+  bad = c;
+  bad["heading"] = "degrees";
+  EXPECT_EQ(error_field(bad), "heading");
+  bad = c;
+  bad["dream"]["pose_treshold"] = 1;
+  EXPECT_EQ(error_field(bad), "dream.pose_treshold");
+  bad = c;
+  bad["reservoir"]["outputs"] = 20;
+  EXPECT_EQ(error_field(bad), "reservoir.outputs");
+  bad = c;
+  bad["simulation"] = {{"episodes", 10}};
+  EXPECT_EQ(error_field(bad), "simulation.steps");
+}
+
+}  // namespace
+}  // namespace rcnav::exp
