@@ -1,0 +1,996 @@
+// The T-maze road-sign task, Setup (a) of the paper (kind "tmaze"; presets tmaze_e1/e2/e3).
+//
+// Pipeline: one robot records `simulation.episodes` T-maze episodes as one continuous stream;
+// sensor noise is added and the whole stream is resampled (preprocessing block), then split into
+// episodes by the episode channel. Each episode is one sequence (u = 17 distance + 17 colour, y =
+// actuator), run from a zero state. Outer k-fold CV by episode (3 folds: 40 train / 20 test);
+// inside each training set the ridge λ is chosen by the trainer's CV over episodes. All
+// reservoirs of the experiment are trained and evaluated in one batched call per fold.
+// Beyond the paper: the fold-0 readouts drive the simulated robot in closed loop, and the same
+// protocol runs on variants of the environment (stem length ±30%) for the sensitivity table.
+#include "rcnav/exp/tmaze.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+#include "rcnav/esn/run.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/exp/common.h"
+#include "rcnav/exp/experiment.h"
+#include "rcnav/exp/plot.h"
+#include "rcnav/exp/report.h"
+#include "rcnav/sim/geometry.h"
+#include "rcnav/sim/preprocess.h"
+#include "rcnav/sim/robot.h"
+
+namespace rcnav::exp::tmaze {
+
+// ---- metrics -------------------------------------------------------------------------------------
+
+namespace {
+double cast_walls(const sim::World& w, sim::Vec2 o, sim::Vec2 d) {
+  double best = sim::kInf;
+  for (const sim::Wall& wall : w.walls()) best = std::min(best, sim::ray_segment(o, d, wall.a, wall.b));
+  return best;
+}
+}  // namespace
+
+MazeFrame maze_frame(const sim::Environment& env) {
+  const sim::ProtocolParams& p = env.protocol;
+  if (p.kind != sim::ProtocolKind::kTMaze || p.sides.size() != 2)
+    throw Error("environment.protocol", "the tmaze experiment needs a tmaze environment with two sides");
+  MazeFrame f;
+  f.origin = {p.start.x, p.start.y};
+  f.forward = sim::unit(p.start.heading);
+  f.left = {-f.forward.y, f.forward.x};
+  const sim::Vec2 right{-f.left.x, -f.left.y}, back{-f.forward.x, -f.forward.y};
+  f.stem_half_width[0] = cast_walls(env.world, f.origin, f.left);
+  f.stem_half_width[1] = cast_walls(env.world, f.origin, right);
+  const auto& objects = env.world.objects();
+  for (int s = 0; s < 2; ++s) {
+    const int g = p.sides[s].goal;
+    if (g < 0 || g >= static_cast<int>(objects.size()))
+      throw Error(index_field("environment.protocol.sides", s) + ".goal", "no goal object");
+    const sim::Vec2 c = objects[g].centre;
+    f.floor[s] = f.along(c) - cast_walls(env.world, c, back);
+    f.ceiling[s] = f.along(c) + cast_walls(env.world, c, f.forward);
+  }
+  for (double v : {f.stem_half_width[0], f.stem_half_width[1], f.floor[0], f.floor[1], f.ceiling[0], f.ceiling[1]})
+    if (!std::isfinite(v))
+      throw Error("environment.walls", "the T-maze geometry is open: a ray from the start or a goal hits no wall");
+  return f;
+}
+
+int end_arm(const MazeFrame& f, sim::Vec2 p, const ArmOptions& o) {
+  const double l = f.lateral(p), a = f.along(p);
+  for (int s = 0; s < 2; ++s) {
+    const double sg = s == 0 ? 1.0 : -1.0;
+    if (sg * l > f.stem_half_width[s] && a >= f.floor[s] - o.tolerance && a <= f.ceiling[s] + o.tolerance) return s;
+  }
+  return -1;
+}
+
+Track dead_reckon(const sim::Pose& start, const double* a, std::size_t n, double sample_period, double speed) {
+  Track t;
+  t.x.reserve(n + 1);
+  t.y.reserve(n + 1);
+  double x = start.x, y = start.y, h = start.heading;
+  t.x.push_back(x);
+  t.y.push_back(y);
+  const long sub = std::max(1L, std::lround(sample_period));
+  const double scale = sample_period / static_cast<double>(sub);  // raw steps per sub-step
+  const double step = speed * scale;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double turn = sim::deg2rad(a[i]) * scale;
+    for (long k = 0; k < sub; ++k) {
+      h += turn;
+      x += step * std::cos(h);
+      y += step * std::sin(h);
+    }
+    t.x.push_back(x);
+    t.y.push_back(y);
+  }
+  return t;
+}
+
+// ---- configuration -------------------------------------------------------------------------------
+
+namespace {
+
+constexpr int kInputs = 2 * sim::kSensors;  // 17 distance + 17 colour
+constexpr std::uint64_t kPurposeFolds = 16;  // run_seed purpose of the fold shuffle
+constexpr std::uint64_t kStreamClStart = 1, kStreamClNoise = 2, kStreamClMotor = 3, kStreamClRobotNoise = 4;
+
+struct ClosedLoopConfig {
+  bool enabled = false;
+  int episodes = 10;               // closed-loop episodes per reservoir (sides alternate, left first)
+  double step_limit_factor = 2.0;  // raw-step limit = factor x mean raw length of the recorded episodes
+  int paths = 4;                   // paths of reservoir 0 kept for the figure
+  int path_every = 10;             // raw steps between kept path points
+};
+
+struct SensitivityConfig {
+  std::vector<std::string> environments;  // variants of the environment (e.g. stem ±30%)
+  int runs = 10;                          // reservoirs per variant: the first `runs` of the experiment
+};
+
+struct Config {
+  std::uint64_t seed = 1;
+  int runs = 1;
+  std::string environment;
+  SimulationConfig simulation;
+  PreprocessConfig preprocessing;
+  esn::ReservoirParams reservoir;
+  esn::TrainOptions readout;
+  int folds = 3;            // outer CV folds by episode
+  bool shuffle = false;     // shuffle the episodes before cutting the folds
+  ArmOptions arm;           // "ends in the arm" tolerance
+  int tracks = 4;           // test tracks (reservoir 0, fold 0) kept for the figure
+  bool baseline = false;    // also fit a memoryless readout (inputs and bias only, no reservoir state)
+  ClosedLoopConfig closed_loop;
+  SensitivityConfig sensitivity;
+};
+
+sim::Environment load_env(const std::string& name, const std::string& field) {
+  try {
+    return sim::load_environment(name);
+  } catch (const Error& e) {
+    throw Error(e.code(), field, e.message());
+  }
+}
+
+Config parse(const Json& j) {
+  JsonReader r(j, "");
+  for (const char* k : {"name", "kind", "description", "threads", "paper"}) r.find(k);
+  Config c;
+  c.seed = r.get_or<std::uint64_t>("seed", 1);
+  c.runs = r.get_or<int>("runs", 1);
+  c.environment = r.required<std::string>("environment");
+  c.simulation = SimulationConfig::from_json(r.require("simulation"), "simulation");
+  if (c.simulation.episodes == 0) throw Error("simulation.episodes", "the tmaze experiment records episodes");
+  c.preprocessing = PreprocessConfig::from_json(r.require("preprocessing"), "preprocessing");
+  c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
+  c.reservoir.inputs = kInputs;
+  c.reservoir.outputs = 1;
+  c.reservoir.feedback = false;
+  c.reservoir.validate("reservoir");
+  c.readout = readout_from_json(r.require("readout"), "readout");
+  if (c.readout.features.output) throw Error("readout.features.output", "the tmaze readout has no output feedback");
+  if (const Json* p = r.find("protocol")) {
+    JsonReader pr(*p, "protocol");
+    pr.get("folds", c.folds);
+    pr.get("shuffle", c.shuffle);
+    pr.get("arm_tolerance", c.arm.tolerance);
+    pr.get("tracks", c.tracks);
+    pr.get("inputs_only_baseline", c.baseline);
+    pr.finish();
+    if (c.folds < 2 || c.folds > c.simulation.episodes)
+      throw Error("protocol.folds", "must be in [2, simulation.episodes]");
+    check_nonnegative("protocol.arm_tolerance", c.arm.tolerance);
+    if (c.tracks < 0 || c.tracks > 100) throw Error("protocol.tracks", "must be in [0, 100]");
+  }
+  if (!c.readout.cv.lambdas.empty()) {
+    // every inner fold needs a training episode
+    const int train_eps = c.simulation.episodes - (c.simulation.episodes + c.folds - 1) / c.folds;
+    if (c.readout.cv.folds > train_eps)
+      throw Error("readout.cv.folds", "must not exceed the training episodes of a fold (" + std::to_string(train_eps) + ")");
+  }
+  if (const Json* p = r.find("closed_loop")) {
+    JsonReader cr(*p, "closed_loop");
+    c.closed_loop.enabled = cr.get_or<bool>("enabled", true);
+    cr.get("episodes", c.closed_loop.episodes);
+    cr.get("step_limit_factor", c.closed_loop.step_limit_factor);
+    cr.get("paths", c.closed_loop.paths);
+    cr.get("path_every", c.closed_loop.path_every);
+    cr.finish();
+    if (c.closed_loop.episodes < 1 || c.closed_loop.episodes > 1000)
+      throw Error("closed_loop.episodes", "must be in [1, 1000]");
+    check_range("closed_loop.step_limit_factor", c.closed_loop.step_limit_factor, 0.1, 100.0);
+    if (c.closed_loop.paths < 0 || c.closed_loop.paths > c.closed_loop.episodes)
+      throw Error("closed_loop.paths", "must be in [0, closed_loop.episodes]");
+    if (c.closed_loop.path_every < 1) throw Error("closed_loop.path_every", "must be >= 1");
+  }
+  if (const Json* p = r.find("sensitivity")) {
+    JsonReader sr(*p, "sensitivity");
+    c.sensitivity.environments = sr.required<std::vector<std::string>>("environments");
+    sr.get("runs", c.sensitivity.runs);
+    sr.finish();
+    if (c.sensitivity.runs < 1) throw Error("sensitivity.runs", "must be >= 1");
+    c.sensitivity.runs = std::min(c.sensitivity.runs, c.runs);
+  }
+  r.finish();
+  return c;
+}
+
+void validate(const Json& j) {
+  Config c = parse(j);
+  maze_frame(load_env(c.environment, "environment"));
+  for (std::size_t i = 0; i < c.sensitivity.environments.size(); ++i)
+    maze_frame(load_env(c.sensitivity.environments[i], index_field("sensitivity.environments", i)));
+}
+
+// ---- data ----------------------------------------------------------------------------------------
+
+struct Episode {
+  int id = 0;
+  int side = 0;                 // 0 = left sign, 1 = right sign
+  sim::Pose start;              // raw pose at the first sample's centre
+  std::int64_t raw_steps = 0;   // raw steps of the episode
+  int rows = 0;                 // samples
+  std::vector<double> u, y;     // rows x 34, rows x 1
+  esn::SequenceView view() const { return {u.data(), y.data(), rows}; }
+};
+
+struct Data {
+  sim::Environment env;
+  MazeFrame frame;
+  double stem_length = 0;       // origin to stem bottom + origin to the arms' floor
+  double period = 1;            // raw steps per sample
+  std::vector<Episode> episodes;
+  std::map<int, int> index;     // episode id -> position in episodes
+  double mean_raw_steps = 0, mean_rows = 0;
+};
+
+Data prepare(sim::Environment env, const Config& c, ExecutionContext& ctx) {
+  Data d;
+  d.frame = maze_frame(env);
+  d.env = std::move(env);
+  d.stem_length = cast_walls(d.env.world, d.frame.origin, {-d.frame.forward.x, -d.frame.forward.y}) +
+                  0.5 * (d.frame.floor[0] + d.frame.floor[1]);
+  sim::Dataset raw = simulate_datasets(d.env, c.simulation, c.seed, 1, ctx)[0];
+  sim::Dataset ds = preprocess(raw, c.preprocessing, c.seed, ctx);
+  d.period = ds.sample_period;
+  std::map<int, sim::RowRange> raw_ranges;
+  for (const sim::RowRange& rr : sim::episode_ranges(raw)) raw_ranges[rr.episode] = rr;
+  const auto& sides = d.env.protocol.sides;
+  for (const sim::RowRange& rr : sim::episode_ranges(ds)) {
+    auto it = raw_ranges.find(rr.episode);
+    if (it == raw_ranges.end() || rr.end - rr.begin < 3) continue;  // a sliver at a boundary
+    if (d.index.count(rr.episode))
+      throw Error("preprocessing", "episode " + std::to_string(rr.episode) + " is split in the resampled stream");
+    const sim::RowRange& raw_rr = it->second;
+    Episode e;
+    e.id = rr.episode;
+    e.rows = static_cast<int>(rr.end - rr.begin);
+    e.raw_steps = static_cast<std::int64_t>(raw_rr.end - raw_rr.begin);
+    e.u = sim::channel_matrix(ds, {"distance", "colour"}, {}, rr.begin, rr.end).data;
+    e.y = sim::channel_matrix(ds, {"actuator"}, {}, rr.begin, rr.end).data;
+    // the raw row at the centre of the episode's first sample, inside the episode
+    auto row = static_cast<std::size_t>(std::llround(static_cast<double>(rr.begin) * ds.sample_period));
+    row = std::clamp(row, raw_rr.begin, raw_rr.end - 1);
+    e.start = {raw.x[row], raw.y[row], raw.heading[row]};
+    const int cross = raw.target[raw_rr.begin];
+    e.side = cross == sides[0].cross ? 0 : cross == sides[1].cross ? 1 : -1;
+    if (e.side < 0) throw Error("environment.protocol", "cannot tell the sign side of episode " + std::to_string(e.id));
+    d.index[e.id] = static_cast<int>(d.episodes.size());
+    d.episodes.push_back(std::move(e));
+  }
+  if (static_cast<int>(d.episodes.size()) < c.folds)
+    throw Error("simulation.episodes", "too few usable episodes after preprocessing");
+  for (const Episode& e : d.episodes) {
+    d.mean_raw_steps += static_cast<double>(e.raw_steps);
+    d.mean_rows += e.rows;
+  }
+  d.mean_raw_steps /= static_cast<double>(d.episodes.size());
+  d.mean_rows /= static_cast<double>(d.episodes.size());
+  return d;
+}
+
+// actuator sequence of a track: y_d(0), then the predictions yhat(1..T-1)
+std::vector<double> predicted_actuator(const Episode& e, const Eigen::MatrixXd& pred) {
+  std::vector<double> a(static_cast<std::size_t>(e.rows));
+  a[0] = e.y[0];
+  for (int t = 1; t < e.rows; ++t) a[t] = pred(t - 1, 0);
+  return a;
+}
+
+Json track_json(const Track& t) { return Json{{"x", compact(t.x, 5)}, {"y", compact(t.y, 5)}}; }
+
+// ---- cross-validated training and evaluation ----------------------------------------------------
+
+struct Outcome {
+  // per reservoir, means over the outer folds
+  std::vector<double> train_nmse, test_nmse, eff_train, eff_test;
+  std::vector<std::vector<double>> lambda;  // [reservoir][fold]
+  double desired_eff_train = 0, desired_eff_test = 0;  // mean over folds
+  // memoryless baseline (inputs-only readout), means over folds
+  double base_train_nmse = 0, base_test_nmse = 0, base_eff_train = 0, base_eff_test = 0;
+  int train_episodes = 0, test_episodes = 0;            // of fold 0
+  std::vector<esn::Readout> readouts0;                  // fold 0, per reservoir
+  Json tracks = Json::array();                          // reservoir 0, fold 0, test episodes
+};
+
+Outcome cross_validate_env(const Data& d, const Config& c, const std::vector<const esn::Reservoir*>& res,
+                           const RunContext& rc, double f0, double f1, bool keep) {
+  ExecutionContext& ctx = *rc.ctx;
+  const std::size_t nk = res.size();
+  Outcome o;
+  o.train_nmse.assign(nk, 0);
+  o.test_nmse.assign(nk, 0);
+  o.eff_train.assign(nk, 0);
+  o.eff_test.assign(nk, 0);
+  o.lambda.assign(nk, {});
+  std::vector<int> ids;
+  for (const Episode& e : d.episodes) ids.push_back(e.id);
+  const auto splits = sim::kfold_by_episode(ids, c.folds, c.shuffle, run_seed(c.seed, kPurposeFolds, 0));
+  esn::TrainOptions opts = c.readout;
+  opts.cancel = rc.cancel;
+  const double speed = d.env.robot.speed;
+  const double nf = static_cast<double>(splits.size());
+  for (std::size_t f = 0; f < splits.size(); ++f) {
+    rc.check_cancel();
+    rc.report("train fold " + std::to_string(f + 1), f0 + (f1 - f0) * static_cast<double>(f) / nf);
+    const auto& sp = splits[f];
+    std::vector<esn::TrainingRun> runs;
+    std::vector<esn::EvalRun> train_eval, test_eval;
+    for (std::size_t i = 0; i < sp.train.size(); ++i) {
+      const Episode& e = d.episodes[d.index.at(sp.train[i])];
+      esn::TrainingRun tr;
+      tr.seq = e.view();
+      tr.fold = static_cast<int>(i % static_cast<std::size_t>(std::max(1, opts.cv.folds)));
+      tr.run_id = static_cast<std::uint64_t>(e.id);
+      runs.push_back(tr);
+      esn::EvalRun er;
+      er.seq = e.view();
+      er.mode = esn::RunMode::kTeacherForced;
+      er.run_id = tr.run_id;
+      train_eval.push_back(er);
+    }
+    for (int id : sp.test) {
+      const Episode& e = d.episodes[d.index.at(id)];
+      esn::EvalRun er;
+      er.seq = e.view();
+      er.mode = esn::RunMode::kTeacherForced;
+      er.run_id = static_cast<std::uint64_t>(e.id);
+      test_eval.push_back(er);
+    }
+    auto trained = esn::train(ctx, res, runs, opts);
+    std::vector<const esn::Readout*> ro(nk);
+    for (std::size_t k = 0; k < nk; ++k) ro[k] = &trained[k].readout;
+    rc.check_cancel();
+    auto ev_test = esn::evaluate(ctx, res, ro, test_eval, opts.precision);
+    auto ev_train = esn::evaluate(ctx, res, ro, train_eval, opts.precision);
+
+    // desired tracks (the same for every reservoir)
+    auto desired_tracks = [&](const std::vector<int>& list, std::vector<Track>& out) {
+      int n = 0;
+      for (int id : list) {
+        const Episode& e = d.episodes[d.index.at(id)];
+        out.push_back(dead_reckon(e.start, e.y.data(), e.y.size(), d.period, speed));
+        n += effective(d.frame, out.back(), e.side, c.arm) ? 1 : 0;
+      }
+      return n;
+    };
+    std::vector<Track> dtrain, dtest;
+    o.desired_eff_train += desired_tracks(sp.train, dtrain) / nf;
+    o.desired_eff_test += desired_tracks(sp.test, dtest) / nf;
+
+    // effective predicted tracks of a list of episodes
+    auto count = [&](const std::vector<int>& list, const esn::EvalResult& ev) {
+      int n = 0;
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        const Episode& e = d.episodes[d.index.at(list[i])];
+        std::vector<double> a = predicted_actuator(e, ev.predictions[i]);
+        n += effective(d.frame, dead_reckon(e.start, a.data(), a.size(), d.period, speed), e.side, c.arm) ? 1 : 0;
+      }
+      return n;
+    };
+    std::vector<int> eff_tr(nk), eff_te(nk);
+    ctx.parallel_for(nk, [&](std::size_t k) {
+      eff_tr[k] = count(sp.train, ev_train[k]);
+      eff_te[k] = count(sp.test, ev_test[k]);
+    });
+    if (c.baseline) {
+      esn::TrainOptions bo = opts;
+      bo.features.state = false;
+      const std::vector<const esn::Reservoir*> r0{res[0]};
+      auto bt = esn::train(ctx, r0, runs, bo);
+      const std::vector<const esn::Readout*> bro{&bt[0].readout};
+      auto bte = esn::evaluate(ctx, r0, bro, test_eval, opts.precision);
+      auto btr = esn::evaluate(ctx, r0, bro, train_eval, opts.precision);
+      o.base_train_nmse += bt[0].train_nmse / nf;
+      o.base_test_nmse += bte[0].metrics.nmse_mean / nf;
+      o.base_eff_train += count(sp.train, btr[0]) / nf;
+      o.base_eff_test += count(sp.test, bte[0]) / nf;
+    }
+    for (std::size_t k = 0; k < nk; ++k) {
+      o.train_nmse[k] += trained[k].train_nmse / nf;
+      o.test_nmse[k] += ev_test[k].metrics.nmse_mean / nf;
+      o.eff_train[k] += eff_tr[k] / nf;
+      o.eff_test[k] += eff_te[k] / nf;
+      o.lambda[k].push_back(trained[k].readout.lambda);
+    }
+    if (f == 0) {
+      o.train_episodes = static_cast<int>(sp.train.size());
+      o.test_episodes = static_cast<int>(sp.test.size());
+      for (std::size_t k = 0; k < nk; ++k) o.readouts0.push_back(trained[k].readout);
+      if (keep) {
+        // alternate sides so both arms appear in the figure
+        std::vector<std::size_t> pick;
+        for (int want = 0; static_cast<int>(pick.size()) < c.tracks && want < 2 * c.tracks; ++want) {
+          const int side = want % 2;
+          for (std::size_t i = 0; i < sp.test.size(); ++i) {
+            const Episode& e = d.episodes[d.index.at(sp.test[i])];
+            if (e.side == side && std::find(pick.begin(), pick.end(), i) == pick.end()) {
+              pick.push_back(i);
+              break;
+            }
+          }
+        }
+        for (std::size_t i : pick) {
+          const Episode& e = d.episodes[d.index.at(sp.test[i])];
+          std::vector<double> a = predicted_actuator(e, ev_test[0].predictions[i]);
+          Track pt = dead_reckon(e.start, a.data(), a.size(), d.period, speed);
+          o.tracks.push_back(Json{{"episode", e.id},
+                                  {"side", e.side == 0 ? "left" : "right"},
+                                  {"desired", track_json(dtest[i])},
+                                  {"predicted", track_json(pt)},
+                                  {"desired_actuator", compact(e.y, 4)},
+                                  {"predicted_actuator", compact(a, 4)},
+                                  {"effective", effective(d.frame, pt, e.side, c.arm)},
+                                  {"desired_effective", effective(d.frame, dtest[i], e.side, c.arm)}});
+        }
+      }
+    }
+  }
+  return o;
+}
+
+// ---- closed loop ---------------------------------------------------------------------------------
+
+struct ClosedLoop {
+  std::vector<int> correct, wrong, timeout;  // per reservoir: goal reached (correct / wrong), none in time
+  std::vector<int> correct_arm;               // per reservoir: the first arm entered is the correct one
+  std::vector<double> steps_to_correct;      // raw steps of every correct episode (all reservoirs)
+  std::int64_t step_limit = 0;
+  Json paths = Json::array();
+};
+
+double object_gap(const sim::Object& o, sim::Vec2 p, double radius) {
+  const double dist = o.shape == sim::Shape::kCircle ? sim::point_circle_distance(p, o.centre, o.radius)
+                                                     : sim::point_box_distance(p, o.lo, o.hi);
+  return dist - radius;
+}
+
+// Every reservoir drives `episodes` robots of its own: every `period` raw steps the robot's
+// noisy sensors of the last period are averaged (causal), fed to the reservoir (one step of the
+// engine's batched runner, all robots at once), and the prediction is the turn applied at each
+// raw step of the next period. The first period drives straight.
+ClosedLoop closed_loop(const Data& d, const Config& c, const std::vector<const esn::Reservoir*>& res,
+                       const std::vector<esn::Readout>& readouts, const RunContext& rc, double f0, double f1) {
+  ExecutionContext& ctx = *rc.ctx;
+  const sim::Environment& env = d.env;
+  const sim::World& world = env.world;
+  const sim::RobotParams& rp = env.robot;
+  const sim::ProtocolParams& pp = env.protocol;
+  const int nk = static_cast<int>(res.size()), ne = c.closed_loop.episodes, nr = nk * ne;
+  const long period = std::max(1L, std::lround(d.period));
+  ClosedLoop out;
+  out.step_limit = std::llround(c.closed_loop.step_limit_factor * d.mean_raw_steps);
+  out.correct.assign(nk, 0);
+  out.wrong.assign(nk, 0);
+  out.timeout.assign(nk, 0);
+  out.correct_arm.assign(nk, 0);
+  const ArmOptions inside{0.0};
+  sim::SensorNoiseOptions noise = c.preprocessing.noise_options;
+  if (!c.preprocessing.noise) noise.distance_sigma = noise.colour_sigma = 0.0;
+
+  struct Bot {
+    sim::Pose pose;
+    std::uint64_t visible = 0;
+    int side = 0;
+    int status = -1;  // -1 running, 0 / 1 reached that goal, 2 timed out
+    int arm = -1;     // first arm entered (robot centre inside it), -1 none yet
+    std::int64_t steps = 0;
+    double cmd = 0, pred = 0;
+    std::vector<double> x, x_next;
+    double u[2 * kInputs] = {};
+    double y[2] = {};
+    std::vector<double> px, py;
+  };
+  std::vector<Bot> bots(static_cast<std::size_t>(nr));
+  const std::uint64_t cl_seed = run_seed(c.seed, kPurposeClosedLoop, 0);
+  auto bit = [](int k) { return std::uint64_t{1} << k; };
+  for (int i = 0; i < nr; ++i) {
+    Bot& b = bots[i];
+    const int k = i / ne, e = i % ne;
+    b.side = e % 2;
+    RngStream rng(make_key(cl_seed, kStreamClStart, static_cast<std::uint64_t>(i)));
+    b.pose.x = pp.start.x + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
+    b.pose.y = pp.start.y + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
+    b.pose.heading = sim::wrap_angle(pp.start.heading + sim::deg2rad(pp.heading_jitter_deg * (2.0 * rng.uniform() - 1.0)));
+    b.visible = world.initial_visibility();
+    for (const sim::TMazeSide& t : pp.sides) b.visible &= ~(bit(t.sign) | bit(t.cross) | bit(t.goal));
+    b.visible |= bit(pp.sides[b.side].sign) | bit(pp.sides[b.side].cross);
+    b.x.assign(static_cast<std::size_t>(res[k]->size()), 0.0);
+    b.x_next = b.x;
+    if (k == 0 && e < c.closed_loop.paths) {
+      b.px.push_back(b.pose.x);
+      b.py.push_back(b.pose.y);
+    }
+  }
+  const std::vector<sim::Object>& objects = world.objects();
+  esn::RunOptions ropt;
+  ropt.precision = c.readout.precision;
+  ropt.features = readouts[0].features;
+  ropt.cancel = rc.cancel;
+  const double max_turn = rp.max_turn_deg;
+  for (std::int64_t t0 = 0; t0 < out.step_limit; t0 += period) {
+    rc.check_cancel();
+    rc.report("closed loop", f0 + (f1 - f0) * static_cast<double>(t0) / static_cast<double>(out.step_limit));
+    // one period of raw steps for every running robot
+    ctx.parallel_for(static_cast<std::size_t>(nr), [&](std::size_t i) {
+      Bot& b = bots[i];
+      if (b.status != -1) return;
+      sim::RayBatch rays;
+      sim::SensorFrame fr;
+      double sum[kInputs] = {};
+      int n = 0;
+      const bool keep = !b.px.empty();
+      for (long s = 0; s < period && b.steps < out.step_limit && b.status == -1; ++s) {
+        const auto key_step = static_cast<std::uint64_t>(b.steps);
+        sim::sense(world, rp, b.visible, b.pose, &rays, &fr);
+        if (rp.distance_noise > 0 || rp.colour_noise > 0) {  // the robot's own sensor noise
+          RngStream rng(make_key(cl_seed, kStreamClRobotNoise, i, key_step));
+          sim::add_sensor_noise(rp, rng, &fr);
+        }
+        // the recording's noise (preprocessing), so inputs look like the training data
+        RngStream rng(make_key(cl_seed, kStreamClNoise, i, key_step));
+        for (int j = 0; j < sim::kSensors; ++j) {
+          double dv = fr.distance[j] + noise.distance_sigma * rng.normal();
+          double cv = fr.colour[j] + noise.colour_sigma * rng.normal();
+          if (noise.clip) dv = std::clamp(dv, 0.0, 1.0), cv = std::clamp(cv, 0.0, 1.0);
+          sum[j] += dv;
+          sum[sim::kSensors + j] += cv;
+        }
+        ++n;
+        double u = std::clamp(b.cmd, -max_turn, max_turn);
+        if (rp.motor_noise_deg > 0) {
+          RngStream mr(make_key(cl_seed, kStreamClMotor, i, key_step));
+          u = std::clamp(u + rp.motor_noise_deg * mr.normal(), -max_turn, max_turn);
+        }
+        sim::move(world, rp, b.visible, u, &b.pose);
+        ++b.steps;
+        if (b.arm == -1) b.arm = end_arm(d.frame, {b.pose.x, b.pose.y}, inside);
+        for (int side = 0; side < 2; ++side)
+          if (object_gap(objects[pp.sides[side].goal], {b.pose.x, b.pose.y}, rp.radius) <= pp.capture_gap) {
+            b.status = side;
+            break;
+          }
+        if (keep && (b.steps % c.closed_loop.path_every == 0 || b.status != -1)) {
+          b.px.push_back(b.pose.x);
+          b.py.push_back(b.pose.y);
+        }
+      }
+      if (b.status == -1 && b.steps >= out.step_limit) b.status = 2;
+      for (int j = 0; j < kInputs; ++j) b.u[j] = n > 0 ? sum[j] / n : 0.0;
+    });
+    // one reservoir step for every running robot, all in one batched call
+    std::vector<esn::ReservoirRuns> batch;
+    for (int k = 0; k < nk; ++k) {
+      esn::ReservoirRuns rr;
+      rr.reservoir = res[k];
+      for (int e = 0; e < ne; ++e) {
+        Bot& b = bots[k * ne + e];
+        if (b.status != -1) continue;
+        esn::RunSpec s;
+        s.seq = {b.u, b.y, 2};
+        s.run_id = static_cast<std::uint64_t>(k * ne + e);
+        s.t_begin = 0;
+        s.t_end = 1;
+        s.mode = esn::RunMode::kTeacherForced;
+        s.x0 = b.x.data();
+        s.readout = &readouts[k];
+        s.emit_features = false;
+        s.predictions = &b.pred;
+        s.final_state = b.x_next.data();
+        rr.runs.push_back(s);
+      }
+      if (!rr.runs.empty()) batch.push_back(std::move(rr));
+    }
+    if (batch.empty()) break;
+    esn::run_batch(batch, ropt, ctx);
+    for (Bot& b : bots)
+      if (b.status == -1) {
+        std::swap(b.x, b.x_next);
+        b.cmd = b.pred;
+      }
+  }
+  for (int i = 0; i < nr; ++i) {
+    Bot& b = bots[i];
+    if (b.status == -1) b.status = 2;
+    const int k = i / ne;
+    if (b.arm == b.side) ++out.correct_arm[k];
+    if (b.status == b.side) {
+      ++out.correct[k];
+      out.steps_to_correct.push_back(static_cast<double>(b.steps));
+    } else if (b.status == 2) {
+      ++out.timeout[k];
+    } else {
+      ++out.wrong[k];
+    }
+    if (!b.px.empty())
+      out.paths.push_back(Json{{"episode", i % ne},
+                               {"side", b.side == 0 ? "left" : "right"},
+                               {"outcome", b.status == b.side ? "correct" : b.status == 2 ? "timeout" : "wrong"},
+                               {"steps", b.steps},
+                               {"first_arm", b.arm == -1 ? "none" : b.arm == 0 ? "left" : "right"},
+                               {"x", compact(b.px, 5)},
+                               {"y", compact(b.py, 5)}});
+  }
+  return out;
+}
+
+// ---- the kind ------------------------------------------------------------------------------------
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+Json walls_json(const sim::World& w) {
+  Json a = Json::array();
+  for (const sim::Wall& wall : w.walls()) a.push_back(Json::array({wall.a.x, wall.a.y, wall.b.x, wall.b.y}));
+  return a;
+}
+
+std::vector<double> head(const std::vector<double>& v, std::size_t n) {
+  return {v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min(n, v.size()))};
+}
+
+Json env_entry(const std::string& name, const Data& d, const Outcome& o, std::size_t runs) {
+  return Json{{"environment", name},
+              {"stem_length", d.stem_length},
+              {"raw_steps_per_episode", d.mean_raw_steps},
+              {"runs", runs},
+              {"train_nmse", summary(head(o.train_nmse, runs))},
+              {"test_nmse", summary(head(o.test_nmse, runs))},
+              {"effective_train", summary(head(o.eff_train, runs))},
+              {"effective_test", summary(head(o.eff_test, runs))},
+              {"desired_effective_test", o.desired_eff_test}};
+}
+
+KindOutput run(const Json& j, const RunContext& rc) {
+  const Config c = parse(j);
+  ExecutionContext& ctx = *rc.ctx;
+  KindOutput out;
+  auto t = std::chrono::steady_clock::now();
+  const bool sens = !c.sensitivity.environments.empty();
+  const double f_cv = c.closed_loop.enabled ? (sens ? 0.5 : 0.7) : (sens ? 0.7 : 0.95);
+  const double f_cl = sens ? 0.75 : 0.95;
+
+  rc.report("simulate", 0.0);
+  Data d = prepare(load_env(c.environment, "environment"), c, ctx);
+  out.timings["simulate_s"] = seconds_since(t);
+  rc.check_cancel();
+
+  t = std::chrono::steady_clock::now();
+  rc.report("build reservoirs", 0.1);
+  const std::vector<esn::Reservoir> reservoirs = build_reservoirs(c.reservoir, c.runs, c.seed, ctx);
+  const auto ptrs = pointers(reservoirs);
+  out.timings["build_s"] = seconds_since(t);
+
+  t = std::chrono::steady_clock::now();
+  Outcome o = cross_validate_env(d, c, ptrs, rc, 0.15, f_cv, true);
+  out.timings["train_evaluate_s"] = seconds_since(t);
+
+  ClosedLoop cl;
+  if (c.closed_loop.enabled) {
+    t = std::chrono::steady_clock::now();
+    cl = closed_loop(d, c, ptrs, o.readouts0, rc, f_cv, f_cl);
+    out.timings["closed_loop_s"] = seconds_since(t);
+  }
+
+  Json sensitivity = Json::array();
+  if (sens) {
+    t = std::chrono::steady_clock::now();
+    const auto sub = std::vector<const esn::Reservoir*>(ptrs.begin(), ptrs.begin() + c.sensitivity.runs);
+    sensitivity.push_back(env_entry(c.environment, d, o, static_cast<std::size_t>(c.sensitivity.runs)));
+    const std::size_t nvar = c.sensitivity.environments.size();
+    const double nv = static_cast<double>(nvar);
+    rc.report("sensitivity: simulate", f_cl);
+    // the variants' recordings are independent: one work item each (each simulates serially)
+    std::vector<Data> variants(nvar);
+    ctx.parallel_for(nvar, [&](std::size_t v) {
+      variants[v] = prepare(load_env(c.sensitivity.environments[v], index_field("sensitivity.environments", v)), c, ctx);
+    });
+    for (std::size_t v = 0; v < nvar; ++v) {
+      const std::string& name = c.sensitivity.environments[v];
+      rc.report("sensitivity " + name, f_cl + (1.0 - f_cl) * static_cast<double>(v) / nv);
+      const Data& dv = variants[v];
+      Outcome ov = cross_validate_env(dv, c, sub, rc, f_cl + (1.0 - f_cl) * v / nv, f_cl + (1.0 - f_cl) * (v + 1) / nv,
+                                      false);
+      sensitivity.push_back(env_entry(name, dv, ov, sub.size()));
+    }
+    std::sort(sensitivity.begin(), sensitivity.end(), [](const Json& a, const Json& b) {
+      return a["stem_length"].get<double>() < b["stem_length"].get<double>();
+    });
+    out.timings["sensitivity_s"] = seconds_since(t);
+  }
+
+  // metrics
+  Json& m = out.metrics;
+  m["environment"] = c.environment;
+  m["stem_length"] = d.stem_length;
+  m["episodes"] = d.episodes.size();
+  m["raw_steps_per_episode"] = d.mean_raw_steps;
+  m["samples_per_episode"] = d.mean_rows;
+  m["sample_period"] = d.period;
+  m["train_episodes"] = o.train_episodes;
+  m["test_episodes"] = o.test_episodes;
+  m["train_nmse"] = summary(o.train_nmse);
+  m["test_nmse"] = summary(o.test_nmse);
+  m["effective_train"] = summary(o.eff_train);
+  m["effective_test"] = summary(o.eff_test);
+  m["desired_effective_train"] = o.desired_eff_train;
+  m["desired_effective_test"] = o.desired_eff_test;
+  std::vector<double> lambdas;
+  for (const auto& l : o.lambda) lambdas.insert(lambdas.end(), l.begin(), l.end());
+  m["lambda"] = summary(lambdas);
+  if (c.baseline)
+    m["inputs_only_baseline"] = Json{{"train_nmse", o.base_train_nmse},
+                                     {"test_nmse", o.base_test_nmse},
+                                     {"effective_train", o.base_eff_train},
+                                     {"effective_test", o.base_eff_test}};
+  if (c.closed_loop.enabled) {
+    std::vector<double> correct, any, arm;
+    for (int k = 0; k < c.runs; ++k) {
+      arm.push_back(static_cast<double>(cl.correct_arm[k]) / c.closed_loop.episodes);
+      correct.push_back(static_cast<double>(cl.correct[k]) / c.closed_loop.episodes);
+      any.push_back(static_cast<double>(cl.correct[k] + cl.wrong[k]) / c.closed_loop.episodes);
+    }
+    m["closed_loop"] = Json{{"episodes_per_run", c.closed_loop.episodes},
+                            {"step_limit", cl.step_limit},
+                            {"correct_rate", summary(correct)},
+                            {"any_goal_rate", summary(any)},
+                            {"correct_arm_rate", summary(arm)},
+                            {"steps_to_correct_goal", summary(cl.steps_to_correct)}};
+  }
+  if (sens) m["sensitivity"] = sensitivity;
+
+  for (int k = 0; k < c.runs; ++k) {
+    Json r{{"run", k},
+           {"reservoir_seed", run_seed(c.seed, kPurposeReservoir, static_cast<std::uint64_t>(k))},
+           {"train_nmse", o.train_nmse[k]},
+           {"test_nmse", o.test_nmse[k]},
+           {"effective_train", o.eff_train[k]},
+           {"effective_test", o.eff_test[k]},
+           {"lambda", o.lambda[k]}};
+    if (c.closed_loop.enabled)
+      r["closed_loop"] = Json{{"correct", cl.correct[k]},
+                              {"wrong", cl.wrong[k]},
+                              {"timeout", cl.timeout[k]},
+                              {"correct_arm", cl.correct_arm[k]}};
+    out.per_run.push_back(std::move(r));
+  }
+
+  out.arrays["walls"] = walls_json(d.env.world);
+  out.arrays["tracks"] = o.tracks;
+  if (c.closed_loop.enabled) out.arrays["closed_loop_paths"] = cl.paths;
+  return out;
+}
+
+// ---- report ------------------------------------------------------------------------------------
+
+std::string num(const Json& j, const char* key, int digits = 4) {
+  return j.contains(key) && j[key].is_number() ? fmt_num(j[key].get<double>(), digits) : "–";
+}
+std::string ms(const Json& j, const char* key, int digits = 4) {
+  return j.contains(key) ? fmt_mean_std(j[key], digits) : "–";
+}
+
+std::string report(const Json& res) {
+  const Json& m = res["metrics"];
+  const Json& p = res["paper"];
+  const int ntr = m.value("train_episodes", 0), nte = m.value("test_episodes", 0);
+  std::string md;
+  char b[1024];
+  std::snprintf(b, sizeof b,
+                "T-maze road-sign task, Setup (a), environment %s (stem %.0f d.u.): %d episodes of %.0f raw steps "
+                "(%.1f samples at ÷%.0f), %d-fold CV by episode (%d train / %d test), %zu reservoirs.\n\n",
+                m.value("environment", std::string("?")).c_str(), m.value("stem_length", 0.0),
+                m.value("episodes", 0), m.value("raw_steps_per_episode", 0.0), m.value("samples_per_episode", 0.0),
+                m.value("sample_period", 0.0), res["config"].contains("protocol") ? res["config"]["protocol"].value("folds", 3) : 3,
+                ntr, nte, res["per_run"].size());
+  md += b;
+  md += "| | train NMSE | test NMSE | effective train (/" + std::to_string(ntr) + ") | effective test (/" +
+        std::to_string(nte) + ") |\n|---|---|---|---|---|\n";
+  md += "| ours | " + ms(m, "train_nmse") + " | " + ms(m, "test_nmse") + " | " + ms(m, "effective_train", 1) + " | " +
+        ms(m, "effective_test", 1) + " |\n";
+  if (p.contains("train_nmse"))
+    md += "| paper (Table I) | " + ms(p, "train_nmse") + " | " + ms(p, "test_nmse") + " | " +
+          num(p, "effective_train", 3) + " | " + num(p, "effective_test", 3) + " |\n";
+  if (m.contains("inputs_only_baseline")) {
+    const Json& bl = m["inputs_only_baseline"];
+    md += "| memoryless baseline (inputs only, no reservoir) | " + num(bl, "train_nmse") + " | " + num(bl, "test_nmse") +
+          " | " + num(bl, "effective_train", 3) + " | " + num(bl, "effective_test", 3) + " |\n";
+  }
+  md += "| desired tracks (sanity) | | | " + num(m, "desired_effective_train", 3) + " | " +
+        num(m, "desired_effective_test", 3) + " |\n\n";
+  md += "Effective = the dead-reckoned predicted track ends in the correct arm (beyond the stem wall on the sign's "
+        "side, within the arm's band ± " + num(res["config"].contains("protocol") ? res["config"]["protocol"] : Json::object(), "arm_tolerance", 3) +
+        " d.u.); the last row counts the desired (recorded) actuator's own tracks. λ chosen by CV within the "
+        "training episodes: median-free summary " + ms(m, "lambda", 6) + ".\n\n";
+  if (m.contains("closed_loop")) {
+    const Json& cl = m["closed_loop"];
+    std::snprintf(b, sizeof b,
+                  "**Closed loop (beyond the paper).** Each fold-0 reservoir drives the simulated robot itself for %d "
+                  "episodes (step limit %lld raw steps, no reactive controller; every %.0f raw steps it reads the "
+                  "averaged noisy sensors of the last period and its output is the turn of the next period): first "
+                  "arm entered is the correct one in %s of the episodes, correct goal reached %s, any goal %s; mean "
+                  "raw steps to the correct goal %s.\n\n",
+                  cl.value("episodes_per_run", 0), static_cast<long long>(cl.value("step_limit", 0)),
+                  m.value("sample_period", 0.0), fmt_mean_std(cl["correct_arm_rate"], 2).c_str(),
+                  fmt_mean_std(cl["correct_rate"], 2).c_str(), fmt_mean_std(cl["any_goal_rate"], 2).c_str(),
+                  cl["steps_to_correct_goal"].contains("mean") ? fmt_num(cl["steps_to_correct_goal"]["mean"].get<double>(), 4).c_str() : "–");
+    md += b;
+  }
+  if (m.contains("sensitivity")) {
+    md += "**Sensitivity to the inferred stem length** (first " +
+          std::to_string(m["sensitivity"][0].value("runs", 0)) + " reservoirs, same protocol):\n\n";
+    md += "| environment | stem (d.u.) | raw steps / episode | train NMSE | test NMSE | effective test (/" +
+          std::to_string(nte) + ") |\n|---|---|---|---|---|---|\n";
+    for (const Json& s : m["sensitivity"])
+      md += "| " + s.value("environment", std::string("?")) + " | " + num(s, "stem_length", 4) + " | " +
+            num(s, "raw_steps_per_episode", 4) + " | " + ms(s, "train_nmse") + " | " + ms(s, "test_nmse") + " | " +
+            ms(s, "effective_test", 1) + " |\n";
+    md += "\n";
+  }
+  if (p.contains("test_nmse") && m.contains("test_nmse") && m["test_nmse"].contains("mean")) {
+    const double ours = m["test_nmse"]["mean"].get<double>(), theirs = p["test_nmse"]["mean"].get<double>();
+    std::snprintf(b, sizeof b,
+                  "Our test NMSE is %.2f× the paper's. Our environments' dimensions, controller and robot are "
+                  "inferred (docs/experiments-tmaze.md), so the turning profiles (and with them the actuator's "
+                  "variance, the NMSE's denominator) differ from the paper's; the comparison that carries over is the "
+                  "trend across E1 → E3 and the loss of effective trajectories as the stem grows.\n",
+                  ours / theirs);
+    md += b;
+  }
+  return md;
+}
+
+Series series(std::string label, std::vector<double> x, std::vector<double> y) {
+  Series s;
+  s.label = std::move(label);
+  s.x = std::move(x);
+  s.y = std::move(y);
+  return s;
+}
+
+// walls as one series of segments separated by NaN
+Series walls_series(const Json& walls) {
+  Series s;
+  s.label = "walls";
+  s.color = "#555555";
+  for (const Json& w : walls) {
+    s.x.insert(s.x.end(), {w[0].get<double>(), w[2].get<double>(), NAN});
+    s.y.insert(s.y.end(), {w[1].get<double>(), w[3].get<double>(), NAN});
+  }
+  return s;
+}
+
+std::vector<double> nums(const Json& a) {
+  std::vector<double> v;
+  for (const Json& x : a) v.push_back(x.is_number() ? x.get<double>() : NAN);
+  return v;
+}
+
+std::map<std::string, std::string> figures(const Json& res) {
+  std::map<std::string, std::string> out;
+  const Json& arr = res["arrays"];
+  const Json& m = res["metrics"];
+  const std::string env = m.value("environment", std::string("?"));
+  const char* palette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  if (arr.contains("walls") && arr.contains("tracks") && !arr["tracks"].empty()) {
+    std::vector<Series> ss{walls_series(arr["walls"])};
+    ss[0].label = "";
+    int i = 0;
+    for (const Json& t : arr["tracks"]) {
+      const std::string tag = t["side"].get<std::string>() + " ep " + std::to_string(t["episode"].get<int>());
+      Series dsr = series("desired, " + tag, nums(t["desired"]["x"]), nums(t["desired"]["y"]));
+      dsr.color = palette[i % 6];
+      dsr.markers = true;
+      dsr.marker_radius = 2;
+      Series ps = series("predicted, " + tag + (t["effective"].get<bool>() ? "" : " (not effective)"),
+                nums(t["predicted"]["x"]), nums(t["predicted"]["y"]));
+      ps.color = palette[i % 6];
+      ps.line = false;
+      ps.markers = true;
+      ps.marker_radius = 4;
+      ps.opacity = 0.6;
+      ss.push_back(dsr);
+      ss.push_back(ps);
+      ++i;
+    }
+    PlotOptions po;
+    po.title = env + ": dead-reckoned desired (line) and predicted (circles) tracks, test episodes";
+    po.xlabel = "x (d.u.)";
+    po.ylabel = "y (d.u.)";
+    po.equal_aspect = true;
+    out["tracks"] = svg_plot(ss, po);
+  }
+  if (arr.contains("closed_loop_paths") && !arr["closed_loop_paths"].empty()) {
+    std::vector<Series> ss{walls_series(arr["walls"])};
+    ss[0].label = "";
+    int i = 0;
+    for (const Json& t : arr["closed_loop_paths"]) {
+      Series s = series(t["side"].get<std::string>() + " sign, first arm " + t["first_arm"].get<std::string>() + ", " +
+                            t["outcome"].get<std::string>(),
+                        nums(t["x"]), nums(t["y"]));
+      s.color = palette[i++ % 6];
+      ss.push_back(s);
+    }
+    PlotOptions po;
+    po.title = env + ": closed loop, the reservoir drives the robot (reservoir 0)";
+    po.xlabel = "x (d.u.)";
+    po.ylabel = "y (d.u.)";
+    po.equal_aspect = true;
+    out["closed_loop"] = svg_plot(ss, po);
+  }
+  if (m.contains("test_nmse") && m["test_nmse"].contains("mean")) {
+    std::vector<Series> ss;
+    Series te = series("test NMSE (ours)", {}, {}), tr = series("train NMSE (ours)", {}, {});
+    te.markers = tr.markers = true;
+    if (m.contains("sensitivity")) {
+      for (const Json& s : m["sensitivity"]) {
+        te.x.push_back(s["stem_length"].get<double>());
+        te.y.push_back(s["test_nmse"]["mean"].get<double>());
+        te.err.push_back(s["test_nmse"]["std"].get<double>());
+        tr.x.push_back(s["stem_length"].get<double>());
+        tr.y.push_back(s["train_nmse"]["mean"].get<double>());
+        tr.err.push_back(s["train_nmse"]["std"].get<double>());
+      }
+    } else {
+      te.x = tr.x = {m["stem_length"].get<double>()};
+      te.y = {m["test_nmse"]["mean"].get<double>()};
+      te.err = {m["test_nmse"]["std"].get<double>()};
+      tr.y = {m["train_nmse"]["mean"].get<double>()};
+      tr.err = {m["train_nmse"]["std"].get<double>()};
+    }
+    ss.push_back(te);
+    ss.push_back(tr);
+    const Json& p = res["paper"];
+    if (p.contains("test_nmse")) {
+      Series pt = series("test NMSE (paper)", {m["stem_length"].get<double>()}, {p["test_nmse"]["mean"].get<double>()});
+      pt.err = {p["test_nmse"]["std"].get<double>()};
+      pt.line = false;
+      pt.markers = true;
+      pt.marker_radius = 5;
+      Series pr = series("train NMSE (paper)", pt.x, {p["train_nmse"]["mean"].get<double>()});
+      pr.err = {p["train_nmse"]["std"].get<double>()};
+      pr.line = false;
+      pr.markers = true;
+      pr.marker_radius = 5;
+      ss.push_back(pt);
+      ss.push_back(pr);
+    }
+    PlotOptions po;
+    po.title = env + ": NMSE vs stem length (mean ± std over reservoirs)";
+    po.xlabel = "stem length (d.u.)";
+    po.ylabel = "NMSE";
+    out["nmse"] = svg_plot(ss, po);
+  }
+  return out;
+}
+
+ExperimentKind make_kind() {
+  ExperimentKind k;
+  k.name = "tmaze";
+  k.summary = "T-maze road-sign task, Setup (a): actuator from distance + colour sensors, effective trajectories, "
+              "closed loop";
+  k.validate = validate;
+  k.run = run;
+  k.report_markdown = report;
+  k.figures = figures;
+  return k;
+}
+
+const KindRegistrar registrar(make_kind());
+
+}  // namespace
+}  // namespace rcnav::exp::tmaze

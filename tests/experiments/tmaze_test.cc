@@ -1,0 +1,207 @@
+// Tests of the T-maze kind: the effective-trajectory metric on hand-made actuator sequences
+// (closed forms), a reduced run of the presets, determinism over thread counts, validation.
+#include "rcnav/exp/tmaze.h"
+
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "rcnav/core/context.h"
+#include "rcnav/core/error.h"
+#include "rcnav/exp/experiment.h"
+#include "rcnav/sim/environment.h"
+
+namespace rcnav::exp::tmaze {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// E1's nominal start: (525, 75), heading up the stem (+y)
+sim::Pose e1_start() { return {525.0, 75.0, kPi / 2}; }
+
+std::vector<double> repeat(double v, int n) { return std::vector<double>(static_cast<std::size_t>(n), v); }
+std::vector<double> cat(std::vector<double> a, const std::vector<double>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+TEST(TmazeMetrics, DeadReckonStraightCoversSamplesTimesPeriod) {
+  for (double period : {100.0, 2.5, 1.0}) {
+    const std::vector<double> a = repeat(0.0, 7);
+    Track t = dead_reckon({10.0, -4.0, 0.3}, a.data(), a.size(), period, 2.0);
+    ASSERT_EQ(t.x.size(), 8u);
+    EXPECT_DOUBLE_EQ(t.x[0], 10.0);
+    EXPECT_DOUBLE_EQ(t.y[0], -4.0);
+    const double len = 7 * period * 2.0;
+    EXPECT_NEAR(t.x.back(), 10.0 + len * std::cos(0.3), 1e-9) << period;
+    EXPECT_NEAR(t.y.back(), -4.0 + len * std::sin(0.3), 1e-9) << period;
+  }
+}
+
+TEST(TmazeMetrics, DeadReckonConstantTurnMatchesTheClosedForm) {
+  // m raw steps of heading h_k = h0 + k d, k = 1..m, unit speed:
+  //   x = x0 + [sin(h0 + (m + 1/2) d) - sin(h0 + d/2)] / (2 sin(d/2)),
+  //   y = y0 - [cos(h0 + (m + 1/2) d) - cos(h0 + d/2)] / (2 sin(d/2))
+  const double deg = 0.5, h0 = 0.2, d = deg * kPi / 180.0;
+  const int n = 5, period = 100, m = n * period;
+  const std::vector<double> a = repeat(deg, n);
+  Track t = dead_reckon({1.0, 2.0, h0}, a.data(), a.size(), period, 1.0);
+  const double s = 2.0 * std::sin(d / 2);
+  EXPECT_NEAR(t.x.back(), 1.0 + (std::sin(h0 + (m + 0.5) * d) - std::sin(h0 + 0.5 * d)) / s, 1e-8);
+  EXPECT_NEAR(t.y.back(), 2.0 - (std::cos(h0 + (m + 0.5) * d) - std::cos(h0 + 0.5 * d)) / s, 1e-8);
+  // after 250 degrees of turning the heading points the other way: intermediate points too
+  const int mk = 2 * period;
+  EXPECT_NEAR(t.x[2], 1.0 + (std::sin(h0 + (mk + 0.5) * d) - std::sin(h0 + 0.5 * d)) / s, 1e-8);
+}
+
+TEST(TmazeMetrics, MazeFrameOfE1FollowsTheWalls) {
+  // E1: stem walls at x = 450 / 600, T-bar floor y = 900, ceiling y = 1050; start (525, 75)
+  const MazeFrame f = maze_frame(sim::load_environment("e1"));
+  EXPECT_NEAR(f.origin.x, 525.0, 1e-12);
+  EXPECT_NEAR(f.origin.y, 75.0, 1e-12);
+  EXPECT_NEAR(f.forward.x, 0.0, 1e-12);
+  EXPECT_NEAR(f.forward.y, 1.0, 1e-12);
+  EXPECT_NEAR(f.left.x, -1.0, 1e-12);
+  for (int s = 0; s < 2; ++s) {
+    EXPECT_NEAR(f.stem_half_width[s], 75.0, 1e-9);
+    EXPECT_NEAR(f.floor[s], 825.0, 1e-9);
+    EXPECT_NEAR(f.ceiling[s], 975.0, 1e-9);
+  }
+  // a non-tmaze environment is refused, naming the field
+  try {
+    maze_frame(sim::load_environment("e4"));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "environment.protocol");
+  }
+}
+
+TEST(TmazeMetrics, HandMadeActuatorSequencesEndInTheExpectedArm) {
+  const MazeFrame f = maze_frame(sim::load_environment("e1"));
+  const double period = 100.0;
+  auto arm_of = [&](const std::vector<double>& a) {
+    return end_arm(f, dead_reckon(e1_start(), a.data(), a.size(), period, 1.0).end());
+  };
+  // straight up the stem to y = 975: in the bar but not outside the stem -> no arm
+  EXPECT_EQ(arm_of(repeat(0.0, 9)), -1);
+  // 8 samples straight (y = 875), a 90 degree turn over one sample, 3 samples along the arm
+  const auto left = cat(cat(repeat(0.0, 8), repeat(0.9, 1)), repeat(0.0, 3));
+  const auto right = cat(cat(repeat(0.0, 8), repeat(-0.9, 1)), repeat(0.0, 3));
+  EXPECT_EQ(arm_of(left), 0);
+  EXPECT_EQ(arm_of(right), 1);
+  Track tl = dead_reckon(e1_start(), left.data(), left.size(), period, 1.0);
+  EXPECT_TRUE(effective(f, tl, 0));
+  EXPECT_FALSE(effective(f, tl, 1));  // the wrong arm for a right sign
+  Track tr = dead_reckon(e1_start(), right.data(), right.size(), period, 1.0);
+  EXPECT_TRUE(effective(f, tr, 1));
+  EXPECT_FALSE(effective(f, tr, 0));
+  // turning left early, in the middle of the stem: beyond the stem wall but below the arm
+  EXPECT_EQ(arm_of(cat(cat(repeat(0.0, 2), repeat(0.9, 1)), repeat(0.0, 3))), -1);
+  // a half turn: lateral offset of one stem width only -> still within the stem
+  EXPECT_EQ(arm_of(cat(cat(repeat(0.0, 8), repeat(0.45, 1)), repeat(0.0, 0))), -1);
+  // tolerance: overshooting the ceiling by 100 d.u. counts only with a tolerance >= 100
+  sim::Vec2 over = {200.0, 75.0 + 975.0 + 100.0};
+  EXPECT_EQ(end_arm(f, over, ArmOptions{75.0}), -1);
+  EXPECT_EQ(end_arm(f, over, ArmOptions{100.0}), 0);
+}
+
+// ---- the experiment, reduced -------------------------------------------------------------------
+
+Json reduced(const std::string& preset, int episodes, int runs) {
+  Json c = load_experiment(preset);
+  c["runs"] = runs;
+  c["simulation"]["episodes"] = episodes;
+  c.erase("sensitivity");
+  c["closed_loop"]["episodes"] = 2;
+  c["closed_loop"]["paths"] = 2;
+  return c;
+}
+
+Json run(const Json& c, int threads) {
+  ExecutionContext ctx(threads);
+  RunContext rc;
+  rc.ctx = &ctx;
+  return run_experiment(c, rc);
+}
+
+TEST(TmazeExperiment, ReducedE1LearnsTheRoadSignTask) {
+  const Json res = run(reduced("tmaze_e1", 30, 3), 2);
+  const Json& m = res["metrics"];
+  EXPECT_EQ(m["train_episodes"].get<int>(), 20);
+  EXPECT_EQ(m["test_episodes"].get<int>(), 10);
+  EXPECT_NEAR(m["sample_period"].get<double>(), 100.0, 1e-12);
+  // the recorded (desired) tracks all end in their arm: the metric is sound on this maze
+  EXPECT_DOUBLE_EQ(m["desired_effective_train"].get<double>(), 20.0);
+  EXPECT_DOUBLE_EQ(m["desired_effective_test"].get<double>(), 10.0);
+  // the reservoir learns the task: low error, most test tracks effective
+  EXPECT_LT(m["test_nmse"]["mean"].get<double>(), 0.1);
+  EXPECT_LT(m["train_nmse"]["mean"].get<double>(), m["test_nmse"]["mean"].get<double>());
+  EXPECT_GE(m["effective_test"]["mean"].get<double>(), 8.0);
+  EXPECT_EQ(res["per_run"].size(), 3u);
+  EXPECT_EQ(m["closed_loop"]["correct_rate"]["n"].get<int>(), 3);
+  ASSERT_FALSE(res["arrays"]["tracks"].empty());
+  const Json& t = res["arrays"]["tracks"][0];
+  EXPECT_EQ(t["desired"]["x"].size(), t["predicted"]["x"].size());
+  const auto& kind = find_kind("tmaze");
+  EXPECT_NE(kind.report_markdown(res).find("paper (Table I)"), std::string::npos);
+  auto figs = kind.figures(res);
+  EXPECT_TRUE(figs.count("tracks") && figs.count("closed_loop") && figs.count("nmse"));
+}
+
+TEST(TmazeExperiment, SameNumbersWithOneAndTwoThreads) {
+  Json c = reduced("tmaze_e1", 12, 2);
+  c["protocol"]["folds"] = 3;
+  c["readout"]["cv"]["folds"] = 2;
+  c["sensitivity"] = Json{{"environments", {"e1_short"}}, {"runs", 1}};
+  const Json a = run(c, 1), b = run(c, 2);
+  EXPECT_EQ(a["metrics"].dump(), b["metrics"].dump());
+  EXPECT_EQ(a["per_run"].dump(), b["per_run"].dump());
+  EXPECT_EQ(a["arrays"].dump(), b["arrays"].dump());
+}
+
+TEST(TmazeConfig, ValidationNamesTheField) {
+  const Json base = load_experiment("tmaze_e1");
+  auto field_of = [&](Json c) -> std::string {
+    try {
+      validate_experiment(c);
+    } catch (const Error& e) {
+      return e.field();
+    }
+    return "<no error>";
+  };
+  Json c = base;
+  c["protocol"]["fold"] = 3;
+  EXPECT_EQ(field_of(c), "protocol.fold");
+  c = base;
+  c["colsed_loop"] = Json::object();
+  EXPECT_EQ(field_of(c), "colsed_loop");
+  c = base;
+  c["closed_loop"]["episodes"] = 0;
+  EXPECT_EQ(field_of(c), "closed_loop.episodes");
+  c = base;
+  c["environment"] = "no_such_maze";
+  EXPECT_EQ(field_of(c), "environment");
+  c = base;
+  c["environment"] = "e4";
+  EXPECT_EQ(field_of(c), "environment.protocol");
+  c = base;
+  c["sensitivity"]["environments"] = {"e1_short", "nope"};
+  EXPECT_EQ(field_of(c), "sensitivity.environments[1]");
+  c = base;
+  c["readout"]["features"]["output"] = true;
+  EXPECT_EQ(field_of(c), "readout.features.output");
+  c = base;
+  c["reservoir"]["inputs"] = 3;
+  EXPECT_EQ(field_of(c), "reservoir.inputs");
+  c = base;
+  c["simulation"] = Json{{"steps", 1000}};
+  EXPECT_EQ(field_of(c), "simulation.episodes");
+  c = base;
+  c["protocol"]["folds"] = 1;
+  EXPECT_EQ(field_of(c), "protocol.folds");
+  EXPECT_EQ(field_of(base), "<no error>");
+}
+
+}  // namespace
+}  // namespace rcnav::exp::tmaze
