@@ -94,9 +94,9 @@ JobRecord JobManager::submit(const Json& request) {
     a->rec = j;
     active_[j.id] = a;
     queue_.push_back(j.id);
+    log(j, "queued");
   }
   cv_.notify_one();
-  log(j, "queued");
   return j;
 }
 

@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const ArtifactRecord& need(const std::optional<ArtifactRecord>& a, const std::string& field, const std::string& what,
+ArtifactRecord need(const std::optional<ArtifactRecord>& a, const std::string& field, const std::string& what,
                            const std::string& id) {
   if (!a) throw Error(ErrorCode::kNotFound, field, "no " + what + " with id '" + id + "'");
   return *a;
@@ -139,7 +139,7 @@ Json model_meta(Store& store, const std::string& id, const std::string& field) {
 Json prepare_train(JsonReader& r, const Limits& limits, Store& store) {
   Json req = {{"kind", "train"}};
   std::string ds_id = r.required<std::string>("dataset");
-  const ArtifactRecord& ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
+  const ArtifactRecord ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
   std::int64_t steps = ds.meta.at("steps").get<std::int64_t>();
   auto inputs = r.get_or<std::vector<std::string>>("inputs", {"distance", "colour"});
   auto outputs = r.get_or<std::vector<std::string>>("outputs", {"x_norm", "y_norm"});
@@ -166,10 +166,17 @@ Json prepare_train(JsonReader& r, const Limits& limits, Store& store) {
   if (const Json* f = r.find("features")) features = esn::FeatureSpec::from_json(*f, "features");
   double lambda = r.get_or<double>("lambda", 1e-6);
   check_range("lambda", lambda, 0.0, 1e12);
+  Json cv;  // null: the fixed lambda
+  if (const Json* c = r.find("cv")) cv = esn::CvOptions::from_json(*c, "cv").to_json();
   int washout = r.get_or<int>("washout", 100);
   Rows rows = read_rows(r, steps);
   r.finish();
   if (washout < 0 || washout >= rows.end - rows.begin - 1) throw Error("washout", "must be in [0, rows - 1)");
+  if (!cv.is_null()) {
+    int folds = cv.at("folds").get<int>();
+    if ((rows.end - rows.begin) / folds <= washout + 1)
+      throw Error("cv.folds", "each of the folds (contiguous segments of the rows) must be longer than washout + 1");
+  }
   if (rows.end - rows.begin > limits.max_steps)
     throw Error(ErrorCode::kLimit, "end", "more rows than the server's limit of " + std::to_string(limits.max_steps));
   req["dataset"] = ds_id;
@@ -178,6 +185,7 @@ Json prepare_train(JsonReader& r, const Limits& limits, Store& store) {
   req["reservoir"] = params.to_json();
   req["features"] = features.to_json();
   req["lambda"] = lambda;
+  req["cv"] = cv;
   req["washout"] = washout;
   req["begin"] = rows.begin;
   req["end"] = rows.end;
@@ -195,14 +203,36 @@ JobOutput run_train(const Json& req, const JobEnv& env) {
   env.check_cancel();
   env.report("train", 0.4);
   const int T = static_cast<int>(l.y.rows);
-  esn::TrainingRun run;
-  run.seq = {l.u.rows ? l.u.data.data() : nullptr, l.y.data.data(), T};
-  run.washout = req.at("washout").get<int>();
   esn::TrainOptions opts;
   opts.features = esn::FeatureSpec::from_json(req.at("features"), "features");
   opts.ridge.lambda = req.at("lambda").get<double>();
   opts.cancel = env.cancel;
-  esn::TrainedReadout tr = esn::train(*env.ctx, {&reservoir}, {run}, opts).at(0);
+  // without "cv": one run over all rows and the fixed lambda; with it, the rows are cut into
+  // `folds` contiguous segments (one training run each, its own washout) and lambda is chosen by CV
+  std::vector<esn::TrainingRun> runs;
+  const esn::SequenceView seq{l.u.rows ? l.u.data.data() : nullptr, l.y.data.data(), T};
+  const Json& cvj = req.contains("cv") ? req.at("cv") : Json();
+  if (cvj.is_null()) {
+    opts.cv.lambdas.clear();
+    esn::TrainingRun run;
+    run.seq = seq;
+    run.washout = req.at("washout").get<int>();
+    runs.push_back(run);
+  } else {
+    opts.cv = esn::CvOptions::from_json(cvj, "cv");
+    const int k = opts.cv.folds;
+    for (int f = 0; f < k; ++f) {
+      esn::TrainingRun run;
+      run.seq = seq;
+      run.t_begin = static_cast<int>(static_cast<std::int64_t>(T - 1) * f / k);
+      run.t_end = static_cast<int>(static_cast<std::int64_t>(T - 1) * (f + 1) / k);
+      run.washout = req.at("washout").get<int>();
+      run.fold = f;
+      run.run_id = static_cast<std::uint64_t>(f);
+      runs.push_back(run);
+    }
+  }
+  esn::TrainedReadout tr = esn::train(*env.ctx, {&reservoir}, runs, opts).at(0);
   if (env.reservoir_steps) env.reservoir_steps->fetch_add(T - 1, std::memory_order_relaxed);
   env.check_cancel();
 
@@ -213,7 +243,8 @@ JobOutput run_train(const Json& req, const JobEnv& env) {
   esn::save_model(model, dir + ".tmp");
   fs::rename(dir + ".tmp", dir);
   Json metrics = {{"model", id}, {"train_nmse", tr.train_nmse}, {"samples", tr.samples},
-                  {"lambda", model.readout.lambda}, {"reservoir_size", params.size}, {"jitter", tr.jitter}};
+                  {"lambda", model.readout.lambda}, {"reservoir_size", params.size}, {"jitter", tr.jitter},
+                  {"cross_validated", tr.cross_validated}};
   Json meta = {{"dataset", req.at("dataset")}, {"environment", l.ds.environment},
                {"inputs", req.at("inputs")}, {"outputs", req.at("outputs")},
                {"input_columns", l.u.column_names}, {"output_columns", l.y.column_names},
@@ -234,7 +265,7 @@ Json prepare_evaluate(JsonReader& r, const Limits& limits, Store& store) {
   std::string model = r.required<std::string>("model");
   Json meta = model_meta(store, model, "model");
   std::string ds_id = r.required<std::string>("dataset");
-  const ArtifactRecord& ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
+  const ArtifactRecord ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
   std::int64_t steps = ds.meta.at("steps").get<std::int64_t>();
   std::string mode = r.get_or<std::string>("mode", "teacher_forced");
   if (mode != "free" && mode != "teacher_forced") throw Error("mode", "must be 'free' or 'teacher_forced'");
@@ -295,7 +326,7 @@ Json prepare_dream(JsonReader& r, const Limits& limits, Store& store) {
   std::string model = r.required<std::string>("model");
   Json meta = model_meta(store, model, "model");
   std::string ds_id = r.required<std::string>("dataset");
-  const ArtifactRecord& ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
+  const ArtifactRecord ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
   std::int64_t rows = ds.meta.at("steps").get<std::int64_t>();
   std::int64_t prefix = r.get_or<std::int64_t>("prefix", 500);
   std::int64_t steps = r.get_or<std::int64_t>("steps", 1000);

@@ -116,7 +116,7 @@ Json openapi_document() {
       {"required", {"kind"}},
       {"description",
        "kind-specific fields: experiment {preset | config, runs}; simulate {environment, seed, steps | episodes, "
-       "robots, sensor_noise}; train {dataset, inputs, outputs, reservoir, features, lambda, washout, begin, end}; "
+       "robots, sensor_noise}; train {dataset, inputs, outputs, reservoir, features, lambda, cv, washout, begin, end}; "
        "evaluate {model, dataset, mode, warmup, begin, end, broken_sensors}; dream {model, dataset, prefix, steps}. "
        "Unknown fields are rejected."},
       {"properties", {{"kind", {{"type", "string"}, {"enum", {"simulate", "train", "evaluate", "dream", "experiment"}}}}}},

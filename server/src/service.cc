@@ -56,9 +56,13 @@ namespace {
 using httplib::Request;
 using httplib::Response;
 
+// The charset parameter also keeps cpp-httplib from compressing API answers (its brotli runs at
+// the highest quality, which costs more than it saves on loopback and small bodies).
+constexpr const char* kJsonType = "application/json; charset=utf-8";
+
 void send_json(Response& res, int status, const Json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  res.set_content(body.dump(), kJsonType);
 }
 
 void send_error(Response& res, int status, const std::string& code, const std::string& message,
@@ -70,6 +74,11 @@ void send_error(Response& res, int status, const std::string& code, const std::s
 struct Query {
   Query(const Request& req, std::initializer_list<const char*> allowed) : req_(req) {
     std::set<std::string> ok(allowed.begin(), allowed.end());
+    // a POST body sent as a form is parsed into params too: only the URL's query counts here
+    if (req.method == "POST") {
+      if (req.target.find('?') != std::string::npos) throw Error("query", "query parameters are not accepted here");
+      return;
+    }
     for (const auto& [k, v] : req.params) {
       if (!ok.count(k)) throw Error(k, "unknown query parameter");
       if (req.get_param_value_count(k.c_str()) > 1) throw Error(k, "given more than once");
@@ -249,7 +258,11 @@ struct Service::Impl {
     ss << in.rdbuf();
     res.status = 200;
     res.set_header("X-Content-Type-Options", "nosniff");
-    res.set_content(ss.str(), mime_type(file).c_str());
+    std::string type = mime_type(file);
+    // large scripts (plotly.min.js): a JavaScript type that cpp-httplib does not brotli-compress
+    // on every request (seconds for 5 MB at its fixed highest quality)
+    if (type.rfind("text/javascript", 0) == 0 && ss.str().size() > (512u << 10)) type = "application/x-javascript";
+    res.set_content(ss.str(), type.c_str());
   }
 
   std::string metrics_text() {
@@ -339,7 +352,7 @@ struct Service::Impl {
       auto r = store.get_result(j.id);
       if (!r) throw Error(ErrorCode::kNotFound, "id", "the job has no stored result");
       res.status = 200;
-      res.set_content(*r, "application/json");
+      res.set_content(*r, kJsonType);
     }));
 
     http.Get("/v1/environments", wrap([this](const Request& req, Response& res) {

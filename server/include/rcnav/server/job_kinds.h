@@ -12,7 +12,9 @@
 //               -> one stored dataset per robot; the result holds the trajectories
 //   train       "dataset": id, "inputs": [channel] [["distance","colour"]], "outputs": [channel]
 //               [["x_norm","y_norm"]], "reservoir": ReservoirParams [size 400], "features":
-//               FeatureSpec, "lambda" [1e-6], "washout" [100], "begin" [0], "end" [all rows]
+//               FeatureSpec, "lambda" [1e-6], "cv": CvOptions [none: the fixed lambda; given: the
+//               rows are cut into `folds` contiguous runs and lambda is chosen by k-fold CV],
+//               "washout" [100], "begin" [0], "end" [all rows]
 //               -> a stored model and its training metrics
 //   evaluate    "model": id, "dataset": id, "mode": "free" | "teacher_forced" [teacher_forced],
 //               "warmup" [100], "begin" [0], "end" [all rows], "broken_sensors": [j] []

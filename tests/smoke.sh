@@ -1,0 +1,205 @@
+#!/usr/bin/env bash
+# Smoke test of the real `rcnav serve` binary with curl: every route, the bad inputs, a cancel,
+# a restart (SIGTERM) that must keep the finished jobs, and the bearer token. Loopback only, on a
+# free port; the server is always stopped and the data folder removed; bounded time (~30 s).
+#
+#   tests/smoke.sh [path/to/rcnav]        (default: build/server/rcnav, or $RCNAV_BIN)
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BIN="${1:-${RCNAV_BIN:-$ROOT/build/server/rcnav}}"
+PY=/usr/bin/python3
+[ -x "$BIN" ] || { echo "smoke: no binary at $BIN" >&2; exit 2; }
+
+WORK="$(mktemp -d /tmp/rcnav-smoke.XXXXXX)"
+DATA="$WORK/data"
+PID=""
+PASS=0
+FAIL=0
+
+cleanup() {
+  if [ -n "$PID" ] && kill -0 "$PID" 2>/dev/null; then
+    kill -TERM "$PID" 2>/dev/null || true
+    for _ in $(seq 1 50); do kill -0 "$PID" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$PID" 2>/dev/null || true
+  fi
+  rm -rf "$WORK"
+}
+trap cleanup EXIT INT TERM
+
+start_server() {  # extra flags...
+  : > "$WORK/out"
+  "$BIN" serve --host 127.0.0.1 --port 0 --data-dir "$DATA" --workers 1 --job-threads 2 --grace 2 \
+    --max-body 65536 --max-robots 8 --max-reservoir 500 "$@" > "$WORK/out" 2>> "$WORK/server.log" &
+  PID=$!
+  for _ in $(seq 1 100); do
+    PORT="$(sed -n 's/^port \([0-9]*\)$/\1/p' "$WORK/out")"
+    [ -n "$PORT" ] && break
+    kill -0 "$PID" 2>/dev/null || { echo "smoke: server exited"; cat "$WORK/server.log"; exit 1; }
+    sleep 0.1
+  done
+  [ -n "$PORT" ] || { echo "smoke: server did not start"; exit 1; }
+  BASE="http://127.0.0.1:$PORT"
+}
+
+stop_server() {
+  kill -TERM "$PID"
+  for _ in $(seq 1 100); do kill -0 "$PID" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$PID" 2>/dev/null; then echo "smoke: server did not stop on SIGTERM"; exit 1; fi
+  wait "$PID" || { echo "smoke: server exited with an error"; exit 1; }
+  PID=""
+}
+
+ok() { PASS=$((PASS + 1)); }
+bad() { FAIL=$((FAIL + 1)); echo "FAIL: $*"; }
+
+# req METHOD PATH [BODY] -> sets STATUS and BODY_FILE
+AUTH=()
+req() {
+  local method="$1" path="$2" body="${3-}"
+  local args=(-s -o "$WORK/body" -w '%{http_code}' --max-time 10 -X "$method" "${AUTH[@]}")
+  if [ -n "$body" ]; then args+=(-H 'Content-Type: application/json' --data-binary "$body"); fi
+  STATUS="$(curl "${args[@]}" "$BASE$path" || echo 000)"
+}
+
+# jget EXPR: evaluates a Python expression on the last body (as j)
+jget() { "$PY" -c "import json,sys; j=json.load(open('$WORK/body')); print($1)"; }
+
+# expect STATUS METHOD PATH [BODY]
+expect() {
+  local want="$1"; shift
+  req "$@"
+  if [ "$STATUS" = "$want" ]; then ok; else bad "$1 $2 -> $STATUS (want $want): $(head -c 300 "$WORK/body")"; fi
+}
+
+# expect_error STATUS CODE FIELD METHOD PATH [BODY]
+expect_error() {
+  local want="$1" code="$2" field="$3"; shift 3
+  req "$@"
+  local got
+  got="$("$PY" -c "import json; e=json.load(open('$WORK/body'))['error']; assert set(e)=={'code','message','field'}; print(e['code']+'|'+e['field'])" 2>/dev/null || echo "not an error body")"
+  if [ "$STATUS" = "$want" ] && [ "$got" = "$code|$field" ]; then ok; else
+    bad "$1 $2 -> $STATUS $got (want $want $code|$field): $(head -c 300 "$WORK/body")"; fi
+}
+
+# check PYTHON-CONDITION MESSAGE: on the last body
+check() {
+  if "$PY" -c "import json,sys; j=json.load(open('$WORK/body')); sys.exit(0 if ($1) else 1)" 2>/dev/null; then ok; else
+    bad "$2: $(head -c 300 "$WORK/body")"; fi
+}
+
+# wait_job ID -> the final state in STATE
+wait_job() {
+  local id="$1"
+  for _ in $(seq 1 300); do
+    req GET "/v1/jobs/$id"
+    STATE="$(jget "j['state']")"
+    case "$STATE" in succeeded|failed|cancelled) return 0 ;; esac
+    sleep 0.1
+  done
+  bad "job $id did not finish (state $STATE)"
+}
+
+submit() {  # BODY -> JOB
+  req POST /v1/jobs "$1"
+  if [ "$STATUS" = 202 ]; then ok; JOB="$(jget "j['id']")"; else bad "submit -> $STATUS: $(cat "$WORK/body")"; JOB=none; fi
+}
+
+start_server
+echo "smoke: server on $BASE"
+
+# ---- read-only routes
+expect 200 GET /healthz; check "j['status']=='ok'" "healthz"
+expect 200 GET /metrics
+grep -q '^rcnav_queue_length ' "$WORK/body" && ok || bad "metrics text"
+expect 200 GET /v1/openapi.json; check "j['openapi'].startswith('3.') and '/v1/jobs/{id}/result' in j['paths']" "openapi"
+expect 200 GET /v1/environments; check "len(j['items'])>0" "environments listed"
+ENV="$(jget "j['items'][0]['name']")"
+expect 200 GET "/v1/environments/$ENV"; check "len(j['walls'])>0 and 'bounds' in j" "environment geometry"
+expect 200 GET /v1/experiments; check "isinstance(j['items'], list)" "experiments listed"
+PRESET="$(jget "j['items'][0]['name'] if j['items'] else ''")"
+if [ -n "$PRESET" ]; then expect 200 GET "/v1/experiments/$PRESET"; check "'config' in j" "experiment preset"; fi
+expect 200 GET /v1/datasets; check "j['total']==0" "no datasets yet"
+expect 200 GET /v1/models; check "j['total']==0" "no models yet"
+expect 200 GET /v1/jobs; check "j['total']==0 and j['items']==[]" "no jobs yet"
+
+# ---- bad inputs: each gets its status and names the field
+expect_error 400 invalid_argument body POST /v1/jobs '{"kind": '
+expect_error 400 invalid_argument body POST /v1/jobs '[1]'
+expect_error 400 invalid_argument kind POST /v1/jobs '{"kind": "nope"}'
+expect_error 400 invalid_argument colour POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"colour\": 1}"
+expect_error 400 invalid_argument steps POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": \"many\"}"
+expect_error 400 invalid_argument robots POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"robots\": 0}"
+expect_error 422 limit_exceeded robots POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"robots\": 9}"
+expect_error 404 not_found environment POST /v1/jobs '{"kind": "simulate", "environment": "atlantis"}'
+expect_error 400 invalid_argument environment POST /v1/jobs '{"kind": "simulate", "environment": "../etc/passwd"}'
+expect_error 404 not_found dataset POST /v1/jobs '{"kind": "train", "dataset": "ds_missing"}'
+expect_error 404 not_found model POST /v1/jobs '{"kind": "evaluate", "model": "mdl_missing", "dataset": "ds_missing"}'
+expect_error 404 not_found preset POST /v1/jobs '{"kind": "experiment", "preset": "no_such_preset"}'
+BIG="$("$PY" -c "print('{\"kind\": \"simulate\", \"pad\": \"' + 'x' * 70000 + '\"}')")"
+expect_error 413 payload_too_large body POST /v1/jobs "$BIG"
+expect_error 404 not_found id GET /v1/jobs/job_0000000000000000
+expect_error 404 not_found id DELETE /v1/jobs/job_0000000000000000
+expect_error 404 not_found id GET /v1/datasets/ds_0
+expect_error 404 not_found "" GET /v1/nothing
+expect_error 405 method_not_allowed "" PUT /v1/jobs '{}'
+expect_error 400 invalid_argument state GET '/v1/jobs?state=done'
+expect_error 400 invalid_argument limit GET '/v1/jobs?limit=-1'
+expect 404 GET /../CMakeLists.txt
+expect 200 GET /healthz  # still alive
+
+# ---- a simulate -> train -> evaluate -> dream chain
+submit "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"seed\": 3, \"steps\": 3000}"
+SIM="$JOB"; wait_job "$SIM"
+[ "$STATE" = succeeded ] && ok || bad "simulate job $STATE: $(cat "$WORK/body")"
+expect 200 GET "/v1/jobs/$SIM/result"; check "len(j['datasets'])==1 and len(j['arrays']['trajectories'][0]['x'])>0" "simulate result"
+DS="$(jget "j['datasets'][0]")"
+expect 200 GET "/v1/datasets/$DS"; check "j['meta']['steps']==3000" "dataset meta"
+expect 200 GET /v1/datasets; check "j['total']==1" "one dataset"
+
+submit "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 60, \"seed\": 2}, \"washout\": 50, \"end\": 2000}"
+TRAIN="$JOB"; wait_job "$TRAIN"
+[ "$STATE" = succeeded ] && ok || bad "train job $STATE: $(cat "$WORK/body")"
+check "j['metrics']['train_nmse'] >= 0" "train metrics"
+MODEL="$(jget "j['metrics']['model']")"
+expect 200 GET "/v1/models/$MODEL"; check "j['meta']['reservoir']['size']==60" "model meta"
+expect_error 422 limit_exceeded reservoir.size POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 501}}"
+expect_error 400 invalid_argument reservoir.sise POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"sise\": 5}}"
+
+submit "{\"kind\": \"evaluate\", \"model\": \"$MODEL\", \"dataset\": \"$DS\", \"begin\": 2000, \"broken_sensors\": [3, 4]}"
+EVAL="$JOB"; wait_job "$EVAL"
+[ "$STATE" = succeeded ] && ok || bad "evaluate job $STATE: $(cat "$WORK/body")"
+check "j['metrics']['nmse'] >= 0 and j['metrics']['broken_sensors']==[3,4]" "evaluate metrics"
+expect 200 GET "/v1/jobs/$EVAL/result"; check "'path' in j['arrays']" "evaluate arrays"
+
+submit "{\"kind\": \"dream\", \"model\": \"$MODEL\", \"dataset\": \"$DS\", \"prefix\": 500, \"steps\": 300}"
+DREAM="$JOB"; wait_job "$DREAM"
+[ "$STATE" = succeeded ] && ok || bad "dream job $STATE: $(cat "$WORK/body")"
+expect 200 GET "/v1/jobs/$DREAM/result"; check "len(j['arrays']['generated']['x_norm'])==300" "dream arrays"
+
+# ---- cancel a long job
+submit "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": 2000000, \"robots\": 8}"
+LONG="$JOB"
+for _ in $(seq 1 50); do req GET "/v1/jobs/$LONG"; [ "$(jget "j['state']")" = running ] && break; sleep 0.1; done
+expect 202 DELETE "/v1/jobs/$LONG"
+wait_job "$LONG"
+[ "$STATE" = cancelled ] && ok || bad "cancelled job is $STATE"
+expect_error 409 conflict id DELETE "/v1/jobs/$LONG"
+expect 200 GET '/v1/jobs?state=succeeded&limit=2'; check "j['total']==4 and len(j['items'])==2 and j['next_offset']==2" "paging"
+
+# ---- restart: finished jobs, results, datasets and models are kept; then the token
+stop_server
+start_server --token smoke-token
+expect 401 GET /v1/jobs
+expect 200 GET /healthz
+AUTH=(-H "Authorization: Bearer smoke-token")
+expect 200 GET "/v1/jobs/$SIM"; check "j['state']=='succeeded'" "simulate job kept across the restart"
+expect 200 GET "/v1/jobs/$EVAL/result"; check "j['metrics']['nmse'] >= 0" "result kept across the restart"
+expect 200 GET "/v1/jobs/$LONG"; check "j['state']=='cancelled'" "cancelled job kept"
+expect 200 GET /v1/datasets; check "j['total']==1" "dataset kept"
+expect 200 GET "/v1/models/$MODEL"
+expect 200 GET /v1/jobs; check "j['total']==5" "all jobs kept"
+stop_server
+
+echo "smoke: $PASS passed, $FAIL failed"
+[ "$FAIL" -eq 0 ]
