@@ -814,8 +814,10 @@ std::string report(const Json& res) {
         num(m, "desired_effective_test", 3) + " |\n\n";
   md += "Effective = the dead-reckoned predicted track ends in the correct arm (beyond the stem wall on the sign's "
         "side, within the arm's band ± " + num(res["config"].contains("protocol") ? res["config"]["protocol"] : Json::object(), "arm_tolerance", 3) +
-        " d.u.); the last row counts the desired (recorded) actuator's own tracks. λ chosen by CV within the "
-        "training episodes: median-free summary " + ms(m, "lambda", 6) + ".\n\n";
+        " d.u.); the last row counts the desired (recorded) actuator's own tracks. The memoryless baseline is a "
+        "ridge readout of the current inputs only (no reservoir state): what can be done without remembering the "
+        "sign. Ridge λ chosen by CV within the training episodes of each fold: " + ms(m, "lambda", 6) +
+        " (mean ± std over reservoirs and folds).\n\n";
   if (m.contains("closed_loop")) {
     const Json& cl = m["closed_loop"];
     std::snprintf(b, sizeof b,
@@ -844,12 +846,18 @@ std::string report(const Json& res) {
   if (p.contains("test_nmse") && m.contains("test_nmse") && m["test_nmse"].contains("mean")) {
     const double ours = m["test_nmse"]["mean"].get<double>(), theirs = p["test_nmse"]["mean"].get<double>();
     std::snprintf(b, sizeof b,
-                  "Our test NMSE is %.2f× the paper's. Our environments' dimensions, controller and robot are "
-                  "inferred (docs/experiments-tmaze.md), so the turning profiles (and with them the actuator's "
-                  "variance, the NMSE's denominator) differ from the paper's; the comparison that carries over is the "
-                  "trend across E1 → E3 and the loss of effective trajectories as the stem grows.\n",
-                  ours / theirs);
+                  "Our test NMSE is %.2f× the paper's (%s). Our mazes, controller and robot are inferred "
+                  "(docs/experiments-tmaze.md), so the turning profiles and the actuator's variance (the NMSE's "
+                  "denominator) differ from the paper's. The reactive controller is attracted by the cross of the "
+                  "correct arm from the start, so the recorded robot drifts a few d.u. towards that side along the "
+                  "stem: a cue that needs no memory of the sign; the memoryless baseline measures how far it gets. ",
+                  ours / theirs, ours < theirs ? "lower" : "higher");
     md += b;
+    if (m.contains("closed_loop"))
+      md += "In closed loop the open-loop imitation meets states it never saw (heading errors are not corrected "
+            "between the ÷100 updates, the robot touches walls), so it does far worse than on recorded data, "
+            "unlike the paper's expectation.";
+    md += "\n";
   }
   return md;
 }
