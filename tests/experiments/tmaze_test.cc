@@ -149,6 +149,21 @@ TEST(TmazeExperiment, ReducedE1LearnsTheRoadSignTask) {
   EXPECT_TRUE(figs.count("tracks") && figs.count("closed_loop") && figs.count("nmse"));
 }
 
+TEST(TmazeExperiment, ReducedE3IsHarderThanE1AndNeedsMemory) {
+  // the paper's finding: error grows with the stem and E3 loses effective trajectories
+  Json c1 = reduced("tmaze_e1", 30, 3), c3 = reduced("tmaze_e3", 30, 3);
+  c1["closed_loop"]["enabled"] = false;
+  c3["closed_loop"]["enabled"] = false;
+  const Json m1 = run(c1, 2)["metrics"], m3 = run(c3, 2)["metrics"];
+  EXPECT_GT(m3["test_nmse"]["mean"].get<double>(), m1["test_nmse"]["mean"].get<double>());
+  EXPECT_LT(m3["effective_test"]["mean"].get<double>(), m1["effective_test"]["mean"].get<double>());
+  EXPECT_FALSE(m3.contains("closed_loop"));
+  // in the long maze a readout without reservoir memory is much worse than the reservoir
+  const Json& b3 = m3["inputs_only_baseline"];
+  EXPECT_GT(b3["test_nmse"].get<double>(), 3.0 * m3["test_nmse"]["mean"].get<double>());
+  EXPECT_GT(m3["effective_test"]["mean"].get<double>(), b3["effective_test"].get<double>() + 2.0);
+}
+
 TEST(TmazeExperiment, SameNumbersWithOneAndTwoThreads) {
   Json c = reduced("tmaze_e1", 12, 2);
   c["protocol"]["folds"] = 3;
