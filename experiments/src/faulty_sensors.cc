@@ -250,6 +250,14 @@ std::map<std::string, std::string> figures(const Json& res) {
   o.xlabel = "number of broken distance sensors k";
   o.ylabel = "test NMSE (free run)";
   f["curves"] = svg_plot({s2, s4}, o);
+  // the same on a log scale: Setup 2's errors grow by orders of magnitude
+  for (Series* s : {&s2, &s4}) {
+    for (double& v : s->y) v = v > 0 ? std::log10(v) : NAN;
+    s->err.clear();
+  }
+  o.title = "Faulty sensors (Fig. 7), log scale";
+  o.ylabel = "log10 test NMSE (free run)";
+  f["curves_log"] = svg_plot({s2, s4}, o);
   return f;
 }
 

@@ -499,7 +499,7 @@ std::string markdown(const Json& res) {
   md += "| position error (d.u.) | " + fmt_mean_std(m.at("position_error"), 1) + " | – |\n";
   md += "| heading error (degrees) | " + fmt_mean_std(m.at("heading_error_deg"), 1) + " | – |\n";
   md += "| training NMSE (teacher-forced, one step) | " + fmt_mean_std(m.at("train_nmse")) + " | – |\n";
-  md += "| ridge λ chosen by validation (median run) | " + fmt_num(m.at("lambda").value("mean", 0.0), 3) +
+  md += "| ridge λ chosen by validation | " + fmt_num(m.at("lambda").value("mean", 0.0), 3) +
         " (mean; range " + fmt_num(m.at("lambda").value("min", 0.0), 2) + " … " +
         fmt_num(m.at("lambda").value("max", 0.0), 2) + ") | not given |\n\n";
   const Json& pr = cfg.value("protocol", Json::object());
@@ -511,7 +511,8 @@ std::string markdown(const Json& res) {
           "a smooth free-running readout cannot follow the jump, so the heading output dominates the mean NMSE "
           "(compare its column with x and y); `\"protocol\": {\"heading\": \"sincos\"}` trains on (sin h, cos h) "
           "instead. ";
-  md += "Figure: the median reservoir's predicted track (second colour) over the true one.\n";
+  md += "Figures: the median reservoir's test track on the map (the true track is drawn first, the prediction "
+        "second) and its outputs over time (like the paper's Fig. 8).\n";
   return md;
 }
 
