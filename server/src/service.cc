@@ -424,6 +424,7 @@ struct Service::Impl {
     http.set_write_timeout(10, 0);
     http.set_keep_alive_max_count(1000);
     http.set_keep_alive_timeout(5);
+    http.set_tcp_nodelay(true);  // no 40 ms Nagle / delayed-ACK stall on small answers
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
       t_request_start = std::chrono::steady_clock::now();
       res.set_header("Cache-Control", "no-store");
