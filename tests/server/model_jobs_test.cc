@@ -1,0 +1,140 @@
+// The simulate / train / evaluate / dream jobs through the service, checked against direct calls
+// of the simulator and engine, and their request validation.
+#include "rcnav/esn/model_io.h"
+#include "rcnav/server/store.h"
+#include "rcnav/sim/dataset_io.h"
+#include "rcnav/sim/environment.h"
+#include "rcnav/sim/simulation.h"
+#include "server_fixture.h"
+
+namespace rcnav::server {
+namespace {
+
+using testing::TempDir;
+using testing::TestServer;
+using testing::test_options;
+
+void expect_field(const httplib::Result& r, int status, const std::string& field) {
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, status) << r->body;
+  EXPECT_EQ(Json::parse(r->body)["error"]["field"], field) << r->body;
+}
+
+TEST(ModelJobs, SimulateStoresTheDatasetOfADirectRun) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  std::string id = s.submit({{"kind", "simulate"}, {"environment", "e1"}, {"seed", 9}, {"steps", 4500}, {"robots", 2}});
+  Json job = s.wait_for(id);
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  EXPECT_EQ(job["metrics"]["robots"], 2);
+  EXPECT_EQ(job["metrics"]["steps"], 9000);
+  Json result = s.get_json("/v1/jobs/" + id + "/result");
+  ASSERT_EQ(result["datasets"].size(), 2u);
+
+  // the same robots simulated directly
+  sim::SimulateOptions o;
+  o.seed = 9;
+  o.steps = 4500;
+  o.robots = 2;
+  ExecutionContext ctx(2);
+  std::vector<sim::Dataset> direct = sim::simulate(sim::load_environment("e1"), o, ctx);
+  for (int r = 0; r < 2; ++r) {
+    std::string ds_id = result["datasets"][r];
+    Json meta = s.get_json("/v1/datasets/" + ds_id)["meta"];
+    EXPECT_EQ(meta["steps"], 4500);
+    EXPECT_EQ(meta["robot"], r);
+    sim::Dataset stored = sim::read_dataset(s.service->store().dataset_path(ds_id));
+    EXPECT_EQ(stored.x, direct[r].x) << "robot " << r;
+    EXPECT_EQ(stored.y, direct[r].y);
+    EXPECT_EQ(stored.distance, direct[r].distance);
+    EXPECT_EQ(stored.actuator, direct[r].actuator);
+  }
+  // the plotted trajectory is the stored one, thinned
+  auto px = result["arrays"]["trajectories"][0]["x"].get<std::vector<double>>();
+  // an ordered subsequence of the stored x, evenly strided, at least half the 4000 points
+  std::size_t j = 0;
+  for (double v : px) {
+    while (j < direct[0].x.size() && direct[0].x[j] != v) ++j;
+    ASSERT_LT(j, direct[0].x.size()) << "a plotted point that is not in the dataset";
+  }
+  EXPECT_GE(px.size(), 2000u);
+  EXPECT_EQ(px.front(), direct[0].x.front());
+  EXPECT_EQ(px.back(), direct[0].x.back());
+  EXPECT_LE(px.size(), 4000u);
+}
+
+TEST(ModelJobs, TrainEvaluateDreamChain) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  std::string sim_id = s.submit({{"kind", "simulate"}, {"environment", "e1"}, {"seed", 4}, {"steps", 3000}});
+  Json sim_job = s.wait_for(sim_id);
+  ASSERT_EQ(sim_job["state"], "succeeded");
+  std::string ds = s.get_json("/v1/jobs/" + sim_id + "/result")["datasets"][0];
+
+  // request validation of the model kinds
+  expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"inputs", {"distance", "smell"}}}.dump()),
+               400, "inputs[1]");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"inputs", 3}}}}.dump()),
+               400, "reservoir.inputs");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"end", 5000}}.dump()), 400, "end");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 6000}}}}.dump()),
+               422, "reservoir.size");
+
+  std::string train = s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 80}, {"seed", 3}}},
+                                {"washout", 50}, {"end", 2000}, {"cv", {{"folds", 3}}}});
+  Json tj = s.wait_for(train);
+  ASSERT_EQ(tj["state"], "succeeded") << tj.dump();
+  std::string model = tj["metrics"]["model"];
+  EXPECT_TRUE(tj["metrics"]["cross_validated"].get<bool>());
+  double nmse = tj["metrics"]["train_nmse"];
+  EXPECT_GT(nmse, 0.0);
+  EXPECT_LT(nmse, 1.0);  // the position is learnable from the sensors far better than its mean
+  Json meta = s.get_json("/v1/models/" + model)["meta"];
+  EXPECT_EQ(meta["reservoir"]["size"], 80);
+  EXPECT_EQ(meta["reservoir"]["inputs"], 34);
+  EXPECT_EQ(meta["output_columns"], Json({"x_norm", "y_norm"}));
+  esn::Model m = esn::load_model(s.service->store().model_path(model));
+  EXPECT_EQ(m.reservoir.size(), 80);
+  EXPECT_EQ(m.readout.w_out.rows(), 2);
+  EXPECT_EQ(m.readout.lambda, tj["metrics"]["lambda"].get<double>());
+
+  expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"broken_sensors", {3, 17}}}.dump()),
+               400, "broken_sensors[1]");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"mode", "dreamy"}}.dump()),
+               400, "mode");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", model}, {"dataset", ds}, {"prefix", 2000}, {"steps", 1000}}.dump()),
+               400, "steps");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", "mdl_nope"}, {"dataset", ds}}.dump()), 404, "model");
+
+  std::string ev = s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 2000}, {"warmup", 50}});
+  std::string ev_broken = s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 2000},
+                                    {"warmup", 50}, {"broken_sensors", {6, 7, 8, 9, 10}}});
+  std::string dream = s.submit({{"kind", "dream"}, {"model", model}, {"dataset", ds}, {"prefix", 500}, {"steps", 400}});
+  Json ej = s.wait_for(ev), bj = s.wait_for(ev_broken), dj = s.wait_for(dream);
+  ASSERT_EQ(ej["state"], "succeeded") << ej.dump();
+  ASSERT_EQ(bj["state"], "succeeded") << bj.dump();
+  ASSERT_EQ(dj["state"], "succeeded") << dj.dump();
+  EXPECT_EQ(ej["metrics"]["samples"], 999 - 50);  // rows 2000..2999: 999 steps, 50 of warm-up
+  EXPECT_NE(ej["metrics"]["nmse"], bj["metrics"]["nmse"]);  // the broken sensors change the predictions
+
+  // the evaluate arrays: the desired outputs are the dataset's normalised pose
+  Json er = s.get_json("/v1/jobs/" + ev + "/result");
+  Json env = s.get_json("/v1/environments/e1");
+  sim::Dataset d = sim::read_dataset(s.service->store().dataset_path(ds));
+  double x0 = env["bounds"]["x_min"], x1 = env["bounds"]["x_max"];
+  auto desired_x = er["arrays"]["desired"]["x_norm"].get<std::vector<double>>();
+  ASSERT_FALSE(desired_x.empty());
+  // first scored row predicts y_d(t+1) at t = 2000 + warmup
+  EXPECT_NEAR(desired_x[0], (d.x[2000 + 50 + 1] - x0) / (x1 - x0), 1e-12);
+  EXPECT_NEAR(er["arrays"]["path"]["real"]["x"][0].get<double>(), d.x[2000 + 50 + 1], 1e-9);
+
+  Json dr = s.get_json("/v1/jobs/" + dream + "/result");
+  EXPECT_EQ(dr["arrays"]["generated"]["x_norm"].size(), 400u);
+  EXPECT_EQ(dr["arrays"]["real"]["y_norm"].size(), 400u);
+  EXPECT_NEAR(dr["arrays"]["path"]["real"]["x"][0].get<double>(), d.x[501], 1e-9);
+  EXPECT_EQ(s.get_json("/v1/models")["total"], 1);
+  EXPECT_EQ(s.get_json("/v1/datasets")["total"], 1);
+}
+
+}  // namespace
+}  // namespace rcnav::server
