@@ -193,12 +193,22 @@ async function render(result, job) {
     }
     used.add('path');
   }
-  // experiment arrays that are tracks or maps go on the map too
+  // experiment arrays of points inside the environment (tracks, paths, maps) go on the map too
+  const inside = (s) => {
+    if (!env) return /track|traj|path|map|location/i.test(s.label);
+    const b = env.bounds, mx = 0.1 * (b.x_max - b.x_min), my = 0.1 * (b.y_max - b.y_min);
+    const ok = (a, lo, hi) => a.every((v) => v === null || (v >= lo && v <= hi));
+    return ok(s.x, b.x_min - mx, b.x_max + mx) && ok(s.y, b.y_min - my, b.y_max + my);
+  };
   for (const [k, v] of Object.entries(arrays)) {
-    if (used.has(k) || !/track|traj|path|map|location/i.test(k)) continue;
+    if (used.has(k)) continue;
     const series = xySeries(v, k);
-    if (!series.length) continue;
-    for (const s of series) mapTraces.push({ x: s.x, y: s.y, mode: /map|location/i.test(k) ? 'markers' : 'lines', marker: { size: 3 }, name: `${k}: ${s.label}` });
+    if (!series.length || !series.every(inside)) continue;
+    for (const s of series) {
+      const points = /map|location/i.test(k);
+      mapTraces.push({ x: s.x, y: s.y, mode: points ? 'markers' : 'lines', marker: { size: 3 }, opacity: points ? 0.6 : 1,
+        name: s.label === k ? k : `${k}: ${s.label}` });
+    }
     used.add(k);
   }
   if (mapTraces.length) {

@@ -44,7 +44,7 @@ function stopServer(proc) {
   });
 }
 
-test('the page submits a simulation and plots the map, the path and the metrics', { timeout: 90000 }, async () => {
+test('the page submits a simulation and an experiment and plots the map, the paths and the metrics', { timeout: 120000 }, async () => {
   assert.ok(existsSync(bin), `no rcnav binary at ${bin} (set RCNAV_BIN)`);
   assert.ok(existsSync(join(webDir, 'node_modules', 'plotly.js-dist-min', 'plotly.min.js')), 'run scripts/setup.sh (npm packages)');
   const work = mkdtempSync(join(tmpdir(), 'rcnav-web-'));
@@ -103,6 +103,25 @@ test('the page submits a simulation and plots the map, the path and the metrics'
     // and the job history lists it
     const history = await page.$$eval('#jobs tbody tr td:first-child', (tds) => tds.map((t) => t.textContent));
     assert.ok(history.includes(job));
+
+    // an experiment preset from the second form (one run, to stay quick): its arrays are plotted
+    const presets = await page.$$eval('#exp-select option', (os) => os.map((o) => o.value).filter((v) => v));
+    if (presets.length > 0) {
+      await page.selectOption('#exp-select', presets[0]);
+      await page.fill('#exp-runs', '1');
+      await page.click('#experiment-submit');
+      await page.waitForFunction((old) => document.querySelector('#job-id').textContent !== old, job);
+      await page.waitForFunction(() => ['succeeded', 'failed'].includes(document.querySelector('#status').dataset.state),
+        null, { timeout: 60000 });
+      assert.equal(await page.$eval('#status', (e) => e.dataset.state), 'succeeded', await page.$eval('#error', (e) => e.textContent));
+      await page.waitForFunction(() => document.querySelectorAll('#metrics tbody tr').length > 0);
+      const drawn = await page.$$eval('.plot', (divs) => divs.map((d) => d.querySelectorAll('.scatterlayer .trace').length));
+      assert.ok(drawn.some((n) => n > 0), `no plot drew a trace for preset ${presets[0]}: ${drawn}`);
+      const expJob = await page.$eval('#job-id', (e) => e.textContent);
+      const expResult = await (await fetch(`${base}/v1/jobs/${expJob}/result`)).json();
+      assert.equal(expResult.name, presets[0]);
+      assert.equal(expResult.config.runs, 1);
+    }
     assert.deepEqual(errors, []);
   } finally {
     if (browser) await browser.close();
