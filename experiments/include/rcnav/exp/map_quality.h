@@ -109,7 +109,7 @@ double percentile(std::vector<double> values, double q);
 namespace rcnav::exp {
 
 // {"x": [...], "y": [...]} of at most max_points points (every k-th point), compacted
-Json points_json(const MapPoints& points, std::size_t max_points = 6000);
+Json points_json(const MapPoints& points, std::size_t max_points = 3000);
 // the geometry's outlines as one NaN-separated polyline {"x": [...], "y": [...]} (circles as
 // 24-gons), for plots
 Json geometry_json(const MapGeometry& g);
