@@ -203,7 +203,8 @@ async function render(result, job) {
   for (const [k, v] of Object.entries(arrays)) {
     if (used.has(k)) continue;
     const series = xySeries(v, k);
-    if (!series.length || !series.every(inside)) continue;
+    // maps (point clouds, generated ones may stray outside) always; other x-y data when it lies inside
+    if (!series.length || !(/map|location/i.test(k) || series.every(inside))) continue;
     for (const s of series) {
       const points = /map|location/i.test(k);
       mapTraces.push({ x: s.x, y: s.y, mode: points ? 'markers' : 'lines', marker: { size: 3 }, opacity: points ? 0.6 : 1,
@@ -213,7 +214,8 @@ async function render(result, job) {
   }
   if (mapTraces.length) {
     plot($('map-plot'), mapTraces, { title: { text: env ? `environment ${env.name}` : 'map' }, shapes,
-      xaxis: { title: { text: 'x (d.u.)' } }, yaxis: { title: { text: 'y (d.u.)' }, scaleanchor: 'x', scaleratio: 1 } });
+      height: 640,
+      xaxis: { title: { text: 'x (d.u.)' }, constrain: 'domain' }, yaxis: { title: { text: 'y (d.u.)' }, scaleanchor: 'x', scaleratio: 1, constrain: 'domain' } });
   }
   // everything else: curves ({x, y}) and time series (named numeric arrays)
   for (const [k, v] of Object.entries(arrays)) {
