@@ -88,6 +88,26 @@ TEST(MapKind, LocationInputsRun) {
   EXPECT_LT(r["metrics"]["test_nmse_clean"]["max"].get<double>(), 1.5);
 }
 
+// Fig. 11: on the e4_targets data (extra targets, motor noise) the colour sensors as extra inputs
+// give better sensor predictions and a map closer to the walls than the pose alone.
+TEST(MapKind, ColourInputsImproveTheFig11Map) {
+  auto small = [](Json c) {
+    c["runs"] = 2;
+    c["simulation"]["steps"] = 30 * 1203;
+    c["split"] = {{"train", 900}, {"test", 300}, {"washout", 30}};
+    c["reservoir"]["size"] = 200;
+    c["readout"]["cv"]["lambda_count"] = 3;
+    return c;
+  };
+  Json with = run(small(load_experiment("map_e4_targets_colour")), 2);
+  Json without = run(small(load_experiment("map_e4_targets_nocolour")), 2);
+  EXPECT_EQ(with["metrics"]["inputs"].get<int>(), 3 + 17);
+  EXPECT_EQ(without["metrics"]["inputs"].get<int>(), 3);
+  EXPECT_LT(with["metrics"]["test_nmse"]["mean"].get<double>(), without["metrics"]["test_nmse"]["mean"].get<double>());
+  EXPECT_LT(with["metrics"]["generated_map"]["p90"]["mean"].get<double>(),
+            without["metrics"]["generated_map"]["p90"]["mean"].get<double>());
+}
+
 TEST(MapKind, ValidationNamesTheField) {
   Json c = load_experiment("map_e4");
   Json bad = c;
