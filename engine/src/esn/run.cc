@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <type_traits>
@@ -111,6 +112,7 @@ struct Operator {
   std::vector<int> slice_len;  // entries per row in the slice
   std::vector<S> val;
   std::vector<int> col;        // stacked row index times B (the column offset of the entry)
+  std::vector<std::uint16_t> col16;  // col in 16 bits (small-B rows kernel), empty if it does not fit
 };
 
 template <class S>
@@ -152,6 +154,9 @@ void pack_operator(const Reservoir& res, int batch_b, Operator<S>& op) {
       }
     }
   }
+  op.col16.clear();
+  if (batch_b < kColumnsMinB && static_cast<long long>(one_row) * batch_b < 65536)
+    op.col16.assign(op.col.begin(), op.col.end());
 }
 
 // A = W S for B columns, columns kernel: out is n x B row-major
@@ -316,6 +321,49 @@ inline void spmm_rows_simd(const Operator<double>& op, const double* __restrict 
     }
   }
 }
+// rows kernel with 16-bit column offsets: the x values of a slice step are loaded one by one
+// (one 64-bit load holds four offsets) and assembled into vectors. At B = 1 on the Zen cores
+// measured this beats the hardware gathers (scalar loads issue in parallel, gathers are
+// microcoded); same products in the same order per (row, run) as the kernels above.
+inline __m512d gather8(const double* xb, std::uint64_t w0, std::uint64_t w1) {
+  return _mm512_set_pd(xb[w1 >> 48], xb[(w1 >> 32) & 0xffff], xb[(w1 >> 16) & 0xffff], xb[w1 & 0xffff],
+                       xb[w0 >> 48], xb[(w0 >> 32) & 0xffff], xb[(w0 >> 16) & 0xffff], xb[w0 & 0xffff]);
+}
+inline __m256 gather8(const float* xb, std::uint64_t w0, std::uint64_t w1) {
+  return _mm256_set_ps(xb[w1 >> 48], xb[(w1 >> 32) & 0xffff], xb[(w1 >> 16) & 0xffff], xb[w1 & 0xffff],
+                       xb[w0 >> 48], xb[(w0 >> 32) & 0xffff], xb[(w0 >> 16) & 0xffff], xb[w0 & 0xffff]);
+}
+inline __m512d vload8(const double* p) { return _mm512_loadu_pd(p); }
+inline __m256 vload8(const float* p) { return _mm256_loadu_ps(p); }
+inline __m512d vmadd8(__m512d acc, __m512d a, __m512d b) { return _mm512_add_pd(acc, _mm512_mul_pd(a, b)); }
+inline __m256 vmadd8(__m256 acc, __m256 a, __m256 b) { return _mm256_add_ps(acc, _mm256_mul_ps(a, b)); }
+inline void vstore8(double* p, __m512d v) { _mm512_storeu_pd(p, v); }
+inline void vstore8(float* p, __m256 v) { _mm256_storeu_ps(p, v); }
+
+template <class S>
+void spmm_rows_loads(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+  using V = decltype(vload8(static_cast<const S*>(nullptr)));
+  for (int b = 0; b < batch_b; ++b) {
+    const S* xb = st + b;
+    for (int s = 0; s < op.slices; ++s) {
+      const int len = op.slice_len[s];
+      const S* v = op.val.data() + op.slice_ptr[s];
+      const std::uint16_t* c = op.col16.data() + op.slice_ptr[s];
+      V acc0{}, acc1{};  // zero
+      for (int k = 0; k < len; ++k) {
+        std::uint64_t w[4];
+        std::memcpy(w, c + k * kSlice, sizeof w);
+        acc0 = vmadd8(acc0, vload8(v + k * kSlice), gather8(xb, w[0], w[1]));
+        acc1 = vmadd8(acc1, vload8(v + k * kSlice + 8), gather8(xb, w[2], w[3]));
+      }
+      const int lmax = std::min(kSlice, op.n - s * kSlice);
+      alignas(64) S tmp[kSlice];
+      vstore8(tmp, acc0);
+      vstore8(tmp + 8, acc1);
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+    }
+  }
+}
 #endif
 
 // dispatch: the columns kernel from kColumnsMinB runs on, the rows kernel below
@@ -323,6 +371,7 @@ template <class S>
 void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
 #if defined(__AVX512F__)
   if (batch_b >= kColumnsMinB) spmm_columns_simd(op, st, batch_b, out);
+  else if (!op.col16.empty()) spmm_rows_loads(op, st, batch_b, out);
   else spmm_rows_simd(op, st, batch_b, out);
 #else
   if (batch_b >= kColumnsMinB) spmm_columns(op, st, batch_b, out);
