@@ -138,6 +138,28 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
 
 thread_local std::chrono::steady_clock::time_point t_request_start;
 
+// Deeper bodies are refused before parsing: copying or walking a JSON value recurses per level,
+// so a body of a million '[' must not reach the parser's consumers.
+constexpr int kMaxJsonDepth = 64;
+
+void check_nesting(const std::string& text, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (char c : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) throw Error("body", "JSON nested deeper than " + std::to_string(max_depth) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
 }  // namespace
 
 struct Service::Impl {
@@ -175,6 +197,7 @@ struct Service::Impl {
 
   Json body_json(const Request& req) {
     if (req.body.empty()) throw Error("body", "a JSON object is required");
+    check_nesting(req.body, kMaxJsonDepth);
     Json j = parse_json(req.body, "body");
     if (!j.is_object()) throw Error("body", "expected a JSON object");
     return j;
