@@ -11,6 +11,8 @@
 //   { "kind": "map", "environment": "e4", "simulation": {"steps": 111000},
 //     "preprocessing": {"noise": {...}, "decimate": {"factor": 30}},
 //     "inputs": ["x_norm", "y_norm", "heading_norm"],        channel names of preprocess.h
+//     "input_timing": "lead" | "same",   lead (default): u(t) = inputs of sample t+1, the pose at
+//                                        which the predicted y(t+1) is read; same: u(t) of sample t
 //     "split": {"train": 2400, "test": 1300, "washout": 100},
 //     "reservoir": {...}, "readout": {...},
 //     "map": {"tolerance": 10, "coverage_step": 10, "max_reading": 0.9} }
