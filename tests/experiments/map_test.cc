@@ -132,6 +132,9 @@ TEST(MapKind, ValidationNamesTheField) {
   bad["extra"] = 1;
   EXPECT_EQ(error_field(bad), "extra");
   bad = c;
+  bad["input_timing"] = "later";
+  EXPECT_EQ(error_field(bad), "input_timing");
+  bad = c;
   bad["split"]["washout"] = 900;
   EXPECT_EQ(error_field(bad), "split.washout");
 }
