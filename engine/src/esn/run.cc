@@ -424,6 +424,9 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
   if (opt.features.input) for (int j = 0; j < ni; ++j) feature_rows.push_back(u_row + j);
   if (opt.features.output) for (int j = 0; j < no; ++j) feature_rows.push_back(y_row + j);
   if (opt.features.bias) feature_rows.push_back(one_row);
+  // all blocks on and one run: a feature row is the stacked column itself (one memcpy)
+  bool feature_copy = nb == 1 && fcols == rows;
+  for (int c = 0; feature_copy && c < fcols; ++c) feature_copy = feature_rows[c] == c;
 
   // readouts, interleaved: ro[j * no * nb + o * nb + b] = Wout_b(o, feature column of stacked row j)
   std::vector<double> ro;
@@ -559,7 +562,8 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
       if (st.emit && s >= r.washout) {
         if (fcount[b] == 0) fstart[b] = t;
         S* frow = fbuf[b].data() + static_cast<std::size_t>(fcount[b]) * fcols;
-        for (int c = 0; c < fcols; ++c) frow[c] = z(feature_rows[c]);
+        if (feature_copy) std::memcpy(frow, next.data(), static_cast<std::size_t>(fcols) * sizeof(S));
+        else for (int c = 0; c < fcols; ++c) frow[c] = z(feature_rows[c]);
         double* trow = tbuf[b].data() + static_cast<std::size_t>(fcount[b]) * no;
         for (int o = 0; o < no; ++o) trow[o] = r.seq.y[static_cast<std::size_t>(t + 1) * no + o];
         ++fcount[b];
