@@ -178,7 +178,8 @@ DREAM="$JOB"; wait_job "$DREAM"
 expect 200 GET "/v1/jobs/$DREAM/result"; check "len(j['arrays']['generated']['x_norm'])==300" "dream arrays"
 
 # ---- cancel a long job
-submit "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": 2000000, \"robots\": 8}"
+expect_error 422 limit_exceeded steps POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": 1000000, \"robots\": 3}"
+submit "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": 1000000}"
 LONG="$JOB"
 for _ in $(seq 1 50); do req GET "/v1/jobs/$LONG"; [ "$(jget "j['state']")" = running ] && break; sleep 0.1; done
 expect 202 DELETE "/v1/jobs/$LONG"

@@ -30,7 +30,8 @@ const char* kUsage =
     "  --on-interrupted X   requeue | fail: jobs found running at start-up (default requeue)\n"
     "  --max-body BYTES     largest request body (default 4194304; 413 above)\n"
     "  --max-reservoir N    largest reservoir size (default 5000)\n"
-    "  --max-steps N        largest steps per run (default 2000000)\n"
+    "  --max-steps N        largest steps per run (default 1000000)\n"
+    "  --max-total-steps N  largest robots x steps of a simulate job (default 2000000)\n"
     "  --max-runs N         largest runs of an experiment (default 100)\n"
     "  --max-robots N       largest robots of a simulate job (default 64)\n"
     "  --quiet              no request / job log lines\n";
@@ -61,6 +62,7 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.limits.max_body_bytes = static_cast<std::size_t>(args.integer("max-body", static_cast<long long>(o.limits.max_body_bytes)));
   o.limits.max_reservoir_size = static_cast<int>(args.integer("max-reservoir", o.limits.max_reservoir_size));
   o.limits.max_steps = args.integer("max-steps", o.limits.max_steps);
+  o.limits.max_total_steps = args.integer("max-total-steps", o.limits.max_total_steps);
   o.limits.max_runs = static_cast<int>(args.integer("max-runs", o.limits.max_runs));
   o.limits.max_robots = static_cast<int>(args.integer("max-robots", o.limits.max_robots));
   bool quiet = args.flag("quiet");

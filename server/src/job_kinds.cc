@@ -146,11 +146,15 @@ Json prepare_simulate(JsonReader& r, const Limits& limits) {
   if (robots < 1) throw Error("robots", "must be >= 1");
   if (robots > limits.max_robots)
     throw Error(ErrorCode::kLimit, "robots", "exceeds the server's limit of " + std::to_string(limits.max_robots) + " robots");
+  if (steps > 0 && steps * robots > limits.max_total_steps)
+    throw Error(ErrorCode::kLimit, "steps",
+                "robots x steps exceeds the server's limit of " + std::to_string(limits.max_total_steps) + " rows");
   req["steps"] = steps;
   req["episodes"] = episodes;
   req["robots"] = robots;
   req["sensor_noise"] = noise;
-  req["max_steps"] = limits.max_steps;
+  // with episodes: the per-robot safety cap keeps the whole batch within the row limit
+  req["max_steps"] = std::min<std::int64_t>(limits.max_steps, limits.max_total_steps / robots);
   return req;
 }
 

@@ -33,6 +33,7 @@ void ServiceOptions::validate() const {
   if (limits.max_body_bytes < 1024) throw Error("limits.max_body_bytes", "must be >= 1024");
   if (limits.max_reservoir_size < 1) throw Error("limits.max_reservoir_size", "must be >= 1");
   if (limits.max_steps < 1) throw Error("limits.max_steps", "must be >= 1");
+  if (limits.max_total_steps < 1) throw Error("limits.max_total_steps", "must be >= 1");
   if (limits.max_runs < 1) throw Error("limits.max_runs", "must be >= 1");
   if (limits.max_robots < 1) throw Error("limits.max_robots", "must be >= 1");
   if (limits.max_list < 1) throw Error("limits.max_list", "must be >= 1");
