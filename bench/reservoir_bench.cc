@@ -1,6 +1,6 @@
 // Reservoir step throughput and the E4 workload.
-//   ./build/bench/reservoir_bench --benchmark_counters_tabular=true --benchmark_repetitions=5 \
-//       --benchmark_report_aggregates_only=true
+//   ./build/bench/reservoir_bench --benchmark_counters_tabular=true --benchmark_repetitions=5
+//       --benchmark_report_aggregates_only=true   (one command line)
 //
 //  * BM_Step/N/conn%/B/prec/threads: teacher-forced steps (E4 shape: 17 inputs, 3 fed-back outputs,
 //    no readout, no features) of K = 2 x threads reservoirs with B runs each, through run_batch;
@@ -116,6 +116,8 @@ void step_args(benchmark::internal::Benchmark* b) {
       for (int nb : {1, 8, 32})
         for (int prec : {0, 1})
           for (int threads : {1, 2}) b->Args({n, c, nb, prec, threads});
+  // E4 shape with a few runs per reservoir: the small-B rows kernel beyond B = 1
+  for (int prec : {0, 1}) b->Args({400, 10, 4, prec, 1});
 }
 BENCHMARK(BM_Step)->Apply(step_args)->ArgNames({"N", "conn%", "B", "f32", "thr"})->UseRealTime()->Unit(benchmark::kMicrosecond);
 

@@ -155,8 +155,10 @@ void pack_operator(const Reservoir& res, int batch_b, Operator<S>& op) {
     }
   }
   op.col16.clear();
+#if defined(__AVX512F__)  // only the AVX-512 rows kernel reads them
   if (batch_b < kColumnsMinB && static_cast<long long>(one_row) * batch_b < 65536)
     op.col16.assign(op.col.begin(), op.col.end());
+#endif
 }
 
 // A = W S for B columns, columns kernel: out is n x B row-major
