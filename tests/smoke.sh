@@ -146,6 +146,8 @@ expect_error 405 method_not_allowed "" PUT /v1/jobs '{}'
 expect_error 400 invalid_argument state GET '/v1/jobs?state=done'
 expect_error 400 invalid_argument limit GET '/v1/jobs?limit=-1'
 expect 404 GET /../CMakeLists.txt
+expect 200 GET /; grep -q "<title>rcnav" "$WORK/body" && ok || bad "the web page at /"
+expect 404 GET /node_modules/plotly.js-dist-min/package.json
 expect 200 GET /healthz  # still alive
 
 # ---- a simulate -> train -> evaluate -> dream chain
