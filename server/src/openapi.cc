@@ -111,16 +111,47 @@ Json openapi_document() {
                            {{"code", {{"type", "string"}}},
                             {"message", {{"type", "string"}}},
                             {"field", {{"type", "string"}, {"description", "path of the offending field, '' if none"}}}}}}}}}};
+  // one schema per job kind; unknown fields are rejected by the server (additionalProperties false)
+  auto kind_schema = [](const std::string& kind, Json props, std::vector<std::string> required) {
+    props["kind"] = {{"type", "string"}, {"enum", {kind}}};
+    required.insert(required.begin(), "kind");
+    return Json{{"type", "object"}, {"required", required}, {"properties", props}, {"additionalProperties", false}};
+  };
+  const Json str = {{"type", "string"}}, integer = {{"type", "integer"}}, number = {{"type", "number"}},
+             boolean = {{"type", "boolean"}}, object = {{"type", "object"}},
+             strings = {{"type", "array"}, {"items", {{"type", "string"}}}};
+  schemas["ExperimentRequest"] = kind_schema(
+      "experiment", {{"preset", str}, {"config", object}, {"runs", {{"type", "integer"}, {"minimum", 1}}}}, {});
+  schemas["SimulateRequest"] = kind_schema(
+      "simulate",
+      {{"environment", str}, {"seed", integer}, {"steps", integer}, {"episodes", integer}, {"robots", integer},
+       {"sensor_noise", boolean}},
+      {"environment"});
+  schemas["TrainRequest"] = kind_schema(
+      "train",
+      {{"dataset", str}, {"inputs", strings}, {"outputs", strings}, {"reservoir", object}, {"features", object},
+       {"lambda", number}, {"cv", object}, {"washout", integer}, {"begin", integer}, {"end", integer}},
+      {"dataset"});
+  schemas["EvaluateRequest"] = kind_schema(
+      "evaluate",
+      {{"model", str}, {"dataset", str}, {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}},
+       {"warmup", integer}, {"begin", integer}, {"end", integer},
+       {"broken_sensors", {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}}},
+      {"model", "dataset"});
+  schemas["DreamRequest"] = kind_schema(
+      "dream", {{"model", str}, {"dataset", str}, {"prefix", integer}, {"steps", integer}}, {"model", "dataset"});
   schemas["JobRequest"] = {
-      {"type", "object"},
-      {"required", {"kind"}},
-      {"description",
-       "kind-specific fields: experiment {preset | config, runs}; simulate {environment, seed, steps | episodes, "
-       "robots, sensor_noise}; train {dataset, inputs, outputs, reservoir, features, lambda, cv, washout, begin, end}; "
-       "evaluate {model, dataset, mode, warmup, begin, end, broken_sensors}; dream {model, dataset, prefix, steps}. "
-       "Unknown fields are rejected."},
-      {"properties", {{"kind", {{"type", "string"}, {"enum", {"simulate", "train", "evaluate", "dream", "experiment"}}}}}},
-      {"additionalProperties", true}};
+      {"description", "a job of one kind; see docs/server.md for the defaults"},
+      {"oneOf", Json::array({ref("SimulateRequest"), ref("TrainRequest"), ref("EvaluateRequest"), ref("DreamRequest"),
+                             ref("ExperimentRequest")})},
+      {"discriminator",
+       {{"propertyName", "kind"},
+        {"mapping",
+         {{"simulate", "#/components/schemas/SimulateRequest"},
+          {"train", "#/components/schemas/TrainRequest"},
+          {"evaluate", "#/components/schemas/EvaluateRequest"},
+          {"dream", "#/components/schemas/DreamRequest"},
+          {"experiment", "#/components/schemas/ExperimentRequest"}}}}}};
   schemas["Job"] = {
       {"type", "object"},
       {"properties",

@@ -365,6 +365,15 @@ TEST(Service, OpenApiDocumentListsEveryRoute) {
       for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it)
         EXPECT_TRUE(doc["components"]["schemas"].contains((*it)[1].str())) << (*it)[1].str();
     }
+  // every $ref anywhere in the document resolves, and each job kind has its request schema
+  {
+    std::string text = doc.dump();
+    std::regex re("#/components/schemas/([A-Za-z]+)");
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it)
+      EXPECT_TRUE(doc["components"]["schemas"].contains((*it)[1].str())) << (*it)[1].str();
+    for (const std::string& kind : job_kind_names())
+      EXPECT_TRUE(doc["components"]["schemas"]["JobRequest"]["discriminator"]["mapping"].contains(kind)) << kind;
+  }
   std::set<std::pair<std::string, std::string>> expected(kRoutes.begin(), kRoutes.end());
   EXPECT_EQ(documented, expected);
   // and the server routes every documented operation (not "no route" 404, not 405)
