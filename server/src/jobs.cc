@@ -164,10 +164,15 @@ void JobManager::worker_loop(int w) {
       a->rec.error = Json();
       a->rec.metrics = Json();
       ++running_;
-      store_.update_job(a->rec);
     }
-    log(a->rec, "running", "worker=" + std::to_string(w) + " threads=" + std::to_string(ctx.threads()));
-    run_one(a, ctx);
+    // a store that cannot be written must not end the worker thread (and with it the process)
+    try {
+      store_.update_job(a->rec);
+      log(a->rec, "running", "worker=" + std::to_string(w) + " threads=" + std::to_string(ctx.threads()));
+      run_one(a, ctx);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "job %s: store error: %s\n", a->rec.id.c_str(), e.what());
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
       --running_;
@@ -199,7 +204,13 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
         flush = true;
       }
     }
-    if (flush) store_.update_job(snapshot);  // so a crash shows how far the job got
+    if (flush) {
+      try {
+        store_.update_job(snapshot);  // so a crash shows how far the job got
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "job %s: progress not stored: %s\n", snapshot.id.c_str(), e.what());
+      }
+    }
   };
   JobRecord rec;
   {
