@@ -34,7 +34,7 @@ namespace rcnav::esn {
 namespace {
 
 constexpr int kSlice = 16;        // rows per SELL slice
-constexpr int kColumnsMinB = 8;   // columns kernel from this many runs per reservoir
+constexpr int kColumnsMinB = 3;   // columns kernel from this many runs per reservoir (measured)
 constexpr int kCancelEvery = 64;  // steps between polls of the cancel flag
 
 // ---- validation --------------------------------------------------------------------------
