@@ -116,6 +116,22 @@ esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
   return t;
 }
 
+void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::TrainOptions& readout,
+                 int train, int test, int washout) {
+  int folds = readout.cv.lambdas.empty() ? 1 : readout.cv.folds;
+  if (train / folds <= washout + 10)
+    throw Error("split.washout", "each of the " + std::to_string(folds) +
+                                     " training segments must be longer than the washout + 10 samples");
+  double factor = pp.decimate   ? pp.decimate_options.factor
+                  : pp.resample ? static_cast<double>(pp.resample_options.q) / pp.resample_options.p
+                                : 1.0;
+  double samples = std::floor(static_cast<double>(sim.steps) / factor);
+  if (samples < train + test + 1)
+    throw Error("simulation.steps", "gives about " + std::to_string(static_cast<long long>(samples)) +
+                                        " samples; split.train + split.test + 1 = " +
+                                        std::to_string(train + test + 1) + " are needed");
+}
+
 Json compact(const double* v, std::size_t n, int digits) {
   Json a = Json::array();
   for (std::size_t i = 0; i < n; ++i) {

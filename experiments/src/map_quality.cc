@@ -319,4 +319,19 @@ std::size_t first_exceed(const double* err, std::size_t n, double threshold) {
   return n;
 }
 
+void read_map_options(const Json* m, const std::string& field, ProjectionOptions* projection,
+                      MapQualityOptions* quality) {
+  if (m == nullptr) return;
+  JsonReader mr(*m, field);
+  mr.get("tolerance", quality->tolerance);
+  mr.get("coverage_step", quality->coverage_step);
+  mr.get("max_reading", projection->max_reading);
+  mr.finish();
+  if (!(quality->tolerance > 0) || quality->tolerance > 1e4) throw Error(mr.field("tolerance"), "must be in (0, 10000]");
+  if (!(quality->coverage_step > 0) || quality->coverage_step > 1e4)
+    throw Error(mr.field("coverage_step"), "must be in (0, 10000]");
+  if (!(projection->max_reading > 0) || projection->max_reading > 1.5)
+    throw Error(mr.field("max_reading"), "must be in (0, 1.5]");
+}
+
 }  // namespace rcnav::exp

@@ -104,32 +104,9 @@ struct PathConfig {
     }
     c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
     c.readout = readout_from_json(r.require("readout"), "readout");
-    if (const Json* m = r.find("map")) {
-      JsonReader mr(*m, "map");
-      mr.get("tolerance", c.quality.tolerance);
-      mr.get("coverage_step", c.quality.coverage_step);
-      mr.get("max_reading", c.projection.max_reading);
-      mr.finish();
-      if (!(c.quality.tolerance > 0) || c.quality.tolerance > 1e4) throw Error(mr.field("tolerance"), "must be in (0, 10000]");
-      if (!(c.quality.coverage_step > 0) || c.quality.coverage_step > 1e4)
-        throw Error(mr.field("coverage_step"), "must be in (0, 10000]");
-      if (!(c.projection.max_reading > 0) || c.projection.max_reading > 1.5)
-        throw Error(mr.field("max_reading"), "must be in (0, 1.5]");
-    }
+    read_map_options(r.find("map"), "map", &c.projection, &c.quality);
     r.finish();
-    int folds = c.readout.cv.lambdas.empty() ? 1 : c.readout.cv.folds;
-    if (c.train / folds <= c.washout + 10)
-      throw Error("split.washout", "each of the " + std::to_string(folds) +
-                                       " training segments must be longer than the washout + 10 samples");
-    double factor = c.preprocessing.decimate ? c.preprocessing.decimate_options.factor
-                    : c.preprocessing.resample ? static_cast<double>(c.preprocessing.resample_options.q) /
-                                                     c.preprocessing.resample_options.p
-                                               : 1.0;
-    double samples = std::floor(static_cast<double>(c.simulation.steps) / factor);
-    if (samples < c.train + c.test + 1)
-      throw Error("simulation.steps", "gives about " + std::to_string(static_cast<long long>(samples)) +
-                                          " samples; split.train + split.test + 1 = " +
-                                          std::to_string(c.train + c.test + 1) + " are needed");
+    check_split(c.simulation, c.preprocessing, c.readout, c.train, c.test, c.washout);
     return c;
   }
 };

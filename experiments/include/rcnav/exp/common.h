@@ -77,6 +77,12 @@ std::vector<const esn::Reservoir*> pointers(const std::vector<esn::Reservoir>& r
 // The "readout" block as trainer options.
 esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix = "readout");
 
+// Checks that a step split fits: each of the readout's CV segments (1 without a λ grid) is longer
+// than washout + 10 samples (Error "split.washout"), and the simulated stream, after resampling
+// or decimation, holds train + test + 1 samples (Error "simulation.steps").
+void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::TrainOptions& readout,
+                 int train, int test, int washout);
+
 // ---- results -------------------------------------------------------------------------------------
 // rounds to `digits` significant digits, to keep result arrays small (NaN/inf become null)
 Json compact(const std::vector<double>& v, int digits = 5);

@@ -87,6 +87,11 @@ struct MapQualityOptions {
   double coverage_step = 10.0; // d.u.: spacing of the wall samples of the coverage figure
 };
 
+// Reads an experiment's optional "map" block {"tolerance", "coverage_step", "max_reading"} into
+// the options (absent block: keeps them); errors name field + ".key".
+void read_map_options(const Json* map, const std::string& field, ProjectionOptions* projection,
+                      MapQualityOptions* quality);
+
 struct MapQuality {
   std::size_t points = 0;  // map points measured
   double mean = 0.0;       // mean distance to the nearest obstacle, d.u. (NaN without points)
