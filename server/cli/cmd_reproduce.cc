@@ -1,4 +1,5 @@
 // `rcnav reproduce`: run every preset and write the reproduction report.
+#include <chrono>
 #include <cstdio>
 
 #include "command.h"
@@ -10,7 +11,8 @@ namespace {
 
 const char* kUsage =
     "usage: rcnav reproduce [--out DIR] [--only a,b,...] [--threads N] [--max-runs N] [--quiet]\n\n"
-    "Runs every experiment preset (in the order of experiments/reproduce.json) and writes DIR/REPORT.md\n"
+    "Runs every experiment preset (listed in experiments/reproduce.json; side by side, one per thread —\n"
+    "the numbers do not depend on it) and writes DIR/REPORT.md\n"
     "with each table next to the paper's published numbers, DIR/figures/*.svg and DIR/results/*.json.\n\n"
     "  --out DIR      output folder (default: reproduction)\n"
     "  --only LIST    comma-separated preset names instead of all\n"
@@ -41,7 +43,9 @@ int reproduce_cmd(rcnav::cli::Args& args) {
   exp::RunContext rc;
   rc.ctx = &ctx;
   rc.progress = [&](std::string_view stage, double f) { progress.update(stage, f); };
+  auto t0 = std::chrono::steady_clock::now();
   auto results = exp::reproduce(o, rc);
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish();
   double total = 0;
   std::printf("%-28s %-16s %10s\n", "experiment", "kind", "time (s)");
@@ -50,7 +54,8 @@ int reproduce_cmd(rcnav::cli::Args& args) {
     total += t;
     std::printf("%-28s %-16s %10.3f\n", r["name"].get<std::string>().c_str(), r["kind"].get<std::string>().c_str(), t);
   }
-  std::printf("%-28s %-16s %10.3f\n\nreport: %s/REPORT.md\n", "total", "", total, o.out_dir.c_str());
+  std::printf("%-28s %-16s %10.3f\n%-28s %-16s %10.3f\n\nreport: %s/REPORT.md\n", "sum (one core each)", "", total,
+              "wall (side by side)", "", wall, o.out_dir.c_str());
   return 0;
 }
 
