@@ -1,0 +1,98 @@
+// rcnav reproduce: the report folder, and results equal to running each experiment alone.
+#include "rcnav/exp/report.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "rcnav/exp/plot.h"
+
+namespace rcnav::exp {
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(Reproduce, WritesReportFiguresAndResultsEqualToSeparateRuns) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::temp_directory_path() / "rcnav_reproduce_test";
+  fs::remove_all(dir);
+  ExecutionContext ctx(2);
+  RunContext rc;
+  rc.ctx = &ctx;
+  ReproduceOptions o;
+  o.out_dir = dir.string();
+  o.names = {"localisation_e4", "map_e4_targets_colour"};
+  o.max_runs = 2;
+  auto results = reproduce(o, rc);
+  ASSERT_EQ(results.size(), 2u);
+  std::string md = slurp(dir / "REPORT.md");
+  EXPECT_NE(md.find("## localisation_e4"), std::string::npos);
+  EXPECT_NE(md.find("## map_e4_targets_colour"), std::string::npos);
+  EXPECT_NE(md.find("Whole reproduction"), std::string::npos);
+  for (const auto& r : results) {
+    std::string name = r["name"].get<std::string>();
+    EXPECT_TRUE(fs::exists(dir / "results" / (name + ".json")));
+    // every figure the report links exists
+    for (const auto& [stem, svg] : find_kind(r["kind"].get<std::string>()).figures(r)) {
+      fs::path f = dir / "figures" / (name + "_" + stem + ".svg");
+      EXPECT_TRUE(fs::exists(f)) << f;
+      EXPECT_NE(md.find("figures/" + name + "_" + stem + ".svg"), std::string::npos);
+    }
+    // side by side (serial inside each experiment) gives what a separate 1-thread run gives
+    Json cfg = load_experiment(name);
+    cfg["runs"] = 2;
+    ExecutionContext one(1);
+    RunContext rc1;
+    rc1.ctx = &one;
+    Json alone = run_experiment(cfg, rc1);
+    EXPECT_EQ(alone["metrics"], r["metrics"]) << name;
+    EXPECT_EQ(alone["per_run"], r["per_run"]) << name;
+  }
+}
+
+TEST(Reproduce, UnknownPresetFailsBeforeAnythingRuns) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::temp_directory_path() / "rcnav_reproduce_bad";
+  fs::remove_all(dir);
+  ExecutionContext ctx(1);
+  RunContext rc;
+  rc.ctx = &ctx;
+  ReproduceOptions o;
+  o.out_dir = dir.string();
+  o.names = {"localisation_e4", "no_such_preset"};
+  try {
+    reproduce(o, rc);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+  }
+  EXPECT_FALSE(fs::exists(dir / "results" / "localisation_e4.json"));
+}
+
+TEST(SvgPlot, MapsDataToTheAxesAndEscapesText) {
+  Series s;
+  s.label = "a<b";
+  s.x = {0, 10};
+  s.y = {0, 10};
+  PlotOptions o;
+  o.has_xrange = o.has_yrange = true;
+  o.xmin = o.ymin = 0;
+  o.xmax = o.ymax = 10;
+  o.width = 164;   // plot area 164 - 64 - 16 = 84 px wide
+  o.height = 148;  // 148 - 16 - 48 = 84 px tall
+  std::string svg = svg_plot({s}, o);
+  // (0,0) -> (64, 100), (10,10) -> (148, 16)
+  EXPECT_NE(svg.find("points=\"64.00,100.00 148.00,16.00 \""), std::string::npos) << svg;
+  EXPECT_NE(svg.find("a&lt;b"), std::string::npos);
+  EXPECT_EQ(svg.find("a<b"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rcnav::exp
