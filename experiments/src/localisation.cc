@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/exp/plot.h"
@@ -39,7 +40,8 @@ Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
   if (r.get("heading", h)) {
     if (h == "normalised") p.heading = HeadingEncoding::kNormalised;
     else if (h == "sincos") p.heading = HeadingEncoding::kSinCos;
-    else throw Error(r.field("heading"), "must be \"normalised\" or \"sincos\", got \"" + h + "\"");
+    else if (h == "none") p.heading = HeadingEncoding::kNone;
+    else throw Error(r.field("heading"), "must be \"normalised\", \"sincos\" or \"none\", got \"" + h + "\"");
   }
   std::string mode;
   if (r.get("test_mode", mode)) {
@@ -47,7 +49,9 @@ Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
     else if (mode == "teacher_forced") p.free_run = false;
     else throw Error(r.field("test_mode"), "must be \"free\" or \"teacher_forced\", got \"" + mode + "\"");
   }
+  r.get("feedback_noise", p.feedback_noise);
   r.finish();
+  if (!(p.feedback_noise >= 0.0 && p.feedback_noise <= 10.0)) throw Error(r.field("feedback_noise"), "must be in [0, 10]");
   if (p.train_samples < 10 || p.train_samples > 10'000'000) throw Error(r.field("train_samples"), "must be in [10, 10000000]");
   if (p.test_samples < 3 || p.test_samples > 10'000'000) throw Error(r.field("test_samples"), "must be in [3, 10000000]");
   if (p.offset < 0) throw Error(r.field("offset"), "must be >= 0");
@@ -115,9 +119,11 @@ Data prepare_data(const Config& cfg, ExecutionContext& ctx) {
   d.sample_period = ds.sample_period;
   d.heading = p.heading;
   d.pose = sim::PoseTransform::from_box(env.world.lo().x, env.world.hi().x, env.world.lo().y, env.world.hi().y);
-  d.output_names = p.heading == HeadingEncoding::kNormalised
-                       ? std::vector<std::string>{"x_norm", "y_norm", "heading_norm"}
-                       : std::vector<std::string>{"x_norm", "y_norm", "heading_sin", "heading_cos"};
+  switch (p.heading) {
+    case HeadingEncoding::kNormalised: d.output_names = {"x_norm", "y_norm", "heading_norm"}; break;
+    case HeadingEncoding::kSinCos: d.output_names = {"x_norm", "y_norm", "heading_sin", "heading_cos"}; break;
+    case HeadingEncoding::kNone: d.output_names = {"x_norm", "y_norm"}; break;
+  }
   d.outputs = static_cast<int>(d.output_names.size());
   const std::size_t b = static_cast<std::size_t>(p.offset), e = b + p.train_samples + p.test_samples;
   sim::ChannelMatrixOptions mo;
@@ -161,8 +167,11 @@ WorldPose world_pose(const Data& data, const double* row) {
   WorldPose w;
   w.x = data.pose.world_x(row[0]);
   w.y = data.pose.world_y(row[1]);
-  w.heading = data.heading == HeadingEncoding::kNormalised ? sim::PoseTransform::world_heading(row[2])
-                                                           : sim::heading_from_sincos(row[2], row[3]);
+  switch (data.heading) {
+    case HeadingEncoding::kNormalised: w.heading = sim::PoseTransform::world_heading(row[2]); break;
+    case HeadingEncoding::kSinCos: w.heading = sim::heading_from_sincos(row[2], row[3]); break;
+    case HeadingEncoding::kNone: w.heading = std::nan(""); break;  // not predicted
+  }
   return w;
 }
 
@@ -177,13 +186,13 @@ PoseErrors pose_errors(const Data& data, const double* predicted, const double* 
     for (int o = 0; o < m; ++o) p(i, o) = pr[o], d(i, o) = dr[o];
     WorldPose wp = world_pose(data, pr), wd = world_pose(data, dr);
     pos += std::hypot(wp.x - wd.x, wp.y - wd.y);
-    head += std::abs(sim::wrap_angle(wp.heading - wd.heading));
+    if (data.heading != HeadingEncoding::kNone) head += std::abs(sim::wrap_angle(wp.heading - wd.heading));
   }
   esn::ErrorMetrics em = esn::compute_errors(p, d, "predictions");
   e.nmse = em.nmse_mean;
   e.nmse_per_output.assign(em.nmse.data(), em.nmse.data() + em.nmse.size());
   e.position_error = pos / rows;
-  e.heading_error_deg = head / rows * 180.0 / kPi;
+  e.heading_error_deg = data.heading == HeadingEncoding::kNone ? std::nan("") : head / rows * 180.0 / kPi;
   return e;
 }
 
@@ -389,8 +398,21 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
   t0 = std::chrono::steady_clock::now();
   esn::TrainOptions topt = cfg.readout;
   topt.cancel = rc.cancel;
+  // optional teacher-forcing noise: the training rows of y_d (fed back and targets) get N(0, σ²)
+  std::vector<double> y_train;
+  const double* y_fit = data.y.data();
+  if (cfg.protocol.feedback_noise > 0.0) {
+    constexpr std::uint64_t kStreamFeedbackNoise = 0x66626e6f697365;  // "fbnoise"
+    y_train = data.y;
+    for (int t = data.train_begin; t < data.train_end; ++t) {
+      RngStream g(make_key(cfg.seed, kStreamFeedbackNoise, static_cast<std::uint64_t>(t)));
+      for (int o = 0; o < data.outputs; ++o)
+        y_train[static_cast<std::size_t>(t) * data.outputs + o] += cfg.protocol.feedback_noise * g.normal();
+    }
+    y_fit = y_train.data();
+  }
   std::vector<esn::TrainedReadout> trained =
-      esn::train(ctx, pointers(res), training_runs(cfg, data, data.y.data(), data.outputs), topt);
+      esn::train(ctx, pointers(res), training_runs(cfg, data, y_fit, data.outputs), topt);
   out.timings["train_s"] = seconds_since(t0);
   rc.check_cancel();
 
@@ -430,7 +452,7 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
     pr_json["nmse"] = e.nmse;
     pr_json["nmse_per_output"] = e.nmse_per_output;
     pr_json["position_error"] = e.position_error;
-    pr_json["heading_error_deg"] = e.heading_error_deg;
+    if (data.heading != HeadingEncoding::kNone) pr_json["heading_error_deg"] = e.heading_error_deg;
     pr_json["train_nmse"] = trained[k].train_nmse;
     pr_json["lambda"] = trained[k].readout.lambda;
     pr_json["jitter"] = trained[k].jitter;
@@ -442,7 +464,7 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
   for (int o = 0; o < m; ++o) po[data.output_names[o]] = summary(per_out[o]);
   out.metrics["nmse_per_output"] = po;
   out.metrics["position_error"] = summary(pos);
-  out.metrics["heading_error_deg"] = summary(head);
+  if (data.heading != HeadingEncoding::kNone) out.metrics["heading_error_deg"] = summary(head);
   out.metrics["train_nmse"] = summary(train_nmse);
   out.metrics["lambda"] = summary(lambdas);
   out.metrics["outputs"] = data.output_names;
@@ -497,7 +519,8 @@ std::string markdown(const Json& res) {
   for (const auto& [k, v] : m.at("nmse_per_output").items())
     md += "| NMSE " + k + " | " + fmt_mean_std(v) + " | – |\n";
   md += "| position error (d.u.) | " + fmt_mean_std(m.at("position_error"), 1) + " | – |\n";
-  md += "| heading error (degrees) | " + fmt_mean_std(m.at("heading_error_deg"), 1) + " | – |\n";
+  if (m.contains("heading_error_deg"))
+    md += "| heading error (degrees) | " + fmt_mean_std(m.at("heading_error_deg"), 1) + " | – |\n";
   md += "| training NMSE (teacher-forced, one step) | " + fmt_mean_std(m.at("train_nmse")) + " | – |\n";
   md += "| ridge λ chosen by validation | " + fmt_num(m.at("lambda").value("mean", 0.0), 3) +
         " (mean; range " + fmt_num(m.at("lambda").value("min", 0.0), 2) + " … " +

@@ -263,6 +263,9 @@ TEST(LocalisationConfig, ErrorsNameTheField) {
   c = preset();
   c.erase("environment");
   expect_field_error(c, "environment");
+  c = preset();
+  c["protocol"]["feedback_noise"] = -0.1;
+  expect_field_error(c, "protocol.feedback_noise");
 }
 
 // ---- reduced experiments ----------------------------------------------------------------------
@@ -302,6 +305,29 @@ TEST(LocalisationReduced, E4IsDeterministicOverThreadsAndLearnsThePoseOneStepAhe
   EXPECT_LT(t["metrics"]["nmse_per_output"]["y_norm"]["mean"].get<double>(), 0.05);
   EXPECT_LT(t["metrics"]["position_error"]["mean"].get<double>(),
             a["metrics"]["position_error"]["mean"].get<double>());
+}
+
+TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTraining) {
+  Json c = reduced("localisation_e4", 400, 150, 30);
+  c["runs"] = 2;
+  c["protocol"]["heading"] = "none";
+  c["protocol"]["test_mode"] = "teacher_forced";
+  RunContext rc;
+  ExecutionContext two(2);
+  rc.ctx = &two;
+  Json a = run_experiment(c, rc);
+  const Json& m = a["metrics"];
+  EXPECT_EQ(m["outputs"], Json({"x_norm", "y_norm"}));
+  EXPECT_FALSE(m.contains("heading_error_deg"));
+  EXPECT_EQ(m["nmse_per_output"].size(), 2u);
+  EXPECT_LT(m["nmse_per_output"]["x_norm"]["mean"].get<double>(), 0.05);
+  // teacher-forcing noise of std 0.1 on the training targets: the training (one-step) error on
+  // the noisy targets is at least the noise variance over the target variance, so it rises;
+  // the desired test outputs stay the clean ones
+  c["protocol"]["feedback_noise"] = 0.1;
+  Json b = run_experiment(c, rc);
+  EXPECT_GT(b["metrics"]["train_nmse"]["mean"].get<double>(), 5 * m["train_nmse"]["mean"].get<double>());
+  EXPECT_EQ(a["arrays"]["desired_outputs"], b["arrays"]["desired_outputs"]);
 }
 
 }  // namespace

@@ -3,7 +3,7 @@
 //
 // The task (section 4): the 17 distance sensors are the inputs u(t); the outputs y(t) are the
 // normalised pose (x_norm, y_norm, heading_norm) — or (x_norm, y_norm, sin h, cos h) with
-// "heading": "sincos" — fed back through Wfb. Training is teacher-forced with state noise and
+// "heading": "sincos", or (x_norm, y_norm) only with "heading": "none" — fed back through Wfb. Training is teacher-forced with state noise and
 // ridge (λ by validation); the test runs free (own outputs fed back) after a short
 // teacher-forced warm-up.
 //
@@ -19,7 +19,8 @@
 // The experiment JSON (common fields in experiment.h, blocks in common.h):
 //   "environment": "e4", "simulation": {"steps": N}, "preprocessing": {...},
 //   "protocol": { "train_samples", "test_samples", "offset", "washout", "warmup",
-//                 "heading": "normalised" | "sincos", "test_mode": "free" | "teacher_forced" },
+//                 "heading": "normalised" | "sincos" | "none", "test_mode": "free" | "teacher_forced",
+//                 "feedback_noise": σ },
 //   "reservoir": {...}, "readout": {...}
 // plus, for faulty_sensors, "broken": { "k": [0, 1, ..., 17] }.
 //
@@ -47,7 +48,7 @@
 
 namespace rcnav::exp::loc {
 
-enum class HeadingEncoding { kNormalised, kSinCos };
+enum class HeadingEncoding { kNormalised, kSinCos, kNone };
 
 // The "protocol" block.
 struct Protocol {
@@ -58,6 +59,8 @@ struct Protocol {
   int warmup = 50;           // leading teacher-forced test steps, not scored (the paper does not say)
   HeadingEncoding heading = HeadingEncoding::kNormalised;  // the paper: normalised heading
   bool free_run = true;      // test in free run (the paper); false: teacher-forced one-step (diagnostic)
+  double feedback_noise = 0.0;  // std of N(0, σ²) added to the training targets y_d, hence to the
+                                // teacher-forced feedback (not in the paper; kind "localisation" only)
 
   static Protocol from_json(const Json& j, const std::string& prefix = "protocol");
 };
