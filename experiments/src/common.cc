@@ -116,6 +116,17 @@ esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
   return t;
 }
 
+void read_step_split(const Json& j, const std::string& field, int* train, int* test, int* washout) {
+  JsonReader s(j, field);
+  s.get("train", *train);
+  s.get("test", *test);
+  s.get("washout", *washout);
+  s.finish();
+  if (*train < 10 || *train > 10'000'000) throw Error(s.field("train"), "must be in [10, 10000000]");
+  if (*test < 1 || *test > 10'000'000) throw Error(s.field("test"), "must be in [1, 10000000]");
+  if (*washout < 0) throw Error(s.field("washout"), "must be >= 0");
+}
+
 void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::TrainOptions& readout,
                  int train, int test, int washout) {
   int folds = readout.cv.lambdas.empty() ? 1 : readout.cv.folds;

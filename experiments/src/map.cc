@@ -95,16 +95,7 @@ struct MapConfig {
       else if (a == "same") c.input_lead = false;
       else throw Error("input_timing", "must be \"lead\" or \"same\"");
     }
-    {
-      JsonReader s(r.require("split"), "split");
-      s.get("train", c.train);
-      s.get("test", c.test);
-      s.get("washout", c.washout);
-      s.finish();
-      if (c.train < 10 || c.train > 10'000'000) throw Error(s.field("train"), "must be in [10, 10000000]");
-      if (c.test < 1 || c.test > 10'000'000) throw Error(s.field("test"), "must be in [1, 10000000]");
-      if (c.washout < 0) throw Error(s.field("washout"), "must be >= 0");
-    }
+    read_step_split(r.require("split"), "split", &c.train, &c.test, &c.washout);
     c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
     c.readout = readout_from_json(r.require("readout"), "readout");
     read_map_options(r.find("map"), "map", &c.projection, &c.quality);

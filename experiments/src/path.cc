@@ -77,16 +77,7 @@ struct PathConfig {
     std::string h = r.get_or<std::string>("heading", "normalised");
     if (h == "sincos") c.sincos = true;
     else if (h != "normalised") throw Error("heading", "must be \"normalised\" or \"sincos\"");
-    {
-      JsonReader s(r.require("split"), "split");
-      s.get("train", c.train);
-      s.get("test", c.test);
-      s.get("washout", c.washout);
-      s.finish();
-      if (c.train < 10 || c.train > 10'000'000) throw Error(s.field("train"), "must be in [10, 10000000]");
-      if (c.test < 1 || c.test > 10'000'000) throw Error(s.field("test"), "must be in [1, 10000000]");
-      if (c.washout < 0) throw Error(s.field("washout"), "must be >= 0");
-    }
+    read_step_split(r.require("split"), "split", &c.train, &c.test, &c.washout);
     if (const Json* d = r.find("dream")) {
       JsonReader s(*d, "dream");
       s.get("steps", c.dream_steps);

@@ -5,6 +5,7 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/exp/experiment.h"
+#include "experiments/experiment_test_util.h"
 
 namespace rcnav::exp {
 namespace {
@@ -20,21 +21,9 @@ Json reduced(const std::string& preset) {
   return c;
 }
 
-Json run(const Json& c, int threads) {
-  ExecutionContext ctx(threads);
-  RunContext rc;
-  rc.ctx = &ctx;
-  return run_experiment(c, rc);
-}
+using test_util::run;
+using test_util::error_field;
 
-std::string error_field(const Json& c) {
-  try {
-    validate_experiment(c);
-  } catch (const Error& e) {
-    return e.field();
-  }
-  return "(no error)";
-}
 
 TEST(MapKind, PresetsValidate) {
   for (const char* p : {"map_e4", "map_e5_pose", "map_e5_location", "map_e4_targets_colour", "map_e4_targets_nocolour"}) {

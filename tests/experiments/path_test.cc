@@ -5,6 +5,7 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/exp/experiment.h"
+#include "experiments/experiment_test_util.h"
 
 namespace rcnav::exp {
 namespace {
@@ -20,21 +21,9 @@ Json reduced() {
   return c;
 }
 
-Json run(const Json& c, int threads) {
-  ExecutionContext ctx(threads);
-  RunContext rc;
-  rc.ctx = &ctx;
-  return run_experiment(c, rc);
-}
+using test_util::run;
+using test_util::error_field;
 
-std::string error_field(const Json& c) {
-  try {
-    validate_experiment(c);
-  } catch (const Error& e) {
-    return e.field();
-  }
-  return "(no error)";
-}
 
 TEST(PathKind, ReducedDreamAndTeacherForcedVariants) {
   Json r = run(reduced(), 2);

@@ -10,6 +10,7 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/exp/experiment.h"
+#include "experiments/experiment_test_util.h"
 #include "rcnav/sim/environment.h"
 
 namespace rcnav::exp::tmaze {
@@ -118,12 +119,7 @@ Json reduced(const std::string& preset, int episodes, int runs) {
   return c;
 }
 
-Json run(const Json& c, int threads) {
-  ExecutionContext ctx(threads);
-  RunContext rc;
-  rc.ctx = &ctx;
-  return run_experiment(c, rc);
-}
+using test_util::run;
 
 TEST(TmazeExperiment, ReducedE1LearnsTheRoadSignTask) {
   const Json res = run(reduced("tmaze_e1", 30, 3), 2);

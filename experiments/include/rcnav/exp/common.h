@@ -77,6 +77,10 @@ std::vector<const esn::Reservoir*> pointers(const std::vector<esn::Reservoir>& r
 // The "readout" block as trainer options.
 esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix = "readout");
 
+// Reads a "split" block {"train", "test", "washout"} (each optional, keeping the given values):
+// train in [10, 1e7], test in [1, 1e7], washout >= 0; errors name field + ".key".
+void read_step_split(const Json& j, const std::string& field, int* train, int* test, int* washout);
+
 // Checks that a step split fits: each of the readout's CV segments (1 without a λ grid) is longer
 // than washout + 10 samples (Error "split.washout"), and the simulated stream, after resampling
 // or decimation, holds train + test + 1 samples (Error "simulation.steps").
