@@ -34,6 +34,8 @@ FaultyConfig faulty_config_of(const Json& config) {
   JsonReader r(config, "");
   FaultyConfig c;
   c.base = parse_config(r);
+  if (c.base.protocol.continue_from_training)
+    throw Error("protocol.test_start", "kind faulty_sensors tests from the zero state only (\"zero\")");
   if (const Json* b = r.find("broken")) {
     JsonReader br(*b, "broken");
     c.k = br.required<std::vector<int>>("k");

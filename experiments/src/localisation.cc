@@ -50,6 +50,12 @@ Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
     else throw Error(r.field("test_mode"), "must be \"free\" or \"teacher_forced\", got \"" + mode + "\"");
   }
   r.get("feedback_noise", p.feedback_noise);
+  std::string start;
+  if (r.get("test_start", start)) {
+    if (start == "zero") p.continue_from_training = false;
+    else if (start == "training_state") p.continue_from_training = true;
+    else throw Error(r.field("test_start"), "must be \"zero\" or \"training_state\", got \"" + start + "\"");
+  }
   r.finish();
   if (!(p.feedback_noise >= 0.0 && p.feedback_noise <= 10.0)) throw Error(r.field("feedback_noise"), "must be in [0, 10]");
   if (p.train_samples < 10 || p.train_samples > 10'000'000) throw Error(r.field("train_samples"), "must be in [10, 10000000]");
@@ -398,6 +404,7 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
   t0 = std::chrono::steady_clock::now();
   esn::TrainOptions topt = cfg.readout;
   topt.cancel = rc.cancel;
+  topt.keep_final_states = cfg.protocol.continue_from_training;
   // optional teacher-forcing noise: the training rows of y_d (fed back and targets) get N(0, σ²)
   std::vector<double> y_train;
   const double* y_fit = data.y.data();
@@ -426,6 +433,13 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
   er.seq = esn::SequenceView{data.u.data(), data.y.data(), data.rows};
   er.t_begin = data.test_begin;
   er.t_end = data.test_end - 1;
+  if (cfg.protocol.continue_from_training) {
+    // the last training run (the last CV segment, or the only one) ends at x(train_end - 1), the
+    // state its last step used to predict row train_end - 1; one more step from row train_end - 1
+    // (y_d fed back) predicts the first test row, so every test row is scored after the warm-up
+    er.t_begin = data.train_end - 1;
+    for (const auto& t : trained) er.x0.push_back(t.final_states.back().data());
+  }
   er.warmup = cfg.protocol.warmup;
   er.mode = cfg.protocol.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
   er.run_id = 1000;
@@ -484,7 +498,8 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
     WorldPose wp = world_pose(data, prow.data()), wd = world_pose(data, drow.data());
     tx.push_back(wd.x), ty.push_back(wd.y), th.push_back(wd.heading);
     px.push_back(wp.x), py.push_back(wp.y), ph.push_back(wp.heading);
-    step.push_back(static_cast<double>(cfg.protocol.warmup + 1 + i));  // row index within the test set
+    // row index within the test set (continuing from the training state, step 0 predicts row 0)
+    step.push_back(static_cast<double>(cfg.protocol.warmup + (cfg.protocol.continue_from_training ? 0 : 1) + i));
   }
   tr["x"] = compact(tx), tr["y"] = compact(ty), tr["heading"] = compact(th);
   pd["x"] = compact(px), pd["y"] = compact(py), pd["heading"] = compact(ph);
@@ -526,9 +541,15 @@ std::string markdown(const Json& res) {
         " (mean; range " + fmt_num(m.at("lambda").value("min", 0.0), 2) + " … " +
         fmt_num(m.at("lambda").value("max", 0.0), 2) + ") | not given |\n\n";
   const Json& pr = cfg.value("protocol", Json::object());
-  md += "Test: " + std::to_string(m.value("scored_steps", 0)) + " scored free-run steps after a teacher-forced warm-up of " +
-        std::to_string(pr.value("warmup", 50)) +
-        " samples from the zero state (the paper does not say how its free run starts). ";
+  if (pr.value("test_start", std::string("zero")) == "training_state")
+    md += "Test: " + std::to_string(m.value("scored_steps", 0)) +
+          " scored free-run steps, continuing from the last training state (the state that predicted training row " +
+          std::to_string(pr.value("train_samples", 0) - 1) + "), with a teacher-forced warm-up of " +
+          std::to_string(pr.value("warmup", 50)) + " samples. ";
+  else
+    md += "Test: " + std::to_string(m.value("scored_steps", 0)) + " scored free-run steps after a teacher-forced warm-up of " +
+          std::to_string(pr.value("warmup", 50)) +
+          " samples from the zero state (the paper does not say how its free run starts). ";
   if (cfg.value("protocol", Json::object()).value("heading", std::string("normalised")) == "normalised")
     md += "The normalised heading (h + π)/2π jumps between 0 and 1 whenever the robot's heading crosses ±180°; "
           "a smooth free-running readout cannot follow the jump, so the heading output dominates the mean NMSE "

@@ -266,6 +266,12 @@ TEST(LocalisationConfig, ErrorsNameTheField) {
   c = preset();
   c["protocol"]["feedback_noise"] = -0.1;
   expect_field_error(c, "protocol.feedback_noise");
+  c = preset();
+  c["protocol"]["test_start"] = "last";
+  expect_field_error(c, "protocol.test_start");
+  c = load_experiment("faulty_sensors_e5");
+  c["protocol"]["test_start"] = "training_state";
+  expect_field_error(c, "protocol.test_start");
 }
 
 // ---- reduced experiments ----------------------------------------------------------------------
@@ -328,6 +334,38 @@ TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTra
   Json b = run_experiment(c, rc);
   EXPECT_GT(b["metrics"]["train_nmse"]["mean"].get<double>(), 5 * m["train_nmse"]["mean"].get<double>());
   EXPECT_EQ(a["arrays"]["desired_outputs"], b["arrays"]["desired_outputs"]);
+}
+
+TEST(LocalisationReduced, TestContinuesFromTheTrainingState) {
+  Json c = reduced("localisation_e4", 600, 200, 30);
+  c["runs"] = 2;
+  c["protocol"]["warmup"] = 0;
+  c["protocol"]["test_mode"] = "teacher_forced";
+  RunContext rc;
+  ExecutionContext two(2), one(1);
+  rc.ctx = &two;
+  Json zero = run_experiment(c, rc);
+  c["protocol"]["test_start"] = "training_state";
+  Json cont = run_experiment(c, rc);
+  RunContext rc1;
+  rc1.ctx = &one;
+  EXPECT_EQ(cont["per_run"], run_experiment(c, rc1)["per_run"]);
+  // from the zero state the first row predicted is test row 1; continuing, every test row is scored
+  EXPECT_EQ(zero["metrics"]["scored_steps"].get<int>(), 199);
+  EXPECT_EQ(cont["metrics"]["scored_steps"].get<int>(), 200);
+  EXPECT_EQ(cont["arrays"]["test_step"][0].get<double>(), 0.0);
+  EXPECT_EQ(zero["arrays"]["test_step"][0].get<double>(), 1.0);
+  // the state is carried over: without a warm-up the first one-step predictions are good when the
+  // test continues from the training state, and poor from the zero state
+  auto early_error = [](const Json& r) {
+    const Json& a = r["arrays"];
+    double e = 0;
+    for (int i = 0; i < 3; ++i)
+      e += std::abs(a["predicted_outputs"]["y_norm"][i].get<double>() - a["desired_outputs"]["y_norm"][i].get<double>());
+    return e / 3;
+  };
+  EXPECT_LT(early_error(cont), 0.05);
+  EXPECT_LT(early_error(cont), 0.5 * early_error(zero));
 }
 
 }  // namespace

@@ -156,6 +156,26 @@ void check_targets(const char* name, int min_captures) {
 TEST(ControllerBehaviour, E4CapturesTargetsContinuously) { check_targets("e4", 5); }
 TEST(ControllerBehaviour, E4TargetsCapturesTargetsContinuously) { check_targets("e4_targets", 6); }
 
+// Why e4 has a third target at the stem bottom: with the two arm-corner targets alone (e4_arms)
+// the robot leaves the stem once and then shuttles between the arm corners, never driving the
+// long corridor again (docs/experiments-localisation.md, geometry sensitivity).
+TEST(ControllerBehaviour, E4ArmsOnlyTargetsNeverDriveTheLongCorridorAgain) {
+  Environment env = load_environment("e4_arms");
+  ExecutionContext ctx(1);
+  RobotSpec spec;
+  spec.seed = 5;
+  Simulation sim({env}, {spec});
+  sim.step(ctx, 20000);
+  const Dataset& d = sim.dataset(0);
+  EXPECT_GE(sim.captures(0), 10);
+  std::size_t first_capture = 0;
+  while (first_capture + 1 < d.steps() && d.target[first_capture + 1] == d.target[0]) ++first_capture;
+  ASSERT_LT(first_capture + 1, d.steps());
+  double min_y = 1e9;
+  for (std::size_t t = first_capture; t < d.steps(); ++t) min_y = std::min(min_y, d.y[t]);
+  EXPECT_GT(min_y, 2200.0);  // the bar is y 2400 ... 2600; the stem below is never re-entered
+}
+
 TEST(ControllerBehaviour, E5ExploresTheRoom) {
   Environment env = load_environment("e5");
   ExecutionContext ctx(1);

@@ -26,7 +26,7 @@ std::string error_field(const Json& j) {
 TEST(Environment, AllBundledLoad) {
   std::vector<std::string> names = bundled_environments();
   std::set<std::string> have(names.begin(), names.end());
-  for (const char* n : {"e1", "e2", "e3", "e4", "e4_targets", "e5"}) {
+  for (const char* n : {"e1", "e2", "e3", "e4", "e4_arms", "e4_targets", "e5"}) {
     ASSERT_TRUE(have.count(n)) << n;
     Environment env = load_environment(n);
     EXPECT_EQ(env.name, n);
@@ -56,6 +56,13 @@ TEST(Environment, PaperDimensionsAndProtocols) {
   std::set<double> hues;
   for (const Wall& w : e4.world.walls()) hues.insert(w.hue);
   EXPECT_EQ(hues.size(), e4.world.walls().size());  // a distinct hue per wall segment
+  // e4_arms (sensitivity variant): e4's walls and locations, targets only at the two arm corners
+  Environment e4a = load_environment("e4_arms");
+  EXPECT_EQ(e4a.world.walls().size(), e4.world.walls().size());
+  EXPECT_EQ(e4a.world.locations().size(), e4.world.locations().size());
+  ASSERT_EQ(e4a.protocol.targets.size(), 2u);
+  for (int t : e4a.protocol.targets) EXPECT_GT(e4a.world.objects()[t].centre.y, 2400.0);  // in the bar
+  EXPECT_EQ(e4.protocol.targets.size(), 3u);
   Environment e4t = load_environment("e4_targets");
   EXPECT_EQ(e4t.protocol.targets.size(), e4.protocol.targets.size() + 4);
   EXPECT_GT(e4t.robot.motor_noise_deg, 0.0);

@@ -61,6 +61,10 @@ struct Protocol {
   bool free_run = true;      // test in free run (the paper); false: teacher-forced one-step (diagnostic)
   double feedback_noise = 0.0;  // std of N(0, σ²) added to the training targets y_d, hence to the
                                 // teacher-forced feedback (not in the paper; kind "localisation" only)
+  bool continue_from_training = false;  // "test_start": "training_state": the test continues from
+                                        // the last training state (rows contiguous, as the paper's test
+                                        // set follows its training set); default "zero": zero state
+                                        // at the first test row (kind "localisation" only)
 
   static Protocol from_json(const Json& j, const std::string& prefix = "protocol");
 };
