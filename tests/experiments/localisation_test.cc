@@ -236,6 +236,7 @@ void expect_field_error(const Json& cfg, const std::string& field) {
 TEST(LocalisationConfig, PresetsValidate) {
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4")));
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e5")));
+  EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4_arms")));
 }
 
 TEST(LocalisationConfig, ErrorsNameTheField) {

@@ -26,7 +26,7 @@ using test_util::error_field;
 
 
 TEST(MapKind, PresetsValidate) {
-  for (const char* p : {"map_e4", "map_e5_pose", "map_e5_location", "map_e4_targets_colour", "map_e4_targets_nocolour"}) {
+  for (const char* p : {"map_e4", "map_e4_arms", "map_e5_pose", "map_e5_location", "map_e4_targets_colour", "map_e4_targets_nocolour"}) {
     Json c = load_experiment(p);
     EXPECT_EQ(c["kind"], "map") << p;
     EXPECT_EQ(c["runs"], 30) << p;

@@ -53,6 +53,7 @@ TEST(PathKind, SameNumbersWithOneAndTwoThreads) {
 TEST(PathKind, ValidationNamesTheField) {
   Json c = load_experiment("path_e4");
   EXPECT_EQ(c["runs"], 30);
+  EXPECT_EQ(load_experiment("path_e4_arms")["environment"], "e4_arms");  // the geometry-sensitivity preset loads
   Json bad = c;
   bad["dream"]["steps"] = 10;  // shorter than the test window
   EXPECT_EQ(error_field(bad), "dream.steps");
