@@ -12,6 +12,7 @@
 #include <cmath>
 #include <vector>
 
+#include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/trainer.h"
@@ -145,11 +146,5 @@ BENCHMARK(BM_E4Build)->Unit(benchmark::kMillisecond)->Iterations(1);
 }  // namespace rcnav::esn
 
 int main(int argc, char** argv) {
-  benchmark::AddCustomContext("openblas_core", rcnav::openblas_core_name());
-  rcnav::esn::reservoirs();  // setup outside the timed region
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return rcnav::bench::run_benchmarks(argc, argv, [] { rcnav::esn::reservoirs(); });  // setup outside the timed region
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/sim/preprocess.h"
@@ -108,4 +109,4 @@ BENCHMARK(BM_Decimate)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return rcnav::bench::run_benchmarks(argc, argv); }

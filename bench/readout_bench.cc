@@ -8,6 +8,7 @@
 
 #include <vector>
 
+#include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/cv.h"
@@ -73,6 +74,7 @@ void BM_RidgeGrid(benchmark::State& state, RidgeBackend backend) {
       benchmark::Counter(grid.size() * state.iterations() * 1e-3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK_CAPTURE(BM_RidgeGrid, lapack, RidgeBackend::kLapack)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RidgeGrid, eigen, RidgeBackend::kEigen)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_RidgeGrid, cholmod, RidgeBackend::kCholmod)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 // CV from Gram: 8 λ x 3 folds + refit, serial (as inside one reservoir's work item)
@@ -118,11 +120,5 @@ BENCHMARK(BM_Dgemm)->Name("OpenBLAS_dgemm_1000/threads")->Arg(1)->Arg(2)->Unit(b
 
 int main(int argc, char** argv) {
   rcnav::ExecutionContext ctx(1);  // pins OpenBLAS to one thread, as inside the engine
-  benchmark::AddCustomContext("openblas_core", rcnav::openblas_core_name());
-  benchmark::AddCustomContext("openblas_config", rcnav::openblas_config());
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return rcnav::bench::run_benchmarks(argc, argv);
 }

@@ -18,6 +18,7 @@
 #include <memory>
 #include <vector>
 
+#include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/gram.h"
@@ -292,4 +293,4 @@ BENCHMARK(BM_RngStreamNormal);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return rcnav::bench::run_benchmarks(argc, argv); }

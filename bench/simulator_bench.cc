@@ -4,6 +4,7 @@
 //   build-c/bench/simulator_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/sim/robot.h"
 #include "rcnav/sim/simulation.h"
@@ -74,4 +75,4 @@ BENCHMARK(BM_CastWallsE5);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return rcnav::bench::run_benchmarks(argc, argv); }

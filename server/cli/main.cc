@@ -7,6 +7,7 @@
 
 #include "command.h"
 #include "rcnav/core/error.h"
+#include "rcnav/core/memory.h"
 
 namespace rcnav::cli {
 
@@ -98,6 +99,7 @@ static void print_help() {
 
 int main(int argc, char** argv) {
   using namespace rcnav::cli;
+  rcnav::configure_allocator();  // before any thread starts (see rcnav/core/memory.h)
   std::vector<std::string> words(argv + 1, argv + argc);
   if (words.empty() || words[0] == "--help" || words[0] == "-h" || words[0] == "help") {
     print_help();

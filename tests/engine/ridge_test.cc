@@ -139,17 +139,20 @@ TEST_P(RidgeBackends, IndefiniteMatrixIsANumericalError) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, RidgeBackends, ::testing::Values(RidgeBackend::kLapack, RidgeBackend::kCholmod),
+INSTANTIATE_TEST_SUITE_P(Backends, RidgeBackends, ::testing::Values(RidgeBackend::kLapack, RidgeBackend::kCholmod, RidgeBackend::kEigen),
                          [](const auto& info) { return std::string(ridge_backend_name(info.param)); });
 
 TEST(Ridge, BackendsAgreeOnLargerSystem) {
   Problem p = make_problem(600, 257, 3, 6);
-  RidgeSolver a(257, 3, RidgeBackend::kLapack), b(257, 3, RidgeBackend::kCholmod);
+  RidgeSolver a(257, 3, RidgeBackend::kLapack), b(257, 3, RidgeBackend::kCholmod), c(257, 3, RidgeBackend::kEigen);
   for (double lambda : {1e-6, 1e-2}) {
-    RidgeResult ra = a.solve(p.g, lambda, 256, 1e-12), rb = b.solve(p.g, lambda, 256, 1e-12);
+    RidgeResult ra = a.solve(p.g, lambda, 256, 1e-12), rb = b.solve(p.g, lambda, 256, 1e-12),
+                rc = c.solve(p.g, lambda, 256, 1e-12);
     EXPECT_EQ(ra.backend, RidgeBackend::kLapack);
     EXPECT_EQ(rb.backend, RidgeBackend::kCholmod);
+    EXPECT_EQ(rc.backend, RidgeBackend::kEigen);
     EXPECT_LT(rel_diff(ra.w_out, rb.w_out), 1e-11);
+    EXPECT_LT(rel_diff(ra.w_out, rc.w_out), 1e-11);
   }
 }
 
@@ -173,6 +176,7 @@ TEST(Ridge, OptionsJsonAndValidation) {
     EXPECT_EQ(e.field(), "ridge.lamda");
   }
   EXPECT_THROW(RidgeOptions::from_json(parse_json(R"({"backend": "mkl"})")), Error);
+  EXPECT_EQ(RidgeOptions::from_json(parse_json(R"({"backend": "eigen"})")).backend, RidgeBackend::kEigen);
   FeatureSpec spec;
   EXPECT_EQ(bias_column(spec, 10, 3, 2), 13);
   spec.bias = false;

@@ -48,7 +48,7 @@ TEST(Vmath, TanhFloatMatchesStdTanh) {
     ASSERT_LE(std::abs(y[i]), 1.0f);
   }
   std::printf("max relative error of vmath::tanh (float): %.3g\n", worst);
-  EXPECT_LT(worst, 1e-7);  // the final rounding to float (0.5 ulp = 6e-8 near 1)
+  EXPECT_LT(worst, 3e-7);  // Eigen's rational approximation: <= 5 float ulp (2.7e-7 measured)
 }
 
 TEST(Vmath, TanhIsOddAndInPlaceSafe) {

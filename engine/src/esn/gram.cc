@@ -1,7 +1,5 @@
-// Streaming Gram statistics: DSYRK/DGEMM on row-major blocks (see gram.h).
+// Streaming Gram statistics: selfadjoint rank updates on row-major blocks (see gram.h).
 #include "rcnav/esn/gram.h"
-
-#include <cblas.h>
 
 #include <algorithm>
 #include <string>
@@ -72,14 +70,16 @@ GramAccumulator::GramAccumulator(int features, int outputs, int groups)
 
 void GramAccumulator::add_double(const double* x, std::ptrdiff_t x_stride, const double* y,
                                  std::ptrdiff_t y_stride, int rows, GramStats& g) {
-  // row-major rows x F with stride s == column-major F x rows with leading dimension s
+  // row-major rows x F with stride s == column-major F x rows with outer stride s
+  using Block = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
   const int f = features_, m = outputs_;
-  cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, f, rows, 1.0, x, static_cast<int>(x_stride), 1.0,
-              g.xtx.data(), f);
-  cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, f, m, rows, 1.0, x, static_cast<int>(x_stride), y,
-              static_cast<int>(y_stride), 1.0, g.xty.data(), f);
-  cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, m, rows, 1.0, y, static_cast<int>(y_stride), 1.0,
-              g.yty.data(), m);
+  const Block xb(x, f, rows, Eigen::OuterStride<>(x_stride));
+  const Block yb(y, m, rows, Eigen::OuterStride<>(y_stride));
+  // Eigen's own (AVX-512) selfadjoint rank update: faster than the OpenBLAS kernel the machine
+  // pins (docs/engine-readout.md); upper triangle only, mirrored in finish()
+  g.xtx.selfadjointView<Eigen::Upper>().rankUpdate(xb);
+  g.xty.noalias() += xb * yb.transpose();
+  g.yty.selfadjointView<Eigen::Upper>().rankUpdate(yb);
   for (int r = 0; r < rows; ++r) {
     const double* yr = y + r * y_stride;
     for (int i = 0; i < m; ++i) g.y_sum(i) += yr[i];

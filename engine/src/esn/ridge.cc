@@ -3,6 +3,8 @@
 
 #include <cholmod.h>
 
+#include <Eigen/Cholesky>
+
 #include <cmath>
 #include <cstring>
 
@@ -21,6 +23,7 @@ const char* ridge_backend_name(RidgeBackend b) {
   switch (b) {
     case RidgeBackend::kAuto: return "auto";
     case RidgeBackend::kLapack: return "lapack";
+    case RidgeBackend::kEigen: return "eigen";
     case RidgeBackend::kCholmod: return "cholmod";
   }
   return "?";
@@ -29,8 +32,9 @@ const char* ridge_backend_name(RidgeBackend b) {
 RidgeBackend parse_ridge_backend(const std::string& name, const std::string& field) {
   if (name == "auto") return RidgeBackend::kAuto;
   if (name == "lapack") return RidgeBackend::kLapack;
+  if (name == "eigen") return RidgeBackend::kEigen;
   if (name == "cholmod") return RidgeBackend::kCholmod;
-  throw Error(field, "unknown ridge backend '" + name + "' (expected auto, lapack or cholmod)");
+  throw Error(field, "unknown ridge backend '" + name + "' (expected auto, eigen, lapack or cholmod)");
 }
 
 void RidgeOptions::validate(const std::string& prefix) const {
@@ -83,6 +87,32 @@ class LapackCholesky final : public CholeskySolver {
     RCNAV_ASSERT(info == 0);
   }
   RidgeBackend backend() const override { return RidgeBackend::kLapack; }
+
+ private:
+  int n_;
+  Eigen::MatrixXd l_;
+};
+
+// Eigen's blocked LLT in place on the lower triangle (its own AVX-512 kernels with -march=native,
+// independent of the OpenBLAS kernel the machine pins)
+class EigenCholesky final : public CholeskySolver {
+ public:
+  explicit EigenCholesky(int n) : n_(n), l_(n, n) {}
+  bool factor(Eigen::MatrixXd& a) override {
+    RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
+    // blocked right-looking Cholesky on the lower triangle of a (column-major, the fast
+    // direction for Eigen): L Lᵀ = A
+    const bool ok = Eigen::internal::llt_inplace<double, Eigen::Lower>::blocked(a) == -1;
+    l_.swap(a);
+    return ok;
+  }
+  void solve(Eigen::MatrixXd& b) override {
+    RCNAV_ASSERT(b.rows() == n_);
+    const Eigen::MatrixXd& l = l_;
+    l.triangularView<Eigen::Lower>().solveInPlace(b);              // L z = b
+    l.triangularView<Eigen::Lower>().transpose().solveInPlace(b);  // Lᵀ x = z
+  }
+  RidgeBackend backend() const override { return RidgeBackend::kEigen; }
 
  private:
   int n_;
@@ -164,8 +194,9 @@ std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n
   RCNAV_ASSERT(n >= 1);
   switch (backend) {
     case RidgeBackend::kCholmod: return std::make_unique<CholmodCholesky>(n);
-    case RidgeBackend::kAuto:
     case RidgeBackend::kLapack: return std::make_unique<LapackCholesky>(n);
+    case RidgeBackend::kAuto:  // the fastest at every size we measured (docs/engine-readout.md)
+    case RidgeBackend::kEigen: return std::make_unique<EigenCholesky>(n);
   }
   return nullptr;
 }
@@ -196,10 +227,7 @@ RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalise
   double extra = 0.0;
   for (int attempt = 0; attempt < 4 && !ok; ++attempt) {
     extra = attempt == 0 ? 0.0 : jitter * mean_diag * std::pow(100.0, attempt - 1);
-    // the upper triangle only (all that potrf reads)
-    for (int j = 0; j < features_; ++j)
-      std::memcpy(a_.data() + static_cast<std::size_t>(j) * features_, g.xtx.data() + static_cast<std::size_t>(j) * features_,
-                  sizeof(double) * (j + 1));
+    a_ = g.xtx;  // both triangles (finished Gram statistics are symmetric); no reallocation
     for (int i = 0; i < features_; ++i) a_(i, i) += (i == unpenalised_column ? 0.0 : lambda) + extra;
     ok = chol_->factor(a_);
   }

@@ -114,21 +114,36 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   for (int g = 0; use_cv && g < groups; ++g)
     if (runs_per_fold[g] == 0) throw Error("train.cv.folds", "fold " + std::to_string(g) + " has no training run");
 
-  // accumulators, warm states (free-run CV), final states
-  std::vector<std::unique_ptr<GramAccumulator>> acc(nk);
+  // warm states (free-run CV), final states
   std::vector<TrainedReadout> out(nk);
   std::vector<std::vector<Eigen::VectorXd>> warm(nk);
   for (int k = 0; k < nk; ++k) {
     const int n = reservoirs[k]->params.size;
-    acc[k] = std::make_unique<GramAccumulator>(options.features.count(n, ni, m), m, groups);
     if (free_run_cv) warm[k].assign(nr, Eigen::VectorXd::Zero(n));
     if (options.keep_final_states) out[k].final_states.assign(nr, Eigen::VectorXd::Zero(n));
   }
 
-  // 1. harvest: one teacher-forced batch, main columns first (so FeatureBlock::run indexes runs)
-  std::vector<ReservoirRuns> batch(nk);
-  for (int k = 0; k < nk; ++k) {
-    batch[k].reservoir = reservoirs[k];
+  // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge. The Gram
+  // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
+  // memory stays hot instead of nk accumulators being first touched at once.
+  std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads());
+  RunOptions ro;
+  ro.precision = options.precision;
+  ro.features = options.features;
+  ro.block_rows = options.block_rows;
+  ro.cancel = options.cancel;
+  ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
+    const int k = static_cast<int>(ki);
+    const Reservoir& res = *reservoirs[k];
+    const int features = options.features.count(res.params.size, ni, m);
+    std::unique_ptr<GramAccumulator>& acc = workspace[worker];
+    if (!acc || acc->features() != features) acc = std::make_unique<GramAccumulator>(features, m, groups);
+    else acc->reset();
+    GramAccumulator& a = *acc;
+
+    // 1. harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes runs)
+    std::vector<ReservoirRuns> batch(1);
+    batch[0].reservoir = &res;
     for (int r = 0; r < nr; ++r) {
       RunSpec s;
       s.seq = runs[r].seq;
@@ -138,7 +153,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       s.washout = runs[r].washout;
       s.mode = RunMode::kTeacherForced;
       if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
-      batch[k].runs.push_back(s);
+      batch[0].runs.push_back(s);
     }
     if (free_run_cv)
       for (int r = 0; r < nr; ++r) {
@@ -151,27 +166,17 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
         s.mode = RunMode::kTeacherForced;
         s.emit_features = false;
         s.final_state = warm[k][r].data();
-        batch[k].runs.push_back(s);
+        batch[0].runs.push_back(s);
       }
-  }
-  RunOptions ro;
-  ro.precision = options.precision;
-  ro.features = options.features;
-  ro.block_rows = options.block_rows;
-  ro.cancel = options.cancel;
-  ro.sink = [&](const FeatureBlock& b) {
-    GramAccumulator& a = *acc[b.reservoir];
-    const int group = use_cv ? runs[b.run].fold : 0;
-    if (b.precision == Precision::kFloat) a.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
-    else a.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
-  };
-  run_batch(batch, ro, ctx);
+    RunOptions rok = ro;
+    rok.sink = [&](const FeatureBlock& b) {
+      const int group = use_cv ? runs[b.run].fold : 0;
+      if (b.precision == Precision::kFloat) a.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
+      else a.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
+    };
+    run_batch(batch, rok, ctx);  // nested inside this item: runs serially on this thread
 
-  // 2. per reservoir: CV and ridge
-  ctx.parallel_for(nk, [&](std::size_t ki) {
-    const int k = static_cast<int>(ki);
-    const Reservoir& res = *reservoirs[k];
-    GramAccumulator& a = *acc[k];
+    // 2. CV and ridge
     a.finish();
     const int n = res.params.size;
     const int bias_col = bias_column(options.features, n, ni, m);

@@ -6,6 +6,8 @@
 #include <bit>
 #include <cstring>
 
+#include <Eigen/Core>
+
 namespace rcnav::vmath {
 namespace {
 
@@ -34,14 +36,11 @@ struct TanhCf {
   }
 };
 
-// float: depth 13 (truncation error 3e-9 on |x| <= 9.1; tanh rounds to +-1 in float beyond)
-constexpr TanhCf<13> kCfF;
 // double: depth 26 (truncation error 2.5e-15 on |x| <= 19.5; tanh rounds to +-1 beyond)
 constexpr TanhCf<26> kCfD;
 
-// T: input/output type; the rational function is evaluated in double (for float that costs one
-// conversion each way and keeps the error at the final rounding, < 1 float ulp). Cf is a
-// TanhCf constant; Horner's loop is unrolled so that the outer loop vectorises.
+// T: input/output type (double; float uses Eigen's kernel below). Cf is a TanhCf constant;
+// Horner's loop is unrolled so that the outer loop vectorises.
 template <class T, const auto& Cf>
 inline void tanh_kernel(const T* __restrict x, T* __restrict y, std::size_t n, double clamp) {
   constexpr int K = static_cast<int>(Cf.num.size());
@@ -172,14 +171,19 @@ void normal_impl(std::uint64_t key, T* out, std::size_t n) {
 }  // namespace
 
 void tanh(const float* x, float* y, std::size_t n) {
-  // through double chunks: three plain loops, each of which vectorises
-  constexpr std::size_t kChunk = 256;
-  double in[kChunk], out[kChunk];
-  for (std::size_t i = 0; i < n; i += kChunk) {
-    const std::size_t m = std::min(kChunk, n - i);
-    for (std::size_t j = 0; j < m; ++j) in[j] = static_cast<double>(x[i + j]);
-    tanh_kernel<double, kCfF>(in, out, m, 9.1);
-    for (std::size_t j = 0; j < m; ++j) y[i + j] = static_cast<float>(out[j]);
+  // Eigen's vectorised float tanh, always on whole packets (the tail goes through a padded
+  // packet), so that every element takes the same instructions wherever it sits in the array
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pstoreu;
+  using P = Eigen::internal::packet_traits<float>::type;
+  constexpr std::size_t kW = Eigen::internal::unpacket_traits<P>::size;
+  std::size_t i = 0;
+  for (; i + kW <= n; i += kW) pstoreu(y + i, Eigen::internal::ptanh(ploadu<P>(x + i)));
+  if (i < n) {
+    alignas(64) float buf[kW] = {};
+    std::memcpy(buf, x + i, (n - i) * sizeof(float));
+    pstoreu(buf, Eigen::internal::ptanh(ploadu<P>(buf)));
+    std::memcpy(y + i, buf, (n - i) * sizeof(float));
   }
 }
 

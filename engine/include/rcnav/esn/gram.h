@@ -12,8 +12,8 @@
 //
 // GramAccumulator keeps one GramStats per group (a CV fold: a set of whole runs) and adds
 // row-major blocks (rows x F, row stride in elements) of float or double features with their
-// row-major double targets (rows x M). Xᵀ X is accumulated with DSYRK on the upper triangle, XᵀY
-// with DGEMM; a float block is converted to double once, chunk by chunk, into a buffer allocated
+// row-major double targets (rows x M). Xᵀ X is accumulated by Eigen's selfadjoint rank update on
+// the upper triangle, XᵀY by a GEMM (both single-threaded, in double); a float block is converted to double once, chunk by chunk, into a buffer allocated
 // with the accumulator. finish() mirrors the upper triangles; only then may the groups be read.
 // An accumulator is not thread-safe: one accumulator per reservoir, one caller at a time.
 // Results depend only on the sequence of add() calls (same order, same bits).

@@ -6,11 +6,15 @@
 //
 // and returns w_out = W (M x F, y = w_out z). The symmetric positive definite system is solved by
 // a Cholesky factorisation behind a small backend factory:
+//   kEigen   — Eigen's blocked in-place LLT on the dense lower triangle (its own vectorised
+//              kernels, AVX-512 with -march=native);
 //   kLapack  — LAPACK dpotrf/dpotrs from OpenBLAS on the dense upper triangle;
 //   kCholmod — SuiteSparse CHOLMOD (supernodal, natural ordering) on the dense upper triangle
 //              stored as a CHOLMOD sparse matrix; the symbolic analysis is done once per size.
-// kAuto picks kLapack, the faster of the two for F = 100 ... 2000 on our machine (measured in
-// bench/readout_bench.cc, numbers in docs/engine-readout.md).
+// kAuto picks kEigen, the fastest of the three at every F from 100 to 2000 on our machine, whose
+// OpenBLAS is pinned to its Haswell (AVX2) kernel (1.2-1.5x faster than LAPACK there; measured in
+// bench/readout_bench.cc, numbers in docs/engine-readout.md). RidgeResult::backend tells which
+// one solved.
 //
 // Failure handling (never NaN weights):
 //  * non-finite Gram entries or λ -> Error(kNumerical) naming the field;
@@ -32,8 +36,8 @@
 
 namespace rcnav::esn {
 
-enum class RidgeBackend { kAuto, kLapack, kCholmod };
-const char* ridge_backend_name(RidgeBackend b);  // "auto", "lapack", "cholmod"
+enum class RidgeBackend { kAuto, kLapack, kCholmod, kEigen };
+const char* ridge_backend_name(RidgeBackend b);  // "auto", "lapack", "cholmod", "eigen"
 // inverse of ridge_backend_name; Error(field, ...) for an unknown name
 RidgeBackend parse_ridge_backend(const std::string& name, const std::string& field);
 
@@ -52,7 +56,7 @@ struct RidgeResult {
   Eigen::MatrixXd w_out;   // M x F
   double lambda = 0.0;     // λ used
   double jitter = 0.0;     // absolute value added to the whole diagonal by the fallback (0: none)
-  RidgeBackend backend = RidgeBackend::kLapack;  // backend that solved it
+  RidgeBackend backend = RidgeBackend::kEigen;  // backend that solved it
 };
 
 // Index of the bias column of z (the last one) or -1 when the spec has no bias.
@@ -62,8 +66,9 @@ int bias_column(const FeatureSpec& spec, int n, int inputs, int outputs);
 class CholeskySolver {
  public:
   virtual ~CholeskySolver() = default;
-  // Factors a (n x n; only the upper triangle is read). a is used as workspace and left with
-  // unspecified contents of the same size (no copy for LAPACK). False when not positive definite.
+  // Factors a (n x n, symmetric: LAPACK and CHOLMOD read its upper triangle, Eigen its lower).
+  // a is used as workspace and left with unspecified contents of the same size (no copy for
+  // LAPACK and Eigen). False when not positive definite.
   virtual bool factor(Eigen::MatrixXd& a) = 0;
   // b (n x k) := A⁻¹ b, with the last successful factorisation
   virtual void solve(Eigen::MatrixXd& b) = 0;

@@ -5,11 +5,16 @@
 // (tanh) or of (key, index) (normals), so results do not depend on how an array is split into
 // calls, on alignment or on the vector width chosen for the loop body versus its remainder.
 //
-//  * tanh: Lambert's continued fraction tanh x = x / (1 + x^2 / (3 + x^2 / (5 + ...))),
+//  * tanh, double: Lambert's continued fraction tanh x = x / (1 + x^2 / (3 + x^2 / (5 + ...))),
 //    truncated and expanded into one rational function x P(x^2) / Q(x^2) with positive
 //    coefficients (computed at compile time, so Horner's rule has no cancellation), the
-//    argument clamped where tanh rounds to +-1, evaluated in double for both types. Max relative
-//    error against std::tanh on [-20, 20]: float < 1e-7 (the final rounding), double ~1e-15.
+//    argument clamped where tanh rounds to +-1. Max relative error against std::tanh on
+//    [-20, 20]: ~1e-15.
+//  * tanh, float: Eigen's vectorised rational approximation (x p(x^2) / q(x^2), degrees 13/6,
+//    clamped at |x| = 7.9), applied to whole SIMD packets only (a tail is padded), so every
+//    element goes through the same instructions. Max relative error against std::tanh on
+//    [-20, 20]: 2.7e-7 (≈ 5 float ulp, next to ±1). It is 8x faster than evaluating the continued
+//    fraction in double (docs/engine-reservoir.md), and far below the state noise.
 //  * normal: Box–Muller on SplitMix64 words. Pair p of the stream `key` uses the word
 //    w = mix64(key + p * 0x9E3779B97F4A7C15): u1 = (hi32(w) + 1/2) 2^-32 gives the radius
 //    sqrt(-2 ln u1) (so |z| <= 6.66), lo32(w) gives the angle; element 2p is r cos(theta),
