@@ -4,9 +4,10 @@
 // the stacked column [x; u; y; 1] in the state precision, the readouts of the runs into one
 // interleaved matrix, and the step buffers are allocated; then all runs advance step by step.
 //
-// Sliced ELL (SELL-C, C = kSlice rows): rows are grouped in slices of C; entry k of row
-// r = s*C + l is stored at slice_ptr[s] + k*C + l, rows shorter than their slice are padded with
-// weight 0 on the constant-1 row. Row i's entries are, in this order: Wres (ascending columns),
+// Sliced ELL (SELL-C-sigma, C = kSlice rows, sigma = all rows): the rows, sorted by length, are
+// grouped in slices of C; entry k of the row in lane l of slice s (unit row[s*C + l]) is stored
+// at slice_ptr[s] + k*C + l, rows shorter than their slice are padded with weight 0 on the
+// constant-1 row. Row i's entries are, in this order: Wres (ascending columns),
 // the non-zeros of Win, of Wfb, then the bias. Both step kernels below accumulate exactly these
 // products in exactly this order for every column, so their results are bit-identical:
 //   * columns kernel (B >= kColumnsMinB): for each row, acc[0..B) += w * S[col*B + 0..B);
@@ -113,6 +114,7 @@ struct Operator {
   std::vector<S> val;
   std::vector<int> col;        // stacked row index times B (the column offset of the entry)
   std::vector<std::uint16_t> col16;  // col in 16 bits (small-B rows kernel), empty if it does not fit
+  std::vector<int> row;        // slices * C: the unit held by lane l of slice s (row[s*C + l]), n.. = padding
 };
 
 template <class S>
@@ -134,11 +136,18 @@ void pack_operator(const Reservoir& res, int batch_b, Operator<S>& op) {
       if (res.w_fb(i, c) != 0.0) e.emplace_back(n + p.inputs + c, res.w_fb(i, c));
     if (res.bias[i] != 0.0) e.emplace_back(one_row, res.bias[i]);
   }
+  // SELL-C-sigma with sigma = n: units sorted by entry count (longest first, ties by index), so
+  // that the rows of a slice have about the same length and the padding nearly vanishes. A unit's
+  // entries keep their order, so the sums are the same whichever slice and lane it lands in.
+  op.row.resize(static_cast<std::size_t>(op.slices) * kSlice);
+  for (int i = 0; i < op.slices * kSlice; ++i) op.row[i] = i;
+  std::stable_sort(op.row.begin(), op.row.begin() + n,
+                   [&](int a, int b) { return rows[a].size() > rows[b].size(); });
   op.slice_ptr.assign(op.slices + 1, 0);
   op.slice_len.assign(op.slices, 0);
   for (int s = 0; s < op.slices; ++s) {
     std::size_t len = 0;
-    for (int l = 0; l < kSlice; ++l) len = std::max(len, rows[s * kSlice + l].size());
+    for (int l = 0; l < kSlice; ++l) len = std::max(len, rows[op.row[s * kSlice + l]].size());
     op.slice_len[s] = static_cast<int>(len);
     op.slice_ptr[s + 1] = op.slice_ptr[s] + static_cast<int>(len) * kSlice;
   }
@@ -146,7 +155,7 @@ void pack_operator(const Reservoir& res, int batch_b, Operator<S>& op) {
   op.col.assign(op.slice_ptr[op.slices], one_row * batch_b);
   for (int s = 0; s < op.slices; ++s) {
     for (int l = 0; l < kSlice; ++l) {
-      const auto& e = rows[s * kSlice + l];
+      const auto& e = rows[op.row[s * kSlice + l]];
       for (std::size_t k = 0; k < e.size(); ++k) {
         const std::size_t at = op.slice_ptr[s] + k * kSlice + l;
         op.val[at] = static_cast<S>(e[k].second);
@@ -170,7 +179,7 @@ void spmm_columns(const Operator<S>& op, const S* __restrict st, int batch_b, S*
     const int* c = op.col.data() + op.slice_ptr[s];
     const int lmax = std::min(kSlice, op.n - s * kSlice);
     for (int l = 0; l < lmax; ++l) {
-      S* __restrict acc = out + static_cast<std::size_t>(s * kSlice + l) * batch_b;
+      S* __restrict acc = out + static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b;
       for (int b = 0; b < batch_b; ++b) acc[b] = S(0);
       for (int k = 0; k < len; ++k) {
         const S w = v[k * kSlice + l];
@@ -196,7 +205,7 @@ void spmm_rows(const Operator<S>& op, const S* __restrict st, int batch_b, S* __
         for (int l = 0; l < kSlice; ++l) acc[l] += v[k * kSlice + l] * xb[c[k * kSlice + l]];
       }
       const int lmax = std::min(kSlice, op.n - s * kSlice);
-      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = acc[l];
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b + b] = acc[l];
     }
   }
 }
@@ -234,7 +243,7 @@ struct Simd<double> {
 // R rows of one slice (starting at lane l), all B runs, vector over runs
 template <class S, int R>
 inline void columns_rows(const S* __restrict v, const int* __restrict c, int len, int l,
-                         const S* __restrict st, int batch_b, S* __restrict out) {
+                         const S* __restrict st, int batch_b, S* __restrict out, const int* __restrict row) {
   using X = Simd<S>;
   constexpr int W = X::kW;
   for (int b0 = 0; b0 < batch_b; b0 += W) {
@@ -246,12 +255,12 @@ inline void columns_rows(const S* __restrict v, const int* __restrict c, int len
       for (int k = 0; k < len; ++k)
         for (int r = 0; r < R; ++r)
           acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::load(st + c[k * kSlice + l + r] + b0));
-      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(r) * batch_b + b0, acc[r]);
+      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(row[r]) * batch_b + b0, acc[r]);
     } else {
       for (int k = 0; k < len; ++k)
         for (int r = 0; r < R; ++r)
           acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::maskload(mask, st + c[k * kSlice + l + r] + b0));
-      for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(r) * batch_b + b0, mask, acc[r]);
+      for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[r]);
     }
   }
 }
@@ -264,10 +273,9 @@ void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_
     const int* c = op.col.data() + op.slice_ptr[s];
     const int lmax = std::min(kSlice, op.n - s * kSlice);
     int l = 0;
-    for (; l + 4 <= lmax; l += 4)
-      columns_rows<S, 4>(v, c, len, l, st, batch_b, out + static_cast<std::size_t>(s * kSlice + l) * batch_b);
-    for (; l < lmax; ++l)
-      columns_rows<S, 1>(v, c, len, l, st, batch_b, out + static_cast<std::size_t>(s * kSlice + l) * batch_b);
+    const int* row = op.row.data() + s * kSlice;
+    for (; l + 4 <= lmax; l += 4) columns_rows<S, 4>(v, c, len, l, st, batch_b, out, row + l);
+    for (; l < lmax; ++l) columns_rows<S, 1>(v, c, len, l, st, batch_b, out, row + l);
   }
 }
 
@@ -294,7 +302,7 @@ inline void spmm_rows_simd(const Operator<float>& op, const float* __restrict st
       alignas(64) float tmp[kSlice];
       _mm256_store_ps(tmp, acc0);
       _mm256_store_ps(tmp + 8, acc1);
-      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b + b] = tmp[l];
     }
   }
 }
@@ -319,7 +327,7 @@ inline void spmm_rows_simd(const Operator<double>& op, const double* __restrict 
       alignas(64) double tmp[kSlice];
       _mm512_store_pd(tmp, acc0);
       _mm512_store_pd(tmp + 8, acc1);
-      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b + b] = tmp[l];
     }
   }
 }
@@ -362,7 +370,7 @@ void spmm_rows_loads(const Operator<S>& op, const S* __restrict st, int batch_b,
       alignas(64) S tmp[kSlice];
       vstore8(tmp, acc0);
       vstore8(tmp + 8, acc1);
-      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(s * kSlice + l) * batch_b + b] = tmp[l];
+      for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b + b] = tmp[l];
     }
   }
 }
