@@ -9,7 +9,8 @@
 // at slice_ptr[s] + k*C + l, rows shorter than their slice are padded with weight 0 on the
 // constant-1 row. Row i's entries are, in this order: Wres (ascending columns),
 // the non-zeros of Win, of Wfb, then the bias. Both step kernels below accumulate exactly these
-// products in exactly this order for every column, so their results are bit-identical:
+// products in exactly this order for every column, each as one fused multiply-add
+// (acc = fma(w, s, acc)), so their results are bit-identical:
 //   * columns kernel (B >= kColumnsMinB): for each row, acc[0..B) += w * S[col*B + 0..B);
 //     vectorised over the B runs;
 //   * rows kernel (small B): for each run b and slice, acc[0..C) += w[.] * S[col[.]*B + b];
@@ -184,7 +185,7 @@ void spmm_columns(const Operator<S>& op, const S* __restrict st, int batch_b, S*
       for (int k = 0; k < len; ++k) {
         const S w = v[k * kSlice + l];
         const S* __restrict x = st + c[k * kSlice + l];
-        for (int b = 0; b < batch_b; ++b) acc[b] += w * x[b];
+        for (int b = 0; b < batch_b; ++b) acc[b] = std::fma(w, x[b], acc[b]);
       }
     }
   }
@@ -202,7 +203,7 @@ void spmm_rows(const Operator<S>& op, const S* __restrict st, int batch_b, S* __
       S acc[kSlice];
       for (int l = 0; l < kSlice; ++l) acc[l] = S(0);
       for (int k = 0; k < len; ++k) {
-        for (int l = 0; l < kSlice; ++l) acc[l] += v[k * kSlice + l] * xb[c[k * kSlice + l]];
+        for (int l = 0; l < kSlice; ++l) acc[l] = std::fma(v[k * kSlice + l], xb[c[k * kSlice + l]], acc[l]);
       }
       const int lmax = std::min(kSlice, op.n - s * kSlice);
       for (int l = 0; l < lmax; ++l) out[static_cast<std::size_t>(op.row[s * kSlice + l]) * batch_b + b] = acc[l];
@@ -212,7 +213,8 @@ void spmm_rows(const Operator<S>& op, const S* __restrict st, int batch_b, S* __
 
 #if defined(__AVX512F__)
 // AVX-512 versions of the two kernels: the same products added in the same order per
-// (row, run) as the portable loops above (no FMA: mul then add), hence the same bits.
+// (row, run) as the portable loops above, each with one fused multiply-add (std::fma there),
+// hence the same bits.
 template <class S>
 struct Simd;
 template <>
@@ -225,7 +227,7 @@ struct Simd<float> {
   static V maskload(__mmask16 m, const float* p) { return _mm512_maskz_loadu_ps(m, p); }
   static void store(float* p, V v) { _mm512_storeu_ps(p, v); }
   static void maskstore(float* p, __mmask16 m, V v) { _mm512_mask_storeu_ps(p, m, v); }
-  static V madd(V acc, V a, V b) { return _mm512_add_ps(acc, _mm512_mul_ps(a, b)); }
+  static V madd(V acc, V a, V b) { return _mm512_fmadd_ps(a, b, acc); }
 };
 template <>
 struct Simd<double> {
@@ -237,30 +239,74 @@ struct Simd<double> {
   static V maskload(__mmask8 m, const double* p) { return _mm512_maskz_loadu_pd(m, p); }
   static void store(double* p, V v) { _mm512_storeu_pd(p, v); }
   static void maskstore(double* p, __mmask8 m, V v) { _mm512_mask_storeu_pd(p, m, v); }
-  static V madd(V acc, V a, V b) { return _mm512_add_pd(acc, _mm512_mul_pd(a, b)); }
+  static V madd(V acc, V a, V b) { return _mm512_fmadd_pd(a, b, acc); }
 };
 
-// R rows of one slice (starting at lane l), all B runs, vector over runs
+// R = 1 or 4 rows of one slice (starting at lane l), all B runs, vector over runs. The
+// accumulators are named variables, not arrays: GCC 12 kept an array of vectors in registers
+// and also stored it to the stack on every iteration, which made the kernel store-bound (3x).
+// `load(p, chunk)` loads chunk `chunk` (0: lanes 0..W-1, 1: lanes W..) of the state row at p;
+// TWO = true processes both chunks of W < B <= 2W in one pass (one weight broadcast for both).
+template <class S, int R, bool TWO, class Load>
+inline void columns_block(const S* __restrict v, const int* __restrict c, int len, int l, const S* __restrict st,
+                          const Load& load, typename Simd<S>::V (&acc)[2][4]) {
+  using X = Simd<S>;
+  typename X::V a0 = X::zero(), a1 = X::zero(), a2 = X::zero(), a3 = X::zero();
+  typename X::V b0 = X::zero(), b1 = X::zero(), b2 = X::zero(), b3 = X::zero();
+  for (int k = 0; k < len; ++k) {
+    const S* w = v + k * kSlice + l;
+    const int* ck = c + k * kSlice + l;
+    {
+      const typename X::V wv = X::set1(w[0]);
+      a0 = X::madd(a0, wv, load(st + ck[0], 0));
+      if constexpr (TWO) b0 = X::madd(b0, wv, load(st + ck[0], 1));
+    }
+    if constexpr (R == 4) {
+      const typename X::V w1 = X::set1(w[1]), w2 = X::set1(w[2]), w3 = X::set1(w[3]);
+      a1 = X::madd(a1, w1, load(st + ck[1], 0));
+      a2 = X::madd(a2, w2, load(st + ck[2], 0));
+      a3 = X::madd(a3, w3, load(st + ck[3], 0));
+      if constexpr (TWO) {
+        b1 = X::madd(b1, w1, load(st + ck[1], 1));
+        b2 = X::madd(b2, w2, load(st + ck[2], 1));
+        b3 = X::madd(b3, w3, load(st + ck[3], 1));
+      }
+    }
+  }
+  acc[0][0] = a0, acc[0][1] = a1, acc[0][2] = a2, acc[0][3] = a3;
+  acc[1][0] = b0, acc[1][1] = b1, acc[1][2] = b2, acc[1][3] = b3;
+}
+
 template <class S, int R>
 inline void columns_rows(const S* __restrict v, const int* __restrict c, int len, int l,
                          const S* __restrict st, int batch_b, S* __restrict out, const int* __restrict row) {
   using X = Simd<S>;
   constexpr int W = X::kW;
+  using Mask = std::conditional_t<W == 16, __mmask16, __mmask8>;
+  typename X::V acc[2][4];
+  if (batch_b > W && batch_b <= 2 * W) {  // both chunks in one pass
+    const Mask mask = static_cast<Mask>((1u << (batch_b - W)) - 1u);
+    auto load = [mask](const S* p, int chunk) { return chunk == 0 ? X::load(p) : X::maskload(mask, p + W); };
+    columns_block<S, R, true>(v, c, len, l, st, load, acc);
+    for (int r = 0; r < R; ++r) {
+      S* o = out + static_cast<std::size_t>(row[r]) * batch_b;
+      X::store(o, acc[0][r]);
+      X::maskstore(o + W, mask, acc[1][r]);
+    }
+    return;
+  }
   for (int b0 = 0; b0 < batch_b; b0 += W) {
     const int rem = std::min(W, batch_b - b0);
-    const auto mask = static_cast<std::conditional_t<W == 16, __mmask16, __mmask8>>((1u << rem) - 1u);
-    typename X::V acc[R];
-    for (int r = 0; r < R; ++r) acc[r] = X::zero();
     if (rem == W) {
-      for (int k = 0; k < len; ++k)
-        for (int r = 0; r < R; ++r)
-          acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::load(st + c[k * kSlice + l + r] + b0));
-      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(row[r]) * batch_b + b0, acc[r]);
+      auto load = [b0](const S* p, int) { return X::load(p + b0); };
+      columns_block<S, R, false>(v, c, len, l, st, load, acc);
+      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(row[r]) * batch_b + b0, acc[0][r]);
     } else {
-      for (int k = 0; k < len; ++k)
-        for (int r = 0; r < R; ++r)
-          acc[r] = X::madd(acc[r], X::set1(v[k * kSlice + l + r]), X::maskload(mask, st + c[k * kSlice + l + r] + b0));
-      for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[r]);
+      const Mask mask = static_cast<Mask>((1u << rem) - 1u);
+      auto load = [b0, mask](const S* p, int) { return X::maskload(mask, p + b0); };
+      columns_block<S, R, false>(v, c, len, l, st, load, acc);
+      for (int r = 0; r < R; ++r)
+        X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[0][r]);
     }
   }
 }
@@ -295,8 +341,8 @@ inline void spmm_rows_simd(const Operator<float>& op, const float* __restrict st
         const __m256i i1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + k * kSlice + 8));
         const __m256 x0 = _mm256_i32gather_ps(xb, i0, 4);
         const __m256 x1 = _mm256_i32gather_ps(xb, i1, 4);
-        acc0 = _mm256_add_ps(acc0, _mm256_mul_ps(_mm256_loadu_ps(v + k * kSlice), x0));
-        acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(_mm256_loadu_ps(v + k * kSlice + 8), x1));
+        acc0 = _mm256_fmadd_ps(_mm256_loadu_ps(v + k * kSlice), x0, acc0);
+        acc1 = _mm256_fmadd_ps(_mm256_loadu_ps(v + k * kSlice + 8), x1, acc1);
       }
       const int lmax = std::min(kSlice, op.n - s * kSlice);
       alignas(64) float tmp[kSlice];
@@ -320,8 +366,8 @@ inline void spmm_rows_simd(const Operator<double>& op, const double* __restrict 
         const __m512i idx = _mm512_loadu_si512(c + k * kSlice);
         const __m512d x0 = _mm512_i32gather_pd(_mm512_castsi512_si256(idx), xb, 8);
         const __m512d x1 = _mm512_i32gather_pd(_mm512_extracti64x4_epi64(idx, 1), xb, 8);
-        acc0 = _mm512_add_pd(acc0, _mm512_mul_pd(_mm512_loadu_pd(v + k * kSlice), x0));
-        acc1 = _mm512_add_pd(acc1, _mm512_mul_pd(_mm512_loadu_pd(v + k * kSlice + 8), x1));
+        acc0 = _mm512_fmadd_pd(_mm512_loadu_pd(v + k * kSlice), x0, acc0);
+        acc1 = _mm512_fmadd_pd(_mm512_loadu_pd(v + k * kSlice + 8), x1, acc1);
       }
       const int lmax = std::min(kSlice, op.n - s * kSlice);
       alignas(64) double tmp[kSlice];
@@ -345,8 +391,8 @@ inline __m256 gather8(const float* xb, std::uint64_t w0, std::uint64_t w1) {
 }
 inline __m512d vload8(const double* p) { return _mm512_loadu_pd(p); }
 inline __m256 vload8(const float* p) { return _mm256_loadu_ps(p); }
-inline __m512d vmadd8(__m512d acc, __m512d a, __m512d b) { return _mm512_add_pd(acc, _mm512_mul_pd(a, b)); }
-inline __m256 vmadd8(__m256 acc, __m256 a, __m256 b) { return _mm256_add_ps(acc, _mm256_mul_ps(a, b)); }
+inline __m512d vmadd8(__m512d acc, __m512d a, __m512d b) { return _mm512_fmadd_pd(a, b, acc); }
+inline __m256 vmadd8(__m256 acc, __m256 a, __m256 b) { return _mm256_fmadd_ps(a, b, acc); }
 inline void vstore8(double* p, __m512d v) { _mm512_storeu_pd(p, v); }
 inline void vstore8(float* p, __m256 v) { _mm256_storeu_ps(p, v); }
 
@@ -386,6 +432,58 @@ void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restr
 #else
   if (batch_b >= kColumnsMinB) spmm_columns(op, st, batch_b, out);
   else spmm_rows(op, st, batch_b, out);
+#endif
+}
+
+// ---- readout predictions ------------------------------------------------------------------
+// yhat(o, b) = sum over the stacked rows j (ascending) of w(j, o, b) * z(j, b), each term a
+// multiply then an add in double, whatever the batch size (same bits for a run in any batch).
+// w is interleaved as w[(j * outputs + o) * nb + b], z is the stacked state (rows x nb).
+
+// runs b0 .. nb-1 (fewer than 8) of output o; the sums stay in registers
+template <class S>
+inline void readout_tail(const S* z, const double* w, int rows, std::size_t wn, int o, int nb, int b0,
+                         double* yhat) {
+  const int m = nb - b0;
+#if defined(__AVX512F__)
+  const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
+  __m512d acc = _mm512_setzero_pd();
+  for (int j = 0; j < rows; ++j) {
+    const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
+    __m512d zv;
+    if constexpr (std::is_same_v<S, float>) zv = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(mk, zj));
+    else zv = _mm512_maskz_loadu_pd(mk, zj);
+    const __m512d wv = _mm512_maskz_loadu_pd(mk, w + j * wn + static_cast<std::size_t>(o) * nb + b0);
+    acc = _mm512_add_pd(acc, _mm512_mul_pd(wv, zv));
+  }
+  _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o) * nb + b0, mk, acc);
+#else
+  for (int i = 0; i < m; ++i) {
+    double acc = 0.0;
+    for (int j = 0; j < rows; ++j)
+      acc += w[j * wn + static_cast<std::size_t>(o) * nb + b0 + i] *
+             static_cast<double>(z[static_cast<std::size_t>(j) * nb + b0 + i]);
+    yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc;
+  }
+#endif
+}
+
+// one run (nb = 1), up to 8 outputs at once: w[j * outputs + o] is contiguous over o
+template <class S>
+inline void readout_single(const S* z, const double* w, int rows, int outputs, double* yhat) {
+#if defined(__AVX512F__)
+  const __mmask8 mk = static_cast<__mmask8>((1u << outputs) - 1u);
+  __m512d acc = _mm512_setzero_pd();
+  for (int j = 0; j < rows; ++j)
+    acc = _mm512_add_pd(acc, _mm512_mul_pd(_mm512_maskz_loadu_pd(mk, w + static_cast<std::size_t>(j) * outputs),
+                                           _mm512_set1_pd(static_cast<double>(z[j]))));
+  _mm512_mask_storeu_pd(yhat, mk, acc);
+#else
+  for (int o = 0; o < outputs; ++o) {
+    double acc = 0.0;
+    for (int j = 0; j < rows; ++j) acc += w[static_cast<std::size_t>(j) * outputs + o] * static_cast<double>(z[j]);
+    yhat[o] = acc;
+  }
 #endif
 }
 
@@ -542,17 +640,24 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
     // 4. next = z(t) = [x(t+1); u(t); y(t); 1]
     std::memcpy(next.data() + nx, cur.data() + nx, (block - nx) * sizeof(S));
     // 5. predictions yhat(t+1) = Wout_b z(t)
-    if (any_readout) {
-      std::fill(yhat.begin(), yhat.end(), 0.0);
+    // (per run: y_o = sum over the stacked rows j in ascending order of w(o, j) z(j), whatever B;
+    // chunks of 8 runs keep their sums in registers across j)
+    if (any_readout && nb == 1 && no <= 8) {
+      readout_single(next.data(), ro.data(), rows, no, yhat.data());
+    } else if (any_readout) {
       const std::size_t wn = static_cast<std::size_t>(no) * nb;
-      for (int j = 0; j < rows; ++j) {
-        const S* __restrict z = next.data() + static_cast<std::size_t>(j) * nb;
-        const double* __restrict w = ro.data() + j * wn;
-        for (int o = 0; o < no; ++o) {
-          double* __restrict y = yhat.data() + static_cast<std::size_t>(o) * nb;
-          const double* __restrict wo = w + static_cast<std::size_t>(o) * nb;
-          for (int b = 0; b < nb; ++b) y[b] += wo[b] * static_cast<double>(z[b]);
+      for (int o = 0; o < no; ++o) {
+        int b0 = 0;
+        for (; b0 + 8 <= nb; b0 += 8) {
+          double acc[8] = {};
+          for (int j = 0; j < rows; ++j) {
+            const S* __restrict z = next.data() + static_cast<std::size_t>(j) * nb + b0;
+            const double* __restrict w = ro.data() + j * wn + static_cast<std::size_t>(o) * nb + b0;
+            for (int i = 0; i < 8; ++i) acc[i] += w[i] * static_cast<double>(z[i]);
+          }
+          for (int i = 0; i < 8; ++i) yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc[i];
         }
+        if (b0 < nb) readout_tail(next.data(), ro.data(), rows, wn, o, nb, b0, yhat.data());
       }
     }
     // 6. per-run outputs, then the next step's u(t+1), y(t+1)
