@@ -130,6 +130,7 @@ BENCHMARK(BM_E4)
     ->Args({0, 2, 1, 0})
     ->Args({1, 2, 1, 0})
     ->Args({1, 2, 1, 200})
+    ->Args({1, 2, 1, 300})  // the localisation presets' free_run_steps
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(1);

@@ -45,6 +45,22 @@ void BM_GramAccumulate(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kRows);
 }
 BENCHMARK(BM_GramAccumulate<double>)->Name("GramAccumulate/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
+
+// the same XᵀX update of one block with OpenBLAS DSYRK (what GramAccumulator used before; it
+// runs the kernel the machine pins, Haswell/AVX2 here) — the side-by-side reference for the
+// choice of Eigen's rank update (docs/engine-readout.md)
+void BM_GramDsyrk(benchmark::State& state) {
+  const int f = static_cast<int>(state.range(0));
+  std::vector<double> x = random_values(static_cast<std::size_t>(kRows) * f, 1);
+  std::vector<double> g(static_cast<std::size_t>(f) * f, 0.0);
+  for (auto _ : state) {
+    cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, f, kRows, 1.0, x.data(), f, 1.0, g.data(), f);
+    benchmark::ClobberMemory();
+  }
+  const double flops = static_cast<double>(kRows) * f * (f + 1);
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * state.iterations() / 1e9, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_GramDsyrk)->Name("GramDsyrkOpenBLAS/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
 BENCHMARK(BM_GramAccumulate<float>)->Name("GramAccumulate/float")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
 
 GramStats make_gram(int f, int rows) {
