@@ -1,11 +1,14 @@
 #include "rcnav/exp/report.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <mutex>
+
+#include <sys/resource.h>
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
@@ -27,6 +30,14 @@ std::string fmt_mean_std(const Json& s, int digits) {
   return b;
 }
 
+// user + system CPU time of the whole process so far
+static double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 static void write_text(const fs::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   if (!out) throw Error(ErrorCode::kIo, p.string(), "cannot open file for writing");
@@ -34,7 +45,190 @@ static void write_text(const fs::path& p, const std::string& text) {
   if (!out) throw Error(ErrorCode::kIo, p.string(), "write failed");
 }
 
-std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads) {
+namespace {
+
+// ---- the paper's qualitative findings, checked against the results ----------------------------
+
+const Json* result_named(const std::vector<Json>& results, const std::string& name) {
+  for (const Json& r : results)
+    if (r.value("name", "") == name) return &r;
+  return nullptr;
+}
+
+// metrics[path...] as a number: a summary's mean, or the number itself; NaN when absent
+double metric(const Json* r, std::initializer_list<const char*> path) {
+  if (r == nullptr) return std::nan("");
+  const Json* j = &(*r)["metrics"];
+  for (const char* k : path) {
+    if (!j->is_object() || !j->contains(k)) return std::nan("");
+    j = &(*j)[k];
+  }
+  if (j->is_object() && j->contains("mean")) return (*j)["mean"].get<double>();
+  return j->is_number() ? j->get<double>() : std::nan("");
+}
+
+double paper_number(const Json* r, std::initializer_list<const char*> path) {
+  if (r == nullptr || !r->contains("config") || !(*r)["config"].contains("paper")) return std::nan("");
+  const Json* j = &(*r)["config"]["paper"];
+  for (const char* k : path) {
+    if (!j->is_object() || !j->contains(k)) return std::nan("");
+    j = &(*j)[k];
+  }
+  if (j->is_object() && j->contains("mean")) return (*j)["mean"].get<double>();
+  return j->is_number() ? j->get<double>() : std::nan("");
+}
+
+bool all_finite(std::initializer_list<double> v) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+struct Finding {
+  std::string finding, paper, ours, verdict, why;
+};
+
+// Each check runs only when the presets it needs are among the results. The verdict is computed
+// from the numbers; the "why" text is our reading of the diagnosis in docs/ (it names the doc).
+std::vector<Finding> paper_findings(const std::vector<Json>& results) {
+  std::vector<Finding> out;
+  const Json *e1 = result_named(results, "tmaze_e1"), *e2 = result_named(results, "tmaze_e2"),
+             *e3 = result_named(results, "tmaze_e3");
+  {
+    const double a = metric(e1, {"test_nmse"}), b = metric(e2, {"test_nmse"}), c = metric(e3, {"test_nmse"});
+    const double pa = paper_number(e1, {"test_nmse"}), pb = paper_number(e2, {"test_nmse"}),
+                 pc = paper_number(e3, {"test_nmse"});
+    if (all_finite({a, b, c})) {
+      Finding f;
+      f.finding = "T-maze test error grows from E1 to E3";
+      f.paper = fmt_num(pa, 3) + " < " + fmt_num(pb, 3) + " < " + fmt_num(pc, 3) + " (E3/E1 = " + fmt_num(pc / pa, 3) + "x)";
+      f.ours = fmt_num(a, 3) + " < " + fmt_num(b, 3) + " < " + fmt_num(c, 3) + " (E3/E1 = " + fmt_num(c / a, 3) + "x)";
+      const bool grows = a < b && b < c;
+      f.verdict = grows ? (c / a > 2.0 ? "holds" : "holds, much weaker") : "does not hold";
+      if (c / a <= 2.0)
+        f.why = "Our error is far below the paper's in every maze (E3: " + fmt_num(c / pc, 2) +
+                "x), so there is little room to grow: our inferred mazes, controller and sensors give a smooth, regular "
+                "actuator signal, and our reservoir keeps the sign through E3's stem (next row). The stem-length "
+                "sensitivity in the tmaze_e1 section shows the error rising with the stem, as published.";
+      out.push_back(f);
+    }
+  }
+  {
+    const double a = metric(e1, {"effective_test"}), c = metric(e3, {"effective_test"});
+    const double pc = paper_number(e3, {"effective_test"});
+    const double base = metric(e3, {"inputs_only_baseline", "effective_test"});
+    if (all_finite({a, c})) {
+      Finding f;
+      f.finding = "E3 loses effective trajectories (test, of 20)";
+      f.paper = "E3: " + fmt_num(pc, 3) + " of 20";
+      f.ours = "E1 " + fmt_num(a, 3) + ", E3 " + fmt_num(c, 3) + " of 20" +
+               (std::isfinite(base) ? " (E3 inputs-only baseline " + fmt_num(base, 3) + ")" : "");
+      f.verdict = c <= 15.0 ? "holds" : (c < a ? "holds, much weaker" : "does not hold");
+      if (c > 15.0)
+        f.why = "Our reservoir remembers the sign through E3's stem: a readout of the current inputs alone (no memory) "
+                "falls to " + fmt_num(base, 3) + " of 20 in E3, near chance (10), while the reservoir keeps " + fmt_num(c, 3) +
+                ". E3's episodes are " + fmt_num(metric(e3, {"samples_per_episode"}), 3) +
+                " samples at ÷100 here, within a 400-unit reservoir's memory; we think the paper's E3 episodes were "
+                "longer in samples or noisier (our geometry is inferred, docs/experiments-tmaze.md).";
+      out.push_back(f);
+    }
+  }
+  {
+    const Json *l4 = result_named(results, "localisation_e4"), *l5 = result_named(results, "localisation_e5"),
+               *l4a = result_named(results, "localisation_e4_arms");
+    const double a = metric(l4, {"nmse"}), b = metric(l5, {"nmse"}), arms = metric(l4a, {"nmse"});
+    const double pa = paper_number(l4, {"nmse"}), pb = paper_number(l5, {"nmse"});
+    if (all_finite({a, b})) {
+      Finding f;
+      f.finding = "E4 localisation error (free run) far below E5's";
+      f.paper = "E4 " + fmt_num(pa, 3) + " vs E5 " + fmt_num(pb, 3) + " (" + fmt_num(pb / pa, 3) + "x lower)";
+      f.ours = "E4 " + fmt_num(a, 3) + " vs E5 " + fmt_num(b, 3) +
+               (std::isfinite(arms) ? "; E4 with the two arm targets only: " + fmt_num(arms, 3) : "");
+      f.verdict = a * 3.0 <= b ? "holds" : (a < b ? "holds, much weaker" : "does not hold");
+      if (a * 3.0 > b)
+        f.why = "E4 " + fmt_num(a / pa, 3) + "x and E5 " + fmt_num(b / pb, 3) +
+                "x the paper's error. Teacher-forced (one step) the readout is accurate; free-running it must dead-reckon "
+                "through E4's featureless 2400-long stem (about 80 samples) and tell the mirror-image arms apart, and "
+                "once off the trajectory nothing brings it back. No change of timing, features, warm-up, noise or "
+                "λ choice closes the gap; a reservoir without feedback does better (docs/experiments-localisation.md, "
+                "diagnosis). We think the paper's robot paths were far more repetitive than our inferred controller's.";
+      out.push_back(f);
+    }
+  }
+  {
+    const Json* fs5 = result_named(results, "faulty_sensors_e5");
+    if (fs5 != nullptr && (*fs5)["metrics"].contains("curve") && (*fs5)["metrics"]["curve"].size() >= 2) {
+      const Json& c = (*fs5)["metrics"]["curve"];
+      const double s2a = c.front()["setup2"]["mean"].get<double>(), s2b = c.back()["setup2"]["mean"].get<double>();
+      const double s4a = c.front()["setup4"]["mean"].get<double>(), s4b = c.back()["setup4"]["mean"].get<double>();
+      const int kmax = c.back()["k"].get<int>();
+      Finding f;
+      f.finding = "Fig. 7: Setup 4 stays nearly flat as sensors break, Setup 2 degrades";
+      f.paper = "curves only (Setup 2 degrades gracefully, Setup 4 copes very well)";
+      f.ours = "k = 0 → " + std::to_string(kmax) + ": Setup 2 " + fmt_num(s2a, 3) + " → " + fmt_num(s2b, 3) +
+               ", Setup 4 " + fmt_num(s4a, 3) + " → " + fmt_num(s4b, 3);
+      f.verdict = (s4b - s4a) * 10.0 < (s2b - s2a) ? "holds" : "does not hold";
+      out.push_back(f);
+    }
+  }
+  {
+    const Json *col = result_named(results, "map_e4_targets_colour"), *nocol = result_named(results, "map_e4_targets_nocolour");
+    const double a = metric(col, {"generated_map", "mean"}), b = metric(nocol, {"generated_map", "mean"});
+    const double wa = metric(col, {"generated_map", "within"}), wb = metric(nocol, {"generated_map", "within"});
+    if (all_finite({a, b})) {
+      Finding f;
+      f.finding = "Fig. 11: colour inputs remove the shifted walls of the generated map";
+      f.paper = "pictures only (shifted walls without colour, none with it)";
+      f.ours = "mean distance to the walls " + fmt_num(a, 3) + " (colour) vs " + fmt_num(b, 3) +
+               " d.u. (none); share within tolerance " + fmt_num(wa, 3) + " vs " + fmt_num(wb, 3);
+      f.verdict = a < b ? "holds" : "does not hold";
+      out.push_back(f);
+    }
+  }
+  {
+    const Json* pe = result_named(results, "path_e4");
+    const double share = metric(pe, {"periodic_share"}), visits = metric(pe, {"visits"}),
+                 close = metric(pe, {"steps_close"});
+    if (all_finite({share, visits})) {
+      Finding f;
+      f.finding = "The dream follows a cyclic path through the targets";
+      f.paper = "cyclic predicted path, long corridor rebuilt well (Fig. 12)";
+      f.ours = "share of periodic dreams " + fmt_num(share, 3) + ", target visits per dream " + fmt_num(visits, 3) +
+               ", dream within 100 d.u. of the real path for " + fmt_num(close, 3) + " samples";
+      f.verdict = share >= 0.5 ? "holds" : (visits > 0.0 ? "partly" : "does not hold");
+      if (share < 0.5)
+        f.why = "The same gap as free-run localisation: at sample 2400 the robot is mid-stem and the dream must "
+                "generate the motion itself; the λ that free-run validation picks damps the loop so the dream stops, "
+                "smaller λ keep it moving but it overshoots or diverges; cyclic dreams appear only at λ no "
+                "validation picks (docs/experiments-maps.md, the dream).";
+      out.push_back(f);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string findings_markdown(const std::vector<Json>& results) {
+  const std::vector<Finding> fs = paper_findings(results);
+  if (fs.empty()) return "";
+  std::string md =
+      "## The paper's findings on our simulator\n\n"
+      "Computed from the results below (\"holds, much weaker\": the direction holds, the effect is far smaller "
+      "than published). Our environments' dimensions and our reactive controller are inferred "
+      "(docs/simulator.md); nothing was tuned to the paper's numbers.\n\n";
+  md += "| finding | paper | rcnav | verdict |\n|---|---|---|---|\n";
+  for (const Finding& f : fs) md += "| " + f.finding + " | " + f.paper + " | " + f.ours + " | " + f.verdict + " |\n";
+  md += "\n";
+  for (const Finding& f : fs)
+    if (!f.why.empty()) md += "- **" + f.finding + "** (" + f.verdict + "): " + f.why + "\n";
+  md += "\n";
+  return md;
+}
+
+
+std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads,
+                            double cpu_seconds) {
   std::string md;
   md += "# rcnav reproduction report\n\n";
   md += "Antonelo, Schrauwen, Van Campenhout, \"Generative modeling of autonomous robots and their environments "
@@ -43,13 +237,14 @@ std::string report_markdown(const std::vector<Json>& results, double total_secon
   md += "Generated by `rcnav reproduce` (rcnav " RCNAV_VERSION "), " + std::to_string(threads) +
         " threads (the experiments run side by side, one per thread; each experiment's time below is on one "
         "core), OpenBLAS kernel " + openblas_core_name() + ". **Whole reproduction: " + fmt_num(total_seconds, 3) +
-        " s.**\n\n";
+        " s** wall" + (cpu_seconds >= 0 ? " (" + fmt_num(cpu_seconds, 3) + " s of CPU)" : std::string()) + ".\n\n";
   md += "| experiment | kind | runs | time (s) |\n|---|---|---|---|\n";
   for (const auto& r : results)
     md += "| " + r["name"].get<std::string>() + " | " + r["kind"].get<std::string>() + " | " +
           std::to_string(r["config"].value("runs", 1)) + " | " + fmt_num(r["timings"]["total_s"].get<double>(), 3) +
           " |\n";
   md += "\n";
+  md += findings_markdown(results);
   for (const auto& r : results) {
     const ExperimentKind& k = find_kind(r["kind"].get<std::string>());
     md += "## " + r["name"].get<std::string>() + "\n\n";
@@ -89,6 +284,7 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   std::mutex progress_mu;
   std::size_t done = 0;
   auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = cpu_seconds();
   ctx->parallel_for(names.size(), [&](std::size_t i) {
     rc.check_cancel();
     RunContext sub = rc;
@@ -110,7 +306,7 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
     rc.report(name + ": done", static_cast<double>(done) / names.size());
   });
   double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  write_text(fs::path(o.out_dir) / "REPORT.md", report_markdown(results, total, ctx->threads()));
+  write_text(fs::path(o.out_dir) / "REPORT.md", report_markdown(results, total, ctx->threads(), cpu_seconds() - cpu0));
   return results;
 }
 

@@ -94,5 +94,41 @@ TEST(SvgPlot, MapsDataToTheAxesAndEscapesText) {
   EXPECT_EQ(svg.find("a<b"), std::string::npos);
 }
 
+
+// The findings table: verdicts computed from hand-made result documents (no experiment runs).
+TEST(ReportFindings, VerdictsFollowTheNumbers) {
+  auto result = [](const std::string& name, const std::string& kind, Json metrics, Json paper) {
+    return Json{{"name", name}, {"kind", kind}, {"metrics", metrics},
+                {"config", Json{{"runs", 1}, {"paper", paper}}}, {"timings", Json{{"total_s", 0.1}}}};
+  };
+  auto s = [](double m) { return Json{{"mean", m}, {"std", 0.0}}; };
+  std::vector<Json> rs;
+  rs.push_back(result("tmaze_e1", "tmaze", {{"test_nmse", s(0.01)}, {"effective_test", s(20.0)}},
+                      {{"test_nmse", s(0.022)}, {"effective_test", 20}}));
+  rs.push_back(result("tmaze_e2", "tmaze", {{"test_nmse", s(0.02)}, {"effective_test", s(19.0)}},
+                      {{"test_nmse", s(0.064)}}));
+  rs.push_back(result("tmaze_e3", "tmaze", {{"test_nmse", s(0.05)}, {"effective_test", s(9.0)}},
+                      {{"test_nmse", s(0.312)}, {"effective_test", 8}}));
+  // E4 worse than E5: the localisation finding must fail
+  rs.push_back(result("localisation_e4", "localisation", {{"nmse", s(1.5)}}, {{"nmse", s(0.025)}}));
+  rs.push_back(result("localisation_e5", "localisation", {{"nmse", s(0.9)}}, {{"nmse", s(0.283)}}));
+  const std::string md = findings_markdown(rs);
+  auto row = [&](const std::string& finding) {
+    const auto at = md.find("| " + finding);
+    EXPECT_NE(at, std::string::npos) << finding;
+    return at == std::string::npos ? std::string() : md.substr(at, md.find('\n', at) - at);
+  };
+  const std::string grows = row("T-maze test error grows from E1 to E3");
+  EXPECT_NE(grows.find("| holds |"), std::string::npos) << grows;  // 5x from E1 to E3
+  EXPECT_NE(grows.find("E3/E1 = 5x"), std::string::npos) << grows;
+  EXPECT_NE(row("E3 loses effective trajectories").find("| holds |"), std::string::npos);
+  const std::string loc = row("E4 localisation error");
+  EXPECT_NE(loc.find("| does not hold |"), std::string::npos) << loc;
+  EXPECT_NE(md.find("E4 60x and E5 3.18x the paper's error"), std::string::npos);
+  // presets absent from the results: their findings are left out
+  EXPECT_EQ(md.find("Fig. 7"), std::string::npos);
+  EXPECT_EQ(md.find("dream follows"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rcnav::exp

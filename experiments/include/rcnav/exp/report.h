@@ -26,7 +26,14 @@ struct ReproduceOptions {
 std::vector<Json> reproduce(const ReproduceOptions& options, const RunContext& rc);
 
 // The Markdown report for finished results (also used by reproduce()).
-std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads);
+// cpu_seconds < 0: not reported.
+std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads,
+                            double cpu_seconds = -1.0);
+
+// The section "The paper's findings on our simulator": each qualitative finding of the paper the
+// issue lists, with the published and our numbers and a verdict computed from them, for the
+// presets present in results (empty when none is). Part of report_markdown().
+std::string findings_markdown(const std::vector<Json>& results);
 
 // Markdown helpers for the kinds' sections.
 std::string fmt_mean_std(const Json& summary, int digits = 4);  // "0.0144 ± 0.0009"
