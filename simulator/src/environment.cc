@@ -16,6 +16,14 @@ const char* protocol_name(ProtocolKind k) {
   return "?";
 }
 
+const char* target_order_name(TargetOrder o) {
+  switch (o) {
+    case TargetOrder::kRandom: return "random";
+    case TargetOrder::kCycle: return "cycle";
+  }
+  return "?";
+}
+
 namespace {
 
 double read_hue(JsonReader& r, const char* key, double fallback, bool required) {
@@ -241,8 +249,22 @@ Environment parse_environment(const Json& j, const std::string& name) {
     for (std::size_t i = 0; i < t.size(); ++i)
       p.targets.push_back(read_object_index(t[i], index_field(f, i), objects, true));
     if (p.targets.size() < 2) throw Error(f, "needs at least two targets");
-    std::set<int> uniq(p.targets.begin(), p.targets.end());
-    if (uniq.size() != p.targets.size()) throw Error(f, "lists an object twice");
+    std::string order = pr.get_or<std::string>("order", "random");
+    if (order == "random") p.order = TargetOrder::kRandom;
+    else if (order == "cycle") p.order = TargetOrder::kCycle;
+    else throw Error(pr.field("order"), "must be 'random' or 'cycle', got '" + order + "'");
+    if (p.order == TargetOrder::kRandom) {
+      std::set<int> uniq(p.targets.begin(), p.targets.end());
+      if (uniq.size() != p.targets.size()) throw Error(f, "lists an object twice (allowed only with order 'cycle')");
+    } else {
+      // a repeat is allowed, but capturing a target must show another one
+      for (std::size_t i = 0; i < p.targets.size(); ++i) {
+        std::size_t prev = (i + p.targets.size() - 1) % p.targets.size();
+        if (p.targets[i] == p.targets[prev])
+          throw Error(index_field(f, i), i == 0 ? "equals the last target (the cycle would repeat it)"
+                                                : "equals the target before it");
+      }
+    }
   }
   if (const Json* bl = pr.find("blink")) {
     JsonReader br(*bl, pr.field("blink"));

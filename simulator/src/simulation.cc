@@ -40,6 +40,7 @@ Simulation::Simulation(std::vector<Environment> envs, std::vector<RobotSpec> rob
   target_.assign(n, -1);
   side_.assign(n, -1);
   phase_.assign(n, 0);
+  slot_.assign(n, 0);
   visible_.assign(n, 0);
   blocked_.assign(n, 0);
   done_.assign(n, 0);
@@ -54,8 +55,13 @@ Simulation::Simulation(std::vector<Environment> envs, std::vector<RobotSpec> rob
     if (env.protocol.kind == ProtocolKind::kTargets) {
       const auto& t = env.protocol.targets;
       for (int k : t) visible_[r] &= ~bit(k);
-      RngStream rng(make_key(s.seed, kStreamTarget, s.robot_id, 0));
-      target_[r] = t[rng.below(t.size())];
+      if (env.protocol.order == TargetOrder::kCycle) {
+        slot_[r] = 0;  // the listed order from its first entry: no draw
+      } else {
+        RngStream rng(make_key(s.seed, kStreamTarget, s.robot_id, 0));
+        slot_[r] = static_cast<std::int32_t>(rng.below(t.size()));
+      }
+      target_[r] = t[slot_[r]];
       visible_[r] |= bit(target_[r]);
     }
     Dataset& d = data_[r];
@@ -187,12 +193,19 @@ void Simulation::step_robot(int r, std::int64_t n) {
           }
         }
       } else if (pp.kind == ProtocolKind::kTargets) {
-        RngStream rng(make_key(spec.seed, kStreamTarget, spec.robot_id, key_step + 1));
         const auto& ts = pp.targets;
-        // a uniformly random other target
-        int cur = static_cast<int>(std::find(ts.begin(), ts.end(), tgt) - ts.begin());
-        int pick = static_cast<int>(rng.below(ts.size() - 1));
-        if (pick >= cur) ++pick;
+        int pick;
+        if (pp.order == TargetOrder::kCycle) {
+          // the next entry of the list, wrapping around (entries may repeat, never adjacent)
+          pick = (slot_[r] + 1) % static_cast<int>(ts.size());
+        } else {
+          // a uniformly random other target
+          RngStream rng(make_key(spec.seed, kStreamTarget, spec.robot_id, key_step + 1));
+          int cur = slot_[r];
+          pick = static_cast<int>(rng.below(ts.size() - 1));
+          if (pick >= cur) ++pick;
+        }
+        slot_[r] = pick;
         visible_[r] = (visible_[r] & ~bit(tgt)) | bit(ts[pick]);
         target_[r] = ts[pick];
       }

@@ -26,7 +26,7 @@ std::string error_field(const Json& j) {
 TEST(Environment, AllBundledLoad) {
   std::vector<std::string> names = bundled_environments();
   std::set<std::string> have(names.begin(), names.end());
-  for (const char* n : {"e1", "e2", "e3", "e4", "e4_arms", "e4_targets", "e5"}) {
+  for (const char* n : {"e1", "e2", "e3", "e4", "e4_arms", "e4_cycle", "e4_targets", "e5"}) {
     ASSERT_TRUE(have.count(n)) << n;
     Environment env = load_environment(n);
     EXPECT_EQ(env.name, n);
@@ -63,6 +63,19 @@ TEST(Environment, PaperDimensionsAndProtocols) {
   ASSERT_EQ(e4a.protocol.targets.size(), 2u);
   for (int t : e4a.protocol.targets) EXPECT_GT(e4a.world.objects()[t].centre.y, 2400.0);  // in the bar
   EXPECT_EQ(e4.protocol.targets.size(), 3u);
+  EXPECT_EQ(e4.protocol.order, TargetOrder::kRandom);  // the default: a random other target
+  // e4_cycle (diagnostic variant): e4 with the fixed cycle left arm -> stem -> right arm -> stem
+  Environment e4c = load_environment("e4_cycle");
+  EXPECT_EQ(e4c.protocol.order, TargetOrder::kCycle);
+  EXPECT_EQ(e4c.protocol.targets, (std::vector<int>{0, 2, 1, 2}));
+  EXPECT_EQ(e4c.world.walls().size(), e4.world.walls().size());
+  EXPECT_EQ(e4c.world.locations().size(), e4.world.locations().size());
+  ASSERT_EQ(e4c.world.objects().size(), e4.world.objects().size());
+  for (std::size_t k = 0; k < e4.world.objects().size(); ++k) {
+    EXPECT_EQ(e4c.world.objects()[k].centre.x, e4.world.objects()[k].centre.x);
+    EXPECT_EQ(e4c.world.objects()[k].centre.y, e4.world.objects()[k].centre.y);
+  }
+  EXPECT_NE(e4c.description.find("diagnostic"), std::string::npos);
   Environment e4t = load_environment("e4_targets");
   EXPECT_EQ(e4t.protocol.targets.size(), e4.protocol.targets.size() + 4);
   EXPECT_GT(e4t.robot.motor_noise_deg, 0.0);
@@ -120,6 +133,25 @@ TEST(Environment, ErrorsNameTheField) {
   t = e4;
   t["protocol"]["targets"] = Json::array({0});
   EXPECT_EQ(error_field(t), "protocol.targets");
+  // order: "random" (each object once) or "cycle" (repeats allowed, never adjacent)
+  t = e4;
+  t["protocol"]["order"] = "shuffle";
+  EXPECT_EQ(error_field(t), "protocol.order");
+  t["protocol"]["order"] = 3;
+  EXPECT_EQ(error_field(t), "protocol.order");  // wrong type
+  t["protocol"]["order"] = "random";
+  EXPECT_EQ(error_field(t), "<no error>");
+  t["protocol"]["targets"] = Json::array({0, 2, 1, 2});
+  EXPECT_EQ(error_field(t), "protocol.targets");  // a repeat needs order "cycle"
+  t["protocol"]["order"] = "cycle";
+  EXPECT_EQ(error_field(t), "<no error>");
+  t["protocol"]["targets"] = Json::array({0, 2, 2, 1});
+  EXPECT_EQ(error_field(t), "protocol.targets[2]");  // the same target twice in a row
+  t["protocol"]["targets"] = Json::array({2, 0, 1, 2});
+  EXPECT_EQ(error_field(t), "protocol.targets[0]");  // ... counting the wrap-around
+  t = base;  // tmaze: no order
+  t["protocol"]["order"] = "cycle";
+  EXPECT_EQ(error_field(t), "protocol.order");
   const Json e5 = bundled_json("e5");
   t = e5;
   t["protocol"]["blink"]["max_steps"] = 100;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 
 namespace rcnav::sim {
@@ -190,6 +191,76 @@ TEST(Simulation, HidingAnObjectAtRunTime) {
   EXPECT_TRUE(sees_block(a.dataset(0)));
   EXPECT_FALSE(sees_block(b.dataset(0)));
   EXPECT_THROW(b.set_object_visible(0, 5, true), Error);
+}
+
+// the active target of every row, consecutive repeats merged, and the rows where it changes
+struct TargetRuns {
+  std::vector<int> sequence;
+  std::vector<std::size_t> change_rows;
+};
+TargetRuns target_runs(const Dataset& d) {
+  TargetRuns t;
+  for (std::size_t i = 0; i < d.target.size(); ++i)
+    if (t.sequence.empty() || d.target[i] != t.sequence.back()) {
+      t.sequence.push_back(d.target[i]);
+      if (i > 0) t.change_rows.push_back(i);
+    }
+  return t;
+}
+
+// Golden: the random target order of e4 is what it was before the protocol had an "order"
+// (recorded with the build of commit e85e13b, `rcnav simulate --env e4 --seed 1 --steps 20000
+// --robots 2`); the full-length datasets are bit-identical too (docs/experiments-localisation.md).
+TEST(Simulation, TargetsRandomOrderUnchanged) {
+  Environment env = load_environment("e4");
+  ASSERT_EQ(env.protocol.order, TargetOrder::kRandom);
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {RobotSpec{0, 1, 0, 0, true}, RobotSpec{0, 1, 1, 0, true}});
+  sim.step(ctx, 20000);
+  TargetRuns a = target_runs(sim.dataset(0)), b = target_runs(sim.dataset(1));
+  EXPECT_EQ(a.sequence, (std::vector<int>{2, 1, 2, 1, 2, 0, 2, 1}));
+  EXPECT_EQ(a.change_rows, (std::vector<std::size_t>{1114, 4160, 7191, 10237, 13268, 16314, 19344}));
+  EXPECT_EQ(b.sequence, (std::vector<int>{2, 0, 1, 0, 2, 1, 2, 0, 2}));
+  EXPECT_EQ(b.change_rows, (std::vector<std::size_t>{1114, 4160, 5613, 7070, 10101, 13147, 16178, 19224}));
+  EXPECT_EQ(sim.captures(0), 7);
+  EXPECT_EQ(sim.captures(1), 8);
+}
+
+TEST(Simulation, TargetsCycleVisitsTheListInOrder) {
+  // e4_cycle: left arm (0) -> stem (2) -> right arm (1) -> stem (2) -> left arm ..., every seed
+  Environment env = load_environment("e4_cycle");
+  ASSERT_EQ(env.protocol.order, TargetOrder::kCycle);
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {RobotSpec{0, 1, 0, 0, true}, RobotSpec{0, 77, 5, 0, true}});
+  sim.step(ctx, 40000);
+  const std::vector<int> cycle = env.protocol.targets;
+  for (int r = 0; r < 2; ++r) {
+    const Dataset& d = sim.dataset(r);
+    TargetRuns t = target_runs(d);
+    ASSERT_GE(t.sequence.size(), 9u) << "robot " << r;  // two full cycles and more in 40k steps
+    EXPECT_EQ(sim.captures(r), static_cast<int>(t.sequence.size()) - 1);
+    for (std::size_t i = 0; i < t.sequence.size(); ++i) EXPECT_EQ(t.sequence[i], cycle[i % cycle.size()]) << i;
+    // each change is a capture: the robot is at the target it just left
+    for (std::size_t k = 0; k < t.change_rows.size(); ++k) {
+      std::size_t row = t.change_rows[k];
+      const Object& o = env.world.objects()[static_cast<std::size_t>(t.sequence[k])];
+      EXPECT_LE(std::hypot(d.x[row] - o.centre.x, d.y[row] - o.centre.y),
+                o.radius + env.robot.radius + env.protocol.capture_gap + 1e-9);
+    }
+    // one target visible at a time
+    int shown = 0;
+    for (int k : {0, 1, 2}) shown += (sim.visible(r) >> k) & 1;
+    EXPECT_EQ(shown, 1);
+  }
+  // a cycle need not start with the smallest index, and repeats are optional
+  Json j = read_json_file(std::string(RCNAV_ENV_DIR) + "/e4.json");
+  j["protocol"]["order"] = "cycle";
+  j["protocol"]["targets"] = Json::array({1, 0, 2});
+  Simulation s3({parse_environment(j, "e4_102")}, {RobotSpec{}});
+  s3.step(ctx, 40000);
+  TargetRuns t3 = target_runs(s3.dataset(0));
+  ASSERT_GE(t3.sequence.size(), 7u);
+  for (std::size_t i = 0; i < t3.sequence.size(); ++i) EXPECT_EQ(t3.sequence[i], (std::vector<int>{1, 0, 2})[i % 3]) << i;
 }
 
 TEST(Simulation, SimulateConvenienceAndErrors) {

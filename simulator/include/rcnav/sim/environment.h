@@ -11,8 +11,12 @@
 //    sides[1]; balanced within every block of `balance_block` episodes), shows that side's sign
 //    and activates its cross; capturing the cross activates that side's goal; capturing the goal
 //    ends the episode and the robot is re-placed at the (jittered) start.
-//  * targets: one of `targets` is active (shown) at a time; capturing it hides it and shows a
-//    random other one (never the same twice in a row), forever.
+//  * targets: one of `targets` is active (shown) at a time; capturing it hides it and shows the
+//    next one, forever. `order` "random" (default): the first and every next target are drawn
+//    uniformly from the others (never the same twice in a row; each object listed once).
+//    "cycle": the targets are visited in the listed order from targets[0], repeating; an object
+//    may be listed more than once (e.g. [0, 2, 1, 2]) but never twice in a row, counting the
+//    wrap-around from the last entry to the first.
 //  * explore: no target; the robot wanders.
 // Every protocol toggles the objects flagged `blink` every U(blink.min_steps, blink.max_steps)
 // raw steps. A target is captured when the gap between the body and the object is at most
@@ -31,6 +35,8 @@ namespace rcnav::sim {
 
 enum class ProtocolKind { kTMaze, kTargets, kExplore };
 const char* protocol_name(ProtocolKind k);
+enum class TargetOrder { kRandom, kCycle };
+const char* target_order_name(TargetOrder o);
 
 struct TMazeSide {
   int sign = -1;   // object index of the sign shown on this side
@@ -47,6 +53,7 @@ struct ProtocolParams {
   std::vector<TMazeSide> sides;  // tmaze: {left, right}
   int balance_block = 60;        // tmaze: sides balanced 50/50 within blocks of this many episodes
   std::vector<int> targets;      // targets: object indices taking turns
+  TargetOrder order = TargetOrder::kRandom;  // targets: random other target, or the listed cycle
   double blink_min_steps = 2000; // blink interval, uniform in [min, max] raw steps
   double blink_max_steps = 8000;
 };

@@ -79,6 +79,7 @@ class Simulation {
   std::vector<double> x_, y_, heading_;
   std::vector<std::int64_t> step_;
   std::vector<std::int32_t> episode_, captures_, target_, side_, phase_;
+  std::vector<std::int32_t> slot_;  // targets, order "cycle": index of the active entry of protocol.targets
   std::vector<std::uint64_t> visible_;
   std::vector<std::uint8_t> blocked_, done_;
   std::vector<std::int64_t> next_blink_;  // r * kMaxObjects + k
