@@ -288,8 +288,9 @@ std::size_t median_index(const std::vector<double>& v) {
 }
 
 VisitStats target_visits(const double* x, const double* y, std::size_t n, const std::vector<sim::Vec2>& targets,
-                         double radius) {
+                         double radius, std::size_t max_period) {
   VisitStats v;
+  if (max_period == 0) max_period = targets.size();
   for (std::size_t t = 0; t < n; ++t) {
     if (!std::isfinite(x[t]) || !std::isfinite(y[t])) continue;
     for (std::size_t k = 0; k < targets.size(); ++k) {
@@ -304,7 +305,7 @@ VisitStats target_visits(const double* x, const double* y, std::size_t n, const 
   for (int s : v.sequence) seen[static_cast<std::size_t>(s)] = 1;
   for (int s : seen) v.distinct += s;
   const std::size_t m = v.sequence.size();
-  for (std::size_t p = 2; p <= targets.size() && v.period == 0; ++p) {
+  for (std::size_t p = 2; p <= max_period && v.period == 0; ++p) {
     if (m < 2 * p) break;
     bool ok = true;
     for (std::size_t i = 0; i + p < m && ok; ++i) ok = v.sequence[i] == v.sequence[i + p];

@@ -229,8 +229,14 @@ KindOutput run_path(const Json& config, const RunContext& rc) {
   rc.report("metrics", 0.9);
   const std::size_t r0 = static_cast<std::size_t>(c.train) + 1;  // prediction row s <-> data row r0 + s
   using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  // the protocol's target objects, each once, by object index (a visit is labelled by its
+  // object's rank); a cyclic protocol order may list an object twice, so its period may be longer
+  std::vector<int> target_ids = env.protocol.targets;
+  std::sort(target_ids.begin(), target_ids.end());
+  target_ids.erase(std::unique(target_ids.begin(), target_ids.end()), target_ids.end());
   std::vector<sim::Vec2> targets;
-  for (int ti : env.protocol.targets) targets.push_back(env.world.objects()[static_cast<std::size_t>(ti)].centre);
+  for (int ti : target_ids) targets.push_back(env.world.objects()[static_cast<std::size_t>(ti)].centre);
+  const std::size_t max_period = std::max(targets.size(), env.protocol.targets.size());
   MapGeometry geo = MapGeometry::from_world(env.world);
   ProjectionOptions proj = c.projection;
   proj.radius = env.robot.radius;
@@ -271,7 +277,7 @@ KindOutput run_path(const Json& config, const RunContext& rc) {
     }
     m.mean_err = se / static_cast<double>(R);
     m.close = first_exceed(m.err.data(), R, c.pose_threshold);
-    m.visits = target_visits(m.px.data(), m.py.data(), D, targets, c.visit_radius);
+    m.visits = target_visits(m.px.data(), m.py.data(), D, targets, c.visit_radius, max_period);
     // generated map of the dream: predicted sensors from the predicted pose, the whole dream
     std::vector<double> sens(D * sim::kSensors);
     for (std::size_t s = 0; s < D; ++s)
@@ -306,7 +312,7 @@ KindOutput run_path(const Json& config, const RunContext& rc) {
 
   // real reference: visits of the recorded path after training, and the real map of the test rows
   const std::size_t avail = T - r0;
-  VisitStats real_visits = target_visits(ds.x.data() + r0, ds.y.data() + r0, avail, targets, c.visit_radius);
+  VisitStats real_visits = target_visits(ds.x.data() + r0, ds.y.data() + r0, avail, targets, c.visit_radius, max_period);
   MapPoints real_pts = project_readings(ds.distance.data() + r0 * sim::kSensors, ds.x.data() + r0, ds.y.data() + r0,
                                         ds.heading.data() + r0, R, proj);
   MapQuality real_map = map_quality(geo, real_pts, c.quality);

@@ -237,6 +237,16 @@ TEST(LocalisationConfig, PresetsValidate) {
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4")));
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e5")));
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4_arms")));
+  // the periodic-target-order diagnostic: the E4 preset with only the environment changed
+  Json cyc = load_experiment("localisation_e4_cycle");
+  EXPECT_NO_THROW(validate_experiment(cyc));
+  EXPECT_EQ(cyc["environment"], "e4_cycle");
+  Json base = load_experiment("localisation_e4");
+  for (const char* k : {"name", "description", "environment"}) {
+    cyc.erase(k);
+    base.erase(k);
+  }
+  EXPECT_EQ(cyc, base);
 }
 
 TEST(LocalisationConfig, ErrorsNameTheField) {

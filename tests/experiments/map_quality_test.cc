@@ -213,6 +213,16 @@ TEST(PathMetrics, VisitsAndPeriod) {
   EXPECT_EQ(r.sequence, (std::vector<int>{0, 1, 2, 0, 1, 0}));
   EXPECT_EQ(r.period, 0);
   EXPECT_EQ(target_visits(rx.data(), ry.data(), 3, targets, 10.0).period, 0);
+  // a cycle that revisits a target (0 1 2 1 0 1 2 1, e.g. left arm, stem, right arm, stem) has
+  // period 4: found only when max_period allows it
+  std::vector<double> cx, cy;
+  for (int t : {0, 1, 2, 1, 0, 1, 2, 1}) {
+    cx.push_back(targets[static_cast<std::size_t>(t)].x);
+    cy.push_back(targets[static_cast<std::size_t>(t)].y);
+  }
+  EXPECT_EQ(target_visits(cx.data(), cy.data(), cx.size(), targets, 10.0).period, 0);
+  EXPECT_EQ(target_visits(cx.data(), cy.data(), cx.size(), targets, 10.0, 4).period, 4);
+  EXPECT_EQ(target_visits(cx.data(), cy.data(), 7, targets, 10.0, 4).period, 0);  // < 2 periods
   // NaN positions are skipped, not visits
   std::vector<double> nx = {std::nan(""), 0}, ny = {0, 0};
   EXPECT_EQ(target_visits(nx.data(), ny.data(), 2, targets, 10.0).sequence, (std::vector<int>{0}));

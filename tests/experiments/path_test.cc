@@ -54,6 +54,18 @@ TEST(PathKind, ValidationNamesTheField) {
   Json c = load_experiment("path_e4");
   EXPECT_EQ(c["runs"], 30);
   EXPECT_EQ(load_experiment("path_e4_arms")["environment"], "e4_arms");  // the geometry-sensitivity preset loads
+  {
+    // the periodic-target-order diagnostic: path_e4 with only the environment changed
+    Json cyc = load_experiment("path_e4_cycle");
+    EXPECT_EQ(cyc["environment"], "e4_cycle");
+    EXPECT_EQ(error_field(cyc), "(no error)");
+    Json base = c;
+    for (const char* k : {"name", "description", "environment"}) {
+      cyc.erase(k);
+      base.erase(k);
+    }
+    EXPECT_EQ(cyc, base);
+  }
   Json bad = c;
   bad["dream"]["steps"] = 10;  // shorter than the test window
   EXPECT_EQ(error_field(bad), "dream.steps");

@@ -139,12 +139,13 @@ namespace rcnav::exp {
 struct VisitStats {
   std::vector<int> sequence;  // visited target indices, in order
   int distinct = 0;           // how many different targets occur
-  int period = 0;             // smallest p in [2, targets.size()] with sequence[i] == sequence[i + p]
+  int period = 0;             // smallest p in [2, max_period] with sequence[i] == sequence[i + p]
                               // for every i and at least 2p visits; 0 when none
 };
-// x, y: n positions (d.u.; non-finite positions are skipped)
+// x, y: n positions (d.u.; non-finite positions are skipped); max_period 0 = targets.size()
+// (a cycle that revisits a target, e.g. left, stem, right, stem, needs a longer period)
 VisitStats target_visits(const double* x, const double* y, std::size_t n, const std::vector<sim::Vec2>& targets,
-                         double radius);
+                         double radius, std::size_t max_period = 0);
 // first index i with err[i] > threshold or err[i] not finite; n when there is none
 std::size_t first_exceed(const double* err, std::size_t n, double threshold);
 
