@@ -474,7 +474,7 @@ std::string report_path(const Json& r) {
   std::string seq;
   for (const auto& v : m["real_visits"]) seq += std::to_string(v.get<int>());
   md += "Recorded path after training: target visit sequence `" + (seq.empty() ? std::string("-") : seq) +
-        "` (targets numbered in protocol order), period " + std::to_string(m["real_period"].get<int>()) + ".\n\n";
+        "` (targets numbered by object index), period " + std::to_string(m["real_period"].get<int>()) + ".\n\n";
   const Json& p = r["paper"];
   if (p.is_object() && p.contains("finding")) md += "Paper: " + p["finding"].get<std::string>() + "\n\n";
   if (p.is_object() && p.contains("comment")) md += p["comment"].get<std::string>() + "\n\n";
