@@ -135,15 +135,18 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
   }
   {
     const Json *l4 = result_named(results, "localisation_e4"), *l5 = result_named(results, "localisation_e5"),
-               *l4a = result_named(results, "localisation_e4_arms");
-    const double a = metric(l4, {"nmse"}), b = metric(l5, {"nmse"}), arms = metric(l4a, {"nmse"});
+               *l4a = result_named(results, "localisation_e4_arms"),
+               *l4c = result_named(results, "localisation_e4_cycle");
+    const double a = metric(l4, {"nmse"}), b = metric(l5, {"nmse"}), arms = metric(l4a, {"nmse"}),
+                 cycle = metric(l4c, {"nmse"});
     const double pa = paper_number(l4, {"nmse"}), pb = paper_number(l5, {"nmse"});
     if (all_finite({a, b})) {
       Finding f;
       f.finding = "E4 localisation error (free run) far below E5's";
       f.paper = "E4 " + fmt_num(pa, 3) + " vs E5 " + fmt_num(pb, 3) + " (" + fmt_num(pb / pa, 3) + "x lower)";
       f.ours = "E4 " + fmt_num(a, 3) + " vs E5 " + fmt_num(b, 3) +
-               (std::isfinite(arms) ? "; E4 with the two arm targets only: " + fmt_num(arms, 3) : "");
+               (std::isfinite(arms) ? "; E4 with the two arm targets only: " + fmt_num(arms, 3) : "") +
+               (std::isfinite(cycle) ? "; E4 with a periodic target order (diagnostic): " + fmt_num(cycle, 3) : "");
       f.verdict = a * 3.0 <= b ? "holds" : (a < b ? "holds, much weaker" : "does not hold");
       if (a * 3.0 > b)
         f.why = "E4 " + fmt_num(a / pa, 3) + "x and E5 " + fmt_num(b / pb, 3) +
@@ -151,7 +154,10 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                 "through E4's featureless 2400-long stem (about 80 samples) and tell the mirror-image arms apart, and "
                 "once off the trajectory nothing brings it back. No change of timing, features, warm-up, noise or "
                 "λ choice closes the gap; a reservoir without feedback does better (docs/experiments-localisation.md, "
-                "diagnosis). We think the paper's robot paths were far more repetitive than our inferred controller's.";
+                "diagnosis, parts 1-3). Even a strictly periodic target order (the e4_cycle diagnostic, a path that repeats "
+                "within 1.4 d.u.) only brings E4 to about 0.9: the random order is not the cause. What remains is the "
+                "information along the stem, whose dimensions and wall features the paper does not publish; we think "
+                "its stem gave the sensors position cues that our inferred one does not.";
       out.push_back(f);
     }
   }
