@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <set>
 
 #include "rcnav/core/rng.h"
@@ -129,13 +130,20 @@ TEST(ControllerBehaviour, TMazeE1EveryEpisodeReachesItsGoal) { check_tmaze("e1",
 TEST(ControllerBehaviour, TMazeE2EveryEpisodeReachesItsGoal) { check_tmaze("e2", 1900); }
 TEST(ControllerBehaviour, TMazeE3EveryEpisodeReachesItsGoal) { check_tmaze("e3", 2800); }
 
-void check_targets(const char* name, int min_captures) {
-  Environment env = load_environment(name);
+// one robot with `seed` in env, stepped `steps` times on one thread
+std::unique_ptr<Simulation> run_one_robot(const Environment& env, std::uint64_t seed, int steps) {
   ExecutionContext ctx(1);
   RobotSpec spec;
-  spec.seed = 5;
-  Simulation sim({env}, {spec});
-  sim.step(ctx, 20000);
+  spec.seed = seed;
+  auto sim = std::make_unique<Simulation>(std::vector<Environment>{env}, std::vector<RobotSpec>{spec});
+  sim->step(ctx, steps);
+  return sim;
+}
+
+void check_targets(const char* name, int min_captures) {
+  Environment env = load_environment(name);
+  const auto run = run_one_robot(env, 5, 20000);
+  const Simulation& sim = *run;
   const Dataset& d = sim.dataset(0);
   // the active target changes only on a capture, never to itself
   std::vector<int> seq{d.target[0]};
@@ -160,12 +168,8 @@ TEST(ControllerBehaviour, E4TargetsCapturesTargetsContinuously) { check_targets(
 // the robot leaves the stem once and then shuttles between the arm corners, never driving the
 // long corridor again (docs/experiments-localisation.md, geometry sensitivity).
 TEST(ControllerBehaviour, E4ArmsOnlyTargetsNeverDriveTheLongCorridorAgain) {
-  Environment env = load_environment("e4_arms");
-  ExecutionContext ctx(1);
-  RobotSpec spec;
-  spec.seed = 5;
-  Simulation sim({env}, {spec});
-  sim.step(ctx, 20000);
+  const auto run = run_one_robot(load_environment("e4_arms"), 5, 20000);
+  const Simulation& sim = *run;
   const Dataset& d = sim.dataset(0);
   EXPECT_GE(sim.captures(0), 10);
   std::size_t first_capture = 0;
@@ -178,12 +182,8 @@ TEST(ControllerBehaviour, E4ArmsOnlyTargetsNeverDriveTheLongCorridorAgain) {
 
 TEST(ControllerBehaviour, E5ExploresTheRoom) {
   Environment env = load_environment("e5");
-  ExecutionContext ctx(1);
-  RobotSpec spec;
-  spec.seed = 1;
-  Simulation sim({env}, {spec});
-  sim.step(ctx, 320000);
-  const Dataset& d = sim.dataset(0);
+  const auto run = run_one_robot(env, 1, 320000);
+  const Dataset& d = run->dataset(0);
   std::set<int> seen(d.location.begin(), d.location.end());
   EXPECT_GE(seen.size(), static_cast<std::size_t>(std::ceil(0.8 * env.world.locations().size())));
   // never stuck: every 20k-step window visits several locations and the robot keeps moving
