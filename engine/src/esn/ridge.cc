@@ -1,4 +1,4 @@
-// Ridge readouts: Cholesky backends (LAPACK from OpenBLAS, CHOLMOD) and the fallback policy.
+// Ridge readouts: Cholesky backends (Eigen LLT, LAPACK from OpenBLAS, CHOLMOD) and the fallback policy.
 #include "rcnav/esn/ridge.h"
 
 #include <cholmod.h>
