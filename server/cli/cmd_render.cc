@@ -12,8 +12,8 @@ namespace {
 
 const char* kUsage =
     "usage: rcnav render --env NAME|PATH --out FILE.svg [--dataset PATH] [--hits] [--scale S]\n\n"
-    "  --env NAME|PATH  bundled environment (e1 e1_short e1_long e2 e3 e4\n"
-    "                   e4_targets e5) or a .json file\n"
+    "  --env NAME|PATH  a bundled environment or a .json file; bundled:\n"
+    "                   {environments}\n"
     "  --out FILE       SVG file to write\n"
     "  --dataset PATH   draw the trajectory of a dataset (.npz file or npy directory)\n"
     "  --hits           also draw the distance-sensor hit points of the dataset\n"

@@ -14,8 +14,8 @@ namespace {
 const char* kUsage =
     "usage: rcnav simulate --env NAME|PATH --out PATH [--seed S] [--episodes E | --steps N]\n"
     "                      [--robots K] [--threads T] [--format csv|npy|npz] [--svg PATH]\n\n"
-    "  --env NAME|PATH  bundled environment (e1 e1_short e1_long e2 e3 e4\n"
-    "                   e4_targets e5) or a .json file\n"
+    "  --env NAME|PATH  a bundled environment or a .json file; bundled:\n"
+    "                   {environments}\n"
     "  --out PATH       dataset file (csv, npz) or directory (npy); with K > 1 robots, robot i\n"
     "                   goes to PATH with '_r<i>' before the extension\n"
     "  --seed S         simulation seed (default 1)\n"

@@ -8,6 +8,7 @@
 #include "command.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/memory.h"
+#include "rcnav/sim/environment.h"
 
 namespace rcnav::cli {
 
@@ -97,6 +98,30 @@ static void print_help() {
 
 }  // namespace rcnav::cli
 
+namespace {
+
+// "{environments}" in a usage text -> the bundled environments, wrapped at 90 columns with the
+// indentation of the placeholder's line, so that --help always lists what is installed
+std::string expand_usage(std::string usage) {
+  const std::string key = "{environments}";
+  const auto at = usage.find(key);
+  if (at == std::string::npos) return usage;
+  const auto line_start = usage.rfind('\n', at) == std::string::npos ? 0 : usage.rfind('\n', at) + 1;
+  const std::string indent(at - line_start, ' ');
+  std::string list, line;
+  for (const std::string& name : rcnav::sim::bundled_environments()) {
+    if (!line.empty() && indent.size() + line.size() + 1 + name.size() > 90) {
+      list += line + "\n" + indent;
+      line.clear();
+    }
+    line += (line.empty() ? "" : " ") + name;
+  }
+  list += line;
+  return usage.replace(at, key.size(), list);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace rcnav::cli;
   rcnav::configure_allocator();  // before any thread starts (see rcnav/core/memory.h)
@@ -118,7 +143,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> rest(words.begin() + 1, words.end());
   for (const auto& w : rest) {
     if (w == "--help" || w == "-h") {
-      std::printf("%s\n", it->second.usage.c_str());
+      std::printf("%s\n", expand_usage(it->second.usage).c_str());
       return 0;
     }
   }
