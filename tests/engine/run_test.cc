@@ -216,7 +216,7 @@ TEST_P(RunVsReference, AllModesMatch) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, RunVsReference,
                          ::testing::Combine(::testing::Values(Precision::kDouble, Precision::kFloat),
-                                            ::testing::Values(1, 3, 8), ::testing::Values(1, 2)));
+                                            ::testing::Values(1, 3, 8, 20, 40), ::testing::Values(1, 2)));
 
 // ---- model variants ----------------------------------------------------------------------
 
@@ -364,6 +364,8 @@ struct BatchResult {
 
 // K reservoirs x B runs, noise on, all modes; returns everything
 BatchResult run_fixed_batch(int nk, int nb, Precision prec, ExecutionContext& ctx) {
+  constexpr int kMaxRuns = 40;  // runs per reservoir at most
+  EXPECT_LE(nb, kMaxRuns);
   static std::vector<Reservoir> res;
   if (res.empty())
     for (int k = 0; k < 3; ++k) {
@@ -374,7 +376,7 @@ BatchResult run_fixed_batch(int nk, int nb, Precision prec, ExecutionContext& ct
   static std::vector<Seq> seqs;
   static std::vector<Readout> ro;
   if (seqs.empty())
-    for (int i = 0; i < 3 * 16; ++i) {
+    for (int i = 0; i < 3 * kMaxRuns; ++i) {
       seqs.push_back(make_seq(make_key(8, i), 60, 3, 2));
       ro.push_back(make_readout(make_key(9, i), FeatureSpec{true, true, true, true}, res[0].params));
     }
@@ -387,10 +389,10 @@ BatchResult run_fixed_batch(int nk, int nb, Precision prec, ExecutionContext& ct
     batch[k].reservoir = &res[k];
     for (int b = 0; b < nb; ++b) {
       RunSpec r;
-      r.seq = seqs[k * 16 + b].view();
+      r.seq = seqs[k * kMaxRuns + b].view();
       r.run_id = b;
       r.mode = static_cast<RunMode>(b % 3);
-      r.readout = &ro[k * 16 + b];
+      r.readout = &ro[k * kMaxRuns + b];
       if (r.mode == RunMode::kMixed) r.forced = forced;
       attach_outputs(r, res[k].params, br.outs[k * nb + b]);
       col.outs[{k, b}] = &br.outs[k * nb + b];
@@ -424,14 +426,17 @@ TEST(Run, ThreadCountDoesNotChangeTheBits) {
 }
 
 TEST(Run, RunAloneEqualsRunInsideLargerBatches) {
-  // B = 1 and 3 use the rows kernel, B = 9 and 16 the columns kernel: same bits
+  // B = 1 and 2 use the rows kernel, B >= 3 the columns kernel, which groups the runs into pairs of
+  // vectors plus a last single (masked) one: B = 40 is 16+16 | 8 in float, 8+8 | 8+8 | 8 in double;
+  // 20 and 24 are a pair with a masked second vector (float) or a pair and a single (double)
+  constexpr int kBig = 40;
   for (Precision prec : {Precision::kDouble, Precision::kFloat}) {
     ExecutionContext ctx(2);
-    const BatchResult b16 = run_fixed_batch(2, 16, prec, ctx);
-    for (int nb : {1, 3, 9}) {
+    const BatchResult big = run_fixed_batch(2, kBig, prec, ctx);
+    for (int nb : {1, 2, 3, 9, 16, 20, 24}) {
       const BatchResult r = run_fixed_batch(2, nb, prec, ctx);
       for (int k = 0; k < 2; ++k)
-        for (int b = 0; b < nb; ++b) expect_identical(r.outs[k * nb + b], b16.outs[k * 16 + b]);
+        for (int b = 0; b < nb; ++b) expect_identical(r.outs[k * nb + b], big.outs[k * kBig + b]);
     }
   }
 }

@@ -242,72 +242,78 @@ struct Simd<double> {
   static V madd(V acc, V a, V b) { return _mm512_fmadd_pd(a, b, acc); }
 };
 
-// R = 1 or 4 rows of one slice (starting at lane l), all B runs, vector over runs. The
+// R = 1, 4 or 8 rows of one slice (starting at lane l), one or two vectors of runs. The
 // accumulators are named variables, not arrays: GCC 12 kept an array of vectors in registers
 // and also stored it to the stack on every iteration, which made the kernel store-bound (3x).
-// `load(p, chunk)` loads chunk `chunk` (0: lanes 0..W-1, 1: lanes W..) of the state row at p;
-// TWO = true processes both chunks of W < B <= 2W in one pass (one weight broadcast for both).
+// `load(p, chunk)` loads vector `chunk` (0 or 1) of the runs from the state row at p; TWO = true
+// does both vectors in one pass (one weight broadcast for both).
 template <class S, int R, bool TWO, class Load>
 inline void columns_block(const S* __restrict v, const int* __restrict c, int len, int l, const S* __restrict st,
-                          const Load& load, typename Simd<S>::V (&acc)[2][4]) {
+                          const Load& load, typename Simd<S>::V (&acc)[2][8]) {
+  static_assert(R == 1 || R == 4 || R == 8);
   using X = Simd<S>;
-  typename X::V a0 = X::zero(), a1 = X::zero(), a2 = X::zero(), a3 = X::zero();
-  typename X::V b0 = X::zero(), b1 = X::zero(), b2 = X::zero(), b3 = X::zero();
+  using V = typename X::V;
+  V a0 = X::zero(), a1 = X::zero(), a2 = X::zero(), a3 = X::zero();
+  V a4 = X::zero(), a5 = X::zero(), a6 = X::zero(), a7 = X::zero();
+  V b0 = X::zero(), b1 = X::zero(), b2 = X::zero(), b3 = X::zero();
+  V b4 = X::zero(), b5 = X::zero(), b6 = X::zero(), b7 = X::zero();
+  // row r of the block: a_r (+ b_r for the second vector) += w_r * state row c_r
+  auto step = [&](V& a, V& b, S w, int col) {
+    const V wv = X::set1(w);
+    a = X::madd(a, wv, load(st + col, 0));
+    if constexpr (TWO) b = X::madd(b, wv, load(st + col, 1));
+  };
   for (int k = 0; k < len; ++k) {
     const S* w = v + k * kSlice + l;
     const int* ck = c + k * kSlice + l;
-    {
-      const typename X::V wv = X::set1(w[0]);
-      a0 = X::madd(a0, wv, load(st + ck[0], 0));
-      if constexpr (TWO) b0 = X::madd(b0, wv, load(st + ck[0], 1));
+    step(a0, b0, w[0], ck[0]);
+    if constexpr (R >= 4) {
+      step(a1, b1, w[1], ck[1]);
+      step(a2, b2, w[2], ck[2]);
+      step(a3, b3, w[3], ck[3]);
     }
-    if constexpr (R == 4) {
-      const typename X::V w1 = X::set1(w[1]), w2 = X::set1(w[2]), w3 = X::set1(w[3]);
-      a1 = X::madd(a1, w1, load(st + ck[1], 0));
-      a2 = X::madd(a2, w2, load(st + ck[2], 0));
-      a3 = X::madd(a3, w3, load(st + ck[3], 0));
-      if constexpr (TWO) {
-        b1 = X::madd(b1, w1, load(st + ck[1], 1));
-        b2 = X::madd(b2, w2, load(st + ck[2], 1));
-        b3 = X::madd(b3, w3, load(st + ck[3], 1));
-      }
+    if constexpr (R == 8) {
+      step(a4, b4, w[4], ck[4]);
+      step(a5, b5, w[5], ck[5]);
+      step(a6, b6, w[6], ck[6]);
+      step(a7, b7, w[7], ck[7]);
     }
   }
   acc[0][0] = a0, acc[0][1] = a1, acc[0][2] = a2, acc[0][3] = a3;
+  acc[0][4] = a4, acc[0][5] = a5, acc[0][6] = a6, acc[0][7] = a7;
   acc[1][0] = b0, acc[1][1] = b1, acc[1][2] = b2, acc[1][3] = b3;
+  acc[1][4] = b4, acc[1][5] = b5, acc[1][6] = b6, acc[1][7] = b7;
 }
 
+// R rows of one slice (lanes l ..), all B runs: the runs go in pairs of vectors (the second
+// one masked at the end), a single (masked) vector for a last odd one. Every (row, run) gets the
+// same products in the same order whatever the grouping.
 template <class S, int R>
 inline void columns_rows(const S* __restrict v, const int* __restrict c, int len, int l,
                          const S* __restrict st, int batch_b, S* __restrict out, const int* __restrict row) {
   using X = Simd<S>;
   constexpr int W = X::kW;
   using Mask = std::conditional_t<W == 16, __mmask16, __mmask8>;
-  typename X::V acc[2][4];
-  if (batch_b > W && batch_b <= 2 * W) {  // both chunks in one pass
-    const Mask mask = static_cast<Mask>((1u << (batch_b - W)) - 1u);
-    auto load = [mask](const S* p, int chunk) { return chunk == 0 ? X::load(p) : X::maskload(mask, p + W); };
+  typename X::V acc[2][8];
+  int b0 = 0;
+  for (; batch_b - b0 > W; b0 += 2 * W) {  // a pair of vectors
+    const int rem = std::min(W, batch_b - b0 - W);
+    const Mask mask = static_cast<Mask>((1u << rem) - 1u);
+    auto load = [b0, mask](const S* p, int chunk) {
+      return chunk == 0 ? X::load(p + b0) : X::maskload(mask, p + b0 + W);
+    };
     columns_block<S, R, true>(v, c, len, l, st, load, acc);
     for (int r = 0; r < R; ++r) {
-      S* o = out + static_cast<std::size_t>(row[r]) * batch_b;
+      S* o = out + static_cast<std::size_t>(row[r]) * batch_b + b0;
       X::store(o, acc[0][r]);
       X::maskstore(o + W, mask, acc[1][r]);
     }
-    return;
   }
-  for (int b0 = 0; b0 < batch_b; b0 += W) {
-    const int rem = std::min(W, batch_b - b0);
-    if (rem == W) {
-      auto load = [b0](const S* p, int) { return X::load(p + b0); };
-      columns_block<S, R, false>(v, c, len, l, st, load, acc);
-      for (int r = 0; r < R; ++r) X::store(out + static_cast<std::size_t>(row[r]) * batch_b + b0, acc[0][r]);
-    } else {
-      const Mask mask = static_cast<Mask>((1u << rem) - 1u);
-      auto load = [b0, mask](const S* p, int) { return X::maskload(mask, p + b0); };
-      columns_block<S, R, false>(v, c, len, l, st, load, acc);
-      for (int r = 0; r < R; ++r)
-        X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[0][r]);
-    }
+  if (b0 < batch_b) {  // one vector, masked when fewer than W runs are left
+    const Mask mask = static_cast<Mask>((1u << (batch_b - b0)) - 1u);
+    auto load = [b0, mask](const S* p, int) { return X::maskload(mask, p + b0); };
+    columns_block<S, R, false>(v, c, len, l, st, load, acc);
+    for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[0][r]);
   }
 }
 
@@ -320,6 +326,9 @@ void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_
     const int lmax = std::min(kSlice, op.n - s * kSlice);
     int l = 0;
     const int* row = op.row.data() + s * kSlice;
+    // 8 rows per block: 8 (16 with a pair of vectors) independent accumulation chains, enough to
+    // hide the FMA latency (4 rows left the single-vector case latency-bound)
+    for (; l + 8 <= lmax; l += 8) columns_rows<S, 8>(v, c, len, l, st, batch_b, out, row + l);
     for (; l + 4 <= lmax; l += 4) columns_rows<S, 4>(v, c, len, l, st, batch_b, out, row + l);
     for (; l < lmax; ++l) columns_rows<S, 1>(v, c, len, l, st, batch_b, out, row + l);
   }
