@@ -72,7 +72,7 @@ namespace {
 
 class LapackCholesky final : public CholeskySolver {
  public:
-  explicit LapackCholesky(int n) : n_(n), l_(n, n) {}
+  explicit LapackCholesky(int n) : n_(n), l_(Eigen::MatrixXd::Zero(n, n)) {}
   bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     int info = 0;
@@ -97,7 +97,7 @@ class LapackCholesky final : public CholeskySolver {
 // independent of the OpenBLAS kernel the machine pins)
 class EigenCholesky final : public CholeskySolver {
  public:
-  explicit EigenCholesky(int n) : n_(n), l_(n, n) {}
+  explicit EigenCholesky(int n) : n_(n), l_(Eigen::MatrixXd::Zero(n, n)) {}
   bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     // blocked right-looking Cholesky on the lower triangle of a (column-major, the fast
@@ -113,6 +113,7 @@ class EigenCholesky final : public CholeskySolver {
     l.triangularView<Eigen::Lower>().transpose().solveInPlace(b);  // Lᵀ x = z
   }
   RidgeBackend backend() const override { return RidgeBackend::kEigen; }
+  bool reads_lower() const override { return true; }
 
  private:
   int n_;
@@ -205,7 +206,7 @@ RidgeSolver::RidgeSolver(int features, int outputs, RidgeBackend backend)
     : features_(features),
       outputs_(outputs),
       chol_(make_cholesky_solver(backend, features)),
-      a_(features, features),
+      a_(Eigen::MatrixXd::Zero(features, features)),
       b_(features, outputs) {}
 
 RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalised_column, double jitter,
@@ -227,7 +228,15 @@ RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalise
   double extra = 0.0;
   for (int attempt = 0; attempt < 4 && !ok; ++attempt) {
     extra = attempt == 0 ? 0.0 : jitter * mean_diag * std::pow(100.0, attempt - 1);
-    a_ = g.xtx;  // both triangles (finished Gram statistics are symmetric); no reallocation
+    // only the triangle the backend reads (finished Gram statistics are symmetric)
+    const int f = features_;
+    for (int j = 0; j < f; ++j) {
+      const std::size_t col = static_cast<std::size_t>(j) * f;
+      if (chol_->reads_lower())
+        std::memcpy(a_.data() + col + j, g.xtx.data() + col + j, sizeof(double) * (f - j));
+      else
+        std::memcpy(a_.data() + col, g.xtx.data() + col, sizeof(double) * (j + 1));
+    }
     for (int i = 0; i < features_; ++i) a_(i, i) += (i == unpenalised_column ? 0.0 : lambda) + extra;
     ok = chol_->factor(a_);
   }

@@ -73,6 +73,8 @@ class CholeskySolver {
   // b (n x k) := A⁻¹ b, with the last successful factorisation
   virtual void solve(Eigen::MatrixXd& b) = 0;
   virtual RidgeBackend backend() const = 0;
+  // the triangle factor() reads: lower (Eigen) or upper (LAPACK, CHOLMOD)
+  virtual bool reads_lower() const { return false; }
 };
 // kAuto resolves to the default backend
 std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n);
