@@ -1,20 +1,33 @@
-// `rcnav info`: what this build runs on (threads, OpenBLAS kernel) — handy in bug reports.
+// `rcnav info`: what this build runs on (threads, SIMD, kernels, allocator) — handy in bug reports.
 #include <cstdio>
+
+#include <Eigen/Core>
 
 #include "command.h"
 #include "rcnav/core/context.h"
+#include "rcnav/core/memory.h"
+#include "rcnav/esn/ridge.h"
 
 namespace {
 int run_info(rcnav::cli::Args& args) {
   int threads = static_cast<int>(args.integer("threads", 0));
   args.finish();
   rcnav::ExecutionContext ctx(threads);
+  const auto solver = rcnav::esn::make_cholesky_solver(rcnav::esn::RidgeBackend::kAuto, 1);
   std::printf("rcnav %s\nthreads: %d\nopenblas core: %s\nopenblas config: %s\n", RCNAV_VERSION,
               ctx.threads(), rcnav::openblas_core_name().c_str(), rcnav::openblas_config().c_str());
+  std::printf("simd: %s (Eigen %d.%d.%d: %s)\nridge backend (auto): %s\nallocator: %s\n",
+#if defined(__AVX512F__)
+              "AVX-512 step kernels",
+#else
+              "portable step kernels",
+#endif
+              EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION, Eigen::SimdInstructionSetsInUse(),
+              rcnav::esn::ridge_backend_name(solver->backend()), rcnav::allocator_mode());
   return 0;
 }
 }  // namespace
 
-RCNAV_COMMAND(info, "print the build, thread count and OpenBLAS kernel",
+RCNAV_COMMAND(info, "print the build, threads, SIMD, OpenBLAS kernel, ridge backend and allocator",
               "usage: rcnav info [--threads N]\n\n  --threads N   threads of the execution context (0 = all cores; default 0)",
               run_info);
