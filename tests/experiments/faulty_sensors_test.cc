@@ -6,33 +6,27 @@
 
 #include <gtest/gtest.h>
 
-#include "rcnav/core/error.h"
+#include "experiments/experiment_test_util.h"
 #include "rcnav/exp/experiment.h"
 
 namespace rcnav::exp {
 namespace {
 
-void expect_field_error(const Json& cfg, const std::string& field) {
-  try {
-    validate_experiment(cfg);
-    ADD_FAILURE() << "no error, expected one naming " << field;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.field(), field) << e.what();
-  }
-}
+using test_util::error_field;
+using test_util::run;
 
 TEST(FaultySensorsConfig, PresetValidatesAndErrorsNameTheField) {
   Json c = load_experiment("faulty_sensors_e5");
   EXPECT_EQ(c["broken"]["k"].size(), 18u);
   c["broken"]["k"] = Json::array({0, 18});
-  expect_field_error(c, "broken.k[1]");
+  EXPECT_EQ(error_field(c), "broken.k[1]");
   c["broken"]["k"] = Json::array({3, 2});
-  expect_field_error(c, "broken.k[1]");
+  EXPECT_EQ(error_field(c), "broken.k[1]");
   c["broken"] = Json{{"k", Json::array({1})}, {"sensors", 2}};
-  expect_field_error(c, "broken.sensors");
+  EXPECT_EQ(error_field(c), "broken.sensors");
   c = load_experiment("faulty_sensors_e5");
   c["readout"]["precision"] = "half";
-  expect_field_error(c, "readout.precision");
+  EXPECT_EQ(error_field(c), "readout.precision");
 }
 
 Json reduced() {
@@ -51,12 +45,8 @@ Json reduced() {
 
 TEST(FaultySensorsReduced, Setup4CopesWhereSetup2Degrades) {
   Json c = reduced();
-  RunContext rc1, rc2;
-  ExecutionContext one(1), two(2);
-  rc1.ctx = &one;
-  rc2.ctx = &two;
-  Json a = run_experiment(c, rc1);
-  Json b = run_experiment(c, rc2);
+  Json a = run(c, 1);
+  Json b = run(c, 2);
   EXPECT_EQ(a["per_run"], b["per_run"]);
   EXPECT_EQ(a["metrics"], b["metrics"]);
   const Json& curve = a["metrics"]["curve"];

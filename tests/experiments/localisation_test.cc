@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "experiments/experiment_test_util.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/reservoir.h"
@@ -224,14 +225,8 @@ TEST(LocalisationSubstituted, NoBrokenSensorEqualsTheEnginesFreeRun) {
 
 Json preset() { return load_experiment("localisation_e4"); }
 
-void expect_field_error(const Json& cfg, const std::string& field) {
-  try {
-    validate_experiment(cfg);
-    ADD_FAILURE() << "no error, expected one naming " << field;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.field(), field) << e.what();
-  }
-}
+using test_util::error_field;
+using test_util::run;
 
 TEST(LocalisationConfig, PresetsValidate) {
   EXPECT_NO_THROW(validate_experiment(load_experiment("localisation_e4")));
@@ -252,37 +247,37 @@ TEST(LocalisationConfig, PresetsValidate) {
 TEST(LocalisationConfig, ErrorsNameTheField) {
   Json c = preset();
   c["protocol"]["headings"] = "sincos";
-  expect_field_error(c, "protocol.headings");
+  EXPECT_EQ(error_field(c), "protocol.headings");
   c = preset();
   c["protocol"]["heading"] = "degrees";
-  expect_field_error(c, "protocol.heading");
+  EXPECT_EQ(error_field(c), "protocol.heading");
   c = preset();
   c["protocol"]["warmup"] = 5000;
-  expect_field_error(c, "protocol.warmup");
+  EXPECT_EQ(error_field(c), "protocol.warmup");
   c = preset();
   c["reservoir"]["inputs"] = 17;
-  expect_field_error(c, "reservoir.inputs");
+  EXPECT_EQ(error_field(c), "reservoir.inputs");
   c = preset();
   c["simulation"] = Json{{"episodes", 3}};
-  expect_field_error(c, "simulation.episodes");
+  EXPECT_EQ(error_field(c), "simulation.episodes");
   c = preset();
   c["extra"] = 1;
-  expect_field_error(c, "extra");
+  EXPECT_EQ(error_field(c), "extra");
   c = preset();
   c["protocol"]["washout"] = 799;  // 2400 / 3 folds = 800 samples per CV segment
-  expect_field_error(c, "protocol.washout");
+  EXPECT_EQ(error_field(c), "protocol.washout");
   c = preset();
   c.erase("environment");
-  expect_field_error(c, "environment");
+  EXPECT_EQ(error_field(c), "environment");
   c = preset();
   c["protocol"]["feedback_noise"] = -0.1;
-  expect_field_error(c, "protocol.feedback_noise");
+  EXPECT_EQ(error_field(c), "protocol.feedback_noise");
   c = preset();
   c["protocol"]["test_start"] = "last";
-  expect_field_error(c, "protocol.test_start");
+  EXPECT_EQ(error_field(c), "protocol.test_start");
   c = load_experiment("faulty_sensors_e5");
   c["protocol"]["test_start"] = "training_state";
-  expect_field_error(c, "protocol.test_start");
+  EXPECT_EQ(error_field(c), "protocol.test_start");
 }
 
 // ---- reduced experiments ----------------------------------------------------------------------
@@ -301,12 +296,8 @@ Json reduced(const std::string& name, int train, int test, int q) {
 
 TEST(LocalisationReduced, E4IsDeterministicOverThreadsAndLearnsThePoseOneStepAhead) {
   Json c = reduced("localisation_e4", 900, 400, 30);
-  RunContext rc1, rc2;
-  ExecutionContext one(1), two(2);
-  rc1.ctx = &one;
-  rc2.ctx = &two;
-  Json a = run_experiment(c, rc1);
-  Json b = run_experiment(c, rc2);
+  Json a = run(c, 1);
+  Json b = run(c, 2);
   EXPECT_EQ(a["per_run"], b["per_run"]);
   EXPECT_EQ(a["arrays"], b["arrays"]);
   const Json& m = a["metrics"];
@@ -317,7 +308,7 @@ TEST(LocalisationReduced, E4IsDeterministicOverThreadsAndLearnsThePoseOneStepAhe
   // normalisation, feedback, readout) is right. The free run is much harder on our simulator
   // (see docs/experiments-localisation.md), so no free-run threshold is asserted here.
   c["protocol"]["test_mode"] = "teacher_forced";
-  Json t = run_experiment(c, rc2);
+  Json t = run(c, 2);
   EXPECT_LT(t["metrics"]["nmse_per_output"]["x_norm"]["mean"].get<double>(), 0.05);
   EXPECT_LT(t["metrics"]["nmse_per_output"]["y_norm"]["mean"].get<double>(), 0.05);
   EXPECT_LT(t["metrics"]["position_error"]["mean"].get<double>(),
@@ -329,10 +320,7 @@ TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTra
   c["runs"] = 2;
   c["protocol"]["heading"] = "none";
   c["protocol"]["test_mode"] = "teacher_forced";
-  RunContext rc;
-  ExecutionContext two(2);
-  rc.ctx = &two;
-  Json a = run_experiment(c, rc);
+  Json a = run(c, 2);
   const Json& m = a["metrics"];
   EXPECT_EQ(m["outputs"], Json({"x_norm", "y_norm"}));
   EXPECT_FALSE(m.contains("heading_error_deg"));
@@ -342,7 +330,7 @@ TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTra
   // the noisy targets is at least the noise variance over the target variance, so it rises;
   // the desired test outputs stay the clean ones
   c["protocol"]["feedback_noise"] = 0.1;
-  Json b = run_experiment(c, rc);
+  Json b = run(c, 2);
   EXPECT_GT(b["metrics"]["train_nmse"]["mean"].get<double>(), 5 * m["train_nmse"]["mean"].get<double>());
   EXPECT_EQ(a["arrays"]["desired_outputs"], b["arrays"]["desired_outputs"]);
 }
@@ -352,15 +340,10 @@ TEST(LocalisationReduced, TestContinuesFromTheTrainingState) {
   c["runs"] = 2;
   c["protocol"]["warmup"] = 0;
   c["protocol"]["test_mode"] = "teacher_forced";
-  RunContext rc;
-  ExecutionContext two(2), one(1);
-  rc.ctx = &two;
-  Json zero = run_experiment(c, rc);
+  Json zero = run(c, 2);
   c["protocol"]["test_start"] = "training_state";
-  Json cont = run_experiment(c, rc);
-  RunContext rc1;
-  rc1.ctx = &one;
-  EXPECT_EQ(cont["per_run"], run_experiment(c, rc1)["per_run"]);
+  Json cont = run(c, 2);
+  EXPECT_EQ(cont["per_run"], run(c, 1)["per_run"]);
   // from the zero state the first row predicted is test row 1; continuing, every test row is scored
   EXPECT_EQ(zero["metrics"]["scored_steps"].get<int>(), 199);
   EXPECT_EQ(cont["metrics"]["scored_steps"].get<int>(), 200);
