@@ -13,7 +13,9 @@
 #include <vector>
 
 #include "bench_main.h"
+#include "e4_shape.h"
 #include "rcnav/core/context.h"
+#include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/trainer.h"
 
@@ -48,17 +50,8 @@ const E4Data& data() {
 }
 
 ReservoirParams e4_params(std::uint64_t seed) {
-  ReservoirParams p;
-  p.size = 400;
-  p.inputs = kInputs;
-  p.outputs = kOutputs;
-  p.connectivity = 0.1;
-  p.spectral_radius = 0.9;
-  p.input = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
-  p.feedback = true;
-  p.feedback_weights = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
-  p.state_noise = std::sqrt(0.001);
-  p.seed = seed;
+  ReservoirParams p = bench::e4_params(400, 0.1, seed);
+  RCNAV_ASSERT(p.inputs == kInputs && p.outputs == kOutputs);
   return p;
 }
 

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "bench_main.h"
+#include "e4_shape.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/gram.h"
@@ -34,20 +35,7 @@ using namespace rcnav::esn;
 
 constexpr int kSteps = 200;
 
-ReservoirParams e4_params(int n, double connectivity, std::uint64_t seed) {
-  ReservoirParams p;
-  p.size = n;
-  p.inputs = 17;
-  p.outputs = 3;
-  p.connectivity = connectivity;
-  p.spectral_radius = 0.9;
-  p.input = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
-  p.feedback = true;
-  p.feedback_weights = {InputWeights::Kind::kTernary, 0.4, 0.2, 0.2};
-  p.state_noise = std::sqrt(0.001);
-  p.seed = seed;
-  return p;
-}
+using bench::e4_params;
 
 struct Seq {
   std::vector<double> u, y;
@@ -236,10 +224,18 @@ void BM_E4Workload(benchmark::State& state) {
 }
 BENCHMARK(BM_E4Workload)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"f32", "thr"})->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// 4096 arguments evenly spread over [-4, 4): the tanh benchmarks' input
+template <class T>
+std::vector<T> tanh_arguments() {
+  std::vector<T> x(4096);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<T>(-4.0 + 8.0 * i / x.size());
+  return x;
+}
+
 template <class T>
 void BM_TanhVmath(benchmark::State& state) {
-  std::vector<T> x(4096), y(4096);
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<T>(-4.0 + 8.0 * i / x.size());
+  const std::vector<T> x = tanh_arguments<T>();
+  std::vector<T> y(x.size());
   for (auto _ : state) {
     vmath::tanh(x.data(), y.data(), x.size());
     benchmark::DoNotOptimize(y.data());
@@ -252,8 +248,8 @@ BENCHMARK_TEMPLATE(BM_TanhVmath, double);
 
 template <class T>
 void BM_StdTanh(benchmark::State& state) {
-  std::vector<T> x(4096), y(4096);
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<T>(-4.0 + 8.0 * i / x.size());
+  const std::vector<T> x = tanh_arguments<T>();
+  std::vector<T> y(x.size());
   for (auto _ : state) {
     for (std::size_t i = 0; i < x.size(); ++i) y[i] = std::tanh(x[i]);
     benchmark::DoNotOptimize(y.data());
