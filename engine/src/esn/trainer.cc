@@ -127,11 +127,6 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
   // memory stays hot instead of nk accumulators being first touched at once.
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads());
-  RunOptions ro;
-  ro.precision = options.precision;
-  ro.features = options.features;
-  ro.block_rows = options.block_rows;
-  ro.cancel = options.cancel;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -142,8 +137,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     GramAccumulator& a = *acc;
 
     // 1. harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes runs)
-    std::vector<ReservoirRuns> batch(1);
-    batch[0].reservoir = &res;
+    std::vector<RunSpec> harvest;
     for (int r = 0; r < nr; ++r) {
       RunSpec s;
       s.seq = runs[r].seq;
@@ -153,7 +147,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       s.washout = runs[r].washout;
       s.mode = RunMode::kTeacherForced;
       if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
-      batch[0].runs.push_back(s);
+      harvest.push_back(s);
     }
     if (free_run_cv)
       for (int r = 0; r < nr; ++r) {
@@ -166,15 +160,19 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
         s.mode = RunMode::kTeacherForced;
         s.emit_features = false;
         s.final_state = warm[k][r].data();
-        batch[0].runs.push_back(s);
+        harvest.push_back(s);
       }
-    RunOptions rok = ro;
-    rok.sink = [&](const FeatureBlock& b) {
+    RunOptions ro;
+    ro.precision = options.precision;
+    ro.features = options.features;
+    ro.block_rows = options.block_rows;
+    ro.cancel = options.cancel;
+    ro.sink = [&](const FeatureBlock& b) {
       const int group = use_cv ? runs[b.run].fold : 0;
       if (b.precision == Precision::kFloat) a.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
       else a.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
     };
-    run_batch(batch, rok, ctx);  // nested inside this item: runs serially on this thread
+    run_reservoir(res, harvest, ro, ctx);  // nested inside this item: runs serially on this thread
 
     // 2. CV and ridge
     a.finish();
