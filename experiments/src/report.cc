@@ -55,27 +55,24 @@ const Json* result_named(const std::vector<Json>& results, const std::string& na
   return nullptr;
 }
 
-// metrics[path...] as a number: a summary's mean, or the number itself; NaN when absent
-double metric(const Json* r, std::initializer_list<const char*> path) {
-  if (r == nullptr) return std::nan("");
-  const Json* j = &(*r)["metrics"];
+// j[path...] as a number: a summary's mean, or the number itself; NaN when absent
+double number_at(const Json* j, std::initializer_list<const char*> path) {
   for (const char* k : path) {
-    if (!j->is_object() || !j->contains(k)) return std::nan("");
+    if (j == nullptr || !j->is_object() || !j->contains(k)) return std::nan("");
     j = &(*j)[k];
   }
   if (j->is_object() && j->contains("mean")) return (*j)["mean"].get<double>();
   return j->is_number() ? j->get<double>() : std::nan("");
 }
 
+// r.metrics[path...] and r.config.paper[path...] (r may be null)
+double metric(const Json* r, std::initializer_list<const char*> path) {
+  return number_at(r != nullptr && r->contains("metrics") ? &(*r)["metrics"] : nullptr, path);
+}
 double paper_number(const Json* r, std::initializer_list<const char*> path) {
-  if (r == nullptr || !r->contains("config") || !(*r)["config"].contains("paper")) return std::nan("");
-  const Json* j = &(*r)["config"]["paper"];
-  for (const char* k : path) {
-    if (!j->is_object() || !j->contains(k)) return std::nan("");
-    j = &(*j)[k];
-  }
-  if (j->is_object() && j->contains("mean")) return (*j)["mean"].get<double>();
-  return j->is_number() ? j->get<double>() : std::nan("");
+  const Json* paper = nullptr;
+  if (r != nullptr && r->contains("config") && (*r)["config"].contains("paper")) paper = &(*r)["config"]["paper"];
+  return number_at(paper, path);
 }
 
 bool all_finite(std::initializer_list<double> v) {
