@@ -449,11 +449,11 @@ void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restr
 // multiply then an add in double, whatever the batch size (same bits for a run in any batch).
 // w is interleaved as w[(j * outputs + o) * nb + b], z is the stacked state (rows x nb).
 
-// runs b0 .. nb-1 (fewer than 8) of output o; the sums stay in registers
+// runs b0 .. min(b0 + 8, nb) - 1 of output o; the sums stay in registers
 template <class S>
-inline void readout_tail(const S* z, const double* w, int rows, std::size_t wn, int o, int nb, int b0,
-                         double* yhat) {
-  const int m = nb - b0;
+inline void readout_chunk(const S* z, const double* w, int rows, std::size_t wn, int o, int nb, int b0,
+                          double* yhat) {
+  const int m = std::min(8, nb - b0);
 #if defined(__AVX512F__)
   const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
   __m512d acc = _mm512_setzero_pd();
@@ -467,13 +467,13 @@ inline void readout_tail(const S* z, const double* w, int rows, std::size_t wn, 
   }
   _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o) * nb + b0, mk, acc);
 #else
-  for (int i = 0; i < m; ++i) {
-    double acc = 0.0;
-    for (int j = 0; j < rows; ++j)
-      acc += w[j * wn + static_cast<std::size_t>(o) * nb + b0 + i] *
-             static_cast<double>(z[static_cast<std::size_t>(j) * nb + b0 + i]);
-    yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc;
+  double acc[8] = {};
+  for (int j = 0; j < rows; ++j) {
+    const S* __restrict zj = z + static_cast<std::size_t>(j) * nb + b0;
+    const double* __restrict wj = w + j * wn + static_cast<std::size_t>(o) * nb + b0;
+    for (int i = 0; i < m; ++i) acc[i] += wj[i] * static_cast<double>(zj[i]);
   }
+  for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc[i];
 #endif
 }
 
@@ -655,19 +655,8 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
       readout_single(next.data(), ro.data(), rows, no, yhat.data());
     } else if (any_readout) {
       const std::size_t wn = static_cast<std::size_t>(no) * nb;
-      for (int o = 0; o < no; ++o) {
-        int b0 = 0;
-        for (; b0 + 8 <= nb; b0 += 8) {
-          double acc[8] = {};
-          for (int j = 0; j < rows; ++j) {
-            const S* __restrict z = next.data() + static_cast<std::size_t>(j) * nb + b0;
-            const double* __restrict w = ro.data() + j * wn + static_cast<std::size_t>(o) * nb + b0;
-            for (int i = 0; i < 8; ++i) acc[i] += w[i] * static_cast<double>(z[i]);
-          }
-          for (int i = 0; i < 8; ++i) yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc[i];
-        }
-        if (b0 < nb) readout_tail(next.data(), ro.data(), rows, wn, o, nb, b0, yhat.data());
-      }
+      for (int o = 0; o < no; ++o)
+        for (int b0 = 0; b0 < nb; b0 += 8) readout_chunk(next.data(), ro.data(), rows, wn, o, nb, b0, yhat.data());
     }
     // 6. per-run outputs, then the next step's u(t+1), y(t+1)
     for (int b = 0; b < nb; ++b) {
