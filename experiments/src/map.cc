@@ -333,35 +333,17 @@ std::map<std::string, std::string> figures_map(const Json& r) {
   std::map<std::string, std::string> f;
   const Json& a = r["arrays"];
   if (!a.contains("geometry")) return f;
-  Series walls;
-  walls.label = "walls";
-  walls.color = "#888888";
-  xy_from_json(a["geometry"], &walls.x, &walls.y);
-  auto pts = [&](const char* key, const std::string& label, const std::string& colour) {
-    Series s;
-    s.label = label;
-    s.color = colour;
-    s.line = false;
-    s.markers = true;
-    s.marker_radius = 1.0;
-    s.opacity = 0.6;
-    xy_from_json(a[key], &s.x, &s.y);
-    return s;
-  };
+  const Series walls = map_walls_series(a["geometry"]);
   Series traj;
   traj.label = "robot (true pose)";
   traj.color = "#bbbbbb";
   xy_from_json(a["trajectory"], &traj.x, &traj.y);
-  PlotOptions o;
-  o.equal_aspect = true;
-  o.xlabel = "x (d.u.)";
-  o.ylabel = "y (d.u.)";
-  o.width = 560;
-  o.height = 560;
-  o.title = r["name"].get<std::string>() + ": real map (test, recorded readings)";
-  f["real_map"] = svg_plot({walls, traj, pts("real_map", "sensor readings", "#111111")}, o);
-  o.title = r["name"].get<std::string>() + ": generated map (run " + std::to_string(a.value("figure_run", 0)) + ")";
-  f["generated_map"] = svg_plot({walls, traj, pts("generated_map", "predicted readings", "#c0392b")}, o);
+  const std::string name = r["name"].get<std::string>();
+  f["real_map"] = svg_plot({walls, traj, map_points_series(a["real_map"], "sensor readings", "#111111")},
+                           map_plot_options(name + ": real map (test, recorded readings)"));
+  f["generated_map"] =
+      svg_plot({walls, traj, map_points_series(a["generated_map"], "predicted readings", "#c0392b")},
+               map_plot_options(name + ": generated map (run " + std::to_string(a.value("figure_run", 0)) + ")"));
   return f;
 }
 

@@ -253,6 +253,37 @@ void xy_from_json(const Json& j, std::vector<double>* x, std::vector<double>* y)
   for (const auto& v : j["y"]) y->push_back(v.is_number() ? v.get<double>() : kNaN);
 }
 
+Series map_walls_series(const Json& geometry) {
+  Series walls;
+  walls.label = "walls";
+  walls.color = "#888888";
+  xy_from_json(geometry, &walls.x, &walls.y);
+  return walls;
+}
+
+Series map_points_series(const Json& xy, const std::string& label, const std::string& colour) {
+  Series s;
+  s.label = label;
+  s.color = colour;
+  s.line = false;
+  s.markers = true;
+  s.marker_radius = 1.0;
+  s.opacity = 0.6;
+  xy_from_json(xy, &s.x, &s.y);
+  return s;
+}
+
+PlotOptions map_plot_options(const std::string& title) {
+  PlotOptions o;
+  o.title = title;
+  o.equal_aspect = true;
+  o.xlabel = "x (d.u.)";
+  o.ylabel = "y (d.u.)";
+  o.width = 560;
+  o.height = 560;
+  return o;
+}
+
 std::vector<esn::TrainingRun> training_segments(const esn::SequenceView& seq, int train, int washout, int folds) {
   std::vector<esn::TrainingRun> runs;
   for (int f = 0; f < folds; ++f) {

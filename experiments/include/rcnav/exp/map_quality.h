@@ -30,6 +30,7 @@
 
 #include "rcnav/core/json_read.h"
 #include "rcnav/esn/trainer.h"
+#include "rcnav/exp/plot.h"
 #include "rcnav/sim/geometry.h"
 #include "rcnav/sim/world.h"
 
@@ -120,6 +121,13 @@ Json points_json(const MapPoints& points, std::size_t max_points = 3000);
 Json geometry_json(const MapGeometry& g);
 // reads {"x": [...], "y": [...]} (nulls become NaN) back into two vectors
 void xy_from_json(const Json& j, std::vector<double>* x, std::vector<double>* y);
+
+// Figure pieces of the map and path kinds: the walls (grey outline of geometry_json), a cloud of
+// projected sensor readings (small translucent dots) from {"x", "y"}, and the plot options of a
+// world map (equal aspect, 560 x 560, x/y in distance units).
+Series map_walls_series(const Json& geometry);
+Series map_points_series(const Json& xy, const std::string& label, const std::string& colour);
+PlotOptions map_plot_options(const std::string& title);
 
 // The first `train` samples of one sequence cut into `folds` contiguous training runs (fold f =
 // run f, run_id f), each from a zero state with its own washout.
