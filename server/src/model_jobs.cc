@@ -258,14 +258,42 @@ JobOutput run_train(const Json& req, const JobEnv& env) {
   return out;
 }
 
+namespace {
+
+// The "model" and "dataset" fields of an evaluate or dream request: both must exist.
+struct ModelOnDataset {
+  std::string model, dataset;
+  Json meta;           // the model's metadata
+  ArtifactRecord ds;   // the dataset's record
+};
+
+ModelOnDataset read_model_and_dataset(JsonReader& r, Store& store) {
+  ModelOnDataset md;
+  md.model = r.required<std::string>("model");
+  md.meta = model_meta(store, md.model, "model");
+  md.dataset = r.required<std::string>("dataset");
+  md.ds = need(store.get_artifact("datasets", md.dataset), "dataset", "dataset", md.dataset);
+  return md;
+}
+
+// the dataset must have been recorded in the environment the model was trained in
+void check_same_environment(const ModelOnDataset& md) {
+  const std::string recorded = md.ds.meta.value("environment", ""), trained = md.meta.value("environment", "");
+  if (recorded != trained)
+    throw Error("dataset", "was recorded in environment '" + recorded + "' but the model was trained in '" + trained + "'");
+}
+
+}  // namespace
+
 // ---- evaluate -----------------------------------------------------------------------------------
 
 Json prepare_evaluate(JsonReader& r, const Limits& limits, Store& store) {
   Json req = {{"kind", "evaluate"}};
-  std::string model = r.required<std::string>("model");
-  Json meta = model_meta(store, model, "model");
-  std::string ds_id = r.required<std::string>("dataset");
-  const ArtifactRecord ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
+  const ModelOnDataset md = read_model_and_dataset(r, store);
+  const std::string& model = md.model;
+  const std::string& ds_id = md.dataset;
+  const Json& meta = md.meta;
+  const ArtifactRecord& ds = md.ds;
   std::int64_t steps = ds.meta.at("steps").get<std::int64_t>();
   std::string mode = r.get_or<std::string>("mode", "teacher_forced");
   if (mode != "free" && mode != "teacher_forced") throw Error("mode", "must be 'free' or 'teacher_forced'");
@@ -276,9 +304,7 @@ Json prepare_evaluate(JsonReader& r, const Limits& limits, Store& store) {
   if (warmup < 0 || warmup >= rows.end - rows.begin - 1) throw Error("warmup", "must be in [0, rows - 1)");
   for (std::size_t i = 0; i < broken.size(); ++i)
     if (broken[i] < 0 || broken[i] >= sim::kSensors) throw Error(index_field("broken_sensors", i), "must be in [0, 16]");
-  if (ds.meta.value("environment", "") != meta.value("environment", ""))
-    throw Error("dataset", "was recorded in environment '" + ds.meta.value("environment", "") +
-                               "' but the model was trained in '" + meta.value("environment", "") + "'");
+  check_same_environment(md);
   if (rows.end - rows.begin > limits.max_steps)
     throw Error(ErrorCode::kLimit, "end", "more rows than the server's limit of " + std::to_string(limits.max_steps));
   req["model"] = model;
@@ -323,10 +349,11 @@ JobOutput run_evaluate(const Json& req, const JobEnv& env) {
 
 Json prepare_dream(JsonReader& r, const Limits& limits, Store& store) {
   Json req = {{"kind", "dream"}};
-  std::string model = r.required<std::string>("model");
-  Json meta = model_meta(store, model, "model");
-  std::string ds_id = r.required<std::string>("dataset");
-  const ArtifactRecord ds = need(store.get_artifact("datasets", ds_id), "dataset", "dataset", ds_id);
+  const ModelOnDataset md = read_model_and_dataset(r, store);
+  const std::string& model = md.model;
+  const std::string& ds_id = md.dataset;
+  const Json& meta = md.meta;
+  const ArtifactRecord& ds = md.ds;
   std::int64_t rows = ds.meta.at("steps").get<std::int64_t>();
   std::int64_t prefix = r.get_or<std::int64_t>("prefix", 500);
   std::int64_t steps = r.get_or<std::int64_t>("steps", 1000);
@@ -337,8 +364,7 @@ Json prepare_dream(JsonReader& r, const Limits& limits, Store& store) {
     throw Error(ErrorCode::kLimit, "steps", "exceeds the server's limit of " + std::to_string(limits.max_steps) + " steps");
   if (prefix + steps > rows - 1)
     throw Error("steps", "prefix + steps must be at most " + std::to_string(rows - 1) + " (the dataset's rows - 1)");
-  if (ds.meta.value("environment", "") != meta.value("environment", ""))
-    throw Error("dataset", "was recorded in another environment than the model's");
+  check_same_environment(md);
   req["model"] = model;
   req["dataset"] = ds_id;
   req["prefix"] = prefix;
