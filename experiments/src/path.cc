@@ -236,7 +236,7 @@ KindOutput run_path(const Json& config, const RunContext& rc) {
   target_ids.erase(std::unique(target_ids.begin(), target_ids.end()), target_ids.end());
   std::vector<sim::Vec2> targets;
   for (int ti : target_ids) targets.push_back(env.world.objects()[static_cast<std::size_t>(ti)].centre);
-  const std::size_t max_period = std::max(targets.size(), env.protocol.targets.size());
+  const std::size_t max_period = env.protocol.targets.size();  // >= the distinct targets
   MapGeometry geo = MapGeometry::from_world(env.world);
   ProjectionOptions proj = c.projection;
   proj.radius = env.robot.radius;
