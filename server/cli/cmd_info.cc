@@ -13,7 +13,6 @@ int run_info(rcnav::cli::Args& args) {
   int threads = static_cast<int>(args.integer("threads", 0));
   args.finish();
   rcnav::ExecutionContext ctx(threads);
-  const auto solver = rcnav::esn::make_cholesky_solver(rcnav::esn::RidgeBackend::kAuto, 1);
   std::printf("rcnav %s\nthreads: %d\nopenblas core: %s\nopenblas config: %s\n", RCNAV_VERSION,
               ctx.threads(), rcnav::openblas_core_name().c_str(), rcnav::openblas_config().c_str());
   std::printf("simd: %s (Eigen %d.%d.%d: %s)\nridge backend (auto): %s\nallocator: %s\n",
@@ -23,7 +22,7 @@ int run_info(rcnav::cli::Args& args) {
               "portable step kernels",
 #endif
               EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION, Eigen::SimdInstructionSetsInUse(),
-              rcnav::esn::ridge_backend_name(solver->backend()), rcnav::allocator_mode());
+              rcnav::esn::ridge_backend_name(rcnav::esn::resolve_ridge_backend(rcnav::esn::RidgeBackend::kAuto)), rcnav::allocator_mode());
   return 0;
 }
 }  // namespace

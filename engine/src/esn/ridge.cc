@@ -191,12 +191,17 @@ bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
 }  // namespace
 
+RidgeBackend resolve_ridge_backend(RidgeBackend backend) {
+  // kAuto: the fastest at every size we measured (docs/engine-readout.md)
+  return backend == RidgeBackend::kAuto ? RidgeBackend::kEigen : backend;
+}
+
 std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n) {
   RCNAV_ASSERT(n >= 1);
-  switch (backend) {
+  switch (resolve_ridge_backend(backend)) {
     case RidgeBackend::kCholmod: return std::make_unique<CholmodCholesky>(n);
     case RidgeBackend::kLapack: return std::make_unique<LapackCholesky>(n);
-    case RidgeBackend::kAuto:  // the fastest at every size we measured (docs/engine-readout.md)
+    case RidgeBackend::kAuto:
     case RidgeBackend::kEigen: return std::make_unique<EigenCholesky>(n);
   }
   return nullptr;

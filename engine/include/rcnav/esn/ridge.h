@@ -76,6 +76,8 @@ class CholeskySolver {
   // the triangle factor() reads: lower (Eigen) or upper (LAPACK, CHOLMOD)
   virtual bool reads_lower() const { return false; }
 };
+// the backend kAuto stands for (other values unchanged)
+RidgeBackend resolve_ridge_backend(RidgeBackend backend);
 // kAuto resolves to the default backend
 std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n);
 
