@@ -216,7 +216,7 @@ TEST_P(RunVsReference, AllModesMatch) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, RunVsReference,
                          ::testing::Combine(::testing::Values(Precision::kDouble, Precision::kFloat),
-                                            ::testing::Values(1, 3, 8, 20, 40), ::testing::Values(1, 2)));
+                                            ::testing::Values(1, 3, 4, 5, 8, 20, 40), ::testing::Values(1, 2)));
 
 // ---- model variants ----------------------------------------------------------------------
 
@@ -313,6 +313,39 @@ TEST(Run, DreamFromSavedTeacherForcedState) {
   attach_outputs(fr, p, o2);
   run_reservoir(res, {fr}, {}, ExecutionContext::default_context());
   expect_matches_reference(res, fr, o2, {}, false, 1e-10, "dream");
+}
+
+// washout_state of a teacher-forced run with noise is bit for bit the final state of the same run
+// stopped after its washout (what free-run CV starts its held-out runs from)
+TEST(Run, WashoutStateIsTheStateWhereTheFeaturesStart) {
+  for (Precision prec : {Precision::kDouble, Precision::kFloat}) {
+    const ReservoirParams p = base_params(5);
+    const Reservoir res = build_reservoir(p);
+    const Seq seq = make_seq(make_key(5), 60, p.inputs, p.outputs);
+    RunOptions opt;
+    opt.precision = prec;
+    RunSpec whole;
+    whole.seq = seq.view();
+    whole.t_begin = 4;
+    whole.washout = 17;
+    whole.run_id = 9;
+    std::vector<double> ws(p.size, -1.0), fs(p.size, -2.0);
+    whole.washout_state = ws.data();
+    RunSpec head = whole;
+    head.washout_state = nullptr;
+    head.washout = 0;
+    head.t_end = whole.t_begin + whole.washout;
+    head.final_state = fs.data();
+    RunSpec other = whole;  // a wider batch (packed kernel) must give the same bits
+    other.washout_state = nullptr;
+    other.run_id = 10;
+    run_reservoir(res, {whole, head, other}, opt, ExecutionContext::default_context());
+    EXPECT_EQ(ws, fs);
+    std::vector<double> alone(p.size, -3.0);
+    whole.washout_state = alone.data();
+    run_reservoir(res, {whole}, opt, ExecutionContext::default_context());
+    EXPECT_EQ(alone, fs);
+  }
 }
 
 TEST(Run, SplitFreeRunEqualsUnsplitBitForBit) {
@@ -433,7 +466,7 @@ TEST(Run, RunAloneEqualsRunInsideLargerBatches) {
   for (Precision prec : {Precision::kDouble, Precision::kFloat}) {
     ExecutionContext ctx(2);
     const BatchResult big = run_fixed_batch(2, kBig, prec, ctx);
-    for (int nb : {1, 2, 3, 9, 16, 20, 24}) {
+    for (int nb : {1, 2, 3, 4, 5, 8, 9, 16, 20, 24}) {
       const BatchResult r = run_fixed_batch(2, nb, prec, ctx);
       for (int k = 0; k < 2; ++k)
         for (int b = 0; b < nb; ++b) expect_identical(r.outs[k * nb + b], big.outs[k * kBig + b]);
@@ -535,6 +568,9 @@ TEST(Run, BadDescriptionsThrowNamingTheField) {
   EXPECT_EQ(field_of([](RunSpec& r) { r.t_begin = -1; }), "runs[1][1].t_begin");
   EXPECT_EQ(field_of([](RunSpec& r) { r.seq.length = 1; }), "runs[1][1].seq.length");
   EXPECT_EQ(field_of([](RunSpec& r) { r.washout = -1; }), "runs[1][1].washout");
+  std::vector<double> ws(p.size);
+  EXPECT_EQ(field_of([&](RunSpec& r) { r.washout_state = ws.data(); }), "runs[1][1].washout_state");
+  EXPECT_EQ(field_of([&](RunSpec& r) { r.washout = 20; r.washout_state = ws.data(); }), "runs[1][1].washout_state");
   EXPECT_EQ(field_of([](RunSpec& r) { r.seq.u = nullptr; }), "runs[1][1].seq.u");
   EXPECT_EQ(field_of([](RunSpec& r) { r.seq.y = nullptr; }), "runs[1][1].seq.y");
   EXPECT_EQ(field_of([](RunSpec& r) { r.mode = RunMode::kFree; }), "runs[1][1].readout");

@@ -12,7 +12,8 @@
 // products in exactly this order for every column, each as one fused multiply-add
 // (acc = fma(w, s, acc)), so their results are bit-identical:
 //   * columns kernel (B >= kColumnsMinB): for each row, acc[0..B) += w * S[col*B + 0..B);
-//     vectorised over the B runs;
+//     vectorised over the B runs; with AVX-512 and B <= 4 (float: <= 8) the packed variant puts
+//     the runs of several rows into one vector;
 //   * rows kernel (small B): for each run b and slice, acc[0..C) += w[.] * S[col[.]*B + b];
 //     vectorised over the C rows of a slice (gathers).
 #include "rcnav/esn/run.h"
@@ -38,6 +39,7 @@ namespace {
 constexpr int kSlice = 16;        // rows per SELL slice
 constexpr int kColumnsMinB = 3;   // columns kernel from this many runs per reservoir (measured)
 constexpr int kCancelEvery = 64;  // steps between polls of the cancel flag
+constexpr int kPackedSlack = 8;   // elements the step buffers hold past the stacked block (packed kernel)
 
 // ---- validation --------------------------------------------------------------------------
 
@@ -59,6 +61,8 @@ void validate_run(const Reservoir& res, const RunSpec& r, const RunOptions& opt,
   if (t_end > r.seq.length - 1)
     throw Error(f("t_end"), "must be <= length - 1 (step t predicts y(t+1))");
   if (r.washout < 0) throw Error(f("washout"), "must be >= 0");
+  if (r.washout_state != nullptr && (r.washout < 1 || r.washout > t_end - r.t_begin))
+    throw Error(f("washout_state"), "needs 1 <= washout <= steps of the run");
   if (p.inputs > 0 && r.seq.u == nullptr) throw Error(f("seq.u"), "the reservoir has inputs but u is null");
   const bool emits = opt.sink && r.emit_features;
   bool needs_y = r.mode != RunMode::kFree || emits || r.y0 == nullptr;
@@ -429,13 +433,98 @@ void spmm_rows_loads(const Operator<S>& op, const S* __restrict st, int batch_b,
     }
   }
 }
+// Packed columns kernel for a few runs (3 <= B <= L, L = 4 or 8 lanes per row): the runs of
+// R = W / L rows share one vector, L lanes per row (the lanes past B read the next entries of the
+// state, which the step buffers pad, and are never stored). A slice step k loads the 16 weights
+// once and spreads each over its row's lanes with a permute, so one FMA does R products instead
+// of one: at B = 3 the plain columns kernel used 3 lanes of 16. Same products in the same order
+// per (row, run) as the other kernels.
+template <class S, int L>
+struct Packed;
+template <>
+struct Packed<float, 4> {  // 4 rows per vector
+  static void store(float* out, const float* lanes, __mmask8 m) {
+    _mm_mask_storeu_ps(out, m, _mm_load_ps(lanes));
+  }
+  static __m512 gather(const float* st, const int* c) {
+    __m512 v = _mm512_castps128_ps512(_mm_loadu_ps(st + c[0]));
+    v = _mm512_insertf32x4(v, _mm_loadu_ps(st + c[1]), 1);
+    v = _mm512_insertf32x4(v, _mm_loadu_ps(st + c[2]), 2);
+    return _mm512_insertf32x4(v, _mm_loadu_ps(st + c[3]), 3);
+  }
+};
+template <>
+struct Packed<float, 8> {  // 2 rows per vector
+  static void store(float* out, const float* lanes, __mmask8 m) {
+    _mm256_mask_storeu_ps(out, m, _mm256_load_ps(lanes));
+  }
+  static __m512 gather(const float* st, const int* c) {
+    return _mm512_insertf32x8(_mm512_castps256_ps512(_mm256_loadu_ps(st + c[0])), _mm256_loadu_ps(st + c[1]), 1);
+  }
+};
+template <>
+struct Packed<double, 4> {  // 2 rows per vector
+  static void store(double* out, const double* lanes, __mmask8 m) {
+    _mm256_mask_storeu_pd(out, m, _mm256_load_pd(lanes));
+  }
+  static __m512d gather(const double* st, const int* c) {
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(st + c[0])), _mm256_loadu_pd(st + c[1]), 1);
+  }
+};
+
+template <class S, int L>
+void spmm_packed(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+  using X = Simd<S>;
+  using V = typename X::V;
+  constexpr int W = X::kW, R = W / L, Q = kSlice / R;  // rows per vector, vectors per slice
+  // perm[q]: lane j of vector q takes weight q*R + j/L of the slice step (within its 8 or 16)
+  alignas(64) std::int32_t perm_lanes[Q][W];
+  for (int q = 0; q < Q; ++q)
+    for (int j = 0; j < W; ++j) perm_lanes[q][j] = (q * R + j / L) % W;
+  __m512i perm[Q];
+#pragma GCC unroll 8
+  for (int q = 0; q < Q; ++q) {
+    if constexpr (std::is_same_v<S, float>) perm[q] = _mm512_load_si512(perm_lanes[q]);
+    else perm[q] = _mm512_cvtepi32_epi64(_mm256_load_si256(reinterpret_cast<const __m256i*>(perm_lanes[q])));
+  }
+  const __mmask8 mask = static_cast<__mmask8>((1u << batch_b) - 1u);
+  for (int s = 0; s < op.slices; ++s) {
+    const int len = op.slice_len[s];
+    const S* v = op.val.data() + op.slice_ptr[s];
+    const int* c = op.col.data() + op.slice_ptr[s];
+    V acc[Q];
+#pragma GCC unroll 8
+    for (int q = 0; q < Q; ++q) acc[q] = X::zero();
+    for (int k = 0; k < len; ++k) {
+      const S* wk = v + k * kSlice;
+      const int* ck = c + k * kSlice;
+#pragma GCC unroll 8
+      for (int q = 0; q < Q; ++q) {
+        const V wsrc = X::load(wk + (q * R / W) * W);
+        V w;
+        if constexpr (std::is_same_v<S, float>) w = _mm512_permutexvar_ps(perm[q], wsrc);
+        else w = _mm512_permutexvar_pd(perm[q], wsrc);
+        acc[q] = X::madd(acc[q], w, Packed<S, L>::gather(st, ck + q * R));
+      }
+    }
+    alignas(64) S tmp[Q * W];
+#pragma GCC unroll 8
+    for (int q = 0; q < Q; ++q) X::store(tmp + q * W, acc[q]);
+    const int lmax = std::min(kSlice, op.n - s * kSlice);
+    const int* row = op.row.data() + s * kSlice;
+    for (int l = 0; l < lmax; ++l)
+      Packed<S, L>::store(out + static_cast<std::size_t>(row[l]) * batch_b, tmp + l * L, mask);
+  }
+}
 #endif
 
 // dispatch: the columns kernel from kColumnsMinB runs on, the rows kernel below
 template <class S>
 void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
 #if defined(__AVX512F__)
-  if (batch_b >= kColumnsMinB) spmm_columns_simd(op, st, batch_b, out);
+  if (batch_b >= kColumnsMinB && batch_b <= 4) spmm_packed<S, 4>(op, st, batch_b, out);
+  else if (std::is_same_v<S, float> && batch_b >= kColumnsMinB && batch_b <= 8) spmm_packed<S, std::is_same_v<S, float> ? 8 : 4>(op, st, batch_b, out);
+  else if (batch_b >= kColumnsMinB) spmm_columns_simd(op, st, batch_b, out);
   else if (!op.col16.empty()) spmm_rows_loads(op, st, batch_b, out);
   else spmm_rows_simd(op, st, batch_b, out);
 #else
@@ -447,34 +536,69 @@ void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restr
 // ---- readout predictions ------------------------------------------------------------------
 // yhat(o, b) = sum over the stacked rows j (ascending) of w(j, o, b) * z(j, b), each term a
 // multiply then an add in double, whatever the batch size (same bits for a run in any batch).
-// w is interleaved as w[(j * outputs + o) * nb + b], z is the stacked state (rows x nb).
+// z is the stacked state (rows x nb); for one run w[j * outputs + o] is Wout(o, j), for more
+// the layout is chunked_weight's.
 
-// runs b0 .. min(b0 + 8, nb) - 1 of output o; the sums stay in registers
-template <class S>
-inline void readout_chunk(const S* z, const double* w, int rows, std::size_t wn, int o, int nb, int b0,
+// Layout of the readout weights for nb > 1 runs: chunks of 8 runs, then stacked rows, then
+// outputs, then the 8 runs of the chunk: w[((c * rows + j) * outputs + o) * 8 + i] is
+// Wout of run 8c + i at (o, j), zero for the padding runs of the last chunk. A chunk's pass over
+// the rows thus reads its weights in one stream.
+inline std::size_t chunked_weight(int rows, int outputs, int b, int j, int o) {
+  return ((static_cast<std::size_t>(b / 8) * rows + j) * outputs + o) * 8 + b % 8;
+}
+
+// outputs o0 .. o0 + G - 1 of runs b0 .. min(b0 + 8, nb) - 1 (chunk b0 / 8) in one pass over the
+// stacked rows, each sum in its own register: one sum per pass is a chain of dependent adds,
+// which made the pass latency-bound; the G chains overlap
+template <class S, int G>
+inline void readout_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0,
                           double* yhat) {
   const int m = std::min(8, nb - b0);
+  const double* wc = w + chunked_weight(rows, outputs, b0, 0, o0);
+  const std::size_t wstep = static_cast<std::size_t>(outputs) * 8;
 #if defined(__AVX512F__)
   const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
-  __m512d acc = _mm512_setzero_pd();
-  for (int j = 0; j < rows; ++j) {
+  __m512d acc[G];
+#pragma GCC unroll 8
+  for (int g = 0; g < G; ++g) acc[g] = _mm512_setzero_pd();
+  for (int j = 0; j < rows; ++j, wc += wstep) {
     const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
     __m512d zv;
     if constexpr (std::is_same_v<S, float>) zv = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(mk, zj));
     else zv = _mm512_maskz_loadu_pd(mk, zj);
-    const __m512d wv = _mm512_maskz_loadu_pd(mk, w + j * wn + static_cast<std::size_t>(o) * nb + b0);
-    acc = _mm512_add_pd(acc, _mm512_mul_pd(wv, zv));
+#pragma GCC unroll 8
+    for (int g = 0; g < G; ++g) acc[g] = _mm512_add_pd(acc[g], _mm512_mul_pd(_mm512_loadu_pd(wc + g * 8), zv));
   }
-  _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o) * nb + b0, mk, acc);
+#pragma GCC unroll 8
+  for (int g = 0; g < G; ++g) _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o0 + g) * nb + b0, mk, acc[g]);
 #else
-  double acc[8] = {};
-  for (int j = 0; j < rows; ++j) {
+  double acc[G][8] = {};
+  for (int j = 0; j < rows; ++j, wc += wstep) {
     const S* __restrict zj = z + static_cast<std::size_t>(j) * nb + b0;
-    const double* __restrict wj = w + j * wn + static_cast<std::size_t>(o) * nb + b0;
-    for (int i = 0; i < m; ++i) acc[i] += wj[i] * static_cast<double>(zj[i]);
+    for (int g = 0; g < G; ++g)
+      for (int i = 0; i < m; ++i) acc[g][i] += wc[g * 8 + i] * static_cast<double>(zj[i]);
   }
-  for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o) * nb + b0 + i] = acc[i];
+  for (int g = 0; g < G; ++g)
+    for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o0 + g) * nb + b0 + i] = acc[g][i];
 #endif
+}
+
+// all outputs of nb > 1 runs (chunked weights): per chunk of 8 runs, up to 8 outputs per pass
+template <class S>
+void readout_batch(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
+  for (int b0 = 0; b0 < nb; b0 += 8)
+    for (int o0 = 0; o0 < outputs; o0 += 8) {
+      switch (std::min(8, outputs - o0)) {
+        case 1: readout_chunk<S, 1>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 2: readout_chunk<S, 2>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 3: readout_chunk<S, 3>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 4: readout_chunk<S, 4>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 5: readout_chunk<S, 5>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 6: readout_chunk<S, 6>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 7: readout_chunk<S, 7>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        default: readout_chunk<S, 8>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+      }
+    }
 }
 
 // one run (nb = 1), up to 8 outputs at once: w[j * outputs + o] is contiguous over o
@@ -545,17 +669,21 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
   bool feature_copy = nb == 1 && fcols == rows;
   for (int c = 0; feature_copy && c < fcols; ++c) feature_copy = feature_rows[c] == c;
 
-  // readouts, interleaved: ro[j * no * nb + o * nb + b] = Wout_b(o, feature column of stacked row j)
+  // readouts: Wout_b(o, feature column of stacked row j) at ro[j * no + o] for one run with up
+  // to 8 outputs (readout_single), at chunked_weight(rows, no, b, j, o) otherwise (readout_batch)
+  const bool single_readout = nb == 1 && no <= 8;
   std::vector<double> ro;
   if (any_readout) {
-    ro.assign(static_cast<std::size_t>(rows) * no * nb, 0.0);
+    const int padded = single_readout ? 1 : (nb + 7) / 8 * 8;
+    ro.assign(static_cast<std::size_t>(rows) * no * padded, 0.0);
     for (int b = 0; b < nb; ++b) {
       if (!rs[b].readout) continue;
       const Readout& rd = *runs[b].readout;
       int fc = 0;
       auto put = [&](int stacked_row) {
         for (int o = 0; o < no; ++o)
-          ro[(static_cast<std::size_t>(stacked_row) * no + o) * nb + b] = rd.w_out(o, fc);
+          ro[single_readout ? static_cast<std::size_t>(stacked_row) * no + o : chunked_weight(rows, no, b, stacked_row, o)] =
+              rd.w_out(o, fc);
         ++fc;
       };
       if (rd.features.state) for (int j = 0; j < n; ++j) put(j);
@@ -567,7 +695,7 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
 
   // buffers
   const std::size_t block = static_cast<std::size_t>(rows) * nb;
-  std::vector<S> cur(block, S(0)), next(block, S(0));
+  std::vector<S> cur(block + kPackedSlack, S(0)), next(block + kPackedSlack, S(0));
   const std::size_t nx = static_cast<std::size_t>(n) * nb;  // the x rows of a stacked block
   std::vector<S> pre(nx);                                    // pre-activations W s
   std::vector<double> yhat(static_cast<std::size_t>(no) * nb, 0.0);
@@ -650,13 +778,11 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
     std::memcpy(next.data() + nx, cur.data() + nx, (block - nx) * sizeof(S));
     // 5. predictions yhat(t+1) = Wout_b z(t)
     // (per run: y_o = sum over the stacked rows j in ascending order of w(o, j) z(j), whatever B;
-    // chunks of 8 runs keep their sums in registers across j)
-    if (any_readout && nb == 1 && no <= 8) {
+    // up to 8 sums of (output, chunk of 8 runs) per pass keep their sums in registers across j)
+    if (any_readout && single_readout) {
       readout_single(next.data(), ro.data(), rows, no, yhat.data());
     } else if (any_readout) {
-      const std::size_t wn = static_cast<std::size_t>(no) * nb;
-      for (int o = 0; o < no; ++o)
-        for (int b0 = 0; b0 < nb; b0 += 8) readout_chunk(next.data(), ro.data(), rows, wn, o, nb, b0, yhat.data());
+      readout_batch(next.data(), ro.data(), rows, no, nb, yhat.data());
     }
     // 6. per-run outputs, then the next step's u(t+1), y(t+1)
     for (int b = 0; b < nb; ++b) {
@@ -670,6 +796,8 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
         double* out = r.states + static_cast<std::size_t>(s) * n;
         for (int j = 0; j < n; ++j) out[j] = static_cast<double>(z(j));
       }
+      if (r.washout_state != nullptr && s == r.washout - 1)
+        for (int j = 0; j < n; ++j) r.washout_state[j] = static_cast<double>(z(j));
       if (r.predictions != nullptr)
         for (int o = 0; o < no; ++o) r.predictions[static_cast<std::size_t>(s) * no + o] = yhat[o * nb + b];
       if (st.emit && s >= r.washout) {

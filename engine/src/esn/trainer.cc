@@ -147,21 +147,10 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       s.washout = runs[r].washout;
       s.mode = RunMode::kTeacherForced;
       if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
+      // free-run CV starts each held-out run where its features start (zeros without washout)
+      if (free_run_cv && runs[r].washout > 0) s.washout_state = warm[k][r].data();
       harvest.push_back(s);
     }
-    if (free_run_cv)
-      for (int r = 0; r < nr; ++r) {
-        if (runs[r].washout == 0) continue;  // warm state = zeros
-        RunSpec s;
-        s.seq = runs[r].seq;
-        s.run_id = runs[r].run_id;
-        s.t_begin = runs[r].t_begin;
-        s.t_end = runs[r].t_begin + runs[r].washout;
-        s.mode = RunMode::kTeacherForced;
-        s.emit_features = false;
-        s.final_state = warm[k][r].data();
-        harvest.push_back(s);
-      }
     RunOptions ro;
     ro.precision = options.precision;
     ro.features = options.features;

@@ -88,6 +88,7 @@ struct RunSpec {
   double* predictions = nullptr;   // (t_end - t_begin) x outputs: yhat(t+1); needs readout
   double* states = nullptr;        // (t_end - t_begin) x N: x(t+1)
   double* final_state = nullptr;   // N: x(t_end)
+  double* washout_state = nullptr;  // N: x(t_begin + washout), where the features start; washout >= 1
   double* final_output = nullptr;  // outputs: yhat(t_end), the prediction of the last step; needs readout
 };
 
