@@ -107,7 +107,7 @@ void step_args(benchmark::internal::Benchmark* b) {
           for (int threads : {1, 2}) b->Args({n, c, nb, prec, threads});
   // E4 shape: rows kernel (B = 2), columns kernel with a few runs (B = 3, 4: harvest of 3 folds)
   // and 24 runs (free-run validation of 8 λ x 3 folds)
-  for (int nb : {2, 3, 4, 24})
+  for (int nb : {2, 3, 4, 16, 17, 24})
     for (int prec : {0, 1}) b->Args({400, 10, nb, prec, 1});
 }
 BENCHMARK(BM_Step)->Apply(step_args)->ArgNames({"N", "conn%", "B", "f32", "thr"})->UseRealTime()->Unit(benchmark::kMicrosecond);

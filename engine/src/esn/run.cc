@@ -36,6 +36,11 @@
 namespace rcnav::esn {
 namespace {
 
+// buffers the kernels stream through start on a cache line: unaligned, every 64-byte vector
+// load of a state row straddled two lines
+template <class T>
+using Aligned = std::vector<T, Eigen::aligned_allocator<T>>;
+
 constexpr int kSlice = 16;        // rows per SELL slice
 constexpr int kColumnsMinB = 3;   // columns kernel from this many runs per reservoir (measured)
 constexpr int kCancelEvery = 64;  // steps between polls of the cancel flag
@@ -116,8 +121,8 @@ struct Operator {
   int slices = 0;
   std::vector<int> slice_ptr;  // slices + 1 offsets into val/col
   std::vector<int> slice_len;  // entries per row in the slice
-  std::vector<S> val;
-  std::vector<int> col;        // stacked row index times B (the column offset of the entry)
+  Aligned<S> val;
+  Aligned<int> col;            // stacked row index times B (the column offset of the entry)
   std::vector<std::uint16_t> col16;  // col in 16 bits (small-B rows kernel), empty if it does not fit
   std::vector<int> row;        // slices * C: the unit held by lane l of slice s (row[s*C + l]), n.. = padding
 };
@@ -294,7 +299,8 @@ inline void columns_block(const S* __restrict v, const int* __restrict c, int le
 // same products in the same order whatever the grouping.
 template <class S, int R>
 inline void columns_rows(const S* __restrict v, const int* __restrict c, int len, int l,
-                         const S* __restrict st, int batch_b, S* __restrict out, const int* __restrict row) {
+                         const S* __restrict st, int batch_b, S* __restrict out, std::size_t out_stride,
+                         const int* __restrict row) {
   using X = Simd<S>;
   constexpr int W = X::kW;
   using Mask = std::conditional_t<W == 16, __mmask16, __mmask8>;
@@ -308,7 +314,7 @@ inline void columns_rows(const S* __restrict v, const int* __restrict c, int len
     };
     columns_block<S, R, true>(v, c, len, l, st, load, acc);
     for (int r = 0; r < R; ++r) {
-      S* o = out + static_cast<std::size_t>(row[r]) * batch_b + b0;
+      S* o = out + static_cast<std::size_t>(row[r]) * out_stride + b0;
       X::store(o, acc[0][r]);
       X::maskstore(o + W, mask, acc[1][r]);
     }
@@ -317,12 +323,14 @@ inline void columns_rows(const S* __restrict v, const int* __restrict c, int len
     const Mask mask = static_cast<Mask>((1u << (batch_b - b0)) - 1u);
     auto load = [b0, mask](const S* p, int) { return X::maskload(mask, p + b0); };
     columns_block<S, R, false>(v, c, len, l, st, load, acc);
-    for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(row[r]) * batch_b + b0, mask, acc[0][r]);
+    for (int r = 0; r < R; ++r) X::maskstore(out + static_cast<std::size_t>(row[r]) * out_stride + b0, mask, acc[0][r]);
   }
 }
 
+// out row i at out + i * out_stride (out_stride = batch_b unless the batch is done in chunks)
 template <class S>
-void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out,
+                       std::size_t out_stride) {
   for (int s = 0; s < op.slices; ++s) {
     const int len = op.slice_len[s];
     const S* v = op.val.data() + op.slice_ptr[s];
@@ -332,9 +340,9 @@ void spmm_columns_simd(const Operator<S>& op, const S* __restrict st, int batch_
     const int* row = op.row.data() + s * kSlice;
     // 8 rows per block: 8 (16 with a pair of vectors) independent accumulation chains, enough to
     // hide the FMA latency (4 rows left the single-vector case latency-bound)
-    for (; l + 8 <= lmax; l += 8) columns_rows<S, 8>(v, c, len, l, st, batch_b, out, row + l);
-    for (; l + 4 <= lmax; l += 4) columns_rows<S, 4>(v, c, len, l, st, batch_b, out, row + l);
-    for (; l < lmax; ++l) columns_rows<S, 1>(v, c, len, l, st, batch_b, out, row + l);
+    for (; l + 8 <= lmax; l += 8) columns_rows<S, 8>(v, c, len, l, st, batch_b, out, out_stride, row + l);
+    for (; l + 4 <= lmax; l += 4) columns_rows<S, 4>(v, c, len, l, st, batch_b, out, out_stride, row + l);
+    for (; l < lmax; ++l) columns_rows<S, 1>(v, c, len, l, st, batch_b, out, out_stride, row + l);
   }
 }
 
@@ -473,7 +481,8 @@ struct Packed<double, 4> {  // 2 rows per vector
 };
 
 template <class S, int L>
-void spmm_packed(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+void spmm_packed(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out,
+                 std::size_t out_stride) {
   using X = Simd<S>;
   using V = typename X::V;
   constexpr int W = X::kW, R = W / L, Q = kSlice / R;  // rows per vector, vectors per slice
@@ -513,25 +522,75 @@ void spmm_packed(const Operator<S>& op, const S* __restrict st, int batch_b, S* 
     const int lmax = std::min(kSlice, op.n - s * kSlice);
     const int* row = op.row.data() + s * kSlice;
     for (int l = 0; l < lmax; ++l)
-      Packed<S, L>::store(out + static_cast<std::size_t>(row[l]) * batch_b, tmp + l * L, mask);
+      Packed<S, L>::store(out + static_cast<std::size_t>(row[l]) * out_stride, tmp + l * L, mask);
   }
 }
 #endif
 
-// dispatch: the columns kernel from kColumnsMinB runs on, the rows kernel below
+// The product A = W S of one step, for a batch of nb runs. Dispatch: the columns kernel from
+// kColumnsMinB runs on (packed for a few runs), the rows kernel below. With AVX-512 and more runs
+// than one vector holds and a few left over (nb = q W + r, 0 < r <= W/2), the runs go in chunks
+// of W: each step copies chunk c of the state into its own rows x W block and runs one pass over
+// the operator per chunk, so that the last r runs go to the packed kernel instead of a masked
+// vector that would be mostly empty. Same products in the same order per (row, run) as every
+// other path.
 template <class S>
-void spmm(const Operator<S>& op, const S* __restrict st, int batch_b, S* __restrict out) {
+struct StepProduct {
+  Operator<S> op;  // col premultiplied by the state stride: nb, or W when chunked
+  int nb = 0;
+  int rows = 0;       // stacked rows
+  int chunk = 0;      // lanes per chunk; 0 = one pass over the rows x nb state
+  Aligned<S> scratch;  // chunks x rows x chunk
+
+  StepProduct(const Reservoir& res, int batch) : nb(batch) {
+    const ReservoirParams& p = res.params;
+    rows = p.size + p.inputs + p.outputs + 1;
 #if defined(__AVX512F__)
-  if (batch_b >= kColumnsMinB && batch_b <= 4) spmm_packed<S, 4>(op, st, batch_b, out);
-  else if (std::is_same_v<S, float> && batch_b >= kColumnsMinB && batch_b <= 8) spmm_packed<S, std::is_same_v<S, float> ? 8 : 4>(op, st, batch_b, out);
-  else if (batch_b >= kColumnsMinB) spmm_columns_simd(op, st, batch_b, out);
-  else if (!op.col16.empty()) spmm_rows_loads(op, st, batch_b, out);
-  else spmm_rows_simd(op, st, batch_b, out);
-#else
-  if (batch_b >= kColumnsMinB) spmm_columns(op, st, batch_b, out);
-  else spmm_rows(op, st, batch_b, out);
+    constexpr int W = Simd<S>::kW;
+    // measured (reservoir_bench BM_Step, N = 400): worth it when the last chunk is a few runs
+    // (float B = 17 and 24: 1.24x and 1.14x), not when the runs fill whole vectors (B = 32:
+    // the pairs of vectors of one pass are 1.2x faster than two passes)
+    if (nb > W && nb % W != 0 && nb % W <= W / 2) chunk = W;
 #endif
-}
+    pack_operator(res, chunk > 0 ? chunk : nb, op);
+    if (chunk > 0) scratch.assign(static_cast<std::size_t>((nb + chunk - 1) / chunk) * rows * chunk, S(0));
+  }
+
+  // st: rows x nb (row-major), out: n x nb
+  void apply(const S* __restrict st, S* __restrict out) {
+#if defined(__AVX512F__)
+    if (chunk > 0) {
+      for (int b0 = 0, c = 0; b0 < nb; b0 += chunk, ++c) {
+        const int width = std::min(chunk, nb - b0);
+        S* __restrict sc = scratch.data() + static_cast<std::size_t>(c) * rows * chunk;
+        for (int j = 0; j < rows; ++j)
+          std::memcpy(sc + static_cast<std::size_t>(j) * chunk, st + static_cast<std::size_t>(j) * nb + b0,
+                      static_cast<std::size_t>(width) * sizeof(S));
+        kernel(sc, width, out + b0, static_cast<std::size_t>(nb));
+      }
+      return;
+    }
+    kernel(st, nb, out, static_cast<std::size_t>(nb));
+#else
+    if (nb >= kColumnsMinB) spmm_columns(op, st, nb, out);
+    else spmm_rows(op, st, nb, out);
+#endif
+  }
+
+#if defined(__AVX512F__)
+  // `lanes` runs of a state whose rows are op's column stride apart; out rows out_stride apart
+  void kernel(const S* __restrict st, int lanes, S* __restrict out, std::size_t out_stride) const {
+    constexpr int W = Simd<S>::kW;
+    const bool chunked = chunk > 0;
+    if (lanes >= (chunked ? 1 : kColumnsMinB) && lanes <= 4) spmm_packed<S, 4>(op, st, lanes, out, out_stride);
+    else if (std::is_same_v<S, float> && lanes <= 8 && lanes >= (chunked ? 1 : kColumnsMinB))
+      spmm_packed<S, W / 2>(op, st, lanes, out, out_stride);
+    else if (lanes >= kColumnsMinB) spmm_columns_simd(op, st, lanes, out, out_stride);
+    else if (!op.col16.empty()) spmm_rows_loads(op, st, lanes, out);
+    else spmm_rows_simd(op, st, lanes, out);
+  }
+#endif
+};
 
 // ---- readout predictions ------------------------------------------------------------------
 // yhat(o, b) = sum over the stacked rows j (ascending) of w(j, o, b) * z(j, b), each term a
@@ -642,8 +701,7 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
   const double leak = p.leak_rate;
   const bool tanh_act = p.activation == Activation::kTanh;
 
-  Operator<S> op;
-  pack_operator(res, nb, op);
+  StepProduct<S> product(res, nb);
 
   // per-run setup
   std::vector<RunState> rs(nb);
@@ -695,9 +753,9 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
 
   // buffers
   const std::size_t block = static_cast<std::size_t>(rows) * nb;
-  std::vector<S> cur(block + kPackedSlack, S(0)), next(block + kPackedSlack, S(0));
+  Aligned<S> cur(block + kPackedSlack, S(0)), next(block + kPackedSlack, S(0));
   const std::size_t nx = static_cast<std::size_t>(n) * nb;  // the x rows of a stacked block
-  std::vector<S> pre(nx);                                    // pre-activations W s
+  Aligned<S> pre(nx);                                    // pre-activations W s
   std::vector<double> yhat(static_cast<std::size_t>(no) * nb, 0.0);
   std::vector<S> noise;
   bool any_noise = false;
@@ -755,7 +813,7 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
     if (opt.cancel != nullptr && s % kCancelEvery == 0 && opt.cancel->load(std::memory_order_relaxed))
       throw Error(ErrorCode::kCancelled, "", "the run was cancelled");
     // 1. pre-activations of x(t+1) for all runs, into next's x rows
-    spmm(op, cur.data(), nb, pre.data());
+    product.apply(cur.data(), pre.data());
     // 2. activation, leak
     S* __restrict xn = next.data();
     const S* __restrict xc = cur.data();
