@@ -80,12 +80,16 @@ inline ReferenceResult reference_run(const Reservoir& res, const RunSpec& r,
       for (int j = 0; j < n; ++j) a += wres(i, j) * x[j];
       for (int c = 0; c < ni; ++c) a += res.w_in(i, c) * u[c];
       if (p.feedback) for (int c = 0; c < no; ++c) a += res.w_fb(i, c) * y[c];
-      const double f = p.activation == Activation::kTanh ? std::tanh(a) : a;
-      xn[i] = (1.0 - p.leak_rate) * x[i] + p.leak_rate * f;
+      double nu = 0.0;
       if (noise) {
         const std::uint64_t key = make_key(p.seed, kStreamStateNoise, r.run_id, static_cast<std::uint64_t>(t));
-        xn[i] += p.state_noise * reference_normal(key, static_cast<std::size_t>(i));
+        nu = p.state_noise * reference_normal(key, static_cast<std::size_t>(i));
       }
+      const bool inside = p.state_noise_at == NoiseAt::kActivation;
+      if (inside) a += nu;
+      const double f = p.activation == Activation::kTanh ? std::tanh(a) : a;
+      xn[i] = (1.0 - p.leak_rate) * x[i] + p.leak_rate * f;
+      if (!inside) xn[i] += nu;
     }
     out.states.push_back(xn);
     std::vector<double> yhat(no, 0.0);

@@ -217,6 +217,7 @@ TEST(Reservoir, JsonRoundTripAndStrictKeys) {
   p.leak_rate = 0.5;
   p.state_noise = 0.01;
   p.noise_in_free_run = true;
+  p.state_noise_at = NoiseAt::kActivation;
   p.seed = 123456789012345ull;
   const Json j = p.to_json();
   const ReservoirParams q = ReservoirParams::from_json(j);
@@ -224,6 +225,7 @@ TEST(Reservoir, JsonRoundTripAndStrictKeys) {
   EXPECT_TRUE(same_weights(build_reservoir(p), build_reservoir(q)));
   EXPECT_EQ(j["distribution"], "ternary");
   EXPECT_EQ(j["activation"], "identity");
+  EXPECT_EQ(j["state_noise_at"], "activation");
   EXPECT_EQ(j["input"]["kind"], "uniform");
 
   // partial objects keep the defaults
@@ -244,6 +246,7 @@ TEST(Reservoir, JsonRoundTripAndStrictKeys) {
   EXPECT_EQ(field_of(R"({"input": {"kind": "ternary", "skale": 1}})"), "reservoir.input.skale");
   EXPECT_EQ(field_of(R"({"distribution": "cauchy"})"), "reservoir.distribution");
   EXPECT_EQ(field_of(R"({"activation": "relu"})"), "reservoir.activation");
+  EXPECT_EQ(field_of(R"({"state_noise_at": "input"})"), "reservoir.state_noise_at");
   EXPECT_EQ(field_of(R"({"input": {"kind": "dense"}})"), "reservoir.input.kind");
   EXPECT_EQ(field_of(R"({"connectivity": 2})"), "reservoir.connectivity");
   EXPECT_EQ(field_of(R"({"size": "big"})"), "reservoir.size");

@@ -234,6 +234,11 @@ TEST(Run, VariantsMatchReference) {
                         p.spectral_radius = 0.5;
                       }, {}, {}});
   variants.push_back({"no feedback", [](ReservoirParams& p) { p.feedback = false; }, {}, {}});
+  variants.push_back({"noise inside the activation, leak 0.5", [](ReservoirParams& p) {
+                        p.state_noise_at = NoiseAt::kActivation;
+                        p.state_noise = 0.2;
+                        p.leak_rate = 0.5;
+                      }, {}, {}});
   variants.push_back({"no inputs", [](ReservoirParams& p) { p.inputs = 0; }, {}, {}});
   variants.push_back({"uniform inputs, no bias, no noise", [](ReservoirParams& p) {
                         p.input = {InputWeights::Kind::kUniform, 0.5, 0, 0};

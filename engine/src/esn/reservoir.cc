@@ -153,6 +153,11 @@ ReservoirParams ReservoirParams::from_json(const Json& j, const std::string& pre
   r.get("leak_rate", p.leak_rate);
   r.get("state_noise", p.state_noise);
   r.get("noise_in_free_run", p.noise_in_free_run);
+  if (r.get("state_noise_at", s)) {
+    if (s == "state") p.state_noise_at = NoiseAt::kState;
+    else if (s == "activation") p.state_noise_at = NoiseAt::kActivation;
+    else throw Error(r.field("state_noise_at"), "must be \"state\" or \"activation\", got \"" + s + "\"");
+  }
   if (r.get("activation", s)) {
     if (s == "tanh") p.activation = Activation::kTanh;
     else if (s == "identity") p.activation = Activation::kIdentity;
@@ -179,6 +184,7 @@ Json ReservoirParams::to_json() const {
               {"leak_rate", leak_rate},
               {"state_noise", state_noise},
               {"noise_in_free_run", noise_in_free_run},
+              {"state_noise_at", state_noise_at == NoiseAt::kState ? "state" : "activation"},
               {"activation", activation_name(activation)},
               {"seed", seed}};
 }

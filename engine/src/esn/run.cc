@@ -761,6 +761,7 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
   bool any_noise = false;
   for (const RunState& st : rs) any_noise = any_noise || st.noise;
   if (any_noise) noise.resize(n);
+  const bool noise_inside = p.state_noise_at == NoiseAt::kActivation;
   std::vector<std::vector<S>> fbuf(nb);
   std::vector<std::vector<double>> tbuf(nb);
   std::vector<int> fcount(nb, 0), fstart(nb, 0);
@@ -814,24 +815,29 @@ void run_one(const Reservoir& res, const std::vector<RunSpec>& runs, const RunOp
       throw Error(ErrorCode::kCancelled, "", "the run was cancelled");
     // 1. pre-activations of x(t+1) for all runs, into next's x rows
     product.apply(cur.data(), pre.data());
-    // 2. activation, leak
+    // 2. state noise, per run keyed by (seed, run_id, t): into the pre-activations (inside f) or,
+    // after step 3, into the new states
     S* __restrict xn = next.data();
     const S* __restrict xc = cur.data();
+    auto add_noise = [&](S* __restrict dst) {
+      for (int b = 0; b < nb; ++b) {
+        if (!rs[b].noise || s >= rs[b].steps) continue;
+        const int t = runs[b].t_begin + s;
+        vmath::normal(make_key(p.seed, kStreamStateNoise, runs[b].run_id, static_cast<std::uint64_t>(t)),
+                      noise.data(), static_cast<std::size_t>(n));
+        const S sigma = static_cast<S>(p.state_noise);
+        for (int j = 0; j < n; ++j) dst[static_cast<std::size_t>(j) * nb + b] += sigma * noise[j];
+      }
+    };
+    if (any_noise && noise_inside) add_noise(pre.data());
+    // 3. activation, leak
     if (tanh_act) vmath::tanh(pre.data(), xn, nx);
     else std::memcpy(xn, pre.data(), nx * sizeof(S));
     if (leak != 1.0) {
       const S a = static_cast<S>(leak), ca = static_cast<S>(1.0 - leak);
       for (std::size_t i = 0; i < nx; ++i) xn[i] = ca * xc[i] + a * xn[i];
     }
-    // 3. state noise, per run keyed by (seed, run_id, t)
-    for (int b = 0; b < nb; ++b) {
-      if (!rs[b].noise || s >= rs[b].steps) continue;
-      const int t = runs[b].t_begin + s;
-      vmath::normal(make_key(p.seed, kStreamStateNoise, runs[b].run_id, static_cast<std::uint64_t>(t)),
-                    noise.data(), static_cast<std::size_t>(n));
-      const S sigma = static_cast<S>(p.state_noise);
-      for (int j = 0; j < n; ++j) xn[static_cast<std::size_t>(j) * nb + b] += sigma * noise[j];
-    }
+    if (any_noise && !noise_inside) add_noise(xn);
     // 4. next = z(t) = [x(t+1); u(t); y(t); 1]
     std::memcpy(next.data() + nx, cur.data() + nx, (block - nx) * sizeof(S));
     // 5. predictions yhat(t+1) = Wout_b z(t)

@@ -3,6 +3,8 @@
 // The model (Antonelo et al. 2008, eq. 1–2), with leak rate a (a = 1: the paper's plain tanh units):
 //
 //   x(t+1) = (1 - a) x(t) + a f( Wres x(t) + Win u(t) + Wfb y(t) + b ) [+ state noise ν(t)]
+//   (or, with state_noise_at = kActivation, the noise inside the nonlinearity:
+//    x(t+1) = (1 - a) x(t) + a f( Wres x(t) + Win u(t) + Wfb y(t) + b + ν(t) ))
 //   y(t+1) = Wout z(t),   z(t) = [ x(t+1) ; u(t) ; y(t) ; 1 ]
 //
 // Time indexing, exactly as in the paper: the state x(t+1) is computed from the input u(t) and
@@ -29,6 +31,9 @@
 namespace rcnav::esn {
 
 enum class Activation { kTanh, kIdentity };
+// Where the state noise ν(t) enters: added to the new state (the default) or to the
+// pre-activation, inside f.
+enum class NoiseAt { kState, kActivation };
 
 // How the entries of an input-side matrix (Win, Wfb) are drawn.
 struct InputWeights {
@@ -55,6 +60,7 @@ struct ReservoirParams {
   double leak_rate = 1.0;          // a in (0, 1]
   double state_noise = 0.0;        // standard deviation of ν during teacher-forced runs
   bool noise_in_free_run = false;  // also add state noise in free/mixed runs (default: training only)
+  NoiseAt state_noise_at = NoiseAt::kState;  // JSON "state" (x(t+1) += ν) or "activation" (f(· + ν))
   Activation activation = Activation::kTanh;
   std::uint64_t seed = 1;
 
