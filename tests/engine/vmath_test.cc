@@ -48,7 +48,13 @@ TEST(Vmath, TanhFloatMatchesStdTanh) {
     ASSERT_LE(std::abs(y[i]), 1.0f);
   }
   std::printf("max relative error of vmath::tanh (float): %.3g\n", worst);
-  EXPECT_LT(worst, 3e-7);  // Eigen's rational approximation: <= 5 float ulp (2.7e-7 measured)
+  // Eigen's rational approximation: 2.6e-7 measured with FMA (AVX2, AVX-512), 3.25e-7 in the
+  // SSE2-only build (-DRCNAV_MARCH=, no FMA), i.e. about 2.2 and 2.7 float ulp
+#if defined(__FMA__)
+  EXPECT_LT(worst, 3e-7);
+#else
+  EXPECT_LT(worst, 4e-7);
+#endif
 }
 
 TEST(Vmath, TanhIsOddAndInPlaceSafe) {
