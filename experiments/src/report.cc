@@ -152,9 +152,10 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                 "once off the trajectory nothing brings it back. No change of timing, features, warm-up, noise or "
                 "λ choice closes the gap; a reservoir without feedback does better (docs/experiments-localisation.md, "
                 "diagnosis, parts 1-3). Even a strictly periodic target order (the e4_cycle diagnostic, a path that repeats "
-                "within 1.4 d.u.) only brings E4 to about 0.9: the random order is not the cause. What remains is the "
-                "information along the stem, whose dimensions and wall features the paper does not publish; we think "
-                "its stem gave the sensors position cues that our inferred one does not.";
+                "within 1.4 d.u.) only brings E4 to about 0.9: the random order is not the cause. Nor is the inferred stem "
+                "length alone: with a 300-long stem instead of 2400 E4 scores 0.69, x still lost along the 700-long arms "
+                "(part 4). What remains is the information along the corridors, whose dimensions and wall features the "
+                "paper does not publish; we think its maze gave the sensors position cues that our inferred one does not.";
       out.push_back(f);
     }
   }
