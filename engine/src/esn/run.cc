@@ -487,15 +487,14 @@ void spmm_packed(const Operator<S>& op, const S* __restrict st, int batch_b, S* 
   using V = typename X::V;
   constexpr int W = X::kW, R = W / L, Q = kSlice / R;  // rows per vector, vectors per slice
   // perm[q]: lane j of vector q takes weight q*R + j/L of the slice step (within its 8 or 16)
-  alignas(64) std::int32_t perm_lanes[Q][W];
+  // (32-bit lane indices for float, 64-bit for double: one 64-byte vector each)
+  using Index = std::conditional_t<std::is_same_v<S, float>, std::int32_t, std::int64_t>;
+  alignas(64) Index perm_lanes[Q][W];
   for (int q = 0; q < Q; ++q)
     for (int j = 0; j < W; ++j) perm_lanes[q][j] = (q * R + j / L) % W;
   __m512i perm[Q];
 #pragma GCC unroll 8
-  for (int q = 0; q < Q; ++q) {
-    if constexpr (std::is_same_v<S, float>) perm[q] = _mm512_load_si512(perm_lanes[q]);
-    else perm[q] = _mm512_cvtepi32_epi64(_mm256_load_si256(reinterpret_cast<const __m256i*>(perm_lanes[q])));
-  }
+  for (int q = 0; q < Q; ++q) perm[q] = _mm512_load_si512(perm_lanes[q]);
   const __mmask8 mask = static_cast<__mmask8>((1u << batch_b) - 1u);
   for (int s = 0; s < op.slices; ++s) {
     const int len = op.slice_len[s];
@@ -580,12 +579,12 @@ struct StepProduct {
 #if defined(__AVX512F__)
   // `lanes` runs of a state whose rows are op's column stride apart; out rows out_stride apart
   void kernel(const S* __restrict st, int lanes, S* __restrict out, std::size_t out_stride) const {
-    constexpr int W = Simd<S>::kW;
-    const bool chunked = chunk > 0;
-    if (lanes >= (chunked ? 1 : kColumnsMinB) && lanes <= 4) spmm_packed<S, 4>(op, st, lanes, out, out_stride);
-    else if (std::is_same_v<S, float> && lanes <= 8 && lanes >= (chunked ? 1 : kColumnsMinB))
-      spmm_packed<S, W / 2>(op, st, lanes, out, out_stride);
-    else if (lanes >= kColumnsMinB) spmm_columns_simd(op, st, lanes, out, out_stride);
+    // the last chunk of a chunked batch goes to the packed kernel however few runs it has
+    const int min_packed = chunk > 0 ? 1 : kColumnsMinB;
+    if (lanes >= min_packed && lanes <= 4) return spmm_packed<S, 4>(op, st, lanes, out, out_stride);
+    if constexpr (std::is_same_v<S, float>)
+      if (lanes >= min_packed && lanes <= 8) return spmm_packed<S, 8>(op, st, lanes, out, out_stride);
+    if (lanes >= kColumnsMinB) spmm_columns_simd(op, st, lanes, out, out_stride);
     else if (!op.col16.empty()) spmm_rows_loads(op, st, lanes, out);
     else spmm_rows_simd(op, st, lanes, out);
   }
