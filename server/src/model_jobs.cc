@@ -292,7 +292,6 @@ Json prepare_evaluate(JsonReader& r, const Limits& limits, Store& store) {
   const ModelOnDataset md = read_model_and_dataset(r, store);
   const std::string& model = md.model;
   const std::string& ds_id = md.dataset;
-  const Json& meta = md.meta;
   const ArtifactRecord& ds = md.ds;
   std::int64_t steps = ds.meta.at("steps").get<std::int64_t>();
   std::string mode = r.get_or<std::string>("mode", "teacher_forced");
@@ -352,7 +351,6 @@ Json prepare_dream(JsonReader& r, const Limits& limits, Store& store) {
   const ModelOnDataset md = read_model_and_dataset(r, store);
   const std::string& model = md.model;
   const std::string& ds_id = md.dataset;
-  const Json& meta = md.meta;
   const ArtifactRecord& ds = md.ds;
   std::int64_t rows = ds.meta.at("steps").get<std::int64_t>();
   std::int64_t prefix = r.get_or<std::int64_t>("prefix", 500);

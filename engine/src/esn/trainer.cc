@@ -6,10 +6,33 @@
 #include <string>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
 
 namespace rcnav::esn {
 
+void ClosedLoopOptions::validate(const std::string& prefix) const {
+  if (rounds < 0 || rounds > 1000) throw Error(join_field(prefix, "rounds"), "must be in [0, 1000]");
+  if (anchor_every < 1) throw Error(join_field(prefix, "anchor_every"), "must be >= 1");
+  if (horizon < 1) throw Error(join_field(prefix, "horizon"), "must be >= 1");
+}
+
+ClosedLoopOptions ClosedLoopOptions::from_json(const Json& j, const std::string& prefix) {
+  ClosedLoopOptions o;
+  JsonReader r(j, prefix);
+  r.get("rounds", o.rounds);
+  r.get("anchor_every", o.anchor_every);
+  r.get("horizon", o.horizon);
+  r.finish();
+  o.validate(prefix);
+  return o;
+}
+
+Json ClosedLoopOptions::to_json() const {
+  return Json{{"rounds", rounds}, {"anchor_every", anchor_every}, {"horizon", horizon}};
+}
+
 void TrainOptions::validate(const std::string& prefix) const {
+  closed_loop.validate(join_field(prefix, "closed_loop"));
   ridge.validate(join_field(prefix, "ridge"));
   if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
   if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
@@ -35,6 +58,7 @@ TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
   r.get("free_run_steps", o.free_run_steps);
   r.get("block_rows", o.block_rows);
   r.get("keep_final_states", o.keep_final_states);
+  if (r.has("closed_loop")) o.closed_loop = ClosedLoopOptions::from_json(r.require("closed_loop"), r.field("closed_loop"));
   r.finish();
   o.validate(prefix);
   return o;
@@ -47,7 +71,8 @@ Json TrainOptions::to_json() const {
               {"cv", cv.lambdas.empty() ? Json(nullptr) : cv.to_json()},
               {"free_run_steps", free_run_steps},
               {"block_rows", block_rows},
-              {"keep_final_states", keep_final_states}};
+              {"keep_final_states", keep_final_states},
+              {"closed_loop", closed_loop.to_json()}};
 }
 
 namespace {
@@ -126,7 +151,8 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge. The Gram
   // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
   // memory stays hot instead of nk accumulators being first touched at once.
-  std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads());
+  std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), loop_workspace(ctx.threads());
+  const ClosedLoopOptions& cl = options.closed_loop;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -138,6 +164,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
 
     // 1. harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes runs)
     std::vector<RunSpec> harvest;
+    std::vector<std::vector<double>> tf_states(cl.rounds > 0 ? nr : 0);  // x(t+1) of every step: the anchors
     for (int r = 0; r < nr; ++r) {
       RunSpec s;
       s.seq = runs[r].seq;
@@ -149,6 +176,11 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
       // free-run CV starts each held-out run where its features start (zeros without washout)
       if (free_run_cv && runs[r].washout > 0) s.washout_state = warm[k][r].data();
+      if (cl.rounds > 0) {
+        tf_states[r].resize(static_cast<std::size_t>(resolved_end(runs[r].seq, runs[r].t_end) - runs[r].t_begin) *
+                            res.params.size);
+        s.states = tf_states[r].data();
+      }
       harvest.push_back(s);
     }
     RunOptions ro;
@@ -245,6 +277,73 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       rr = std::move(r.readout);
       tr.cross_validated = true;
       tr.cv = std::move(r.report);
+    }
+    // 3. closed-loop rounds (trainer.h): free runs of the current readout from teacher-forced
+    // anchors add their rows to the Gram statistics; solve again with the same λ
+    tr.closed_loop_samples = 0;
+    if (cl.rounds > 0) {
+      std::unique_ptr<GramAccumulator>& cacc = loop_workspace[worker];
+      if (!cacc || cacc->features() != features) cacc = std::make_unique<GramAccumulator>(features, m, groups);
+      GramAccumulator& c = *cacc;
+      std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
+      for (int g = 0; g < a.groups(); ++g) total.push_back(a.group(g));
+      GramStats all(features, m);
+      RidgeSolver solver(features, m, options.ridge.backend);
+      const double lambda = rr.lambda;
+      const std::string loop_field = join_field(field, "closed_loop");
+      for (int round = 1; round <= cl.rounds; ++round) {
+        Readout current;
+        current.features = options.features;
+        current.w_out = rr.w_out;
+        current.lambda = lambda;
+        current.bias_penalised = options.ridge.penalise_bias;
+        std::vector<RunSpec> specs;
+        std::vector<int> spec_group;
+        for (int r = 0; r < nr; ++r) {
+          const int end = resolved_end(runs[r].seq, runs[r].t_end);
+          int i = 0;
+          for (int anchor = runs[r].t_begin + runs[r].washout; anchor < end; anchor += cl.anchor_every, ++i) {
+            RunSpec s;
+            s.seq = runs[r].seq;
+            s.run_id = make_key(kStreamClosedLoop, runs[r].run_id, static_cast<std::uint64_t>(round),
+                                static_cast<std::uint64_t>(i));
+            s.t_begin = anchor;
+            s.t_end = std::min(end, anchor + cl.horizon);
+            s.mode = RunMode::kFree;  // y(anchor) = y_d(anchor), then the readout's own outputs
+            s.x0 = anchor == runs[r].t_begin
+                       ? nullptr
+                       : tf_states[r].data() + static_cast<std::size_t>(anchor - runs[r].t_begin - 1) * n;
+            s.readout = &current;
+            specs.push_back(s);
+            spec_group.push_back(use_cv ? runs[r].fold : 0);
+          }
+        }
+        c.reset();
+        RunOptions lo;
+        lo.precision = options.precision;
+        lo.features = options.features;
+        lo.block_rows = options.block_rows;
+        lo.cancel = options.cancel;
+        lo.sink = [&](const FeatureBlock& b) {
+          if (b.precision == Precision::kFloat) c.add(b.features_f32, b.stride, b.targets, m, b.rows, spec_group[b.run]);
+          else c.add(b.features_f64, b.stride, b.targets, m, b.rows, spec_group[b.run]);
+        };
+        run_reservoir(res, specs, lo, ctx);
+        c.finish();
+        all.set_zero();
+        for (int g = 0; g < c.groups(); ++g) {
+          if (!c.group(g).xtx.diagonal().allFinite() || !c.group(g).xty.allFinite())
+            throw Error(ErrorCode::kNumerical, loop_field,
+                        "round " + std::to_string(round) +
+                            ": a free run diverged (non-finite states or outputs); raise the ridge λ or shorten "
+                            "closed_loop.horizon");
+          total[g] += c.group(g);
+          all += total[g];
+          tr.closed_loop_samples += c.group(g).count;
+        }
+        rr = solver.solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
+                          join_field(loop_field, "ridge"));
+      }
     }
     tr.readout.features = options.features;
     tr.readout.w_out = std::move(rr.w_out);
