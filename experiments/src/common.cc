@@ -111,7 +111,7 @@ esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
   else if (prec == "double") t.precision = esn::Precision::kDouble;
   else throw Error(r.field("precision"), "must be \"float\" or \"double\"");
   r.get("free_run_steps", t.free_run_steps);
-  if (const Json* f = r.find("closed_loop")) t.closed_loop = esn::ClosedLoopOptions::from_json(*f, r.field("closed_loop"));
+  if (const Json* f = r.find("free_run_training")) t.free_run_training = esn::FreeRunTrainingOptions::from_json(*f, r.field("free_run_training"));
   r.finish();
   t.validate(prefix);
   return t;

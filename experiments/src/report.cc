@@ -160,6 +160,30 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
     }
   }
   {
+    // beyond the paper: the same comparison with free-run training rounds (its own verdict;
+    // the paper's finding above keeps the paper's teacher-forced training)
+    const Json *c4 = result_named(results, "localisation_e4_free_run_training"),
+               *c5 = result_named(results, "localisation_e5_free_run_training");
+    const double a = metric(c4, {"nmse"}), b = metric(c5, {"nmse"});
+    const double ta = metric(result_named(results, "localisation_e4"), {"nmse"}),
+                 tb = metric(result_named(results, "localisation_e5"), {"nmse"});
+    if (all_finite({a, b})) {
+      Finding f;
+      f.finding = "Beyond the paper: E4 localisation far below E5's with free-run training";
+      f.paper = "– (teacher forcing only)";
+      f.ours = "E4 " + fmt_num(a, 3) + " vs E5 " + fmt_num(b, 3) + " (" + fmt_num(b / a, 3) + "x lower)" +
+               (all_finite({ta, tb}) ? "; teacher-forced: E4 " + fmt_num(ta, 3) + ", E5 " + fmt_num(tb, 3) : "");
+      f.verdict = a * 3.0 <= b ? "holds" : (a < b ? "holds, much weaker" : "does not hold");
+      f.why = "Not the paper's method: after the teacher-forced fit, 10 rounds run the readout free from teacher-forced "
+              "states along the training data and add those states, with the desired targets, to the regression, so "
+              "the readout learns to correct the errors of its own free run (docs/experiments-localisation.md, "
+              "part 5). It lowers E4's free-run error" + (std::isfinite(ta) ? " " + fmt_num(ta / a, 2) + "x" : "") +
+              " and gives the paper's ordering, but E4 stays " + fmt_num(a / paper_number(c4, {"nmse"}), 2) +
+              "x the paper's error.";
+      out.push_back(f);
+    }
+  }
+  {
     const Json* fs5 = result_named(results, "faulty_sensors_e5");
     if (fs5 != nullptr && (*fs5)["metrics"].contains("curve") && (*fs5)["metrics"]["curve"].size() >= 2) {
       const Json& c = (*fs5)["metrics"]["curve"];

@@ -142,10 +142,10 @@ TEST(Trainer, FixedLambdaMatchesNaivePipeline) {
   }
 }
 
-// closed-loop rounds against the naive pipeline: reference runs for the teacher-forced states,
+// free-run training rounds against the naive pipeline: reference runs for the teacher-forced states,
 // the free runs from every anchor with the current readout, explicit feature matrices, a direct
 // ridge solve per round on all rows so far
-TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
+TEST(Trainer, FreeRunTrainingRoundsMatchNaivePipeline) {
   Fixture f = make_fixture();
   ExecutionContext ctx(2);
   TrainOptions o;
@@ -153,9 +153,9 @@ TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
   o.ridge.lambda = 1e-3;
   o.features.output = true;
   o.block_rows = 16;
-  o.closed_loop.rounds = 2;
-  o.closed_loop.anchor_every = 9;
-  o.closed_loop.horizon = 13;  // longer than anchor_every: the free runs overlap
+  o.free_run_training.rounds = 2;
+  o.free_run_training.anchor_every = 9;
+  o.free_run_training.horizon = 13;  // longer than anchor_every: the free runs overlap
   std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
   for (int k = 0; k < 2; ++k) {
     Eigen::MatrixXd x, y;
@@ -166,7 +166,7 @@ TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
     std::vector<std::vector<std::vector<double>>> states;  // per run: x(t+1) of every step
     for (const TrainingRun& r : f.runs) states.push_back(reference_run(f.res[k], ref_spec(r), o.features, false).states);
     std::int64_t added = 0;
-    for (int round = 1; round <= o.closed_loop.rounds; ++round) {
+    for (int round = 1; round <= o.free_run_training.rounds; ++round) {
       Readout current;
       current.features = o.features;
       current.w_out = w;
@@ -175,12 +175,12 @@ TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
         const TrainingRun& r = f.runs[ri];
         const int end = r.seq.length - 1;
         int i = 0;
-        for (int a = r.t_begin + r.washout; a < end; a += o.closed_loop.anchor_every, ++i) {
+        for (int a = r.t_begin + r.washout; a < end; a += o.free_run_training.anchor_every, ++i) {
           RunSpec fr;
           fr.seq = r.seq;
-          fr.run_id = make_key(kStreamClosedLoop, r.run_id, static_cast<std::uint64_t>(round), static_cast<std::uint64_t>(i));
+          fr.run_id = make_key(kStreamFreeRunTraining, r.run_id, static_cast<std::uint64_t>(round), static_cast<std::uint64_t>(i));
           fr.t_begin = a;
-          fr.t_end = std::min(end, a + o.closed_loop.horizon);
+          fr.t_end = std::min(end, a + o.free_run_training.horizon);
           fr.mode = RunMode::kFree;
           fr.x0 = a == r.t_begin ? nullptr : states[ri][a - r.t_begin - 1].data();
           fr.readout = &current;
@@ -201,7 +201,7 @@ TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
     }
     EXPECT_LT(rel(tr[k].readout.w_out, w), 1e-8) << k;
     EXPECT_EQ(tr[k].samples, x_tf.rows());
-    EXPECT_EQ(tr[k].closed_loop_samples, added);
+    EXPECT_EQ(tr[k].free_run_training_samples, added);
     EXPECT_GT(added, 0);
     // the training NMSE stays the teacher-forced one-step error (of the final readout)
     ErrorMetrics e = compute_errors(x_tf * w.transpose(), y_tf);
@@ -210,18 +210,18 @@ TEST(Trainer, ClosedLoopRoundsMatchNaivePipeline) {
   // the rounds change the readout (so the comparison above is not vacuous), and a λ grid keeps
   // the λ the CV of the teacher-forced fit chose
   TrainOptions none = o;
-  none.closed_loop.rounds = 0;
+  none.free_run_training.rounds = 0;
   EXPECT_GT(rel(train(ctx, f.ptrs(), f.runs, none)[0].readout.w_out, tr[0].readout.w_out), 1e-6);
   TrainOptions cv = none;
   cv.cv.lambdas = {1e-6, 1e-3, 1e-1, 10};
   cv.cv.folds = 2;
   TrainOptions cv_loop = cv;
-  cv_loop.closed_loop.rounds = 1;
+  cv_loop.free_run_training.rounds = 1;
   const std::vector<TrainedReadout> a = train(ctx, f.ptrs(), f.runs, cv), b = train(ctx, f.ptrs(), f.runs, cv_loop);
   for (int k = 0; k < 2; ++k) {
     EXPECT_EQ(b[k].readout.lambda, a[k].readout.lambda);
     EXPECT_EQ(b[k].cv.best, a[k].cv.best);
-    EXPECT_GT(b[k].closed_loop_samples, 0);
+    EXPECT_GT(b[k].free_run_training_samples, 0);
   }
 }
 
@@ -438,20 +438,20 @@ TEST(Trainer, OptionsJson) {
   EXPECT_EQ(o.cv.folds, 4);
   EXPECT_EQ(o.cv.validation, CvOptions::Validation::kFreeRun);
   EXPECT_EQ(o.free_run_steps, 50);
-  EXPECT_EQ(o.closed_loop.rounds, 0);
+  EXPECT_EQ(o.free_run_training.rounds, 0);
   EXPECT_EQ(TrainOptions::from_json(o.to_json()).to_json(), o.to_json());
-  const TrainOptions loop = TrainOptions::from_json(parse_json(R"({"closed_loop": {"rounds": 3, "horizon": 40}})"));
-  EXPECT_EQ(loop.closed_loop.rounds, 3);
-  EXPECT_EQ(loop.closed_loop.horizon, 40);
-  EXPECT_EQ(loop.closed_loop.anchor_every, 100);
+  const TrainOptions loop = TrainOptions::from_json(parse_json(R"({"free_run_training": {"rounds": 3, "horizon": 40}})"));
+  EXPECT_EQ(loop.free_run_training.rounds, 3);
+  EXPECT_EQ(loop.free_run_training.horizon, 40);
+  EXPECT_EQ(loop.free_run_training.anchor_every, 100);
   EXPECT_EQ(TrainOptions::from_json(loop.to_json()).to_json(), loop.to_json());
-  for (const char* bad : {R"({"closed_loop": {"rounds": -1}})", R"({"closed_loop": {"horizon": 0}})",
-                          R"({"closed_loop": {"anchor_every": 0}})", R"({"closed_loop": {"round": 2}})"}) {
+  for (const char* bad : {R"({"free_run_training": {"rounds": -1}})", R"({"free_run_training": {"horizon": 0}})",
+                          R"({"free_run_training": {"anchor_every": 0}})", R"({"free_run_training": {"round": 2}})"}) {
     try {
       TrainOptions::from_json(parse_json(bad));
       ADD_FAILURE() << bad;
     } catch (const Error& e) {
-      EXPECT_EQ(e.field().rfind("train.closed_loop.", 0), 0u) << e.field();
+      EXPECT_EQ(e.field().rfind("train.free_run_training.", 0), 0u) << e.field();
     }
   }
   TrainOptions fixed = TrainOptions::from_json(parse_json(R"({"cv": null})"));

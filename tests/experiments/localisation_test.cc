@@ -242,6 +242,20 @@ TEST(LocalisationConfig, PresetsValidate) {
     base.erase(k);
   }
   EXPECT_EQ(cyc, base);
+  // the beyond-the-paper rows: the presets with free-run training rounds added and nothing else changed
+  for (const char* env : {"e4", "e5"}) {
+    Json cl = load_experiment(std::string("localisation_") + env + "_free_run_training");
+    EXPECT_NO_THROW(validate_experiment(cl));
+    EXPECT_EQ(cl["readout"]["free_run_training"]["rounds"], 10);
+    Json b = load_experiment(std::string("localisation_") + env);
+    for (Json* j : {&cl, &b}) {
+      j->erase("name");
+      j->erase("description");
+      (*j)["paper"].erase("source");
+      (*j)["readout"].erase("free_run_training");
+    }
+    EXPECT_EQ(cl, b) << env;
+  }
 }
 
 TEST(LocalisationConfig, ErrorsNameTheField) {
@@ -275,6 +289,12 @@ TEST(LocalisationConfig, ErrorsNameTheField) {
   c = preset();
   c["protocol"]["test_start"] = "last";
   EXPECT_EQ(error_field(c), "protocol.test_start");
+  c = preset();
+  c["readout"]["free_run_training"] = Json{{"rounds", 2}, {"horizon", 0}};
+  EXPECT_EQ(error_field(c), "readout.free_run_training.horizon");
+  c = preset();
+  c["readout"]["free_run_training"] = Json{{"round", 2}};
+  EXPECT_EQ(error_field(c), "readout.free_run_training.round");
   c = load_experiment("faulty_sensors_e5");
   c["protocol"]["test_start"] = "training_state";
   EXPECT_EQ(error_field(c), "protocol.test_start");
@@ -333,6 +353,21 @@ TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTra
   Json b = run(c, 2);
   EXPECT_GT(b["metrics"]["train_nmse"]["mean"].get<double>(), 5 * m["train_nmse"]["mean"].get<double>());
   EXPECT_EQ(a["arrays"]["desired_outputs"], b["arrays"]["desired_outputs"]);
+}
+
+// free-run training rounds (beyond the paper) on a reduced E4: deterministic over threads, and the free
+// run clearly better than with the paper's teacher-forced readout (1.5 -> 0.16 at full size)
+TEST(LocalisationReduced, FreeRunTrainingRoundsImproveTheFreeRun) {
+  Json c = reduced("localisation_e4", 900, 300, 30);
+  c["readout"].erase("cv");
+  c["readout"]["ridge"] = Json{{"lambda", 0.1}};
+  Json tf = run(c, 2);
+  c["readout"]["free_run_training"] = Json{{"rounds", 6}, {"anchor_every", 50}, {"horizon", 100}};
+  Json cl = run(c, 2);
+  EXPECT_EQ(cl["per_run"], run(c, 1)["per_run"]);
+  const double e_tf = tf["metrics"]["position_error"]["mean"].get<double>();
+  const double e_cl = cl["metrics"]["position_error"]["mean"].get<double>();
+  EXPECT_LT(e_cl, 0.7 * e_tf) << e_tf << " -> " << e_cl;
 }
 
 TEST(LocalisationReduced, TestContinuesFromTheTrainingState) {

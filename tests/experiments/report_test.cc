@@ -125,6 +125,20 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   const std::string loc = row("E4 localisation error");
   EXPECT_NE(loc.find("| does not hold |"), std::string::npos) << loc;
   EXPECT_NE(md.find("E4 60x and E5 3.18x the paper's error"), std::string::npos);
+  // without the free-run training presets there is no beyond-the-paper row; with them, its own verdict
+  EXPECT_EQ(md.find("Beyond the paper"), std::string::npos);
+  rs.push_back(result("localisation_e4_free_run_training", "localisation", {{"nmse", s(0.2)}}, {{"nmse", s(0.025)}}));
+  rs.push_back(result("localisation_e5_free_run_training", "localisation", {{"nmse", s(0.8)}}, {{"nmse", s(0.283)}}));
+  const std::string md2 = findings_markdown(rs);
+  const auto at = md2.find("| Beyond the paper: E4 localisation far below E5's with free-run training");
+  ASSERT_NE(at, std::string::npos);
+  const std::string cl = md2.substr(at, md2.find('\n', at) - at);
+  EXPECT_NE(cl.find("E4 0.2 vs E5 0.8 (4x lower); teacher-forced: E4 1.5, E5 0.9"), std::string::npos) << cl;
+  EXPECT_NE(cl.find("| holds |"), std::string::npos) << cl;
+  EXPECT_NE(md2.find("lowers E4's free-run error 7.5x and gives the paper's ordering, but E4 stays 8x the paper's error"),
+            std::string::npos);
+  // the paper's own finding keeps its verdict
+  EXPECT_NE(md2.find("does not hold"), std::string::npos);
   // presets absent from the results: their findings are left out
   EXPECT_EQ(md.find("Fig. 7"), std::string::npos);
   EXPECT_EQ(md.find("dream follows"), std::string::npos);

@@ -10,14 +10,14 @@
 
 namespace rcnav::esn {
 
-void ClosedLoopOptions::validate(const std::string& prefix) const {
+void FreeRunTrainingOptions::validate(const std::string& prefix) const {
   if (rounds < 0 || rounds > 1000) throw Error(join_field(prefix, "rounds"), "must be in [0, 1000]");
   if (anchor_every < 1) throw Error(join_field(prefix, "anchor_every"), "must be >= 1");
   if (horizon < 1) throw Error(join_field(prefix, "horizon"), "must be >= 1");
 }
 
-ClosedLoopOptions ClosedLoopOptions::from_json(const Json& j, const std::string& prefix) {
-  ClosedLoopOptions o;
+FreeRunTrainingOptions FreeRunTrainingOptions::from_json(const Json& j, const std::string& prefix) {
+  FreeRunTrainingOptions o;
   JsonReader r(j, prefix);
   r.get("rounds", o.rounds);
   r.get("anchor_every", o.anchor_every);
@@ -27,12 +27,12 @@ ClosedLoopOptions ClosedLoopOptions::from_json(const Json& j, const std::string&
   return o;
 }
 
-Json ClosedLoopOptions::to_json() const {
+Json FreeRunTrainingOptions::to_json() const {
   return Json{{"rounds", rounds}, {"anchor_every", anchor_every}, {"horizon", horizon}};
 }
 
 void TrainOptions::validate(const std::string& prefix) const {
-  closed_loop.validate(join_field(prefix, "closed_loop"));
+  free_run_training.validate(join_field(prefix, "free_run_training"));
   ridge.validate(join_field(prefix, "ridge"));
   if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
   if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
@@ -58,7 +58,7 @@ TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
   r.get("free_run_steps", o.free_run_steps);
   r.get("block_rows", o.block_rows);
   r.get("keep_final_states", o.keep_final_states);
-  if (r.has("closed_loop")) o.closed_loop = ClosedLoopOptions::from_json(r.require("closed_loop"), r.field("closed_loop"));
+  if (r.has("free_run_training")) o.free_run_training = FreeRunTrainingOptions::from_json(r.require("free_run_training"), r.field("free_run_training"));
   r.finish();
   o.validate(prefix);
   return o;
@@ -72,7 +72,7 @@ Json TrainOptions::to_json() const {
               {"free_run_steps", free_run_steps},
               {"block_rows", block_rows},
               {"keep_final_states", keep_final_states},
-              {"closed_loop", closed_loop.to_json()}};
+              {"free_run_training", free_run_training.to_json()}};
 }
 
 namespace {
@@ -151,8 +151,8 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge. The Gram
   // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
   // memory stays hot instead of nk accumulators being first touched at once.
-  std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), loop_workspace(ctx.threads());
-  const ClosedLoopOptions& cl = options.closed_loop;
+  std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
+  const FreeRunTrainingOptions& cl = options.free_run_training;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -278,11 +278,11 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       tr.cross_validated = true;
       tr.cv = std::move(r.report);
     }
-    // 3. closed-loop rounds (trainer.h): free runs of the current readout from teacher-forced
+    // 3. free-run training rounds (trainer.h): free runs of the current readout from teacher-forced
     // anchors add their rows to the Gram statistics; solve again with the same λ
-    tr.closed_loop_samples = 0;
+    tr.free_run_training_samples = 0;
     if (cl.rounds > 0) {
-      std::unique_ptr<GramAccumulator>& cacc = loop_workspace[worker];
+      std::unique_ptr<GramAccumulator>& cacc = frt_workspace[worker];
       if (!cacc || cacc->features() != features) cacc = std::make_unique<GramAccumulator>(features, m, groups);
       GramAccumulator& c = *cacc;
       std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
@@ -290,7 +290,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       GramStats all(features, m);
       RidgeSolver solver(features, m, options.ridge.backend);
       const double lambda = rr.lambda;
-      const std::string loop_field = join_field(field, "closed_loop");
+      const std::string loop_field = join_field(field, "free_run_training");
       for (int round = 1; round <= cl.rounds; ++round) {
         Readout current;
         current.features = options.features;
@@ -305,7 +305,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
           for (int anchor = runs[r].t_begin + runs[r].washout; anchor < end; anchor += cl.anchor_every, ++i) {
             RunSpec s;
             s.seq = runs[r].seq;
-            s.run_id = make_key(kStreamClosedLoop, runs[r].run_id, static_cast<std::uint64_t>(round),
+            s.run_id = make_key(kStreamFreeRunTraining, runs[r].run_id, static_cast<std::uint64_t>(round),
                                 static_cast<std::uint64_t>(i));
             s.t_begin = anchor;
             s.t_end = std::min(end, anchor + cl.horizon);
@@ -336,10 +336,10 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
             throw Error(ErrorCode::kNumerical, loop_field,
                         "round " + std::to_string(round) +
                             ": a free run diverged (non-finite states or outputs); raise the ridge λ or shorten "
-                            "closed_loop.horizon");
+                            "free_run_training.horizon");
           total[g] += c.group(g);
           all += total[g];
-          tr.closed_loop_samples += c.group(g).count;
+          tr.free_run_training_samples += c.group(g).count;
         }
         rr = solver.solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
                           join_field(loop_field, "ridge"));

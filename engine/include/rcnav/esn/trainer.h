@@ -14,7 +14,7 @@
 //     predictions, normalised by the variance of their targets, score the candidate.
 // With folds, run r belongs to fold TrainingRun::fold in [0, cv.folds); every fold needs a run.
 //
-// Closed-loop rounds (ClosedLoopOptions; not in Antonelo et al., whose readouts are teacher-forced
+// Free-run training rounds (FreeRunTrainingOptions; not in Antonelo et al., whose readouts are teacher-forced
 // only; rounds = 0 is their training): after that fit, each round runs the current readout FREE
 // over the training runs — a free run starts from the teacher-forced state x(a) at every anchor
 // step a = t_begin + washout + i * anchor_every of a run and lasts horizon steps (not past the
@@ -23,7 +23,7 @@
 // fold; the readout is then solved again on every row gathered so far (teacher-forced and all
 // rounds), with the λ the first fit chose (by CV or fixed). The free runs of a round are one
 // batched runner call per reservoir; state noise follows ReservoirParams::noise_in_free_run,
-// keyed by run_id = make_key(kStreamClosedLoop, run_id of the training run, round, anchor index).
+// keyed by run_id = make_key(kStreamFreeRunTraining, run_id of the training run, round, anchor index).
 //
 // evaluate(): teacher-forced or free-run predictions of trained readouts on test runs, with the
 // metrics (metrics.h) over the scored steps of all runs of a reservoir.
@@ -58,17 +58,17 @@ struct TrainingRun {
   std::uint64_t run_id = 0;  // keys the state noise (distinct runs should differ)
 };
 
-// stream id of the closed-loop runs' run_id (see above)
-inline constexpr std::uint64_t kStreamClosedLoop = 0x636c6f6f70;  // "cloop"
+// stream id of the free-run training runs' run_id (see above)
+inline constexpr std::uint64_t kStreamFreeRunTraining = 0x636c6f6f70;  // "cloop"
 
-struct ClosedLoopOptions {
-  int rounds = 0;          // closed-loop rounds after the teacher-forced fit (0 ... 1000; 0 = none)
+struct FreeRunTrainingOptions {
+  int rounds = 0;          // free-run training rounds after the teacher-forced fit (0 ... 1000; 0 = none)
   int anchor_every = 100;  // steps between the starts of the free runs in a training run (>= 1)
   int horizon = 100;       // steps per free run (>= 1)
 
   void validate(const std::string& prefix) const;
   // strict JSON {"rounds", "anchor_every", "horizon"}
-  static ClosedLoopOptions from_json(const Json& j, const std::string& prefix);
+  static FreeRunTrainingOptions from_json(const Json& j, const std::string& prefix);
   Json to_json() const;
 };
 
@@ -80,12 +80,12 @@ struct TrainOptions {
   int free_run_steps = 0;   // kFreeRun: free steps scored per held-out run (0: to its end)
   int block_rows = 256;     // rows per feature block of the harvest
   bool keep_final_states = false;  // return x(t_end) of every training run (to continue from)
-  ClosedLoopOptions closed_loop;   // closed-loop rounds after the fit (default none)
+  FreeRunTrainingOptions free_run_training;   // free-run training rounds after the fit (default none)
   const std::atomic<bool>* cancel = nullptr;  // polled by the runner
 
   void validate(const std::string& prefix = "train") const;
   // strict JSON: {"precision": "double"|"float", "features": {...}, "ridge": {...}, "cv": {...}
-  // or null (no grid), "free_run_steps", "block_rows", "keep_final_states", "closed_loop": {...}}
+  // or null (no grid), "free_run_steps", "block_rows", "keep_final_states", "free_run_training": {...}}
   static TrainOptions from_json(const Json& j, const std::string& prefix = "train");
   Json to_json() const;
 };
@@ -98,7 +98,7 @@ struct TrainedReadout {
   double train_nmse = 0.0;     // teacher-forced one-step NMSE on the teacher-forced training rows (from Gram)
   Eigen::VectorXd train_mse;   // per output
   std::int64_t samples = 0;    // teacher-forced training rows used
-  std::int64_t closed_loop_samples = 0;  // rows the closed-loop rounds added (0 without them)
+  std::int64_t free_run_training_samples = 0;  // rows the free-run training rounds added (0 without them)
   std::vector<Eigen::VectorXd> final_states;  // per training run, when keep_final_states
 };
 

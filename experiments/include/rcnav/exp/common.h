@@ -12,8 +12,8 @@
 //                  those; each run's seed is run_seed(seed, kPurposeReservoir, run) }
 //   "readout":   { "features": {...}, "ridge": {...}, "cv": {...} | absent (fixed λ),
 //                  "precision": "float" | "double", "free_run_steps": 0,
-//                  "closed_loop": { "rounds": 0, "anchor_every": 100, "horizon": 100 } (optional,
-//                  not in the paper: esn::ClosedLoopOptions, rounds 0 = teacher forcing only) }
+//                  "free_run_training": { "rounds": 0, "anchor_every": 100, "horizon": 100 } (optional,
+//                  not in the paper: esn::FreeRunTrainingOptions, rounds 0 = teacher forcing only) }
 //
 // Seeds: the experiment's master seed gives every run its reservoir seed and the data its own
 // seeds through run_seed(master, purpose, index), so adding runs never changes earlier ones.
