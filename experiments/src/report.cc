@@ -228,7 +228,9 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
         f.why = "The same gap as free-run localisation: at sample 2400 the robot is mid-stem and the dream must "
                 "generate the motion itself; the λ that free-run validation picks damps the loop so the dream stops, "
                 "smaller λ keep it moving but it overshoots or diverges; cyclic dreams appear only at λ no "
-                "validation picks (docs/experiments-maps.md, the dream).";
+                "validation picks, and free-run training (beyond the paper), which fixes much of the localisation "
+                "gap, gives no target visit: with no inputs nothing re-anchors the dream (docs/experiments-maps.md, "
+                "the dream).";
       out.push_back(f);
     }
   }
