@@ -108,6 +108,78 @@ struct Moments {
   }
 };
 
+// The free-run training rounds of one reservoir (trainer.h), from the fitted readout `rr` and the
+// teacher-forced Gram statistics `tf` (finished; x(t+1) of every step of run r in tf_states[r]).
+// `scratch` accumulates one round's rows. Returns the last solve; adds the rows used to *rows.
+RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRun>& runs, const TrainOptions& options,
+                              bool use_cv, int bias_col, const GramAccumulator& tf,
+                              const std::vector<std::vector<double>>& tf_states, GramAccumulator& scratch,
+                              RidgeResult rr, const std::string& field, ExecutionContext& ctx, std::int64_t* rows) {
+  const FreeRunTrainingOptions& frt = options.free_run_training;
+  const int n = res.params.size, m = tf.outputs(), nr = static_cast<int>(runs.size());
+  std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
+  for (int g = 0; g < tf.groups(); ++g) total.push_back(tf.group(g));
+  GramStats all(tf.features(), m);
+  RidgeSolver solver(tf.features(), m, options.ridge.backend);
+  const double lambda = rr.lambda;
+  for (int round = 1; round <= frt.rounds; ++round) {
+    Readout current;
+    current.features = options.features;
+    current.w_out = rr.w_out;
+    current.lambda = lambda;
+    current.bias_penalised = options.ridge.penalise_bias;
+    // one free run from every anchor of every training run, all in one batch
+    std::vector<RunSpec> specs;
+    std::vector<int> spec_group;
+    for (int r = 0; r < nr; ++r) {
+      const int end = resolved_end(runs[r].seq, runs[r].t_end);
+      int i = 0;
+      for (int anchor = runs[r].t_begin + runs[r].washout; anchor < end; anchor += frt.anchor_every, ++i) {
+        RunSpec s;
+        s.seq = runs[r].seq;
+        s.run_id = make_key(kStreamFreeRunTraining, runs[r].run_id, static_cast<std::uint64_t>(round),
+                            static_cast<std::uint64_t>(i));
+        s.t_begin = anchor;
+        s.t_end = std::min(end, anchor + frt.horizon);
+        s.mode = RunMode::kFree;  // y(anchor) = y_d(anchor), then the readout's own outputs
+        s.x0 = anchor == runs[r].t_begin
+                   ? nullptr
+                   : tf_states[r].data() + static_cast<std::size_t>(anchor - runs[r].t_begin - 1) * n;
+        s.readout = &current;
+        specs.push_back(s);
+        spec_group.push_back(use_cv ? runs[r].fold : 0);
+      }
+    }
+    scratch.reset();
+    RunOptions ro;
+    ro.precision = options.precision;
+    ro.features = options.features;
+    ro.block_rows = options.block_rows;
+    ro.cancel = options.cancel;
+    ro.sink = [&](const FeatureBlock& b) {
+      if (b.precision == Precision::kFloat) scratch.add(b.features_f32, b.stride, b.targets, m, b.rows, spec_group[b.run]);
+      else scratch.add(b.features_f64, b.stride, b.targets, m, b.rows, spec_group[b.run]);
+    };
+    run_reservoir(res, specs, ro, ctx);
+    scratch.finish();
+    // every row so far, then the same λ
+    all.set_zero();
+    for (int g = 0; g < scratch.groups(); ++g) {
+      if (!scratch.group(g).xtx.diagonal().allFinite() || !scratch.group(g).xty.allFinite())
+        throw Error(ErrorCode::kNumerical, field,
+                    "round " + std::to_string(round) +
+                        ": a free run diverged (non-finite states or outputs); raise the ridge λ or shorten "
+                        "free_run_training.horizon");
+      total[g] += scratch.group(g);
+      all += total[g];
+      *rows += scratch.group(g).count;
+    }
+    rr = solver.solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
+                      join_field(field, "ridge"));
+  }
+  return rr;
+}
+
 }  // namespace
 
 std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
@@ -152,7 +224,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
   // memory stays hot instead of nk accumulators being first touched at once.
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
-  const FreeRunTrainingOptions& cl = options.free_run_training;
+  const FreeRunTrainingOptions& frt = options.free_run_training;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -164,7 +236,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
 
     // 1. harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes runs)
     std::vector<RunSpec> harvest;
-    std::vector<std::vector<double>> tf_states(cl.rounds > 0 ? nr : 0);  // x(t+1) of every step: the anchors
+    std::vector<std::vector<double>> tf_states(frt.rounds > 0 ? nr : 0);  // x(t+1) of every step: the anchors
     for (int r = 0; r < nr; ++r) {
       RunSpec s;
       s.seq = runs[r].seq;
@@ -176,7 +248,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
       // free-run CV starts each held-out run where its features start (zeros without washout)
       if (free_run_cv && runs[r].washout > 0) s.washout_state = warm[k][r].data();
-      if (cl.rounds > 0) {
+      if (frt.rounds > 0) {
         tf_states[r].resize(static_cast<std::size_t>(resolved_end(runs[r].seq, runs[r].t_end) - runs[r].t_begin) *
                             res.params.size);
         s.states = tf_states[r].data();
@@ -278,72 +350,13 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       tr.cross_validated = true;
       tr.cv = std::move(r.report);
     }
-    // 3. free-run training rounds (trainer.h): free runs of the current readout from teacher-forced
-    // anchors add their rows to the Gram statistics; solve again with the same λ
+    // 3. free-run training rounds (trainer.h)
     tr.free_run_training_samples = 0;
-    if (cl.rounds > 0) {
-      std::unique_ptr<GramAccumulator>& cacc = frt_workspace[worker];
-      if (!cacc || cacc->features() != features) cacc = std::make_unique<GramAccumulator>(features, m, groups);
-      GramAccumulator& c = *cacc;
-      std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
-      for (int g = 0; g < a.groups(); ++g) total.push_back(a.group(g));
-      GramStats all(features, m);
-      RidgeSolver solver(features, m, options.ridge.backend);
-      const double lambda = rr.lambda;
-      const std::string loop_field = join_field(field, "free_run_training");
-      for (int round = 1; round <= cl.rounds; ++round) {
-        Readout current;
-        current.features = options.features;
-        current.w_out = rr.w_out;
-        current.lambda = lambda;
-        current.bias_penalised = options.ridge.penalise_bias;
-        std::vector<RunSpec> specs;
-        std::vector<int> spec_group;
-        for (int r = 0; r < nr; ++r) {
-          const int end = resolved_end(runs[r].seq, runs[r].t_end);
-          int i = 0;
-          for (int anchor = runs[r].t_begin + runs[r].washout; anchor < end; anchor += cl.anchor_every, ++i) {
-            RunSpec s;
-            s.seq = runs[r].seq;
-            s.run_id = make_key(kStreamFreeRunTraining, runs[r].run_id, static_cast<std::uint64_t>(round),
-                                static_cast<std::uint64_t>(i));
-            s.t_begin = anchor;
-            s.t_end = std::min(end, anchor + cl.horizon);
-            s.mode = RunMode::kFree;  // y(anchor) = y_d(anchor), then the readout's own outputs
-            s.x0 = anchor == runs[r].t_begin
-                       ? nullptr
-                       : tf_states[r].data() + static_cast<std::size_t>(anchor - runs[r].t_begin - 1) * n;
-            s.readout = &current;
-            specs.push_back(s);
-            spec_group.push_back(use_cv ? runs[r].fold : 0);
-          }
-        }
-        c.reset();
-        RunOptions lo;
-        lo.precision = options.precision;
-        lo.features = options.features;
-        lo.block_rows = options.block_rows;
-        lo.cancel = options.cancel;
-        lo.sink = [&](const FeatureBlock& b) {
-          if (b.precision == Precision::kFloat) c.add(b.features_f32, b.stride, b.targets, m, b.rows, spec_group[b.run]);
-          else c.add(b.features_f64, b.stride, b.targets, m, b.rows, spec_group[b.run]);
-        };
-        run_reservoir(res, specs, lo, ctx);
-        c.finish();
-        all.set_zero();
-        for (int g = 0; g < c.groups(); ++g) {
-          if (!c.group(g).xtx.diagonal().allFinite() || !c.group(g).xty.allFinite())
-            throw Error(ErrorCode::kNumerical, loop_field,
-                        "round " + std::to_string(round) +
-                            ": a free run diverged (non-finite states or outputs); raise the ridge λ or shorten "
-                            "free_run_training.horizon");
-          total[g] += c.group(g);
-          all += total[g];
-          tr.free_run_training_samples += c.group(g).count;
-        }
-        rr = solver.solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
-                          join_field(loop_field, "ridge"));
-      }
+    if (frt.rounds > 0) {
+      std::unique_ptr<GramAccumulator>& scratch = frt_workspace[worker];
+      if (!scratch || scratch->features() != features) scratch = std::make_unique<GramAccumulator>(features, m, groups);
+      rr = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch, std::move(rr),
+                             join_field(field, "free_run_training"), ctx, &tr.free_run_training_samples);
     }
     tr.readout.features = options.features;
     tr.readout.w_out = std::move(rr.w_out);
