@@ -108,6 +108,23 @@ struct Moments {
   }
 };
 
+// Runner options (precision, features, blocks, cancel flag of the training) whose sink streams
+// the feature rows of run b into group group_of(b) of acc.
+template <class GroupOf>
+RunOptions gram_sink_options(const TrainOptions& o, GramAccumulator& acc, GroupOf group_of) {
+  RunOptions ro;
+  ro.precision = o.precision;
+  ro.features = o.features;
+  ro.block_rows = o.block_rows;
+  ro.cancel = o.cancel;
+  ro.sink = [&acc, group_of](const FeatureBlock& b) {
+    const int m = acc.outputs(), group = group_of(b.run);
+    if (b.precision == Precision::kFloat) acc.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
+    else acc.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
+  };
+  return ro;
+}
+
 // The free-run training rounds of one reservoir (trainer.h), from the fitted readout `rr` and the
 // teacher-forced Gram statistics `tf` (finished; x(t+1) of every step of run r in tf_states[r]).
 // `scratch` accumulates one round's rows. Returns the last solve; adds the rows used to *rows.
@@ -151,16 +168,7 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
       }
     }
     scratch.reset();
-    RunOptions ro;
-    ro.precision = options.precision;
-    ro.features = options.features;
-    ro.block_rows = options.block_rows;
-    ro.cancel = options.cancel;
-    ro.sink = [&](const FeatureBlock& b) {
-      if (b.precision == Precision::kFloat) scratch.add(b.features_f32, b.stride, b.targets, m, b.rows, spec_group[b.run]);
-      else scratch.add(b.features_f64, b.stride, b.targets, m, b.rows, spec_group[b.run]);
-    };
-    run_reservoir(res, specs, ro, ctx);
+    run_reservoir(res, specs, gram_sink_options(options, scratch, [&](int b) { return spec_group[b]; }), ctx);
     scratch.finish();
     // every row so far, then the same λ
     all.set_zero();
@@ -255,16 +263,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       }
       harvest.push_back(s);
     }
-    RunOptions ro;
-    ro.precision = options.precision;
-    ro.features = options.features;
-    ro.block_rows = options.block_rows;
-    ro.cancel = options.cancel;
-    ro.sink = [&](const FeatureBlock& b) {
-      const int group = use_cv ? runs[b.run].fold : 0;
-      if (b.precision == Precision::kFloat) a.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
-      else a.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
-    };
+    const RunOptions ro = gram_sink_options(options, a, [&](int b) { return use_cv ? runs[b].fold : 0; });
     run_reservoir(res, harvest, ro, ctx);  // nested inside this item: runs serially on this thread
 
     // 2. CV and ridge
