@@ -135,7 +135,8 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                *l4a = result_named(results, "localisation_e4_arms"),
                *l4c = result_named(results, "localisation_e4_cycle");
     const double a = metric(l4, {"nmse"}), b = metric(l5, {"nmse"}), arms = metric(l4a, {"nmse"}),
-                 cycle = metric(l4c, {"nmse"});
+                 cycle = metric(l4c, {"nmse"}),
+                 frt = metric(result_named(results, "localisation_e4_free_run_training"), {"nmse"});
     const double pa = paper_number(l4, {"nmse"}), pb = paper_number(l5, {"nmse"});
     if (all_finite({a, b})) {
       Finding f;
@@ -154,8 +155,14 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                 "diagnosis, parts 1-3). Even a strictly periodic target order (the e4_cycle diagnostic, a path that repeats "
                 "within 1.4 d.u.) only brings E4 to about 0.9: the random order is not the cause. Nor is the inferred stem "
                 "length alone: with a 300-long stem instead of 2400 E4 scores 0.69, x still lost along the 700-long arms "
-                "(part 4). What remains is the information along the corridors, whose dimensions and wall features the "
-                "paper does not publish; we think its maze gave the sensors position cues that our inferred one does not.";
+                "(part 4). " +
+                (std::isfinite(frt)
+                     ? "Most of the gap is the teacher-forced readout's: it never sees the states its own free-run errors "
+                       "lead to, and trained on them as well (free-run training, next row, beyond the paper) E4 falls to " +
+                           fmt_num(frt, 3) + ". The rest we attribute to "
+                     : std::string("What remains is ")) +
+                "the information along the corridors, whose dimensions and wall features the paper does not publish; we "
+                "think its maze gave the sensors position cues that our inferred one does not.";
       out.push_back(f);
     }
   }

@@ -137,8 +137,10 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   EXPECT_NE(cl.find("| holds |"), std::string::npos) << cl;
   EXPECT_NE(md2.find("lowers E4's free-run error 7.5x and gives the paper's ordering, but E4 stays 8x the paper's error"),
             std::string::npos);
-  // the paper's own finding keeps its verdict
+  // the paper's own finding keeps its verdict, and its explanation cites the free-run training row
   EXPECT_NE(md2.find("does not hold"), std::string::npos);
+  EXPECT_NE(md2.find("(free-run training, next row, beyond the paper) E4 falls to 0.2."), std::string::npos);
+  EXPECT_EQ(md.find("E4 falls to"), std::string::npos);
   // presets absent from the results: their findings are left out
   EXPECT_EQ(md.find("Fig. 7"), std::string::npos);
   EXPECT_EQ(md.find("dream follows"), std::string::npos);
