@@ -34,6 +34,7 @@ const char* kUsage =
     "  --max-total-steps N  largest robots x steps of a simulate job (default 2000000)\n"
     "  --max-runs N         largest runs of an experiment (default 100)\n"
     "  --max-robots N       largest robots of a simulate job (default 64)\n"
+    "  --max-free-run-rounds N  largest free_run_training.rounds of a train/experiment job (default 50)\n"
     "  --quiet              no request / job log lines\n";
 
 int serve_cmd(rcnav::cli::Args& args) {
@@ -65,6 +66,7 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.limits.max_total_steps = args.integer("max-total-steps", o.limits.max_total_steps);
   o.limits.max_runs = static_cast<int>(args.integer("max-runs", o.limits.max_runs));
   o.limits.max_robots = static_cast<int>(args.integer("max-robots", o.limits.max_robots));
+  o.limits.max_free_run_rounds = static_cast<int>(args.integer("max-free-run-rounds", o.limits.max_free_run_rounds));
   bool quiet = args.flag("quiet");
   args.finish();
   if (!args.positional().empty()) throw Error(args.positional()[0], "unexpected argument");

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <filesystem>
 
+#include "rcnav/esn/trainer.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/dataset_io.h"
 #include "rcnav/sim/environment.h"
@@ -49,13 +50,31 @@ sim::Environment load_bundled_environment(const std::string& field, const std::s
   return sim::load_environment(name);
 }
 
+}  // namespace
+
 // ---- experiment ---------------------------------------------------------------------------------
 
-// Caps an experiment against the limits: runs and every "size" inside a "reservoir" object.
+void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
+                                    const std::string& field) {
+  if (o.rounds > limits.max_free_run_rounds)
+    throw Error(ErrorCode::kLimit, join_field(field, "rounds"),
+                "exceeds the server's limit of " + std::to_string(limits.max_free_run_rounds) + " rounds");
+  if (static_cast<std::int64_t>(o.horizon) > 10LL * o.anchor_every)
+    throw Error(ErrorCode::kLimit, join_field(field, "horizon"),
+                "may be at most 10 x anchor_every on this server (each round would run more than 10x the training "
+                "steps)");
+}
+
+namespace {
+
+// Caps an experiment against the limits: runs, every "size" inside a "reservoir" object, every
+// "steps", and every "free_run_training" object.
 void check_experiment_limits(const Json& cfg, const Limits& limits, const std::string& path) {
   if (cfg.is_object()) {
     for (const auto& [k, v] : cfg.items()) {
       std::string f = join_field(path, k);
+      if (k == "free_run_training" && v.is_object())
+        check_free_run_training_limits(esn::FreeRunTrainingOptions::from_json(v, f), limits, f);
       if (k == "reservoir" && v.is_object() && v.contains("size") && v["size"].is_number() &&
           v["size"].get<double>() > limits.max_reservoir_size)
         throw Error(ErrorCode::kLimit, join_field(f, "size"),

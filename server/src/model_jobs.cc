@@ -169,6 +169,11 @@ Json prepare_train(JsonReader& r, const Limits& limits, Store& store) {
   Json cv;  // null: the fixed lambda
   if (const Json* c = r.find("cv")) cv = esn::CvOptions::from_json(*c, "cv").to_json();
   int washout = r.get_or<int>("washout", 100);
+  esn::FreeRunTrainingOptions frt;
+  if (const Json* f = r.find("free_run_training")) {
+    frt = esn::FreeRunTrainingOptions::from_json(*f, "free_run_training");
+    check_free_run_training_limits(frt, limits, "free_run_training");
+  }
   Rows rows = read_rows(r, steps);
   r.finish();
   if (washout < 0 || washout >= rows.end - rows.begin - 1) throw Error("washout", "must be in [0, rows - 1)");
@@ -186,6 +191,7 @@ Json prepare_train(JsonReader& r, const Limits& limits, Store& store) {
   req["features"] = features.to_json();
   req["lambda"] = lambda;
   req["cv"] = cv;
+  req["free_run_training"] = frt.to_json();
   req["washout"] = washout;
   req["begin"] = rows.begin;
   req["end"] = rows.end;
@@ -206,6 +212,8 @@ JobOutput run_train(const Json& req, const JobEnv& env) {
   esn::TrainOptions opts;
   opts.features = esn::FeatureSpec::from_json(req.at("features"), "features");
   opts.ridge.lambda = req.at("lambda").get<double>();
+  if (req.contains("free_run_training"))  // absent in requests stored before it existed
+    opts.free_run_training = esn::FreeRunTrainingOptions::from_json(req.at("free_run_training"), "free_run_training");
   opts.cancel = env.cancel;
   // without "cv": one run over all rows and the fixed lambda; with it, the rows are cut into
   // `folds` contiguous segments (one training run each, its own washout) and lambda is chosen by CV

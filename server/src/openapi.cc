@@ -130,7 +130,8 @@ Json openapi_document() {
   schemas["TrainRequest"] = kind_schema(
       "train",
       {{"dataset", str}, {"inputs", strings}, {"outputs", strings}, {"reservoir", object}, {"features", object},
-       {"lambda", number}, {"cv", object}, {"washout", integer}, {"begin", integer}, {"end", integer}},
+       {"lambda", number}, {"cv", object}, {"free_run_training", object}, {"washout", integer}, {"begin", integer},
+       {"end", integer}},
       {"dataset"});
   schemas["EvaluateRequest"] = kind_schema(
       "evaluate",

@@ -36,6 +36,7 @@ void ServiceOptions::validate() const {
   if (limits.max_total_steps < 1) throw Error("limits.max_total_steps", "must be >= 1");
   if (limits.max_runs < 1) throw Error("limits.max_runs", "must be >= 1");
   if (limits.max_robots < 1) throw Error("limits.max_robots", "must be >= 1");
+  if (limits.max_free_run_rounds < 0) throw Error("limits.max_free_run_rounds", "must be >= 0");
   if (limits.max_list < 1) throw Error("limits.max_list", "must be >= 1");
   if (!web_dir.empty() && !fs::is_directory(web_dir)) throw Error(ErrorCode::kNotFound, "web_dir", "no directory " + web_dir);
 }

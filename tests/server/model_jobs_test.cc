@@ -1,6 +1,7 @@
 // The simulate / train / evaluate / dream jobs through the service, checked against direct calls
 // of the simulator and engine, and their request validation.
 #include "rcnav/esn/model_io.h"
+#include "rcnav/exp/experiment.h"
 #include "rcnav/server/store.h"
 #include "rcnav/sim/dataset_io.h"
 #include "rcnav/sim/environment.h"
@@ -98,6 +99,30 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   EXPECT_EQ(m.readout.w_out.rows(), 2);
   EXPECT_EQ(m.readout.lambda, tj["metrics"]["lambda"].get<double>());
 
+  // free-run training (trainer.h): validated, capped by the server's limits, and it changes the
+  // readout of the same request (same λ, chosen by the same CV)
+  Json frt_req = {{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 80}, {"seed", 3}}},
+                  {"washout", 50}, {"end", 2000}, {"cv", {{"folds", 3}}}};
+  auto with_frt = [&](Json o) {
+    Json r = frt_req;
+    r["free_run_training"] = std::move(o);
+    return r.dump();
+  };
+  expect_field(s.post("/v1/jobs", with_frt({{"round", 2}})), 400, "free_run_training.round");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", -1}})), 400, "free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 51}})), 422, "free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 2}, {"anchor_every", 10}, {"horizon", 101}})), 422,
+               "free_run_training.horizon");
+  Json exp_cfg = exp::load_experiment("localisation_e4_free_run_training");
+  exp_cfg["readout"]["free_run_training"]["rounds"] = 60;
+  expect_field(s.post("/v1/jobs", Json{{"kind", "experiment"}, {"config", exp_cfg}}.dump()), 422,
+               "config.readout.free_run_training.rounds");
+  Json fj = s.wait_for(s.submit(Json::parse(with_frt({{"rounds", 2}, {"anchor_every", 100}, {"horizon", 50}}))));
+  ASSERT_EQ(fj["state"], "succeeded") << fj.dump();
+  EXPECT_EQ(fj["metrics"]["lambda"], tj["metrics"]["lambda"]);
+  esn::Model mf = esn::load_model(s.service->store().model_path(fj["metrics"]["model"]));
+  EXPECT_GT((mf.readout.w_out - m.readout.w_out).norm(), 1e-6 * m.readout.w_out.norm());
+
   expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"broken_sensors", {3, 17}}}.dump()),
                400, "broken_sensors[1]");
   expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"mode", "dreamy"}}.dump()),
@@ -132,7 +157,7 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   EXPECT_EQ(dr["arrays"]["generated"]["x_norm"].size(), 400u);
   EXPECT_EQ(dr["arrays"]["real"]["y_norm"].size(), 400u);
   EXPECT_NEAR(dr["arrays"]["path"]["real"]["x"][0].get<double>(), d.x[501], 1e-9);
-  EXPECT_EQ(s.get_json("/v1/models")["total"], 1);
+  EXPECT_EQ(s.get_json("/v1/models")["total"], 2);  // with and without free-run training
   EXPECT_EQ(s.get_json("/v1/datasets")["total"], 1);
 }
 

@@ -37,6 +37,11 @@
 #include "rcnav/server/options.h"
 #include "rcnav/server/store.h"
 
+namespace rcnav::esn {
+struct FreeRunTrainingOptions;  // rcnav/esn/trainer.h (not included: Eigen after httplib's resolv.h
+                                // breaks on its `_res` macro)
+}  // namespace rcnav::esn
+
 namespace rcnav::server {
 
 // What a running job may use.
@@ -77,6 +82,11 @@ Json prepare_dream(JsonReader& r, const Limits& limits, Store& store);
 JobOutput run_train(const Json& request, const JobEnv& env);
 JobOutput run_evaluate(const Json& request, const JobEnv& env);
 JobOutput run_dream(const Json& request, const JobEnv& env);
+
+// Caps readout free-run training (trainer.h) against the limits: rounds <= max_free_run_rounds and
+// horizon <= 10 x anchor_every (a round runs at most 10x the training steps). 422 naming the field.
+void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
+                                    const std::string& field);
 
 // Thins a series to at most `max_points` points (every k-th, keeping the last) for plots.
 std::vector<double> thin(const std::vector<double>& v, std::size_t max_points);

@@ -19,6 +19,7 @@ struct Limits {
   std::int64_t max_total_steps = 2'000'000;  // largest robots x steps of a simulate job (~450 B per row)
   int max_runs = 100;                     // largest "runs" (reservoirs) of an experiment job
   int max_robots = 64;                    // largest number of robots in a simulate job
+  int max_free_run_rounds = 50;           // largest readout free_run_training.rounds of a train/experiment job
   int max_list = 200;                     // largest page size of the list routes
 };
 
