@@ -441,7 +441,8 @@ void spmm_rows_loads(const Operator<S>& op, const S* __restrict st, int batch_b,
     }
   }
 }
-// Packed columns kernel for a few runs (3 <= B <= L, L = 4 or 8 lanes per row): the runs of
+// Packed columns kernel for a few runs (B <= L, L = 4 or 8 lanes per row; B >= 3 for a whole
+// batch, any B for the last chunk of a chunked one, see StepProduct): the runs of
 // R = W / L rows share one vector, L lanes per row (the lanes past B read the next entries of the
 // state, which the step buffers pad, and are never stored). A slice step k loads the 16 weights
 // once and spreads each over its row's lanes with a permute, so one FMA does R products instead
