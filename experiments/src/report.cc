@@ -159,10 +159,11 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                 (std::isfinite(frt)
                      ? "Most of the gap is the teacher-forced readout's: it never sees the states its own free-run errors "
                        "lead to, and trained on them as well (free-run training, next row, beyond the paper) E4 falls to " +
-                           fmt_num(frt, 3) + ". The rest we attribute to "
-                     : std::string("What remains is ")) +
-                "the information along the corridors, whose dimensions and wall features the paper does not publish; we "
-                "think its maze gave the sensors position cues that our inferred one does not.";
+                           fmt_num(frt, 3) + ". "
+                     : std::string()) +
+                "With that training and the heading fed back as (sin h, cos h) instead of the normalised angle, which "
+                "jumps 0 <-> 1 at ±180°, the median of 30 E4 reservoirs reaches 0.029 after 30 rounds (part 5): on our "
+                "simulator the paper's E4 number needs both, and the paper describes neither.";
       out.push_back(f);
     }
   }

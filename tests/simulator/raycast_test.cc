@@ -62,7 +62,9 @@ TEST(RayCast, KernelMatchesScalarReference) {
         }
       }
       EXPECT_NEAR(r.t[j], best, 1e-3 * std::max(1.0, best)) << trial << " " << j;
-      if (std::abs(r.t[j] - best) < 1e-3) EXPECT_EQ(r.hue[j], hue);
+      if (std::abs(r.t[j] - best) < 1e-3) {
+        EXPECT_EQ(r.hue[j], hue);
+      }
     }
   }
 }
@@ -113,7 +115,9 @@ TEST(RayCast, ObjectKernelMatchesScalarReference) {
         if (t < best) best = t, hue = ob.hue;
       }
       EXPECT_NEAR(r.t[j], best, 2e-3 * std::max(1.0, best)) << trial << " " << j;
-      if (std::abs(r.t[j] - best) < 1e-3) EXPECT_EQ(r.hue[j], hue);
+      if (std::abs(r.t[j] - best) < 1e-3) {
+        EXPECT_EQ(r.hue[j], hue);
+      }
     }
   }
 }
@@ -190,7 +194,9 @@ TEST(Sensors, PerimeterOriginRangeColourContact) {
     double d = std::min(1.0, expect / 300.0);
     EXPECT_NEAR(f.distance[i], d, 1e-4) << i;
     EXPECT_EQ(f.contact[i], 0.0);
-    if (d == 1.0) EXPECT_EQ(f.colour[i], 0.0);
+    if (d == 1.0) {
+      EXPECT_EQ(f.colour[i], 0.0);
+    }
   }
   // touching: body 0.5 from the wall -> the front sensors are in contact
   Pose touch{1000 - 15.5, 500, 0.0};

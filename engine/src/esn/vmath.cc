@@ -176,7 +176,7 @@ void tanh(const float* x, float* y, std::size_t n) {
   using Eigen::internal::ploadu;
   using Eigen::internal::pstoreu;
   using P = Eigen::internal::packet_traits<float>::type;
-  constexpr std::size_t kW = Eigen::internal::unpacket_traits<P>::size;
+  constexpr std::size_t kW = sizeof(P) / sizeof(float);  // (unpacket_traits<P> drops P's vector attribute: a GCC warning)
   std::size_t i = 0;
   for (; i + kW <= n; i += kW) pstoreu(y + i, Eigen::internal::ptanh(ploadu<P>(x + i)));
   if (i < n) {
