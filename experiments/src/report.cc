@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -237,8 +238,28 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                 "generate the motion itself; the λ that free-run validation picks damps the loop so the dream stops, "
                 "smaller λ keep it moving but it overshoots or diverges; cyclic dreams appear only at λ no "
                 "validation picks, and free-run training (beyond the paper), which fixes much of the localisation "
-                "gap, gives no target visit: with no inputs nothing re-anchors the dream (docs/experiments-maps.md, "
-                "the dream).";
+                "gap, gives no target visit with the normalised heading: with no inputs nothing re-anchors the dream "
+                "(docs/experiments-maps.md, the dream; next row for what does make it cycle).";
+      out.push_back(f);
+    }
+  }
+  {
+    // beyond the paper: the dream with free-run training and a sin/cos heading
+    const Json* pf = result_named(results, "path_e4_free_run_training");
+    const double share = metric(pf, {"periodic_share"}), visits = metric(pf, {"visits"}),
+                 distinct = metric(pf, {"distinct_targets"});
+    if (all_finite({share, visits})) {
+      Finding f;
+      f.finding = "Beyond the paper: the dream cycles with free-run training and a sin/cos heading";
+      f.paper = "– (teacher forcing, normalised heading)";
+      f.ours = "share of periodic dreams " + fmt_num(share, 3) + ", target visits per dream " + fmt_num(visits, 3) +
+               (std::isfinite(distinct) ? ", distinct targets " + fmt_num(distinct, 3) : "");
+      f.verdict = share >= 0.5 ? "holds" : (visits > 0.0 ? "partly" : "does not hold");
+      f.why = "Not the paper's method: the heading is fed back as (sin h, cos h), 30 free-run training rounds follow the "
+              "teacher-forced fit, and λ is fixed at 10 from a sweep of the dream, not by validation (the free-run "
+              "validation of the teacher-forced fit picks 1000, which stops every dream; λ = 1 cycles too, 0.1 "
+              "diverges). The cycles are the right-arm corner <-> stem-bottom shuttle, which rebuilds the long corridor: "
+              "two of the three targets, in a fixed order (docs/experiments-maps.md, the dream).";
       out.push_back(f);
     }
   }
@@ -318,12 +339,20 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   // Experiments are independent and their numbers do not depend on the thread count, so they run
   // side by side, one per core: inside a work item every parallel_for of the experiment runs
   // serially on that core (the context's nesting rule). Progress = share of experiments done.
+  // execution order: reproduce.json's start_first (the long ones) first, then the rest in order
+  std::vector<std::size_t> exec;
+  if (o.names.empty())
+    for (const std::string& f : preset_start_first(o.experiments_dir))
+      exec.push_back(static_cast<std::size_t>(std::find(names.begin(), names.end(), f) - names.begin()));
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (std::find(exec.begin(), exec.end(), i) == exec.end()) exec.push_back(i);
   std::vector<Json> results(names.size());
   std::mutex progress_mu;
   std::size_t done = 0;
   auto t0 = std::chrono::steady_clock::now();
   const double cpu0 = cpu_seconds();
-  ctx->parallel_for(names.size(), [&](std::size_t i) {
+  ctx->parallel_for(names.size(), [&](std::size_t e) {
+    const std::size_t i = exec[e];
     rc.check_cancel();
     RunContext sub = rc;
     sub.ctx = ctx;

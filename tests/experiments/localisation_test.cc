@@ -251,6 +251,7 @@ TEST(LocalisationConfig, PresetsValidate) {
     for (Json* j : {&cl, &b}) {
       j->erase("name");
       j->erase("description");
+      j->erase("runs");  // E5's beyond-the-paper row runs 10 reservoirs
       (*j)["paper"].erase("source");
       (*j)["readout"].erase("free_run_training");
     }

@@ -66,6 +66,20 @@ TEST(PathKind, ValidationNamesTheField) {
     }
     EXPECT_EQ(cyc, base);
   }
+  {
+    // the beyond-the-paper row: sin/cos heading, fixed λ, free-run training, 10 reservoirs; the
+    // rest is path_e4
+    Json frt = load_experiment("path_e4_free_run_training");
+    EXPECT_EQ(error_field(frt), "(no error)");
+    EXPECT_EQ(frt["heading"], "sincos");
+    EXPECT_EQ(frt["readout"]["free_run_training"]["rounds"], 30);
+    Json base = c;
+    for (Json* j : {&frt, &base}) {
+      for (const char* k : {"name", "description", "runs", "heading"}) j->erase(k);
+      for (const char* k : {"cv", "ridge", "free_run_training"}) (*j)["readout"].erase(k);
+    }
+    EXPECT_EQ(frt, base);
+  }
   Json bad = c;
   bad["dream"]["steps"] = 10;  // shorter than the test window
   EXPECT_EQ(error_field(bad), "dream.steps");

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -76,6 +77,26 @@ TEST(Reproduce, UnknownPresetFailsBeforeAnythingRuns) {
   EXPECT_FALSE(fs::exists(dir / "results" / "localisation_e4.json"));
 }
 
+// reproduce.json: the bundled start_first presets are all in "order"; a name that is not is an
+// error naming the entry
+TEST(Reproduce, StartFirstPresetsAreInTheOrder) {
+  namespace fs = std::filesystem;
+  const std::vector<std::string> order = preset_names(), first = preset_start_first();
+  EXPECT_FALSE(first.empty());
+  for (const std::string& f : first) EXPECT_NE(std::find(order.begin(), order.end(), f), order.end()) << f;
+  fs::path dir = fs::temp_directory_path() / "rcnav_reproduce_json";
+  fs::create_directories(dir);
+  std::ofstream(dir / "reproduce.json") << R"({"order": ["a", "b"], "start_first": ["b", "c"]})";
+  try {
+    preset_start_first(dir.string());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "reproduce.json.start_first[1]");
+  }
+  EXPECT_THROW(preset_names(dir.string()), Error);
+  fs::remove_all(dir);
+}
+
 TEST(SvgPlot, MapsDataToTheAxesAndEscapesText) {
   Series s;
   s.label = "a<b";
@@ -141,6 +162,17 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   EXPECT_NE(md2.find("does not hold"), std::string::npos);
   EXPECT_NE(md2.find("(free-run training, next row, beyond the paper) E4 falls to 0.2."), std::string::npos);
   EXPECT_EQ(md.find("E4 falls to"), std::string::npos);
+  // the beyond-the-paper dream row appears with its preset, with its own verdict
+  EXPECT_EQ(md2.find("the dream cycles"), std::string::npos);
+  rs.push_back(result("path_e4_free_run_training", "path",
+                      {{"periodic_share", 0.8}, {"visits", s(19.6)}, {"distinct_targets", s(2.0)}}, Json::object()));
+  const std::string md3 = findings_markdown(rs);
+  const auto dream = md3.find("| Beyond the paper: the dream cycles with free-run training and a sin/cos heading");
+  ASSERT_NE(dream, std::string::npos);
+  const std::string drow = md3.substr(dream, md3.find('\n', dream) - dream);
+  EXPECT_NE(drow.find("share of periodic dreams 0.8, target visits per dream 19.6, distinct targets 2 | holds |"),
+            std::string::npos)
+      << drow;
   // presets absent from the results: their findings are left out
   EXPECT_EQ(md.find("Fig. 7"), std::string::npos);
   EXPECT_EQ(md.find("dream follows"), std::string::npos);

@@ -85,6 +85,9 @@ void validate_experiment(const Json& config);
 Json load_experiment(const std::string& name_or_path, const std::string& dir = "");
 // The bundled presets, in reproduction order (the order of experiments/reproduce.json).
 std::vector<std::string> preset_names(const std::string& dir = "");
+// The "start_first" list of reproduce.json (may be empty): presets `rcnav reproduce` starts
+// before the others, longest first, so that the cores finish together; the report keeps "order".
+std::vector<std::string> preset_start_first(const std::string& dir = "");
 std::string experiments_dir();
 
 // Validates, runs and wraps the kind's output into the result document.
