@@ -56,9 +56,12 @@ sim::Environment load_bundled_environment(const std::string& field, const std::s
 
 void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
                                     const std::string& field) {
-  if (o.rounds > limits.max_free_run_rounds)
+  // validating every CV candidate's rounds costs about folds x λ count times as much: count it 10x
+  const int max_rounds = o.validate_candidates ? limits.max_free_run_rounds / 10 : limits.max_free_run_rounds;
+  if (o.rounds > max_rounds)
     throw Error(ErrorCode::kLimit, join_field(field, "rounds"),
-                "exceeds the server's limit of " + std::to_string(limits.max_free_run_rounds) + " rounds");
+                "exceeds the server's limit of " + std::to_string(max_rounds) + " rounds" +
+                    (o.validate_candidates ? " with validate_candidates" : ""));
   if (static_cast<std::int64_t>(o.horizon) > 10LL * o.anchor_every)
     throw Error(ErrorCode::kLimit, join_field(field, "horizon"),
                 "may be at most 10 x anchor_every on this server (each round would run more than 10x the training "

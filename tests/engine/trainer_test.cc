@@ -225,6 +225,68 @@ TEST(Trainer, FreeRunTrainingRoundsMatchNaivePipeline) {
   }
 }
 
+// validate_candidates: the free-run validation error of every (λ, fold) candidate equals that of a
+// readout trained on the other folds' runs alone (fixed λ, the same rounds) and run free on the
+// held-out run through evaluate() — an independent path through the public API
+TEST(Trainer, FreeRunTrainingValidatesTheTrainedCandidates) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.features.output = true;
+  o.cv.lambdas = {1e-3, 1e-1};
+  o.cv.folds = 2;
+  o.cv.validation = CvOptions::Validation::kFreeRun;
+  o.free_run_steps = 20;
+  o.free_run_training.rounds = 2;
+  o.free_run_training.anchor_every = 9;
+  o.free_run_training.horizon = 13;
+  o.free_run_training.validate_candidates = true;
+  const std::vector<TrainedReadout> tr = train(ctx, f.ptrs(), f.runs, o);
+  TrainOptions plain = o;
+  plain.free_run_training.validate_candidates = false;
+  const std::vector<TrainedReadout> tp = train(ctx, f.ptrs(), f.runs, plain);
+  double differs = 0;
+  for (int k = 0; k < 2; ++k) {
+    for (int l = 0; l < 2; ++l)
+      for (int fold = 0; fold < 2; ++fold) {
+        std::vector<TrainingRun> train_runs, held;
+        for (const TrainingRun& r : f.runs) (r.fold == fold ? held : train_runs).push_back(r);
+        TrainOptions fixed = o;
+        fixed.cv.lambdas.clear();
+        fixed.ridge.lambda = o.cv.lambdas[l];
+        fixed.free_run_training.validate_candidates = false;
+        const TrainedReadout ref = train(ctx, {&f.res[k]}, train_runs, fixed).at(0);
+        std::vector<EvalRun> ev;
+        for (const TrainingRun& r : held) {
+          EvalRun e;
+          e.seq = r.seq;
+          e.t_begin = r.t_begin;
+          e.warmup = r.washout;
+          e.t_end = std::min(r.seq.length - 1, r.t_begin + r.washout + o.free_run_steps);
+          e.mode = RunMode::kFree;
+          e.run_id = r.run_id;
+          ev.push_back(e);
+        }
+        const EvalResult er = evaluate(ctx, {&f.res[k]}, {&ref.readout}, ev).at(0);
+        for (int out = 0; out < 2; ++out) {
+          const double want = er.metrics.mse(out), got = tr[k].cv.mse[tr[k].cv.index(l, fold, out)];
+          EXPECT_NEAR(got, want, 1e-7 * want) << k << " " << l << " " << fold << " " << out;
+          differs = std::max(differs, std::abs(tp[k].cv.mse[tp[k].cv.index(l, fold, out)] - want) / want);
+        }
+      }
+  }
+  EXPECT_GT(differs, 1e-6);  // without validate_candidates the candidates are the teacher-forced fits
+  // the option needs free-run CV and rounds
+  TrainOptions bad = o;
+  bad.cv.validation = CvOptions::Validation::kGram;
+  try {
+    train(ctx, f.ptrs(), f.runs, bad);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "train.free_run_training.validate_candidates");
+  }
+}
+
 TEST(Trainer, GramCvMatchesNaivePipeline) {
   Fixture f = make_fixture();
   ExecutionContext ctx(2);

@@ -111,6 +111,8 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   expect_field(s.post("/v1/jobs", with_frt({{"round", 2}})), 400, "free_run_training.round");
   expect_field(s.post("/v1/jobs", with_frt({{"rounds", -1}})), 400, "free_run_training.rounds");
   expect_field(s.post("/v1/jobs", with_frt({{"rounds", 51}})), 422, "free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 6}, {"validate_candidates", true}})), 422,
+               "free_run_training.rounds");
   expect_field(s.post("/v1/jobs", with_frt({{"rounds", 2}, {"anchor_every", 10}, {"horizon", 101}})), 422,
                "free_run_training.horizon");
   Json exp_cfg = exp::load_experiment("localisation_e4_free_run_training");

@@ -22,17 +22,22 @@ FreeRunTrainingOptions FreeRunTrainingOptions::from_json(const Json& j, const st
   r.get("rounds", o.rounds);
   r.get("anchor_every", o.anchor_every);
   r.get("horizon", o.horizon);
+  r.get("validate_candidates", o.validate_candidates);
   r.finish();
   o.validate(prefix);
   return o;
 }
 
 Json FreeRunTrainingOptions::to_json() const {
-  return Json{{"rounds", rounds}, {"anchor_every", anchor_every}, {"horizon", horizon}};
+  return Json{{"rounds", rounds}, {"anchor_every", anchor_every}, {"horizon", horizon}, {"validate_candidates", validate_candidates}};
 }
 
 void TrainOptions::validate(const std::string& prefix) const {
   free_run_training.validate(join_field(prefix, "free_run_training"));
+  if (free_run_training.validate_candidates &&
+      (free_run_training.rounds < 1 || cv.lambdas.empty() || cv.validation != CvOptions::Validation::kFreeRun))
+    throw Error(join_field(prefix, "free_run_training.validate_candidates"),
+                "needs rounds >= 1 and a λ grid validated by free run (cv.validation = \"free_run\")");
   ridge.validate(join_field(prefix, "ridge"));
   if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
   if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
@@ -128,10 +133,12 @@ RunOptions gram_sink_options(const TrainOptions& o, GramAccumulator& acc, GroupO
 // The free-run training rounds of one reservoir (trainer.h), from the fitted readout `rr` and the
 // teacher-forced Gram statistics `tf` (finished; x(t+1) of every step of run r in tf_states[r]).
 // `scratch` accumulates one round's rows. Returns the last solve; adds the rows used to *rows.
+// exclude_fold >= 0 (a CV candidate): the runs and Gram groups of that fold take no part.
 RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRun>& runs, const TrainOptions& options,
                               bool use_cv, int bias_col, const GramAccumulator& tf,
                               const std::vector<std::vector<double>>& tf_states, GramAccumulator& scratch,
-                              RidgeResult rr, const std::string& field, ExecutionContext& ctx, std::int64_t* rows) {
+                              RidgeResult rr, const std::string& field, ExecutionContext& ctx, std::int64_t* rows,
+                              int exclude_fold = -1) {
   const FreeRunTrainingOptions& frt = options.free_run_training;
   const int n = res.params.size, m = tf.outputs(), nr = static_cast<int>(runs.size());
   std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
@@ -149,6 +156,7 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
     std::vector<RunSpec> specs;
     std::vector<int> spec_group;
     for (int r = 0; r < nr; ++r) {
+      if (exclude_fold >= 0 && runs[r].fold == exclude_fold) continue;
       const int end = resolved_end(runs[r].seq, runs[r].t_end);
       int i = 0;
       for (int anchor = runs[r].t_begin + runs[r].washout; anchor < end; anchor += frt.anchor_every, ++i) {
@@ -173,6 +181,7 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
     // every row so far, then the same λ
     all.set_zero();
     for (int g = 0; g < scratch.groups(); ++g) {
+      if (g == exclude_fold) continue;
       if (!scratch.group(g).xtx.diagonal().allFinite() || !scratch.group(g).xty.allFinite())
         throw Error(ErrorCode::kNumerical, field,
                     "round " + std::to_string(round) +
@@ -280,7 +289,25 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     } else {
       CandidateValidator validator;
       if (free_run_cv) {
-        validator = [&](const std::vector<CvCandidate>& cands, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
+        validator = [&](const std::vector<CvCandidate>& cands_in, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
+          // free_run_training.validate_candidates: every candidate gets the rounds on its own training folds first
+          std::vector<CvCandidate> trained;
+          if (frt.rounds > 0 && frt.validate_candidates) {
+            trained = cands_in;
+            std::unique_ptr<GramAccumulator>& scratch = frt_workspace[worker];
+            if (!scratch || scratch->features() != features)
+              scratch = std::make_unique<GramAccumulator>(features, m, groups);
+            for (CvCandidate& c : trained) {
+              RidgeResult start;
+              start.w_out = c.w_out;
+              start.lambda = options.cv.lambdas[c.lambda_index];
+              std::int64_t unused = 0;
+              c.w_out = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch, std::move(start),
+                                          join_field(field, "free_run_training"), ctx, &unused, c.fold)
+                            .w_out;
+            }
+          }
+          const std::vector<CvCandidate>& cands = trained.empty() ? cands_in : trained;
           std::vector<Readout> readouts(cands.size());
           std::vector<RunSpec> specs;
           std::vector<std::pair<int, int>> who;  // (candidate, run) of each column

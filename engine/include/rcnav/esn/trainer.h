@@ -21,7 +21,9 @@
 // run's end), y(a) = y_d(a) — and adds the feature rows of those runs (the states the readout's
 // own outputs drive, with the desired targets y_d(t+1)) to the Gram statistics of the run's
 // fold; the readout is then solved again on every row gathered so far (teacher-forced and all
-// rounds), with the λ the first fit chose (by CV or fixed). The free runs of a round are one
+// rounds), with the λ the first fit chose (by CV or fixed; with validate_candidates and free-run CV, every
+// (λ, fold) candidate is given the rounds on the runs and Gram groups of its training folds before
+// its free-run validation, so λ is chosen for the free-run-trained readout). The free runs of a round are one
 // batched runner call per reservoir; state noise follows ReservoirParams::noise_in_free_run,
 // keyed by run_id = make_key(kStreamFreeRunTraining, run_id of the training run, round, anchor index).
 //
@@ -65,9 +67,12 @@ struct FreeRunTrainingOptions {
   int rounds = 0;          // free-run training rounds after the teacher-forced fit (0 ... 1000; 0 = none)
   int anchor_every = 100;  // steps between the starts of the free runs in a training run (>= 1)
   int horizon = 100;       // steps per free run (>= 1)
+  bool validate_candidates = false;  // free-run CV: every (λ, fold) candidate gets the rounds on its
+                           // training folds before it is validated (about folds x λ count times
+                           // the cost); false: λ is validated on the teacher-forced fit
 
   void validate(const std::string& prefix) const;
-  // strict JSON {"rounds", "anchor_every", "horizon"}
+  // strict JSON {"rounds", "anchor_every", "horizon", "validate_candidates"}
   static FreeRunTrainingOptions from_json(const Json& j, const std::string& prefix);
   Json to_json() const;
 };

@@ -83,8 +83,9 @@ JobOutput run_train(const Json& request, const JobEnv& env);
 JobOutput run_evaluate(const Json& request, const JobEnv& env);
 JobOutput run_dream(const Json& request, const JobEnv& env);
 
-// Caps readout free-run training (trainer.h) against the limits: rounds <= max_free_run_rounds and
-// horizon <= 10 x anchor_every (a round runs at most 10x the training steps). 422 naming the field.
+// Caps readout free-run training (trainer.h) against the limits: rounds <= max_free_run_rounds (a
+// tenth of it with validate_candidates) and horizon <= 10 x anchor_every (a round runs at most 10x
+// the training steps). 422 naming the field.
 void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
                                     const std::string& field);
 
