@@ -256,10 +256,12 @@ std::vector<Finding> paper_findings(const std::vector<Json>& results) {
                (std::isfinite(distinct) ? ", distinct targets " + fmt_num(distinct, 3) : "");
       f.verdict = share >= 0.5 ? "holds" : (visits > 0.0 ? "partly" : "does not hold");
       f.why = "Not the paper's method: the heading is fed back as (sin h, cos h), 30 free-run training rounds follow the "
-              "teacher-forced fit, and λ is fixed at 10 from a sweep of the dream, not by validation (the free-run "
-              "validation of the teacher-forced fit picks 1000, which stops every dream; λ = 1 cycles too, 0.1 "
-              "diverges). The cycles are the right-arm corner <-> stem-bottom shuttle, which rebuilds the long corridor: "
-              "two of the three targets, in a fixed order (docs/experiments-maps.md, the dream).";
+              "teacher-forced fit, and λ is fixed at 10 from a sweep of the dream (the free-run validation of the "
+              "teacher-forced fit picks 1000, which stops every dream). Chosen by validation instead — each λ candidate "
+              "given the rounds on its own training folds (preset path_e4_free_run_training_validated, not in the "
+              "reproduction: 2 min of CPU) — λ is 17.8 or 0.32 and 8 of 10 dreams cycle. The cycles are the right-arm "
+              "corner <-> stem-bottom shuttle, which rebuilds the long corridor: two of the three targets, in a fixed "
+              "order (docs/experiments-maps.md, the dream).";
       out.push_back(f);
     }
   }

@@ -79,6 +79,18 @@ TEST(PathKind, ValidationNamesTheField) {
       for (const char* k : {"cv", "ridge", "free_run_training"}) (*j)["readout"].erase(k);
     }
     EXPECT_EQ(frt, base);
+    // its validated variant: path_e4's λ grid and validation instead of the fixed λ
+    Json val = load_experiment("path_e4_free_run_training_validated");
+    EXPECT_EQ(error_field(val), "(no error)");
+    EXPECT_EQ(val["readout"]["cv"], c["readout"]["cv"]);
+    EXPECT_TRUE(val["readout"]["free_run_training"]["validate_candidates"].get<bool>());
+    Json fixed = load_experiment("path_e4_free_run_training");
+    for (Json* j : {&val, &fixed}) {
+      for (const char* k : {"name", "description"}) j->erase(k);
+      for (const char* k : {"cv", "ridge"}) (*j)["readout"].erase(k);
+      (*j)["readout"]["free_run_training"].erase("validate_candidates");
+    }
+    EXPECT_EQ(val, fixed);
   }
   Json bad = c;
   bad["dream"]["steps"] = 10;  // shorter than the test window

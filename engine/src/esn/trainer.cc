@@ -2,6 +2,7 @@
 #include "rcnav/esn/trainer.h"
 
 #include <algorithm>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -292,19 +293,27 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
         validator = [&](const std::vector<CvCandidate>& cands_in, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
           // free_run_training.validate_candidates: every candidate gets the rounds on its own training folds first
           std::vector<CvCandidate> trained;
+          std::vector<char> diverged(cands_in.size(), 0);  // its rounds diverged: scores +inf
           if (frt.rounds > 0 && frt.validate_candidates) {
             trained = cands_in;
             std::unique_ptr<GramAccumulator>& scratch = frt_workspace[worker];
             if (!scratch || scratch->features() != features)
               scratch = std::make_unique<GramAccumulator>(features, m, groups);
-            for (CvCandidate& c : trained) {
+            for (std::size_t ci = 0; ci < trained.size(); ++ci) {
+              CvCandidate& c = trained[ci];
               RidgeResult start;
               start.w_out = c.w_out;
               start.lambda = options.cv.lambdas[c.lambda_index];
               std::int64_t unused = 0;
-              c.w_out = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch, std::move(start),
-                                          join_field(field, "free_run_training"), ctx, &unused, c.fold)
-                            .w_out;
+              try {
+                c.w_out = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch,
+                                            std::move(start), join_field(field, "free_run_training"), ctx, &unused,
+                                            c.fold)
+                              .w_out;
+              } catch (const Error& e) {
+                if (e.code() != ErrorCode::kNumerical) throw;
+                diverged[ci] = 1;  // keeps the teacher-forced fit for the (discarded) free run
+              }
             }
           }
           const std::vector<CvCandidate>& cands = trained.empty() ? cands_in : trained;
@@ -363,8 +372,8 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
           for (std::size_t c = 0; c < cands.size(); ++c) {
             const Eigen::VectorXd var = fold_moments[cands[c].fold].variance();
             for (int o = 0; o < m; ++o) {
-              mse(c, o) /= static_cast<double>(count[c]);
-              nmse(c, o) = nmse_of(mse(c, o), var(o));
+              mse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : mse(c, o) / static_cast<double>(count[c]);
+              nmse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : nmse_of(mse(c, o), var(o));
             }
           }
         };
