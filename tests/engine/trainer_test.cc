@@ -90,21 +90,26 @@ RunSpec ref_spec(const TrainingRun& r) {
   return s;
 }
 
+// appends the feature rows and targets of a reference run below x and y (2 outputs)
+void append_rows(const testing::ReferenceResult& rr, Eigen::MatrixXd& x, Eigen::MatrixXd& y) {
+  if (rr.features.empty()) return;
+  const Eigen::Index old = x.rows(), add = static_cast<Eigen::Index>(rr.features.size());
+  x.conservativeResize(old + add, static_cast<Eigen::Index>(rr.features[0].size()));
+  y.conservativeResize(old + add, 2);
+  for (Eigen::Index i = 0; i < add; ++i) {
+    for (std::size_t j = 0; j < rr.features[i].size(); ++j) x(old + i, static_cast<Eigen::Index>(j)) = rr.features[i][j];
+    for (int o = 0; o < 2; ++o) y(old + i, o) = rr.targets[i][o];
+  }
+}
+
 // the naive pipeline: explicit feature matrices from reference_esn.h
 void reference_matrices(const Reservoir& res, const Fixture& f, const FeatureSpec& spec, int fold_filter,
                         bool exclude, Eigen::MatrixXd& x, Eigen::MatrixXd& y) {
-  std::vector<std::vector<double>> rows, targets;
+  x.resize(0, 0);
+  y.resize(0, 2);
   for (const TrainingRun& r : f.runs) {
     if (fold_filter >= 0 && ((r.fold == fold_filter) == exclude)) continue;
-    testing::ReferenceResult rr = reference_run(res, ref_spec(r), spec, true);
-    rows.insert(rows.end(), rr.features.begin(), rr.features.end());
-    targets.insert(targets.end(), rr.targets.begin(), rr.targets.end());
-  }
-  x.resize(rows.size(), rows[0].size());
-  y.resize(rows.size(), 2);
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    for (std::size_t j = 0; j < rows[i].size(); ++j) x(i, j) = rows[i][j];
-    for (int o = 0; o < 2; ++o) y(i, o) = targets[i][o];
+    append_rows(reference_run(res, ref_spec(r), spec, true), x, y);
   }
 }
 
@@ -170,7 +175,7 @@ TEST(Trainer, FreeRunTrainingRoundsMatchNaivePipeline) {
       Readout current;
       current.features = o.features;
       current.w_out = w;
-      std::vector<std::vector<double>> rows, targets;
+      const Eigen::Index before = x.rows();
       for (std::size_t ri = 0; ri < f.runs.size(); ++ri) {
         const TrainingRun& r = f.runs[ri];
         const int end = r.seq.length - 1;
@@ -184,19 +189,10 @@ TEST(Trainer, FreeRunTrainingRoundsMatchNaivePipeline) {
           fr.mode = RunMode::kFree;
           fr.x0 = a == r.t_begin ? nullptr : states[ri][a - r.t_begin - 1].data();
           fr.readout = &current;
-          testing::ReferenceResult rr = reference_run(f.res[k], fr, o.features, true);
-          rows.insert(rows.end(), rr.features.begin(), rr.features.end());
-          targets.insert(targets.end(), rr.targets.begin(), rr.targets.end());
+          append_rows(reference_run(f.res[k], fr, o.features, true), x, y);
         }
       }
-      const Eigen::Index old = x.rows();
-      x.conservativeResize(old + static_cast<Eigen::Index>(rows.size()), Eigen::NoChange);
-      y.conservativeResize(old + static_cast<Eigen::Index>(rows.size()), Eigen::NoChange);
-      for (std::size_t i = 0; i < rows.size(); ++i) {
-        for (std::size_t j = 0; j < rows[i].size(); ++j) x(old + i, j) = rows[i][j];
-        for (int c = 0; c < 2; ++c) y(old + i, c) = targets[i][c];
-      }
-      added += static_cast<std::int64_t>(rows.size());
+      added += x.rows() - before;
       w = direct_ridge(x, y, o.ridge.lambda, bias);
     }
     EXPECT_LT(rel(tr[k].readout.w_out, w), 1e-8) << k;

@@ -114,6 +114,16 @@ struct Moments {
   }
 };
 
+// The readout the training options describe, with these weights and λ.
+Readout trained_readout(const TrainOptions& o, Eigen::MatrixXd w_out, double lambda) {
+  Readout r;
+  r.features = o.features;
+  r.w_out = std::move(w_out);
+  r.lambda = lambda;
+  r.bias_penalised = o.ridge.penalise_bias;
+  return r;
+}
+
 // Runner options (precision, features, blocks, cancel flag of the training) whose sink streams
 // the feature rows of run b into group group_of(b) of acc.
 template <class GroupOf>
@@ -143,16 +153,12 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
   const FreeRunTrainingOptions& frt = options.free_run_training;
   const int n = res.params.size, m = tf.outputs(), nr = static_cast<int>(runs.size());
   std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
-  for (int g = 0; g < tf.groups(); ++g) total.push_back(tf.group(g));
+  for (int g = 0; g < tf.groups(); ++g) total.push_back(g == exclude_fold ? GramStats() : tf.group(g));
   GramStats all(tf.features(), m);
   RidgeSolver solver(tf.features(), m, options.ridge.backend);
   const double lambda = rr.lambda;
   for (int round = 1; round <= frt.rounds; ++round) {
-    Readout current;
-    current.features = options.features;
-    current.w_out = rr.w_out;
-    current.lambda = lambda;
-    current.bias_penalised = options.ridge.penalise_bias;
+    const Readout current = trained_readout(options, rr.w_out, lambda);
     // one free run from every anchor of every training run, all in one batch
     std::vector<RunSpec> specs;
     std::vector<int> spec_group;
@@ -322,10 +328,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
           std::vector<std::pair<int, int>> who;  // (candidate, run) of each column
           std::vector<std::vector<double>> pred;
           for (std::size_t c = 0; c < cands.size(); ++c) {
-            readouts[c].features = options.features;
-            readouts[c].w_out = cands[c].w_out;
-            readouts[c].lambda = options.cv.lambdas[cands[c].lambda_index];
-            readouts[c].bias_penalised = options.ridge.penalise_bias;
+            readouts[c] = trained_readout(options, cands[c].w_out, options.cv.lambdas[cands[c].lambda_index]);
             for (int r = 0; r < nr; ++r) {
               if (runs[r].fold != cands[c].fold) continue;
               RunSpec s;
@@ -393,10 +396,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
       rr = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch, std::move(rr),
                              join_field(field, "free_run_training"), ctx, &tr.free_run_training_samples);
     }
-    tr.readout.features = options.features;
-    tr.readout.w_out = std::move(rr.w_out);
-    tr.readout.lambda = rr.lambda;
-    tr.readout.bias_penalised = options.ridge.penalise_bias;
+    tr.readout = trained_readout(options, std::move(rr.w_out), rr.lambda);
     tr.jitter = rr.jitter;
     // training error over all groups: the Gram sums are additive, so combine per group
     tr.samples = 0;
