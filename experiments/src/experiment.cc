@@ -87,33 +87,23 @@ Json load_experiment(const std::string& name_or_path, const std::string& dir) {
   return j;
 }
 
-namespace {
 // reproduce.json: {"description", "order": [names], "start_first": [names] (optional)}
-void read_reproduce_json(const std::string& dir, std::vector<std::string>* order, std::vector<std::string>* first) {
+PresetPlan preset_plan(const std::string& dir) {
   std::string d = dir.empty() ? experiments_dir() : dir;
   Json j = read_json_file(d + "/reproduce.json");
   JsonReader r(j, "reproduce.json");
-  *order = r.required<std::vector<std::string>>("order");
-  *first = r.get_or<std::vector<std::string>>("start_first", {});
+  PresetPlan p;
+  p.order = r.required<std::vector<std::string>>("order");
+  p.start_first = r.get_or<std::vector<std::string>>("start_first", {});
   r.get_or<std::string>("description", "");
   r.finish();
-  for (std::size_t i = 0; i < first->size(); ++i)
-    if (std::find(order->begin(), order->end(), (*first)[i]) == order->end())
-      throw Error(index_field("reproduce.json.start_first", i), "'" + (*first)[i] + "' is not in \"order\"");
-}
-}  // namespace
-
-std::vector<std::string> preset_names(const std::string& dir) {
-  std::vector<std::string> order, first;
-  read_reproduce_json(dir, &order, &first);
-  return order;
+  for (std::size_t i = 0; i < p.start_first.size(); ++i)
+    if (std::find(p.order.begin(), p.order.end(), p.start_first[i]) == p.order.end())
+      throw Error(index_field("reproduce.json.start_first", i), "'" + p.start_first[i] + "' is not in \"order\"");
+  return p;
 }
 
-std::vector<std::string> preset_start_first(const std::string& dir) {
-  std::vector<std::string> order, first;
-  read_reproduce_json(dir, &order, &first);
-  return first;
-}
+std::vector<std::string> preset_names(const std::string& dir) { return preset_plan(dir).order; }
 
 std::uint64_t run_seed(std::uint64_t master, std::uint64_t purpose, std::uint64_t run) {
   // 53 bits so the seed survives a round trip through JSON numbers in any client

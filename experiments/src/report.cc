@@ -322,7 +322,8 @@ std::string report_markdown(const std::vector<Json>& results, double total_secon
 }
 
 std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
-  std::vector<std::string> names = o.names.empty() ? preset_names(o.experiments_dir) : o.names;
+  const PresetPlan plan = o.names.empty() ? preset_plan(o.experiments_dir) : PresetPlan{o.names, {}};
+  const std::vector<std::string>& names = plan.order;
   fs::create_directories(fs::path(o.out_dir) / "results");
   fs::create_directories(fs::path(o.out_dir) / "figures");
   // load and validate every experiment first, so a bad file fails before anything runs
@@ -343,9 +344,8 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   // serially on that core (the context's nesting rule). Progress = share of experiments done.
   // execution order: reproduce.json's start_first (the long ones) first, then the rest in order
   std::vector<std::size_t> exec;
-  if (o.names.empty())
-    for (const std::string& f : preset_start_first(o.experiments_dir))
-      exec.push_back(static_cast<std::size_t>(std::find(names.begin(), names.end(), f) - names.begin()));
+  for (const std::string& f : plan.start_first)
+    exec.push_back(static_cast<std::size_t>(std::find(names.begin(), names.end(), f) - names.begin()));
   for (std::size_t i = 0; i < names.size(); ++i)
     if (std::find(exec.begin(), exec.end(), i) == exec.end()) exec.push_back(i);
   std::vector<Json> results(names.size());

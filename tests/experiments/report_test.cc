@@ -81,14 +81,17 @@ TEST(Reproduce, UnknownPresetFailsBeforeAnythingRuns) {
 // error naming the entry
 TEST(Reproduce, StartFirstPresetsAreInTheOrder) {
   namespace fs = std::filesystem;
-  const std::vector<std::string> order = preset_names(), first = preset_start_first();
+  const PresetPlan plan = preset_plan();
+  const std::vector<std::string>& order = plan.order;
+  const std::vector<std::string>& first = plan.start_first;
+  EXPECT_EQ(order, preset_names());
   EXPECT_FALSE(first.empty());
   for (const std::string& f : first) EXPECT_NE(std::find(order.begin(), order.end(), f), order.end()) << f;
   fs::path dir = fs::temp_directory_path() / "rcnav_reproduce_json";
   fs::create_directories(dir);
   std::ofstream(dir / "reproduce.json") << R"({"order": ["a", "b"], "start_first": ["b", "c"]})";
   try {
-    preset_start_first(dir.string());
+    preset_plan(dir.string());
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_EQ(e.field(), "reproduce.json.start_first[1]");

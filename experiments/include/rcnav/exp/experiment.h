@@ -85,9 +85,13 @@ void validate_experiment(const Json& config);
 Json load_experiment(const std::string& name_or_path, const std::string& dir = "");
 // The bundled presets, in reproduction order (the order of experiments/reproduce.json).
 std::vector<std::string> preset_names(const std::string& dir = "");
-// The "start_first" list of reproduce.json (may be empty): presets `rcnav reproduce` starts
-// before the others, longest first, so that the cores finish together; the report keeps "order".
-std::vector<std::string> preset_start_first(const std::string& dir = "");
+// experiments/reproduce.json whole: "order" (the presets, in report order) and "start_first"
+// (may be empty: presets `rcnav reproduce` starts before the others, longest first, so that the
+// cores finish together). Every start_first name is in order (else Error naming the entry).
+struct PresetPlan {
+  std::vector<std::string> order, start_first;
+};
+PresetPlan preset_plan(const std::string& dir = "");
 std::string experiments_dir();
 
 // Validates, runs and wraps the kind's output into the result document.
