@@ -686,7 +686,6 @@ struct RunState {
   bool noise = false;
   bool emit = false;
   bool readout = false;
-  std::vector<int> feature_rows;  // stacked rows that form the emitted feature row
 };
 
 template <class S>
