@@ -2,6 +2,7 @@
 #include "rcnav/sim/simulation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include "rcnav/core/error.h"
@@ -9,15 +10,14 @@
 
 namespace rcnav::sim {
 
-namespace {
-constexpr std::uint64_t bit(int k) { return std::uint64_t{1} << k; }
-
-// gap between the robot body at p and object o
 double object_gap(const Object& o, Vec2 p, double radius) {
   double d = o.shape == Shape::kCircle ? point_circle_distance(p, o.centre, o.radius)
                                        : point_box_distance(p, o.lo, o.hi);
   return d - radius;
 }
+
+namespace {
+constexpr std::uint64_t bit(int k) { return std::uint64_t{1} << k; }
 
 std::int64_t blink_interval(const ProtocolParams& p, std::uint64_t seed, std::uint64_t id, std::int64_t step, int k) {
   RngStream rng(make_key(seed, kStreamBlink, id, static_cast<std::uint64_t>(step), static_cast<std::uint64_t>(k)));
@@ -28,9 +28,16 @@ std::int64_t blink_interval(const ProtocolParams& p, std::uint64_t seed, std::ui
 Simulation::Simulation(std::vector<Environment> envs, std::vector<RobotSpec> robots)
     : envs_(std::move(envs)), specs_(std::move(robots)) {
   const std::size_t n = specs_.size();
-  for (std::size_t r = 0; r < n; ++r)
-    if (specs_[r].env < 0 || specs_[r].env >= static_cast<int>(envs_.size()))
-      throw Error(index_field("robots", r) + ".env", "no environment with index " + std::to_string(specs_[r].env));
+  for (std::size_t r = 0; r < n; ++r) {
+    const RobotSpec& s = specs_[r];
+    if (s.env < 0 || s.env >= static_cast<int>(envs_.size()))
+      throw Error(index_field("robots", r) + ".env", "no environment with index " + std::to_string(s.env));
+    if (s.tmaze_side != -1 && (s.tmaze_side < 0 || s.tmaze_side > 1 ||
+                               envs_[s.env].protocol.kind != ProtocolKind::kTMaze ||
+                               s.tmaze_side >= static_cast<int>(envs_[s.env].protocol.sides.size())))
+      throw Error(index_field("robots", r) + ".tmaze_side",
+                  "must be -1 (the seeded schedule), or 0 / 1 in a tmaze environment with that side");
+  }
   x_.assign(n, 0.0);
   y_.assign(n, 0.0);
   heading_.assign(n, 0.0);
@@ -44,6 +51,7 @@ Simulation::Simulation(std::vector<Environment> envs, std::vector<RobotSpec> rob
   visible_.assign(n, 0);
   blocked_.assign(n, 0);
   done_.assign(n, 0);
+  command_.assign(n, 0.0);
   next_blink_.assign(n * kMaxObjects, -1);
   data_.resize(n);
   for (std::size_t r = 0; r < n; ++r) {
@@ -75,6 +83,7 @@ Simulation::Simulation(std::vector<Environment> envs, std::vector<RobotSpec> rob
 
 int Simulation::sign_side(int r, int e) const {
   const RobotSpec& s = specs_[r];
+  if (s.tmaze_side >= 0) return s.tmaze_side;
   const int block = envs_[s.env].protocol.balance_block;
   // Fisher-Yates shuffle of block/2 lefts and block/2 rights, one shuffle per block of episodes
   RngStream rng(make_key(s.seed, kStreamSign, s.robot_id, static_cast<std::uint64_t>(e / block)));
@@ -85,8 +94,39 @@ int Simulation::sign_side(int r, int e) const {
   return sides[e % block];
 }
 
+namespace {
+void check_robot(int r, int n) {
+  if (r < 0 || r >= n) throw Error("robot", "no robot " + std::to_string(r) + " in this batch");
+}
+}  // namespace
+
+void Simulation::set_command(int r, double turn_deg) {
+  check_robot(r, size());
+  if (specs_[r].policy != Policy::kExternal)
+    throw Error("policy", "robot " + std::to_string(r) + " is driven by its controller, not by set_command");
+  if (!std::isfinite(turn_deg)) throw Error("turn_deg", "must be finite");
+  command_[r] = turn_deg;
+}
+
+void Simulation::finish(int r) {
+  check_robot(r, size());
+  done_[r] = 1;
+}
+
+Dataset Simulation::take_dataset(int r) {
+  check_robot(r, size());
+  Dataset out = std::move(data_[r]);
+  Dataset& d = data_[r];
+  d = Dataset{};
+  d.environment = out.environment;
+  d.seed = out.seed;
+  d.robot = out.robot;
+  d.sample_period = out.sample_period;
+  return out;
+}
+
 void Simulation::set_object_visible(int r, int k, bool visible) {
-  if (r < 0 || r >= size()) throw Error("robot", "no robot " + std::to_string(r) + " in this batch");
+  check_robot(r, size());
   if (k < 0 || k >= static_cast<int>(environment(r).world.objects().size()))
     throw Error("object", "no object " + std::to_string(k) + " in environment '" + environment(r).name + "'");
   visible_[r] = visible ? (visible_[r] | bit(k)) : (visible_[r] & ~bit(k));
@@ -143,14 +183,19 @@ void Simulation::step_robot(int r, std::int64_t n) {
       RngStream rng(make_key(spec.seed, kStreamSensorNoise, spec.robot_id, key_step));
       add_sensor_noise(rp, rng, &f);
     }
-    // control
+    // policy
     const int tgt = target_[r];
-    double bearing = 0.0;
-    if (tgt >= 0) {
-      Vec2 c = objects[tgt].centre;
-      bearing = rad2deg(wrap_angle(std::atan2(c.y - pose.y, c.x - pose.x) - pose.heading));
+    double u;
+    if (spec.policy == Policy::kExternal) {
+      u = std::clamp(command_[r], -rp.max_turn_deg, rp.max_turn_deg);
+    } else {
+      double bearing = 0.0;
+      if (tgt >= 0) {
+        Vec2 c = objects[tgt].centre;
+        bearing = rad2deg(wrap_angle(std::atan2(c.y - pose.y, c.x - pose.x) - pose.heading));
+      }
+      u = controller_turn(env.controller, rp.max_turn_deg, f, tgt >= 0, bearing);
     }
-    double u = controller_turn(env.controller, rp.max_turn_deg, f, tgt >= 0, bearing);
     if (rp.motor_noise_deg > 0.0) {
       RngStream rng(make_key(spec.seed, kStreamMotorNoise, spec.robot_id, key_step));
       u = std::clamp(u + rp.motor_noise_deg * rng.normal(), -rp.max_turn_deg, rp.max_turn_deg);

@@ -1,11 +1,15 @@
 // The batched simulation: bit-identical across thread counts and batch compositions, dataset
-// rows consistent with the motion model, protocol schedules from the seeded generator.
+// rows consistent with the motion model, protocol schedules from the seeded generator; the
+// policy hook (external robots) against closed forms and against the controller's own run.
 #include "rcnav/sim/simulation.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <set>
+
+#include "rcnav/core/rng.h"
 
 namespace rcnav::sim {
 namespace {
@@ -284,6 +288,225 @@ TEST(Simulation, SimulateConvenienceAndErrors) {
   } catch (const Error& e) {
     EXPECT_EQ(e.field(), "robots[0].env");
   }
+}
+
+// ---- the policy hook ---------------------------------------------------------------------------
+
+RobotSpec external(std::uint64_t seed, std::uint64_t id) {
+  RobotSpec s;
+  s.seed = seed;
+  s.robot_id = id;
+  s.policy = Policy::kExternal;
+  return s;
+}
+
+std::string field_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.field();
+  }
+  return "(no error)";
+}
+
+TEST(SimulationPolicy, ZeroCommandWithoutMotorNoiseDrivesStraight) {
+  // E1's stem: 150 d.u. wide, the start ±10 d.u. and ±5° off its centre line; in 400 steps the
+  // robot drifts at most 400 sin(5°) = 35 d.u. sideways, so it never reaches a wall
+  Environment env = load_environment("e1");
+  ASSERT_EQ(env.robot.motor_noise_deg, 0.0);
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {external(3, 7)});
+  sim.step(ctx, 400);
+  const Dataset& d = sim.dataset(0);
+  ASSERT_EQ(d.steps(), 400u);
+  const double x0 = d.x[0], y0 = d.y[0], h0 = d.heading[0];
+  for (std::size_t t = 0; t < d.steps(); ++t) {
+    EXPECT_EQ(d.actuator[t], 0.0);
+    EXPECT_EQ(d.heading[t], h0);
+    // x_t = x_0 + t speed cos(h_0), y_t likewise (up to the rounding of t additions)
+    const double tt = static_cast<double>(t);
+    EXPECT_NEAR(d.x[t], x0 + tt * env.robot.speed * std::cos(h0), 1e-10) << t;
+    EXPECT_NEAR(d.y[t], y0 + tt * env.robot.speed * std::sin(h0), 1e-10) << t;
+  }
+  EXPECT_NEAR(sim.pose(0).y, y0 + 400.0 * std::sin(h0), 1e-10);
+}
+
+TEST(SimulationPolicy, CommandIsClippedThenGetsTheRobotsMotorNoise) {
+  // the applied turn of step t is clamp(clamp(c) + sigma * normal of the simulator's motor
+  // stream key (seed, kStreamMotorNoise, robot_id, t)), drawn here independently
+  Environment env = load_environment("e5");
+  env.robot.motor_noise_deg = 4.0;
+  ExecutionContext ctx(1);
+  Simulation sim({env}, {external(11, 5)});
+  const double commands[] = {3.0, -40.0, 40.0, 0.0};
+  for (int p = 0; p < 4; ++p) {
+    sim.set_command(0, commands[p]);
+    EXPECT_EQ(sim.command(0), commands[p]);
+    sim.step(ctx, 50);
+  }
+  const Dataset& d = sim.dataset(0);
+  ASSERT_EQ(d.steps(), 200u);
+  const double m = env.robot.max_turn_deg;
+  for (std::size_t t = 0; t < d.steps(); ++t) {
+    RngStream rng(make_key(11, kStreamMotorNoise, 5, t));
+    const double want = std::clamp(std::clamp(commands[t / 50], -m, m) + 4.0 * rng.normal(), -m, m);
+    ASSERT_EQ(d.actuator[t], want) << t;
+    if (t + 1 < d.steps()) {
+      ASSERT_EQ(d.heading[t + 1], wrap_angle(d.heading[t] + deg2rad(want))) << t;
+    }
+  }
+}
+
+TEST(SimulationPolicy, ReplayingTheControllersCommandsReproducesItsRunBitForBit) {
+  // the same seed and id, once with the controller and once external with the controller's
+  // recorded actuator given step by step: every row is bit-identical (sensor noise included,
+  // drawn from the same keyed stream), across T-maze episodes, target captures and blinks
+  for (const char* name : {"e1", "e4", "e5"}) {
+    Environment env = load_environment(name);
+    env.robot.distance_noise = 0.05;
+    env.robot.colour_noise = 0.02;
+    env.robot.motor_noise_deg = 0.0;  // so the recorded actuator is the controller's command
+    ExecutionContext ctx(1);
+    RobotSpec ctl;
+    ctl.seed = 21;
+    ctl.robot_id = 4;
+    Simulation a({env}, {ctl}), b({env}, {external(21, 4)});
+    const std::int64_t n = 12000;  // E5's blocks blink within 2000..8000 steps
+    a.step(ctx, n);
+    const Dataset& da = a.dataset(0);
+    for (std::int64_t t = 0; t < n; ++t) {
+      b.set_command(0, da.actuator[static_cast<std::size_t>(t)]);
+      b.step(ctx, 1);
+    }
+    expect_identical(da, b.dataset(0), name);
+    EXPECT_EQ(a.captures(0), b.captures(0)) << name;
+    EXPECT_EQ(a.episodes(0), b.episodes(0)) << name;
+    EXPECT_EQ(a.visible(0), b.visible(0)) << name;
+    if (env.protocol.kind != ProtocolKind::kExplore) {
+      EXPECT_GT(a.captures(0), 0) << name;
+    }
+  }
+}
+
+// external robots steered from their own recorded rows, a period at a time (a closed loop)
+std::vector<Dataset> closed_loop_run(int threads) {
+  std::vector<Environment> envs{load_environment("e1"), load_environment("e5")};
+  envs[0].robot.motor_noise_deg = 1.0;
+  envs[1].robot.distance_noise = 0.05;
+  std::vector<RobotSpec> specs;
+  for (int i = 0; i < 9; ++i) {
+    RobotSpec s = external(50 + i % 2, 30 + i);
+    s.env = i % 2;
+    specs.push_back(s);
+  }
+  ExecutionContext ctx(threads);
+  Simulation sim(envs, specs);
+  std::vector<Dataset> all(specs.size());
+  for (int p = 0; p < 30; ++p) {
+    sim.step(ctx, 37);
+    for (int r = 0; r < sim.size(); ++r) {
+      Dataset d = sim.take_dataset(r);
+      EXPECT_EQ(d.steps(), 37u);
+      EXPECT_EQ(d.robot, r);
+      const double* last = d.distance.data() + (d.steps() - 1) * kSensors;
+      sim.set_command(r, 20.0 * (last[16] - last[0]));  // turn towards the freer side
+      Dataset& a = all[static_cast<std::size_t>(r)];
+      if (p == 0) {
+        a = d;
+        continue;
+      }
+      for (auto [to, from] : {std::pair{&a.distance, &d.distance}, {&a.colour, &d.colour}, {&a.contact, &d.contact},
+                              {&a.actuator, &d.actuator}, {&a.x, &d.x}, {&a.y, &d.y}, {&a.heading, &d.heading}})
+        to->insert(to->end(), from->begin(), from->end());
+    }
+  }
+  return all;
+}
+
+TEST(SimulationPolicy, ExternalRobotsAreBitIdenticalAcrossThreadCounts) {
+  std::vector<Dataset> one = closed_loop_run(1), three = closed_loop_run(3);
+  for (std::size_t r = 0; r < one.size(); ++r) {
+    ASSERT_EQ(one[r].steps(), 30u * 37u);
+    EXPECT_EQ(one[r].distance, three[r].distance) << r;
+    EXPECT_EQ(one[r].colour, three[r].colour) << r;
+    EXPECT_EQ(one[r].actuator, three[r].actuator) << r;
+    EXPECT_EQ(one[r].x, three[r].x) << r;
+    EXPECT_EQ(one[r].y, three[r].y) << r;
+    EXPECT_EQ(one[r].heading, three[r].heading) << r;
+  }
+}
+
+TEST(SimulationPolicy, TakenRowsContinueTheRecording) {
+  // taking the rows every period gives the rows of one recording in one piece
+  Environment env = load_environment("e1");
+  ExecutionContext ctx(1);
+  RobotSpec spec;
+  spec.seed = 5;
+  Simulation whole({env}, {spec}), parts({env}, {spec});
+  whole.step(ctx, 3000);
+  std::vector<double> x, act;
+  for (int p = 0; p < 3; ++p) {
+    parts.step(ctx, 1000);
+    Dataset d = parts.take_dataset(0);
+    EXPECT_EQ(d.environment, "e1");
+    EXPECT_EQ(d.seed, 5u);
+    x.insert(x.end(), d.x.begin(), d.x.end());
+    act.insert(act.end(), d.actuator.begin(), d.actuator.end());
+  }
+  EXPECT_EQ(parts.dataset(0).steps(), 0u);
+  EXPECT_EQ(x, whole.dataset(0).x);
+  EXPECT_EQ(act, whole.dataset(0).actuator);
+}
+
+TEST(SimulationPolicy, FixedTMazeSideAndFinish) {
+  Environment env = load_environment("e1");
+  ExecutionContext ctx(1);
+  RobotSpec right;
+  right.seed = 9;
+  right.tmaze_side = 1;
+  RobotSpec left = right;
+  left.tmaze_side = 0;
+  Simulation sim({env}, {right, left, external(9, 2)});
+  for (int e = 0; e < 60; ++e) {
+    EXPECT_EQ(sim.sign_side(0, e), 1);
+    EXPECT_EQ(sim.sign_side(1, e), 0);
+  }
+  const std::uint64_t sign_r = std::uint64_t{1} << env.protocol.sides[1].sign;
+  const std::uint64_t sign_l = std::uint64_t{1} << env.protocol.sides[0].sign;
+  EXPECT_TRUE(sim.visible(0) & sign_r);
+  EXPECT_FALSE(sim.visible(0) & sign_l);
+  EXPECT_EQ(sim.target(1), env.protocol.sides[0].cross);
+  sim.step(ctx, 5000);
+  ASSERT_GE(sim.episodes(0), 2);
+  for (int v : sim.dataset(0).target)
+    EXPECT_TRUE(v == env.protocol.sides[1].cross || v == env.protocol.sides[1].goal) << v;
+  // a finished robot stays where it is
+  sim.finish(2);
+  const Pose p = sim.pose(2);
+  const std::int64_t s = sim.steps(2);
+  sim.step(ctx, 100);
+  EXPECT_TRUE(sim.done(2));
+  EXPECT_EQ(sim.steps(2), s);
+  EXPECT_EQ(sim.pose(2).x, p.x);
+  EXPECT_EQ(sim.steps(0), 5100);
+}
+
+TEST(SimulationPolicy, BadArgumentsNameTheField) {
+  Environment e1 = load_environment("e1"), e4 = load_environment("e4");
+  Simulation sim({e1}, {RobotSpec{}, external(1, 1)});
+  EXPECT_EQ(field_of([&] { sim.set_command(2, 0.0); }), "robot");
+  EXPECT_EQ(field_of([&] { sim.set_command(-1, 0.0); }), "robot");
+  EXPECT_EQ(field_of([&] { sim.set_command(0, 1.0); }), "policy");
+  EXPECT_EQ(field_of([&] { sim.set_command(1, std::nan("")); }), "turn_deg");
+  EXPECT_EQ(field_of([&] { sim.finish(5); }), "robot");
+  EXPECT_EQ(field_of([&] { sim.take_dataset(-3); }), "robot");
+  EXPECT_EQ(field_of([&] { sim.set_command(1, 2.5); }), "(no error)");
+  RobotSpec bad;
+  bad.tmaze_side = 2;
+  EXPECT_EQ(field_of([&] { Simulation s({e1}, {RobotSpec{}, bad}); }), "robots[1].tmaze_side");
+  bad.tmaze_side = 0;  // no sign sides outside a tmaze
+  EXPECT_EQ(field_of([&] { Simulation s({e1, e4}, {RobotSpec{}, RobotSpec{}, RobotSpec{1, 1, 0, 0, true, Policy::kController, 0}}); }),
+            "robots[2].tmaze_side");
 }
 
 }  // namespace
