@@ -8,6 +8,8 @@
 // reservoirs of the experiment are trained and evaluated in one batched call per fold.
 // Beyond the paper: the fold-0 readouts drive the simulated robot in closed loop, and the same
 // protocol runs on variants of the environment (stem length ±30%) for the sensitivity table.
+// This file owns the config, the kind's run (the stages in order), the report and the figures;
+// the stages (data, CV, closed loop) and the metric have their own files (rcnav/exp/tmaze.h).
 #include "rcnav/exp/tmaze.h"
 
 #include <algorithm>
@@ -18,94 +20,21 @@
 #include <string>
 
 #include "rcnav/core/error.h"
-#include "rcnav/core/rng.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/exp/plot.h"
 #include "rcnav/exp/report.h"
-#include "rcnav/sim/geometry.h"
 #include "rcnav/sim/preprocess.h"
-#include "rcnav/sim/robot.h"
 
 namespace rcnav::exp::tmaze {
-
-// ---- metrics -------------------------------------------------------------------------------------
-
-namespace {
-double cast_walls(const sim::World& w, sim::Vec2 o, sim::Vec2 d) {
-  double best = sim::kInf;
-  for (const sim::Wall& wall : w.walls()) best = std::min(best, sim::ray_segment(o, d, wall.a, wall.b));
-  return best;
-}
-}  // namespace
-
-MazeFrame maze_frame(const sim::Environment& env) {
-  const sim::ProtocolParams& p = env.protocol;
-  if (p.kind != sim::ProtocolKind::kTMaze || p.sides.size() != 2)
-    throw Error("environment.protocol", "the tmaze experiment needs a tmaze environment with two sides");
-  MazeFrame f;
-  f.origin = {p.start.x, p.start.y};
-  f.forward = sim::unit(p.start.heading);
-  f.left = {-f.forward.y, f.forward.x};
-  const sim::Vec2 right{-f.left.x, -f.left.y}, back{-f.forward.x, -f.forward.y};
-  f.stem_half_width[0] = cast_walls(env.world, f.origin, f.left);
-  f.stem_half_width[1] = cast_walls(env.world, f.origin, right);
-  const auto& objects = env.world.objects();
-  for (int s = 0; s < 2; ++s) {
-    const int g = p.sides[s].goal;
-    if (g < 0 || g >= static_cast<int>(objects.size()))
-      throw Error(index_field("environment.protocol.sides", s) + ".goal", "no goal object");
-    const sim::Vec2 c = objects[g].centre;
-    f.floor[s] = f.along(c) - cast_walls(env.world, c, back);
-    f.ceiling[s] = f.along(c) + cast_walls(env.world, c, f.forward);
-  }
-  for (double v : {f.stem_half_width[0], f.stem_half_width[1], f.floor[0], f.floor[1], f.ceiling[0], f.ceiling[1]})
-    if (!std::isfinite(v))
-      throw Error("environment.walls", "the T-maze geometry is open: a ray from the start or a goal hits no wall");
-  return f;
-}
-
-int end_arm(const MazeFrame& f, sim::Vec2 p, const ArmOptions& o) {
-  const double l = f.lateral(p), a = f.along(p);
-  for (int s = 0; s < 2; ++s) {
-    const double sg = s == 0 ? 1.0 : -1.0;
-    if (sg * l > f.stem_half_width[s] && a >= f.floor[s] - o.tolerance && a <= f.ceiling[s] + o.tolerance) return s;
-  }
-  return -1;
-}
-
-Track dead_reckon(const sim::Pose& start, const double* a, std::size_t n, double sample_period, double speed) {
-  Track t;
-  t.x.reserve(n + 1);
-  t.y.reserve(n + 1);
-  double x = start.x, y = start.y, h = start.heading;
-  t.x.push_back(x);
-  t.y.push_back(y);
-  const long sub = std::max(1L, std::lround(sample_period));
-  const double scale = sample_period / static_cast<double>(sub);  // raw steps per sub-step
-  const double step = speed * scale;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double turn = sim::deg2rad(a[i]) * scale;
-    for (long k = 0; k < sub; ++k) {
-      h += turn;
-      x += step * std::cos(h);
-      y += step * std::sin(h);
-    }
-    t.x.push_back(x);
-    t.y.push_back(y);
-  }
-  return t;
-}
 
 // ---- configuration -------------------------------------------------------------------------------
 
 namespace {
 
 constexpr int kInputs = 2 * sim::kSensors;  // 17 distance + 17 colour
-constexpr std::uint64_t kPurposeFolds = 16;  // run_seed purpose of the fold shuffle
-constexpr std::uint64_t kStreamClStart = 1, kStreamClNoise = 2, kStreamClMotor = 3, kStreamClRobotNoise = 4;
 
 struct ClosedLoopConfig {
   bool enabled = false;
@@ -215,416 +144,32 @@ void validate(const Json& j) {
     maze_frame(load_env(c.sensitivity.environments[i], index_field("sensitivity.environments", i)));
 }
 
-// ---- data ----------------------------------------------------------------------------------------
-
-struct Episode {
-  int id = 0;
-  int side = 0;                 // 0 = left sign, 1 = right sign
-  sim::Pose start;              // raw pose at the first sample's centre
-  std::int64_t raw_steps = 0;   // raw steps of the episode
-  int rows = 0;                 // samples
-  std::vector<double> u, y;     // rows x 34, rows x 1
-  esn::SequenceView view() const { return {u.data(), y.data(), rows}; }
-};
-
-struct Data {
-  sim::Environment env;
-  MazeFrame frame;
-  double stem_length = 0;       // origin to stem bottom + origin to the arms' floor
-  double period = 1;            // raw steps per sample
-  std::vector<Episode> episodes;
-  std::map<int, int> index;     // episode id -> position in episodes
-  double mean_raw_steps = 0, mean_rows = 0;
-};
+// ---- the stages, from the config (tmaze_data.cc, tmaze_cv.cc, tmaze_closed_loop.cc) --------------
 
 Data prepare(sim::Environment env, const Config& c, ExecutionContext& ctx) {
-  Data d;
-  d.frame = maze_frame(env);
-  d.env = std::move(env);
-  d.stem_length = cast_walls(d.env.world, d.frame.origin, {-d.frame.forward.x, -d.frame.forward.y}) +
-                  0.5 * (d.frame.floor[0] + d.frame.floor[1]);
-  sim::Dataset raw = simulate_datasets(d.env, c.simulation, c.seed, 1, ctx)[0];
-  sim::Dataset ds = preprocess(raw, c.preprocessing, c.seed, ctx);
-  d.period = ds.sample_period;
-  std::map<int, sim::RowRange> raw_ranges;
-  for (const sim::RowRange& rr : sim::episode_ranges(raw)) raw_ranges[rr.episode] = rr;
-  const auto& sides = d.env.protocol.sides;
-  for (const sim::RowRange& rr : sim::episode_ranges(ds)) {
-    auto it = raw_ranges.find(rr.episode);
-    if (it == raw_ranges.end() || rr.end - rr.begin < 3) continue;  // a sliver at a boundary
-    if (d.index.count(rr.episode))
-      throw Error("preprocessing", "episode " + std::to_string(rr.episode) + " is split in the resampled stream");
-    const sim::RowRange& raw_rr = it->second;
-    Episode e;
-    e.id = rr.episode;
-    e.rows = static_cast<int>(rr.end - rr.begin);
-    e.raw_steps = static_cast<std::int64_t>(raw_rr.end - raw_rr.begin);
-    e.u = sim::channel_matrix(ds, {"distance", "colour"}, {}, rr.begin, rr.end).data;
-    e.y = sim::channel_matrix(ds, {"actuator"}, {}, rr.begin, rr.end).data;
-    // the raw row at the centre of the episode's first sample, inside the episode
-    auto row = static_cast<std::size_t>(std::llround(static_cast<double>(rr.begin) * ds.sample_period));
-    row = std::clamp(row, raw_rr.begin, raw_rr.end - 1);
-    e.start = {raw.x[row], raw.y[row], raw.heading[row]};
-    const int cross = raw.target[raw_rr.begin];
-    e.side = cross == sides[0].cross ? 0 : cross == sides[1].cross ? 1 : -1;
-    if (e.side < 0) throw Error("environment.protocol", "cannot tell the sign side of episode " + std::to_string(e.id));
-    d.index[e.id] = static_cast<int>(d.episodes.size());
-    d.episodes.push_back(std::move(e));
-  }
-  if (static_cast<int>(d.episodes.size()) < c.folds)
-    throw Error("simulation.episodes", "too few usable episodes after preprocessing");
-  for (const Episode& e : d.episodes) {
-    d.mean_raw_steps += static_cast<double>(e.raw_steps);
-    d.mean_rows += e.rows;
-  }
-  d.mean_raw_steps /= static_cast<double>(d.episodes.size());
-  d.mean_rows /= static_cast<double>(d.episodes.size());
-  return d;
+  return prepare_episodes(std::move(env), c.simulation, c.preprocessing, c.seed, c.folds, ctx);
 }
-
-// actuator sequence of a track: y_d(0), then the predictions yhat(1..T-1)
-std::vector<double> predicted_actuator(const Episode& e, const Eigen::MatrixXd& pred) {
-  std::vector<double> a(static_cast<std::size_t>(e.rows));
-  a[0] = e.y[0];
-  for (int t = 1; t < e.rows; ++t) a[t] = pred(t - 1, 0);
-  return a;
-}
-
-Json track_json(const Track& t) { return Json{{"x", compact(t.x, 5)}, {"y", compact(t.y, 5)}}; }
-
-// ---- cross-validated training and evaluation ----------------------------------------------------
-
-struct Outcome {
-  // per reservoir, means over the outer folds
-  std::vector<double> train_nmse, test_nmse, eff_train, eff_test;
-  std::vector<std::vector<double>> lambda;  // [reservoir][fold]
-  double desired_eff_train = 0, desired_eff_test = 0;  // mean over folds
-  // memoryless baseline (inputs-only readout), means over folds
-  double base_train_nmse = 0, base_test_nmse = 0, base_eff_train = 0, base_eff_test = 0;
-  int train_episodes = 0, test_episodes = 0;            // of fold 0
-  std::vector<esn::Readout> readouts0;                  // fold 0, per reservoir
-  Json tracks = Json::array();                          // reservoir 0, fold 0, test episodes
-};
 
 Outcome cross_validate_env(const Data& d, const Config& c, const std::vector<const esn::Reservoir*>& res,
                            const RunContext& rc, double f0, double f1, bool keep) {
-  ExecutionContext& ctx = *rc.ctx;
-  const std::size_t nk = res.size();
-  Outcome o;
-  o.train_nmse.assign(nk, 0);
-  o.test_nmse.assign(nk, 0);
-  o.eff_train.assign(nk, 0);
-  o.eff_test.assign(nk, 0);
-  o.lambda.assign(nk, {});
-  std::vector<int> ids;
-  for (const Episode& e : d.episodes) ids.push_back(e.id);
-  const auto splits = sim::kfold_by_episode(ids, c.folds, c.shuffle, run_seed(c.seed, kPurposeFolds, 0));
-  esn::TrainOptions opts = c.readout;
-  opts.cancel = rc.cancel;
-  const double speed = d.env.robot.speed;
-  const double nf = static_cast<double>(splits.size());
-  for (std::size_t f = 0; f < splits.size(); ++f) {
-    rc.check_cancel();
-    rc.report("train fold " + std::to_string(f + 1), f0 + (f1 - f0) * static_cast<double>(f) / nf);
-    const auto& sp = splits[f];
-    std::vector<esn::TrainingRun> runs;
-    std::vector<esn::EvalRun> train_eval, test_eval;
-    for (std::size_t i = 0; i < sp.train.size(); ++i) {
-      const Episode& e = d.episodes[d.index.at(sp.train[i])];
-      esn::TrainingRun tr;
-      tr.seq = e.view();
-      tr.fold = static_cast<int>(i % static_cast<std::size_t>(std::max(1, opts.cv.folds)));
-      tr.run_id = static_cast<std::uint64_t>(e.id);
-      runs.push_back(tr);
-      esn::EvalRun er;
-      er.seq = e.view();
-      er.mode = esn::RunMode::kTeacherForced;
-      er.run_id = tr.run_id;
-      train_eval.push_back(er);
-    }
-    for (int id : sp.test) {
-      const Episode& e = d.episodes[d.index.at(id)];
-      esn::EvalRun er;
-      er.seq = e.view();
-      er.mode = esn::RunMode::kTeacherForced;
-      er.run_id = static_cast<std::uint64_t>(e.id);
-      test_eval.push_back(er);
-    }
-    auto trained = esn::train(ctx, res, runs, opts);
-    std::vector<const esn::Readout*> ro(nk);
-    for (std::size_t k = 0; k < nk; ++k) ro[k] = &trained[k].readout;
-    rc.check_cancel();
-    auto ev_test = esn::evaluate(ctx, res, ro, test_eval, opts.precision);
-    auto ev_train = esn::evaluate(ctx, res, ro, train_eval, opts.precision);
-
-    // desired tracks (the same for every reservoir)
-    auto desired_tracks = [&](const std::vector<int>& list, std::vector<Track>& out) {
-      int n = 0;
-      for (int id : list) {
-        const Episode& e = d.episodes[d.index.at(id)];
-        out.push_back(dead_reckon(e.start, e.y.data(), e.y.size(), d.period, speed));
-        n += effective(d.frame, out.back(), e.side, c.arm) ? 1 : 0;
-      }
-      return n;
-    };
-    std::vector<Track> dtrain, dtest;
-    o.desired_eff_train += desired_tracks(sp.train, dtrain) / nf;
-    o.desired_eff_test += desired_tracks(sp.test, dtest) / nf;
-
-    // effective predicted tracks of a list of episodes
-    auto count = [&](const std::vector<int>& list, const esn::EvalResult& ev) {
-      int n = 0;
-      for (std::size_t i = 0; i < list.size(); ++i) {
-        const Episode& e = d.episodes[d.index.at(list[i])];
-        std::vector<double> a = predicted_actuator(e, ev.predictions[i]);
-        n += effective(d.frame, dead_reckon(e.start, a.data(), a.size(), d.period, speed), e.side, c.arm) ? 1 : 0;
-      }
-      return n;
-    };
-    std::vector<int> eff_tr(nk), eff_te(nk);
-    ctx.parallel_for(nk, [&](std::size_t k) {
-      eff_tr[k] = count(sp.train, ev_train[k]);
-      eff_te[k] = count(sp.test, ev_test[k]);
-    });
-    if (c.baseline) {
-      esn::TrainOptions bo = opts;
-      bo.features.state = false;
-      const std::vector<const esn::Reservoir*> r0{res[0]};
-      auto bt = esn::train(ctx, r0, runs, bo);
-      const std::vector<const esn::Readout*> bro{&bt[0].readout};
-      auto bte = esn::evaluate(ctx, r0, bro, test_eval, opts.precision);
-      auto btr = esn::evaluate(ctx, r0, bro, train_eval, opts.precision);
-      o.base_train_nmse += bt[0].train_nmse / nf;
-      o.base_test_nmse += bte[0].metrics.nmse_mean / nf;
-      o.base_eff_train += count(sp.train, btr[0]) / nf;
-      o.base_eff_test += count(sp.test, bte[0]) / nf;
-    }
-    for (std::size_t k = 0; k < nk; ++k) {
-      o.train_nmse[k] += trained[k].train_nmse / nf;
-      o.test_nmse[k] += ev_test[k].metrics.nmse_mean / nf;
-      o.eff_train[k] += eff_tr[k] / nf;
-      o.eff_test[k] += eff_te[k] / nf;
-      o.lambda[k].push_back(trained[k].readout.lambda);
-    }
-    if (f == 0) {
-      o.train_episodes = static_cast<int>(sp.train.size());
-      o.test_episodes = static_cast<int>(sp.test.size());
-      for (std::size_t k = 0; k < nk; ++k) o.readouts0.push_back(trained[k].readout);
-      if (keep) {
-        // alternate sides so both arms appear in the figure
-        std::vector<std::size_t> pick;
-        for (int want = 0; static_cast<int>(pick.size()) < c.tracks && want < 2 * c.tracks; ++want) {
-          const int side = want % 2;
-          for (std::size_t i = 0; i < sp.test.size(); ++i) {
-            const Episode& e = d.episodes[d.index.at(sp.test[i])];
-            if (e.side == side && std::find(pick.begin(), pick.end(), i) == pick.end()) {
-              pick.push_back(i);
-              break;
-            }
-          }
-        }
-        for (std::size_t i : pick) {
-          const Episode& e = d.episodes[d.index.at(sp.test[i])];
-          std::vector<double> a = predicted_actuator(e, ev_test[0].predictions[i]);
-          Track pt = dead_reckon(e.start, a.data(), a.size(), d.period, speed);
-          o.tracks.push_back(Json{{"episode", e.id},
-                                  {"side", e.side == 0 ? "left" : "right"},
-                                  {"desired", track_json(dtest[i])},
-                                  {"predicted", track_json(pt)},
-                                  {"desired_actuator", compact(e.y, 4)},
-                                  {"predicted_actuator", compact(a, 4)},
-                                  {"effective", effective(d.frame, pt, e.side, c.arm)},
-                                  {"desired_effective", effective(d.frame, dtest[i], e.side, c.arm)}});
-        }
-      }
-    }
-  }
-  return o;
+  const CvSetup s{c.folds, c.shuffle, c.seed, c.readout, c.arm, c.tracks, c.baseline};
+  return cross_validate(d, s, res, rc, f0, f1, keep);
 }
 
-// ---- closed loop ---------------------------------------------------------------------------------
-
-struct ClosedLoop {
-  std::vector<int> correct, wrong, timeout;  // per reservoir: goal reached (correct / wrong), none in time
-  std::vector<int> correct_arm;               // per reservoir: the first arm entered is the correct one
-  std::vector<double> steps_to_correct;      // raw steps of every correct episode (all reservoirs)
-  std::int64_t step_limit = 0;
-  Json paths = Json::array();
-};
-
-double object_gap(const sim::Object& o, sim::Vec2 p, double radius) {
-  const double dist = o.shape == sim::Shape::kCircle ? sim::point_circle_distance(p, o.centre, o.radius)
-                                                     : sim::point_box_distance(p, o.lo, o.hi);
-  return dist - radius;
-}
-
-// Every reservoir drives `episodes` robots of its own: every `period` raw steps the robot's
-// noisy sensors of the last period are averaged (causal), fed to the reservoir (one step of the
-// engine's batched runner, all robots at once), and the prediction is the turn applied at each
-// raw step of the next period. The first period drives straight.
 ClosedLoop closed_loop(const Data& d, const Config& c, const std::vector<const esn::Reservoir*>& res,
                        const std::vector<esn::Readout>& readouts, const RunContext& rc, double f0, double f1) {
-  ExecutionContext& ctx = *rc.ctx;
-  const sim::Environment& env = d.env;
-  const sim::World& world = env.world;
-  const sim::RobotParams& rp = env.robot;
-  const sim::ProtocolParams& pp = env.protocol;
-  const int nk = static_cast<int>(res.size()), ne = c.closed_loop.episodes, nr = nk * ne;
-  const long period = std::max(1L, std::lround(d.period));
-  ClosedLoop out;
-  out.step_limit = std::llround(c.closed_loop.step_limit_factor * d.mean_raw_steps);
-  out.correct.assign(nk, 0);
-  out.wrong.assign(nk, 0);
-  out.timeout.assign(nk, 0);
-  out.correct_arm.assign(nk, 0);
-  const ArmOptions inside{0.0};
-  sim::SensorNoiseOptions noise = c.preprocessing.noise_options;
-  if (!c.preprocessing.noise) noise.distance_sigma = noise.colour_sigma = 0.0;
-
-  struct Bot {
-    sim::Pose pose;
-    std::uint64_t visible = 0;
-    int side = 0;
-    int status = -1;  // -1 running, 0 / 1 reached that goal, 2 timed out
-    int arm = -1;     // first arm entered (robot centre inside it), -1 none yet
-    std::int64_t steps = 0;
-    double cmd = 0, pred = 0;
-    std::vector<double> x, x_next;
-    double u[2 * kInputs] = {};
-    double y[2] = {};
-    std::vector<double> px, py;
-  };
-  std::vector<Bot> bots(static_cast<std::size_t>(nr));
-  const std::uint64_t cl_seed = run_seed(c.seed, kPurposeClosedLoop, 0);
-  auto bit = [](int k) { return std::uint64_t{1} << k; };
-  for (int i = 0; i < nr; ++i) {
-    Bot& b = bots[i];
-    const int k = i / ne, e = i % ne;
-    b.side = e % 2;
-    RngStream rng(make_key(cl_seed, kStreamClStart, static_cast<std::uint64_t>(i)));
-    b.pose.x = pp.start.x + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
-    b.pose.y = pp.start.y + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
-    b.pose.heading = sim::wrap_angle(pp.start.heading + sim::deg2rad(pp.heading_jitter_deg * (2.0 * rng.uniform() - 1.0)));
-    b.visible = world.initial_visibility();
-    for (const sim::TMazeSide& t : pp.sides) b.visible &= ~(bit(t.sign) | bit(t.cross) | bit(t.goal));
-    b.visible |= bit(pp.sides[b.side].sign) | bit(pp.sides[b.side].cross);
-    b.x.assign(static_cast<std::size_t>(res[k]->size()), 0.0);
-    b.x_next = b.x;
-    if (k == 0 && e < c.closed_loop.paths) {
-      b.px.push_back(b.pose.x);
-      b.py.push_back(b.pose.y);
-    }
+  ClosedLoopSetup s;
+  s.episodes = c.closed_loop.episodes;
+  s.step_limit = std::llround(c.closed_loop.step_limit_factor * d.mean_raw_steps);
+  s.paths = c.closed_loop.paths;
+  s.path_every = c.closed_loop.path_every;
+  if (c.preprocessing.noise) {
+    s.noise = c.preprocessing.noise_options;
+    s.noise->seed.reset();  // drawn with the closed-loop robots' own seed (their Dataset::seed)
   }
-  const std::vector<sim::Object>& objects = world.objects();
-  esn::RunOptions ropt;
-  ropt.precision = c.readout.precision;
-  ropt.features = readouts[0].features;
-  ropt.cancel = rc.cancel;
-  const double max_turn = rp.max_turn_deg;
-  for (std::int64_t t0 = 0; t0 < out.step_limit; t0 += period) {
-    rc.check_cancel();
-    rc.report("closed loop", f0 + (f1 - f0) * static_cast<double>(t0) / static_cast<double>(out.step_limit));
-    // one period of raw steps for every running robot
-    ctx.parallel_for(static_cast<std::size_t>(nr), [&](std::size_t i) {
-      Bot& b = bots[i];
-      if (b.status != -1) return;
-      sim::RayBatch rays;
-      sim::SensorFrame fr;
-      double sum[kInputs] = {};
-      int n = 0;
-      const bool keep = !b.px.empty();
-      for (long s = 0; s < period && b.steps < out.step_limit && b.status == -1; ++s) {
-        const auto key_step = static_cast<std::uint64_t>(b.steps);
-        sim::sense(world, rp, b.visible, b.pose, &rays, &fr);
-        if (rp.distance_noise > 0 || rp.colour_noise > 0) {  // the robot's own sensor noise
-          RngStream rng(make_key(cl_seed, kStreamClRobotNoise, i, key_step));
-          sim::add_sensor_noise(rp, rng, &fr);
-        }
-        // the recording's noise (preprocessing), so inputs look like the training data
-        RngStream rng(make_key(cl_seed, kStreamClNoise, i, key_step));
-        for (int j = 0; j < sim::kSensors; ++j) {
-          double dv = fr.distance[j] + noise.distance_sigma * rng.normal();
-          double cv = fr.colour[j] + noise.colour_sigma * rng.normal();
-          if (noise.clip) dv = std::clamp(dv, 0.0, 1.0), cv = std::clamp(cv, 0.0, 1.0);
-          sum[j] += dv;
-          sum[sim::kSensors + j] += cv;
-        }
-        ++n;
-        double u = std::clamp(b.cmd, -max_turn, max_turn);
-        if (rp.motor_noise_deg > 0) {
-          RngStream mr(make_key(cl_seed, kStreamClMotor, i, key_step));
-          u = std::clamp(u + rp.motor_noise_deg * mr.normal(), -max_turn, max_turn);
-        }
-        sim::move(world, rp, b.visible, u, &b.pose);
-        ++b.steps;
-        if (b.arm == -1) b.arm = end_arm(d.frame, {b.pose.x, b.pose.y}, inside);
-        for (int side = 0; side < 2; ++side)
-          if (object_gap(objects[pp.sides[side].goal], {b.pose.x, b.pose.y}, rp.radius) <= pp.capture_gap) {
-            b.status = side;
-            break;
-          }
-        if (keep && (b.steps % c.closed_loop.path_every == 0 || b.status != -1)) {
-          b.px.push_back(b.pose.x);
-          b.py.push_back(b.pose.y);
-        }
-      }
-      if (b.status == -1 && b.steps >= out.step_limit) b.status = 2;
-      for (int j = 0; j < kInputs; ++j) b.u[j] = n > 0 ? sum[j] / n : 0.0;
-    });
-    // one reservoir step for every running robot, all in one batched call
-    std::vector<esn::ReservoirRuns> batch;
-    for (int k = 0; k < nk; ++k) {
-      esn::ReservoirRuns rr;
-      rr.reservoir = res[k];
-      for (int e = 0; e < ne; ++e) {
-        Bot& b = bots[k * ne + e];
-        if (b.status != -1) continue;
-        esn::RunSpec s;
-        s.seq = {b.u, b.y, 2};
-        s.run_id = static_cast<std::uint64_t>(k * ne + e);
-        s.t_begin = 0;
-        s.t_end = 1;
-        s.mode = esn::RunMode::kTeacherForced;
-        s.x0 = b.x.data();
-        s.readout = &readouts[k];
-        s.emit_features = false;
-        s.predictions = &b.pred;
-        s.final_state = b.x_next.data();
-        rr.runs.push_back(s);
-      }
-      if (!rr.runs.empty()) batch.push_back(std::move(rr));
-    }
-    if (batch.empty()) break;
-    esn::run_batch(batch, ropt, ctx);
-    for (Bot& b : bots)
-      if (b.status == -1) {
-        std::swap(b.x, b.x_next);
-        b.cmd = b.pred;
-      }
-  }
-  for (int i = 0; i < nr; ++i) {
-    Bot& b = bots[i];
-    if (b.status == -1) b.status = 2;
-    const int k = i / ne;
-    if (b.arm == b.side) ++out.correct_arm[k];
-    if (b.status == b.side) {
-      ++out.correct[k];
-      out.steps_to_correct.push_back(static_cast<double>(b.steps));
-    } else if (b.status == 2) {
-      ++out.timeout[k];
-    } else {
-      ++out.wrong[k];
-    }
-    if (!b.px.empty())
-      out.paths.push_back(Json{{"episode", i % ne},
-                               {"side", b.side == 0 ? "left" : "right"},
-                               {"outcome", b.status == b.side ? "correct" : b.status == 2 ? "timeout" : "wrong"},
-                               {"steps", b.steps},
-                               {"first_arm", b.arm == -1 ? "none" : b.arm == 0 ? "left" : "right"},
-                               {"x", compact(b.px, 5)},
-                               {"y", compact(b.py, 5)}});
-  }
-  return out;
+  s.seed = run_seed(c.seed, kPurposeClosedLoop, 0);
+  s.precision = c.readout.precision;
+  return run_closed_loop(d, s, res, readouts, rc, f0, f1);
 }
 
 // ---- the kind ------------------------------------------------------------------------------------
@@ -654,6 +199,9 @@ Json env_entry(const std::string& name, const Data& d, const Outcome& o, std::si
               {"effective_test", summary(head(o.eff_test, runs))},
               {"desired_effective_test", o.desired_eff_test}};
 }
+
+// One piece: the stages in order (data, reservoirs, CV, closed loop, sensitivity; each its own
+// function) with their progress fractions and timings, then the result document's fields.
 
 KindOutput run(const Json& j, const RunContext& rc) {
   const Config c = parse(j);

@@ -1,5 +1,6 @@
 // Tests of the T-maze kind: the effective-trajectory metric on hand-made actuator sequences
-// (closed forms), a reduced run of the presets, determinism over thread counts, validation.
+// (closed forms), the closed loop on a silent readout (closed-form straight drive, a goal
+// reached mid-period), a reduced run of the presets, determinism over thread counts, validation.
 #include "rcnav/exp/tmaze.h"
 
 #include <cmath>
@@ -9,6 +10,8 @@
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
+#include "rcnav/core/rng.h"
+#include "rcnav/sim/simulation.h"
 #include "rcnav/exp/experiment.h"
 #include "experiments/experiment_test_util.h"
 #include "rcnav/sim/environment.h"
@@ -105,6 +108,135 @@ TEST(TmazeMetrics, HandMadeActuatorSequencesEndInTheExpectedArm) {
   sim::Vec2 over = {200.0, 75.0 + 975.0 + 100.0};
   EXPECT_EQ(end_arm(f, over, ArmOptions{75.0}), -1);
   EXPECT_EQ(end_arm(f, over, ArmOptions{100.0}), 0);
+}
+
+// ---- the closed loop on a silent readout ---------------------------------------------------------
+
+// A reservoir whose readout weights are all zero: every command is 0, so each robot drives
+// straight from its jittered start pose (the simulator's kStreamStart draw, recomputed here).
+struct Silent {
+  esn::Reservoir reservoir;
+  std::vector<esn::Readout> readouts;
+  std::vector<const esn::Reservoir*> res;
+};
+Silent silent_reservoir() {
+  Silent s;
+  esn::ReservoirParams p;
+  p.size = 20;
+  p.inputs = 2 * sim::kSensors;
+  p.outputs = 1;
+  s.reservoir = esn::build_reservoir(p);
+  esn::Readout r;
+  r.w_out = Eigen::MatrixXd::Zero(1, r.features.count(p.size, p.inputs, p.outputs));
+  s.readouts = {r};
+  s.res = {&s.reservoir};
+  return s;
+}
+
+Data maze_data(sim::Environment env) {
+  Data d;
+  d.frame = maze_frame(env);
+  d.env = std::move(env);
+  d.period = 100;
+  return d;
+}
+
+ClosedLoopSetup setup(int episodes, std::int64_t step_limit) {
+  ClosedLoopSetup s;
+  s.episodes = episodes;
+  s.step_limit = step_limit;
+  s.paths = episodes;
+  s.path_every = 10;
+  s.noise = sim::SensorNoiseOptions{};  // the presets' noise: it must not matter to a silent readout
+  s.seed = 77;
+  return s;
+}
+
+// robot i's start pose as sim::Simulation draws it
+sim::Pose start_pose(const sim::Environment& env, std::uint64_t seed, std::uint64_t id) {
+  const sim::ProtocolParams& pp = env.protocol;
+  RngStream rng(make_key(seed, sim::kStreamStart, id, 0));
+  sim::Pose p;
+  p.x = pp.start.x + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
+  p.y = pp.start.y + pp.start_jitter * (2.0 * rng.uniform() - 1.0);
+  p.heading = sim::wrap_angle(pp.start.heading + sim::deg2rad(pp.heading_jitter_deg * (2.0 * rng.uniform() - 1.0)));
+  return p;
+}
+
+// two robots (left sign, right sign) of the silent reservoir, for up to `limit` raw steps
+ClosedLoop drive_silent(const Data& d, std::int64_t limit, int threads) {
+  const Silent sil = silent_reservoir();
+  ExecutionContext ctx(threads);
+  RunContext rc;
+  rc.ctx = &ctx;
+  return run_closed_loop(d, setup(2, limit), sil.res, sil.readouts, rc, 0, 1);
+}
+
+TEST(TmazeClosedLoop, SilentReadoutDrivesStraightAndTimesOut) {
+  // 550 raw steps (5 1/2 periods) stay in E1's stem: 550 sin(5°) + 10 < 60 d.u. sideways
+  const Data d = maze_data(sim::load_environment("e1"));
+  const ClosedLoop cl = drive_silent(d, 550, 2);
+  EXPECT_EQ(cl.timeout, std::vector<int>{2});
+  EXPECT_EQ(cl.correct, std::vector<int>{0});
+  EXPECT_EQ(cl.wrong, std::vector<int>{0});
+  EXPECT_EQ(cl.correct_arm, std::vector<int>{0});
+  ASSERT_EQ(cl.paths.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const Json& p = cl.paths[i];
+    EXPECT_EQ(p["side"], i == 0 ? "left" : "right");
+    EXPECT_EQ(p["outcome"], "timeout");
+    EXPECT_EQ(p["first_arm"], "none");
+    EXPECT_EQ(p["steps"].get<int>(), 550);
+    // the start, then every 10 raw steps: start + t (cos h, sin h) (paths keep 2 decimals)
+    ASSERT_EQ(p["x"].size(), 56u);
+    const sim::Pose s = start_pose(d.env, 77, static_cast<std::uint64_t>(i));
+    for (std::size_t k = 0; k < p["x"].size(); ++k) {
+      const double t = 10.0 * static_cast<double>(k);
+      EXPECT_NEAR(p["x"][k].get<double>(), s.x + t * std::cos(s.heading), 0.006) << k;
+      EXPECT_NEAR(p["y"][k].get<double>(), s.y + t * std::sin(s.heading), 0.006) << k;
+    }
+  }
+}
+
+TEST(TmazeClosedLoop, AGoalReachedMidPeriodEndsTheEpisodeAtThatStep) {
+  // E1 with the left goal moved into the stem, 225 d.u. ahead of the start (the jittered start
+  // passes it at most 225 sin(5°) + 10 = 30 d.u. off its centre, within the 45 d.u. of a
+  // capture): both robots drive into it; for the left-sign robot that is the correct goal, for
+  // the right-sign robot the wrong one (the simulator's protocol does not end its episode there:
+  // the closed loop does)
+  Json j = read_json_file(std::string(RCNAV_ENV_DIR) + "/e1.json");
+  j["objects"][4]["x"] = 525;
+  j["objects"][4]["y"] = 300;
+  const Data d = maze_data(sim::parse_environment(j, "e1_goal_in_stem"));
+  const sim::Object& goal = d.env.world.objects()[4];
+  const ClosedLoop cl = drive_silent(d, 2000, 1);
+  EXPECT_EQ(cl.correct, std::vector<int>{1});
+  EXPECT_EQ(cl.wrong, std::vector<int>{1});
+  EXPECT_EQ(cl.timeout, std::vector<int>{0});
+  ASSERT_EQ(cl.steps_to_correct.size(), 1u);
+  for (int i = 0; i < 2; ++i) {
+    // the first step after which the body is within the capture gap of the goal
+    const sim::Pose s = start_pose(d.env, 77, static_cast<std::uint64_t>(i));
+    double x = s.x, y = s.y;
+    int want = 0;
+    while (std::hypot(x - goal.centre.x, y - goal.centre.y) - goal.radius - d.env.robot.radius >
+               d.env.protocol.capture_gap &&
+           want < 2000) {
+      x += d.env.robot.speed * std::cos(s.heading);
+      y += d.env.robot.speed * std::sin(s.heading);
+      ++want;
+    }
+    ASSERT_GT(want % 100, 0);  // mid-period
+    const Json& p = cl.paths[i];
+    EXPECT_EQ(p["outcome"], i == 0 ? "correct" : "wrong");
+    EXPECT_EQ(p["steps"].get<int>(), want);
+    if (i == 0) {
+      EXPECT_EQ(cl.steps_to_correct[0], want);
+    }
+    // the last path point is the pose at the goal
+    EXPECT_NEAR(p["x"].back().get<double>(), x, 0.006);
+    EXPECT_NEAR(p["y"].back().get<double>(), y, 0.006);
+  }
 }
 
 // ---- the experiment, reduced -------------------------------------------------------------------

@@ -1,70 +1,114 @@
-// rcnav/exp/tmaze.h — the T-maze road-sign task, Setup (a) (kind "tmaze"): its metrics.
+// rcnav/exp/tmaze.h — the T-maze road-sign task, Setup (a) (kind "tmaze"): the stages of the kind.
 //
-// The experiment (experiments/src/tmaze.cc, presets experiments/tmaze_e{1,2,3}.json) trains a
-// reservoir to output the actuator from 17 distance + 17 colour sensors, and judges a prediction
-// the way the paper does: both the desired and the predicted actuator sequences are integrated
-// into X/Y tracks by constant-speed dead reckoning from the episode's start pose, and a track is
-// "effective" when it ends in the correct arm of the T.
-//
-// Geometry, in the maze frame (origin = the protocol's nominal start position, `forward` = the
-// nominal start heading, `left` = forward turned +90°). From the environment's walls:
-//   stem_half_width[s]  lateral distance from the origin to the stem wall on side s (ray cast),
-//   floor[s], ceiling[s]  forward distance of the floor / ceiling wall of arm s (rays cast from
-//                       the arm's goal backwards / forwards along `forward`).
-// A point (lateral l, forward f; l > 0 = left) lies in arm s (s = 0 left, 1 right) when
-//   sign_s * l > stem_half_width[s]                    (outside the stem, on side s), and
-//   floor[s] - tol <= f <= ceiling[s] + tol             (within the arm's band, widened by tol)
-// with sign_0 = +1, sign_1 = -1 and tol = ArmOptions::tolerance. A dead-reckoned track ignores
-// walls, so a track that turns late or drifts may end outside every arm (end_arm = -1).
-//
-// Dead reckoning: sample i of an episode carries the actuator a_i (degrees per raw step, the
-// resampled channel) and stands for `sample_period` raw steps; it is applied in sub-steps of one
-// raw step (heading += a_i, then move `speed` along the heading), so a track of n samples has
-// n + 1 points: the start and the pose after each sample.
+// The kind (presets experiments/tmaze_e{1,2,3}.json) records episodes, trains reservoirs to
+// output the actuator from 17 distance + 17 colour sensors, judges the predictions by the
+// effective-trajectory metric, and lets the trained readouts drive the robot in closed loop.
+// One file per stage, run in this order by the kind's run (experiments/src/tmaze.cc, which also
+// owns the config, the report and the figures):
+//   tmaze_data.cc         prepare_episodes: one recorded stream -> noise, resampling -> episodes
+//   tmaze_cv.cc           cross_validate: outer k-fold CV by episode, NMSE and effective tracks
+//   tmaze_closed_loop.cc  run_closed_loop: the fold-0 readouts drive simulated robots
+//   tmaze_metric.cc       the metric itself (rcnav/exp/tmaze_metric.h)
+// Episode inputs are rows x 34 (distance 0..16, colour 0..16), targets rows x 1, row-major.
 #pragma once
 
-#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <optional>
 #include <vector>
 
-#include "rcnav/sim/environment.h"
+#include "rcnav/core/json_read.h"
+#include "rcnav/esn/readout.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/exp/common.h"
+#include "rcnav/exp/experiment.h"
+#include "rcnav/exp/tmaze_metric.h"
+#include "rcnav/sim/preprocess.h"
 
 namespace rcnav::exp::tmaze {
 
-struct MazeFrame {
-  sim::Vec2 origin;                 // nominal start position
-  sim::Vec2 forward{0.0, 1.0};      // unit vector along the nominal start heading
-  sim::Vec2 left{-1.0, 0.0};        // forward turned +90° (counter-clockwise)
-  double stem_half_width[2] = {0, 0};  // left [0], right [1]
-  double floor[2] = {0, 0};         // forward distance of arm s's floor wall
-  double ceiling[2] = {0, 0};       // forward distance of arm s's ceiling wall
+// ---- data (tmaze_data.cc) ------------------------------------------------------------------------
 
-  double lateral(sim::Vec2 p) const { return sim::dot(p - origin, left); }
-  double along(sim::Vec2 p) const { return sim::dot(p - origin, forward); }
+struct Episode {
+  int id = 0;
+  int side = 0;                 // 0 = left sign, 1 = right sign
+  sim::Pose start;              // raw pose at the first sample's centre
+  std::int64_t raw_steps = 0;   // raw steps of the episode
+  int rows = 0;                 // samples
+  std::vector<double> u, y;     // rows x 34, rows x 1
+  esn::SequenceView view() const { return {u.data(), y.data(), rows}; }
 };
 
-// The frame of a tmaze environment. Error("environment.protocol", ...) when the environment is
-// not a two-sided tmaze or a ray finds no wall.
-MazeFrame maze_frame(const sim::Environment& env);
-
-struct ArmOptions {
-  double tolerance = 75.0;  // d.u. the arm band is widened by, along `forward`, on both sides
+struct Data {
+  sim::Environment env;
+  MazeFrame frame;
+  double stem_length = 0;       // origin to stem bottom + origin to the arms' floor
+  double period = 1;            // raw steps per sample
+  std::vector<Episode> episodes;
+  std::map<int, int> index;     // episode id -> position in episodes
+  double mean_raw_steps = 0, mean_rows = 0;
 };
 
-// 0 = left arm, 1 = right arm, -1 = neither.
-int end_arm(const MazeFrame& f, sim::Vec2 p, const ArmOptions& o = {});
+// One robot records simulation.episodes episodes of env as one stream (seeds from `seed`); the stream
+// is preprocessed as a whole (exp::preprocess) and cut into episodes by its episode channel
+// (slivers of < 3 samples at a boundary dropped). Error("simulation.episodes") when fewer than
+// min_episodes remain, Error("preprocessing") when an episode is split.
+Data prepare_episodes(sim::Environment env, const SimulationConfig& simulation, const PreprocessConfig& pp,
+                      std::uint64_t seed, int min_episodes, ExecutionContext& ctx);
 
-struct Track {
-  std::vector<double> x, y;  // n + 1 points (the start, then after each sample)
-  sim::Vec2 end() const { return {x.back(), y.back()}; }
+// ---- cross-validated training and evaluation (tmaze_cv.cc) ---------------------------------------
+
+struct CvSetup {
+  int folds = 3;             // outer CV folds by episode
+  bool shuffle = false;      // shuffle the episodes before cutting the folds
+  std::uint64_t seed = 1;    // master seed (the fold shuffle's seed derives from it)
+  esn::TrainOptions readout;
+  ArmOptions arm;            // "ends in the arm" tolerance
+  int tracks = 4;            // test tracks (reservoir 0, fold 0) kept for the figure
+  bool baseline = false;     // also fit a memoryless readout (inputs and bias only)
 };
 
-// Integrates n actuator samples (degrees per raw step) from `start`; see the header comment.
-Track dead_reckon(const sim::Pose& start, const double* actuator_deg, std::size_t n, double sample_period,
-                  double speed);
+struct Outcome {
+  // per reservoir, means over the outer folds
+  std::vector<double> train_nmse, test_nmse, eff_train, eff_test;
+  std::vector<std::vector<double>> lambda;  // [reservoir][fold]
+  double desired_eff_train = 0, desired_eff_test = 0;  // mean over folds
+  // memoryless baseline (inputs-only readout), means over folds
+  double base_train_nmse = 0, base_test_nmse = 0, base_eff_train = 0, base_eff_test = 0;
+  int train_episodes = 0, test_episodes = 0;            // of fold 0
+  std::vector<esn::Readout> readouts0;                  // fold 0, per reservoir
+  Json tracks = Json::array();                          // reservoir 0, fold 0, test episodes
+};
 
-// A track is effective when it ends in the arm of its episode's side (0 left, 1 right).
-inline bool effective(const MazeFrame& f, const Track& t, int side, const ArmOptions& o = {}) {
-  return end_arm(f, t.end(), o) == side;
-}
+// Trains and evaluates every reservoir on every outer fold (one batched train and evaluate call
+// per fold); progress is reported within [f0, f1]; keep_tracks keeps the figure's tracks.
+Outcome cross_validate(const Data& d, const CvSetup& c, const std::vector<const esn::Reservoir*>& res,
+                       const RunContext& rc, double f0, double f1, bool keep_tracks);
+
+// ---- closed loop (tmaze_closed_loop.cc) ----------------------------------------------------------
+
+struct ClosedLoopSetup {
+  int episodes = 10;            // robots (episodes) per reservoir; sides alternate, left first
+  std::int64_t step_limit = 0;  // raw steps before an episode times out
+  int paths = 4;                // paths of reservoir 0 kept for the figure
+  int path_every = 10;          // raw steps between kept path points
+  std::optional<sim::SensorNoiseOptions> noise;  // the recording's preprocessing noise (none: nullopt)
+  std::uint64_t seed = 1;       // seed of the closed-loop robots (start poses, noise)
+  esn::Precision precision = esn::Precision::kDouble;
+};
+
+struct ClosedLoop {
+  std::vector<int> correct, wrong, timeout;  // per reservoir: goal reached (correct / wrong), none in time
+  std::vector<int> correct_arm;               // per reservoir: the first arm entered is the correct one
+  std::vector<double> steps_to_correct;      // raw steps of every correct episode (all reservoirs)
+  std::int64_t step_limit = 0;
+  Json paths = Json::array();
+};
+
+// Reservoir k (with readouts[k]) drives s.episodes robots of its own in d.env; see the comment
+// at the top of tmaze_closed_loop.cc. Progress is reported within [f0, f1].
+ClosedLoop run_closed_loop(const Data& d, const ClosedLoopSetup& s, const std::vector<const esn::Reservoir*>& res,
+                           const std::vector<esn::Readout>& readouts, const RunContext& rc, double f0, double f1);
 
 }  // namespace rcnav::exp::tmaze
