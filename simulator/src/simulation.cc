@@ -151,6 +151,9 @@ void Simulation::start_episode(int r) {
   }
 }
 
+// One piece: the step kernel, one raw step per iteration in the order of the header (sense ->
+// policy -> record -> move -> protocol -> blink timers); the parts share the robot's state and
+// the step's draws, and the loop is the hot path (no calls through state bundles).
 void Simulation::step_robot(int r, std::int64_t n) {
   const RobotSpec& spec = specs_[r];
   const Environment& env = envs_[spec.env];
