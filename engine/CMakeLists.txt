@@ -8,7 +8,27 @@ target_link_libraries(rcnav_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_js
 target_compile_definitions(rcnav_core PUBLIC RCNAV_VERSION="${PROJECT_VERSION}")
 
 file(GLOB RCNAV_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/esn/*.cc)
+# The step-kernel sets (src/esn/kernels/, rcnav/esn/kernels.h): each in its own units with its own
+# target flags, after the project's -march (the last -march wins), so that one binary carries all
+# of them and run_batch picks one at run time. portable: baseline x86-64 whatever RCNAV_MARCH is;
+# avx2: AVX2 + FMA, no AVX-512; avx512: AVX-512 F/DQ/VL.
+set(RCNAV_KERNELS ${CMAKE_CURRENT_SOURCE_DIR}/src/esn/kernels)
+list(APPEND RCNAV_ENGINE_SOURCES ${RCNAV_KERNELS}/portable.cc)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(RCNAV_KERNELS_X86 ON)
+  set(RCNAV_AVX512_KERNELS ${RCNAV_KERNELS}/avx512_step.cc ${RCNAV_KERNELS}/avx512_packed.cc
+                           ${RCNAV_KERNELS}/avx512_readout.cc)
+  list(APPEND RCNAV_ENGINE_SOURCES ${RCNAV_KERNELS}/avx2.cc ${RCNAV_AVX512_KERNELS})
+  set_source_files_properties(${RCNAV_KERNELS}/portable.cc PROPERTIES COMPILE_OPTIONS -march=x86-64)
+  set_source_files_properties(${RCNAV_KERNELS}/avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-mno-avx512f")
+  set_source_files_properties(${RCNAV_AVX512_KERNELS} PROPERTIES COMPILE_OPTIONS
+                              "-mavx512f;-mavx512dq;-mavx512vl;-mavx2;-mfma")
+endif()
 add_library(rcnav_engine STATIC ${RCNAV_ENGINE_SOURCES})
+if(RCNAV_KERNELS_X86)  # the dispatcher knows the avx2 and avx512 sets are there
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/esn/run_dispatch.cc PROPERTIES
+                              COMPILE_DEFINITIONS RCNAV_KERNELS_X86=1)
+endif()
 target_include_directories(rcnav_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${SPECTRA_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(rcnav_engine PUBLIC rcnav_core PkgConfig::OPENBLAS

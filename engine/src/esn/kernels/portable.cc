@@ -1,0 +1,9 @@
+// engine/src/esn/kernels/portable.cc — the portable kernel set: the loops of portable.inc compiled
+// for baseline x86-64 (SSE2, no FMA instruction: the products call libm's fma) whatever
+// RCNAV_MARCH is (engine/CMakeLists.txt), with the project flags on other architectures. The
+// reference the other sets are checked against, and the set of CPUs without AVX2 + FMA.
+#include "kernels.h"
+
+namespace rcnav::esn::kernels::portable {
+#include "portable.inc"
+}  // namespace rcnav::esn::kernels::portable
