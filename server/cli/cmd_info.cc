@@ -1,11 +1,13 @@
 // `rcnav info`: what this build runs on (threads, SIMD, kernels, allocator) — handy in bug reports.
 #include <cstdio>
+#include <string>
 
 #include <Eigen/Core>
 
 #include "command.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/memory.h"
+#include "rcnav/esn/kernels.h"
 #include "rcnav/esn/ridge.h"
 
 namespace {
@@ -15,12 +17,14 @@ int run_info(rcnav::cli::Args& args) {
   rcnav::ExecutionContext ctx(threads);
   std::printf("rcnav %s\nthreads: %d\nopenblas core: %s\nopenblas config: %s\n", RCNAV_VERSION,
               ctx.threads(), rcnav::openblas_core_name().c_str(), rcnav::openblas_config().c_str());
-  std::printf("simd: %s (Eigen %d.%d.%d: %s)\nridge backend (auto): %s\nallocator: %s\n",
-#if defined(__AVX512F__)
-              "AVX-512 step kernels",
-#else
-              "portable step kernels",
-#endif
+  std::string sets;
+  for (rcnav::esn::KernelIsa isa : rcnav::esn::kAllKernelIsas)
+    if (rcnav::esn::kernel_isa_compiled(isa))
+      sets += std::string(sets.empty() ? "" : ", ") + rcnav::esn::kernel_isa_name(isa) +
+              (rcnav::esn::kernel_isa_supported(isa) ? "" : " (not on this CPU)");
+  std::printf("step kernels: %s (built: %s)\n", rcnav::esn::kernel_isa_name(rcnav::esn::dispatched_kernel_isa()),
+              sets.c_str());
+  std::printf("simd: Eigen %d.%d.%d: %s\nridge backend (auto): %s\nallocator: %s\n",
               EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION, Eigen::SimdInstructionSetsInUse(),
               rcnav::esn::ridge_backend_name(rcnav::esn::resolve_ridge_backend(rcnav::esn::RidgeBackend::kAuto)), rcnav::allocator_mode());
   return 0;
