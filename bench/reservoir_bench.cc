@@ -1,4 +1,4 @@
-// Reservoir step throughput and the E4 workload.
+// Reservoir step throughput (the E4 workload through the trainer is bench/e4_workload_bench.cc).
 //   ./build/bench/reservoir_bench --benchmark_counters_tabular=true --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true   (one command line)
 //
@@ -9,22 +9,17 @@
 //    non-zero of [Wres | Win | Wfb | bias] per run and step (the dense tanh/leak are not counted).
 //  * BM_FreeRun24/prec/threads: N = 400, 24 free runs per reservoir, each with its own readout
 //    (8 lambdas x 3 folds), K = 2 x threads.
-//  * BM_E4Workload/prec/threads: 30 reservoirs N = 400: 2400 teacher-forced steps with state noise,
-//    features streamed into a Gram accumulator, ridge, then 1200 free-run steps.
 //  * vectorised tanh / normals versus std::tanh and RngStream::normal.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <memory>
 #include <vector>
 
 #include "bench_main.h"
 #include "e4_shape.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
-#include "rcnav/esn/gram.h"
 #include "rcnav/esn/reservoir.h"
-#include "rcnav/esn/ridge.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/vmath.h"
 
@@ -161,69 +156,6 @@ void BM_FreeRun24(benchmark::State& state) {
       benchmark::Counter(steps / 1e6, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_FreeRun24)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"f32", "thr"})->UseRealTime()->Unit(benchmark::kMillisecond);
-
-void BM_E4Workload(benchmark::State& state) {
-  const Precision prec = state.range(0) == 0 ? Precision::kDouble : Precision::kFloat;
-  const int threads = static_cast<int>(state.range(1));
-  const int nk = 30, n = 400, train = 2400, test = 1200;
-  ExecutionContext ctx(threads);
-  std::vector<Reservoir> res;
-  for (int k = 0; k < nk; ++k) res.push_back(build_reservoir(e4_params(n, 0.1, 1 + k)));
-  const Seq seq = make_seq(train + test + 1, 17, 3, make_key(1));
-  const FeatureSpec spec;  // [x; u; 1]
-  const int f = spec.count(n, 17, 3);
-  std::vector<std::unique_ptr<GramAccumulator>> gram;
-  for (int k = 0; k < nk; ++k) gram.push_back(std::make_unique<GramAccumulator>(f, 3, 1));
-  std::vector<Readout> ro(nk);
-  std::vector<double> states(static_cast<std::size_t>(nk) * n), pred(static_cast<std::size_t>(nk) * test * 3);
-  for (auto _ : state) {
-    // harvest
-    std::vector<ReservoirRuns> batch(nk);
-    for (int k = 0; k < nk; ++k) {
-      gram[k]->reset();
-      batch[k].reservoir = &res[k];
-      RunSpec r;
-      r.seq = seq.view();
-      r.t_end = train;
-      r.washout = 50;
-      r.final_state = states.data() + static_cast<std::size_t>(k) * n;
-      batch[k].runs = {r};
-    }
-    RunOptions opt;
-    opt.precision = prec;
-    opt.features = spec;
-    opt.sink = [&](const FeatureBlock& fb) {
-      if (fb.precision == Precision::kFloat)
-        gram[fb.reservoir]->add(fb.features_f32, fb.stride, fb.targets, 3, fb.rows, 0);
-      else
-        gram[fb.reservoir]->add(fb.features_f64, fb.stride, fb.targets, 3, fb.rows, 0);
-    };
-    run_batch(batch, opt, ctx);
-    // ridge, one reservoir per work item
-    ctx.parallel_for(nk, [&](std::size_t k) {
-      gram[k]->finish();
-      RidgeOptions ropt;
-      ropt.lambda = 1e-4;
-      ro[k].features = spec;
-      ro[k].w_out = solve_ridge(gram[k]->total(), ropt, bias_column(spec, n, 17, 3)).w_out;
-    });
-    // free run from the training state
-    for (int k = 0; k < nk; ++k) {
-      RunSpec r;
-      r.seq = seq.view();
-      r.t_begin = train;
-      r.mode = RunMode::kFree;
-      r.readout = &ro[k];
-      r.x0 = states.data() + static_cast<std::size_t>(k) * n;
-      r.predictions = pred.data() + static_cast<std::size_t>(k) * test * 3;
-      batch[k].runs = {r};
-    }
-    run_batch(batch, RunOptions{prec, {}, {}, 256, nullptr}, ctx);
-    benchmark::DoNotOptimize(pred.data());
-  }
-  state.SetItemsProcessed(state.iterations() * nk * (train + test));
-}
-BENCHMARK(BM_E4Workload)->ArgsProduct({{0, 1}, {1, 2}})->ArgNames({"f32", "thr"})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // 4096 arguments evenly spread over [-4, 4): the tanh benchmarks' input
 template <class T>
