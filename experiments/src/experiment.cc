@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "rcnav/core/data_dir.h"
 #include "rcnav/core/rng.h"
 
 namespace rcnav::exp {
@@ -65,8 +66,7 @@ void validate_experiment(const Json& config) {
 }
 
 std::string experiments_dir() {
-  if (const char* e = std::getenv("RCNAV_EXPERIMENTS_DIR"); e && *e) return e;
-  return RCNAV_EXPERIMENTS_DIR;
+  return data_dir("RCNAV_EXPERIMENTS_DIR", RCNAV_EXPERIMENTS_DIR, RCNAV_EXPERIMENTS_INSTALL_DIR);
 }
 
 Json load_experiment(const std::string& name_or_path, const std::string& dir) {

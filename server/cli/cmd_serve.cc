@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "command.h"
+#include "rcnav/core/data_dir.h"
 #include "rcnav/core/error.h"
 #include "rcnav/server/service.h"
 
@@ -19,7 +20,8 @@ const char* kUsage =
     "  --host H             bind address (default 127.0.0.1; 0.0.0.0 to listen on every interface)\n"
     "  --port P             TCP port (default 8080; 0 = any free port, printed on start)\n"
     "  --data-dir DIR       durable store (default ./rcnav-data)\n"
-    "  --web-dir DIR        static web page (default: the bundled web/ folder when present; '' = none)\n"
+    "  --web-dir DIR        static web page (default: $RCNAV_WEB_DIR, else the bundled web/ folder or its\n"
+    "                       installed copy when present; '' = none)\n"
     "  --workers N          jobs running at once (default 1)\n"
     "  --job-threads N      threads per job (default 0 = cores / workers)\n"
     "  --http-threads N     HTTP handler threads (default 8)\n"
@@ -43,11 +45,8 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.host = args.str("host", o.host);
   o.port = static_cast<int>(args.integer("port", o.port));
   o.data_dir = args.str("data-dir", o.data_dir);
-#ifdef RCNAV_WEB_DIR
-  std::string default_web = std::filesystem::is_directory(RCNAV_WEB_DIR) ? RCNAV_WEB_DIR : "";
-#else
-  std::string default_web;
-#endif
+  std::string default_web = data_dir("RCNAV_WEB_DIR", RCNAV_WEB_DIR, RCNAV_WEB_INSTALL_DIR);
+  if (!std::filesystem::is_directory(default_web)) default_web.clear();
   o.web_dir = args.has("web-dir") ? args.str("web-dir", "") : default_web;
   o.workers = static_cast<int>(args.integer("workers", o.workers));
   o.job_threads = static_cast<int>(args.integer("job-threads", o.job_threads));

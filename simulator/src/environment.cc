@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <set>
 
+#include "rcnav/core/data_dir.h"
+
 namespace rcnav::sim {
 
 const char* protocol_name(ProtocolKind k) {
@@ -287,11 +289,14 @@ Environment parse_environment(const Json& j, const std::string& name) {
   return env;
 }
 
+// RCNAV_ENV_DIR (the environment variable), the source tree's folder or the installed copy
+static std::string bundled_env_dir() { return data_dir("RCNAV_ENV_DIR", RCNAV_ENV_DIR, RCNAV_ENV_INSTALL_DIR); }
+
 Environment load_environment(const std::string& name_or_path) {
   namespace fs = std::filesystem;
   fs::path path(name_or_path);
   bool is_path = name_or_path.find('/') != std::string::npos || path.extension() == ".json";
-  if (!is_path) path = fs::path(RCNAV_ENV_DIR) / (name_or_path + ".json");
+  if (!is_path) path = fs::path(bundled_env_dir()) / (name_or_path + ".json");
   if (!fs::exists(path)) {
     std::string known;
     for (const std::string& n : bundled_environments()) known += (known.empty() ? "" : ", ") + n;
@@ -305,7 +310,7 @@ Environment load_environment(const std::string& name_or_path) {
 std::vector<std::string> bundled_environments() {
   std::vector<std::string> names;
   std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(RCNAV_ENV_DIR, ec))
+  for (const auto& e : std::filesystem::directory_iterator(bundled_env_dir(), ec))
     if (e.path().extension() == ".json") names.push_back(e.path().stem().string());
   std::sort(names.begin(), names.end());
   return names;

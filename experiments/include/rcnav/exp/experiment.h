@@ -81,7 +81,8 @@ const ExperimentKind& find_kind(const std::string& name);  // Error("kind", ...)
 void validate_experiment(const Json& config);
 
 // Loads an experiment by path, or by preset name from the experiments folder
-// (RCNAV_EXPERIMENTS_DIR or the folder given). Error(kNotFound) when absent.
+// (the folder given, else $RCNAV_EXPERIMENTS_DIR, else experiments/ or its installed copy:
+// rcnav/core/data_dir.h). Error(kNotFound) when absent.
 Json load_experiment(const std::string& name_or_path, const std::string& dir = "");
 // The bundled presets, in reproduction order (the order of experiments/reproduce.json).
 std::vector<std::string> preset_names(const std::string& dir = "");

@@ -69,7 +69,8 @@ struct Environment {
 
 // Builds an environment from parsed JSON; `name` is used when the file has no "name".
 Environment parse_environment(const Json& j, const std::string& name);
-// A bundled name ("e1", looked up in RCNAV_ENV_DIR) or a path to a .json file.
+// A bundled name ("e1", looked up in $RCNAV_ENV_DIR, else simulator/environments or its
+// installed copy: rcnav/core/data_dir.h) or a path to a .json file.
 Environment load_environment(const std::string& name_or_path);
 // names of the bundled environments, sorted
 std::vector<std::string> bundled_environments();
