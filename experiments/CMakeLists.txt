@@ -3,6 +3,9 @@
 file(GLOB RCNAV_EXP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 # an OBJECT library, so that every kind's static registrar is linked into each consumer
 add_library(rcnav_exp OBJECT ${RCNAV_EXP_SOURCES})
-target_include_directories(rcnav_exp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rcnav_exp PUBLIC rcnav_engine rcnav_sim)
-target_compile_definitions(rcnav_exp PUBLIC RCNAV_EXPERIMENTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_library(rcnav::exp ALIAS rcnav_exp)
+target_include_directories(rcnav_exp PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(rcnav_exp PUBLIC rcnav::engine rcnav::sim)
+# the presets: this folder in the build tree, the installed copy otherwise (see simulator/)
+target_compile_definitions(rcnav_exp PUBLIC $<BUILD_INTERFACE:RCNAV_EXPERIMENTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}">
+  PRIVATE RCNAV_EXPERIMENTS_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}/${RCNAV_INSTALL_DATADIR}/experiments")

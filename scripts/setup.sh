@@ -32,12 +32,15 @@ else
 fi
 
 # web page (web/): the plotting library and the browser driver from the npm registry, only when
-# web/node_modules is missing or older than web/package-lock.json
+# web/node_modules is missing or older than web/package-lock.json. With nodejs and chromium above,
+# that is everything the browser test (tests/web_browser.sh) needs.
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if ! command -v npm >/dev/null 2>&1; then
   # Debian's nodejs ships npm separately (a NodeSource nodejs already includes it)
   SUDO=""
   if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  # (the package lists may be absent when every Debian package above was already installed)
+  $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends npm
 fi
 if [ -f "$ROOT/web/package.json" ] && command -v npm >/dev/null 2>&1; then

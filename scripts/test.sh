@@ -5,4 +5,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/build.sh
 BUILD_DIR=${RCNAV_BUILD_DIR:-build}
-ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
+# setup.sh installed node, Chromium and the npm packages, so the browser test must run, not skip
+RCNAV_REQUIRE_WEB_TEST=1 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"

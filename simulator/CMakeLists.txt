@@ -2,7 +2,11 @@
 # datasets and their preprocessing. Uses rcnav_core (RNG, context, JSON, npy) and nothing else.
 file(GLOB RCNAV_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(rcnav_sim STATIC ${RCNAV_SIM_SOURCES})
-target_include_directories(rcnav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rcnav_sim PUBLIC rcnav_core)
-# where the bundled environment files live (the program also accepts explicit paths)
-target_compile_definitions(rcnav_sim PUBLIC RCNAV_ENV_DIR="${CMAKE_CURRENT_SOURCE_DIR}/environments")
+add_library(rcnav::sim ALIAS rcnav_sim)
+target_include_directories(rcnav_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(rcnav_sim PUBLIC rcnav::core)
+# where the bundled environment files live (the program also accepts explicit paths): this
+# folder in the build tree, the installed copy otherwise (rcnav/core/data_dir.h; an installed
+# package's rcnavConfig.cmake gives its consumers the installed folder)
+target_compile_definitions(rcnav_sim PUBLIC $<BUILD_INTERFACE:RCNAV_ENV_DIR="${CMAKE_CURRENT_SOURCE_DIR}/environments">
+  PRIVATE RCNAV_ENV_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}/${RCNAV_INSTALL_DATADIR}/environments")

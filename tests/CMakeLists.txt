@@ -13,16 +13,25 @@ function(rcnav_test_dir name dir)
   endif()
 endfunction()
 
-rcnav_test_dir(core_tests core rcnav_core)
-rcnav_test_dir(engine_tests engine rcnav_engine)
-rcnav_test_dir(simulator_tests simulator rcnav_sim)
-rcnav_test_dir(experiments_tests experiments rcnav_exp rcnav_engine rcnav_sim)
-rcnav_test_dir(server_tests server rcnav_server rcnav_exp rcnav_engine rcnav_sim)
+rcnav_test_dir(core_tests core rcnav::core)
+rcnav_test_dir(engine_tests engine rcnav::engine)
+rcnav_test_dir(simulator_tests simulator rcnav::sim)
+rcnav_test_dir(experiments_tests experiments rcnav::exp rcnav::engine rcnav::sim)
+rcnav_test_dir(server_tests server rcnav::server rcnav::exp rcnav::engine rcnav::sim)
 
 # The job service end to end: curl against the real binary (tests/smoke.sh) and the web page in
-# headless Chromium (web/test/, node's test runner + playwright-core; scripts/setup.sh installs both).
+# headless Chromium (web/test/ via tests/web_browser.sh: node's test runner + playwright-core;
+# scripts/setup.sh installs both). Without node, the npm packages or Chromium the browser test
+# says why and is reported as skipped (exit code 77).
 add_test(NAME server_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/smoke.sh $<TARGET_FILE:rcnav>)
 set_tests_properties(server_smoke PROPERTIES TIMEOUT 180)
-find_program(RCNAV_NODE node REQUIRED)
-add_test(NAME web_browser COMMAND ${RCNAV_NODE} --test ${PROJECT_SOURCE_DIR}/web/test/)
-set_tests_properties(web_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE ENVIRONMENT "RCNAV_BIN=$<TARGET_FILE:rcnav>")
+find_program(RCNAV_NODE node)
+add_test(NAME web_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web_browser.sh $<TARGET_FILE:rcnav> "${RCNAV_NODE}")
+set_tests_properties(web_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+
+# The installed CMake package: `cmake --install` into a temporary prefix, then tests/consumer/
+# (find_package(rcnav)) is configured, built and run against it.
+add_test(NAME package_consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer.sh ${PROJECT_BINARY_DIR} ${CMAKE_GENERATOR}
+                 ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_COMPILER_LAUNCHER}")
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
