@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Smoke test of the real `rcnav serve` binary with curl: every route, the bad inputs, a cancel,
-# a restart (SIGTERM) that must keep the finished jobs, and the bearer token. Loopback only, on a
+# a restart (SIGTERM) that must keep the finished jobs, the bearer token, and the estimate limits. Loopback only, on a
 # free port; the server is always stopped and the data folder removed; bounded time (~30 s).
 #
 #   tests/smoke.sh [path/to/rcnav]        (default: build/server/rcnav, or $RCNAV_BIN)
@@ -159,11 +159,15 @@ DS="$(jget "j['datasets'][0]")"
 expect 200 GET "/v1/datasets/$DS"; check "j['meta']['steps']==3000" "dataset meta"
 expect 200 GET /v1/datasets; check "j['total']==1" "one dataset"
 
-submit "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 60, \"seed\": 2}, \"washout\": 50, \"end\": 2000}"
+submit "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 60, \"seed\": 2}, \"washout\": 50, \"end\": 2000, \"readout\": {\"cv\": null, \"ridge\": {\"lambda\": 0.0001}}}"
 TRAIN="$JOB"; wait_job "$TRAIN"
 [ "$STATE" = succeeded ] && ok || bad "train job $STATE: $(cat "$WORK/body")"
-check "j['metrics']['train_nmse'] >= 0" "train metrics"
+check "j['metrics']['train_nmse'] >= 0 and j['metrics']['lambda'] == 0.0001 and not j['metrics']['cross_validated']" "train metrics (fixed λ from readout.ridge.lambda)"
+check "j['estimate']['ridge_solves'] == 1 and j['estimate']['reservoir_unit_steps'] == 60 * 2000 and j['request']['readout']['precision'] == 'double'" "train estimate and canonical request"
 MODEL="$(jget "j['metrics']['model']")"
+expect_error 400 invalid_argument lambda POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"lambda\": 0.001}"
+grep -q 'readout.ridge.lambda' "$WORK/body" && ok || bad "the old lambda field names its new place: $(cat "$WORK/body")"
+expect_error 422 limit_exceeded readout.cv.lambda_count POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"readout\": {\"cv\": {\"lambda_count\": 4000000}}}"
 expect 200 GET "/v1/models/$MODEL"; check "j['meta']['reservoir']['size']==60" "model meta"
 expect_error 422 limit_exceeded reservoir.size POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 501}}"
 expect_error 400 invalid_argument reservoir.sise POST /v1/jobs "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"sise\": 5}}"
@@ -202,6 +206,12 @@ expect 200 GET "/v1/jobs/$LONG"; check "j['state']=='cancelled'" "cancelled job 
 expect 200 GET /v1/datasets; check "j['total']==1" "dataset kept"
 expect 200 GET "/v1/models/$MODEL"
 expect 200 GET /v1/jobs; check "j['total']==5" "all jobs kept"
+stop_server
+
+# ---- the estimate limits: a job whose estimated work is over --max-job-work is refused, naming the field
+start_server --max-job-work 1e9
+expect_error 422 limit_exceeded steps POST /v1/jobs "{\"kind\": \"simulate\", \"environment\": \"$ENV\", \"steps\": 100000}"
+grep -q 'max-job-work' "$WORK/body" && ok || bad "work limit message: $(cat "$WORK/body")"
 stop_server
 
 echo "smoke: $PASS passed, $FAIL failed"

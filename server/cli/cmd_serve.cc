@@ -35,6 +35,9 @@ const char* kUsage =
     "  --max-runs N         largest runs of an experiment (default 100)\n"
     "  --max-robots N       largest robots of a simulate job (default 64)\n"
     "  --max-free-run-rounds N  largest free_run_training.rounds of a train/experiment job (default 50)\n"
+    "  --max-job-work FLOP  largest estimated work of a job, in floating-point operations (default 2e13,\n"
+    "                       about 10 minutes of one worker on 2 cores); 422 naming the field that dominates\n"
+    "  --max-job-memory B   largest estimated peak memory of a job's data, in bytes (default 4e9)\n"
     "  --quiet              no request / job log lines\n";
 
 int serve_cmd(rcnav::cli::Args& args) {
@@ -67,6 +70,8 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.limits.max_runs = static_cast<int>(args.integer("max-runs", o.limits.max_runs));
   o.limits.max_robots = static_cast<int>(args.integer("max-robots", o.limits.max_robots));
   o.limits.max_free_run_rounds = static_cast<int>(args.integer("max-free-run-rounds", o.limits.max_free_run_rounds));
+  o.limits.max_job_work = args.number("max-job-work", o.limits.max_job_work);
+  o.limits.max_job_memory = args.number("max-job-memory", o.limits.max_job_memory);
   bool quiet = args.flag("quiet");
   args.finish();
   if (!args.positional().empty()) throw Error(args.positional()[0], "unexpected argument");

@@ -1,5 +1,6 @@
-// The job kinds: request validation at submission and the work on a worker (experiment,
-// simulate here; train / evaluate / dream in model_jobs.cc).
+// The registry of job kinds, parsing and admission of a request, and the kinds that are not
+// about models: simulate and experiment (train / evaluate / dream in model_jobs.cc, every kind's
+// cost in job_cost.cc).
 #include "rcnav/server/job_kinds.h"
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/experiment.h"
+#include "rcnav/server/job_configs.h"
 #include "rcnav/sim/dataset_io.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/preprocess.h"
@@ -19,8 +21,6 @@ void JobEnv::check_cancel() const {
   if (cancel && cancel->load(std::memory_order_relaxed)) throw Error(ErrorCode::kCancelled, "", "job cancelled");
 }
 
-std::vector<std::string> job_kind_names() { return {"simulate", "train", "evaluate", "dream", "experiment"}; }
-
 std::vector<double> thin(const std::vector<double>& v, std::size_t max_points) {
   if (v.size() <= max_points || max_points < 2) return v;
   std::size_t k = (v.size() + max_points - 2) / (max_points - 1);
@@ -29,6 +29,146 @@ std::vector<double> thin(const std::vector<double>& v, std::size_t max_points) {
   for (std::size_t i = 0; i < v.size(); i += k) out.push_back(v[i]);
   if ((v.size() - 1) % k != 0) out.push_back(v.back());
   return out;
+}
+
+void check_limit(const std::string& field, double value, double limit, const std::string& what) {
+  if (value > limit) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "is %.17g; the server's limit is %.17g %s", value, limit, what.c_str());
+    throw Error(ErrorCode::kLimit, field, buf);
+  }
+}
+
+// ---- the registry -------------------------------------------------------------------------------
+
+namespace {
+
+// The typed config C of one kind behind the JobRequest handle.
+template <class C>
+class TypedJob final : public JobRequest {
+ public:
+  explicit TypedJob(C c) : c_(std::move(c)) {}
+  const std::string& kind() const override {
+    static const std::string name = C::kName;
+    return name;
+  }
+  Json to_json() const override { return c_.to_json(); }
+  Cost cost() const override { return c_.cost(); }
+  JobOutput run(const JobEnv& env) const override { return server::run(c_, env); }
+
+ private:
+  C c_;
+};
+
+template <class C>
+JobKind kind_entry(std::string summary, std::function<Json()> schema, std::vector<std::string> required) {
+  return {C::kName, std::move(summary),
+          [](const Json& body, const JobContext& ctx) -> JobRequestPtr {
+            return std::make_shared<TypedJob<C>>(C::from_json(body, ctx));
+          },
+          std::move(schema), std::move(required)};
+}
+
+// OpenAPI property schemas
+Json type(const char* t) { return {{"type", t}}; }
+Json strings() { return {{"type", "array"}, {"items", type("string")}}; }
+
+}  // namespace
+
+const std::vector<JobKind>& job_kinds() {
+  static const std::vector<JobKind> kinds = {
+      kind_entry<SimulateJob>(
+          "robots in a bundled environment; one stored dataset per robot",
+          [] {
+            return Json{{"environment", type("string")}, {"seed", type("integer")},  {"steps", type("integer")},
+                        {"episodes", type("integer")},   {"robots", type("integer")}, {"sensor_noise", type("boolean")}};
+          },
+          {"environment"}),
+      kind_entry<TrainJob>(
+          "a reservoir and a ridge readout on a stored dataset; a stored model",
+          [] {
+            return Json{{"dataset", type("string")}, {"inputs", strings()},  {"outputs", strings()},
+                        {"reservoir", type("object")}, {"readout", type("object")}, {"washout", type("integer")},
+                        {"begin", type("integer")},  {"end", type("integer")}};
+          },
+          {"dataset"}),
+      kind_entry<EvaluateJob>(
+          "a stored model on a stored dataset: metrics and predictions",
+          [] {
+            return Json{{"model", type("string")},
+                        {"dataset", type("string")},
+                        {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}},
+                        {"warmup", type("integer")},
+                        {"begin", type("integer")},
+                        {"end", type("integer")},
+                        {"broken_sensors",
+                         {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}}};
+          },
+          {"model", "dataset"}),
+      kind_entry<DreamJob>(
+          "a stored model teacher-forced through a prefix of a dataset, then free-running",
+          [] {
+            return Json{{"model", type("string")}, {"dataset", type("string")}, {"prefix", type("integer")},
+                        {"steps", type("integer")}};
+          },
+          {"model", "dataset"}),
+      kind_entry<ExperimentJob>(
+          "a bundled experiment preset or an inline experiment document",
+          [] {
+            return Json{{"preset", type("string")},
+                        {"config", type("object")},
+                        {"runs", {{"type", "integer"}, {"minimum", 1}}},
+                        {"source", type("string")}};
+          },
+          {}),
+  };
+  return kinds;
+}
+
+std::vector<std::string> job_kind_names() {
+  std::vector<std::string> names;
+  for (const auto& k : job_kinds()) names.push_back(k.name);
+  return names;
+}
+
+JobRequestPtr parse_job(const Json& body, const JobContext& ctx) {
+  if (!body.is_object()) throw Error("body", "expected a JSON object");
+  const Json* kind = body.contains("kind") ? &body["kind"] : nullptr;
+  if (kind == nullptr) throw Error("kind", "is required");
+  const std::string name = json_as<std::string>(*kind, "kind");
+  std::string list;
+  for (const auto& k : job_kinds()) {
+    if (k.name == name) return k.parse(body, ctx);
+    list += (list.empty() ? "" : ", ") + k.name;
+  }
+  throw Error("kind", "unknown job kind '" + name + "' (" + list + ")");
+}
+
+void check_cost(const Cost& c, const Limits& limits) {
+  char buf[256];
+  if (c.work > limits.max_job_work) {
+    std::snprintf(buf, sizeof buf,
+                  "the job's estimated work is %.3g flop, over the server's limit of %.3g flop (--max-job-work); this "
+                  "field contributes %.3g flop",
+                  c.work, limits.max_job_work, c.work_by_field.at(c.dominant_work_field()));
+    throw Error(ErrorCode::kLimit, c.dominant_work_field(), buf);
+  }
+  if (c.peak_bytes > limits.max_job_memory) {
+    std::snprintf(buf, sizeof buf,
+                  "the job's estimated peak memory is %s, over the server's limit of %s (--max-job-memory); this field "
+                  "contributes %s",
+                  format_bytes(c.peak_bytes).c_str(), format_bytes(limits.max_job_memory).c_str(),
+                  format_bytes(c.bytes_by_field.at(c.dominant_memory_field())).c_str());
+    throw Error(ErrorCode::kLimit, c.dominant_memory_field(), buf);
+  }
+}
+
+PreparedJob prepare_job(const Json& body, const Limits& limits, Store& store) {
+  PreparedJob p;
+  p.request = parse_job(body, JobContext{limits, store});
+  p.estimate = p.request->cost();
+  check_cost(p.estimate, limits);
+  return p;
 }
 
 namespace {
@@ -58,10 +198,8 @@ void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const 
                                     const std::string& field) {
   // validating every CV candidate's rounds costs about folds x λ count times as much: count it 10x
   const int max_rounds = o.validate_candidates ? limits.max_free_run_rounds / 10 : limits.max_free_run_rounds;
-  if (o.rounds > max_rounds)
-    throw Error(ErrorCode::kLimit, join_field(field, "rounds"),
-                "exceeds the server's limit of " + std::to_string(max_rounds) + " rounds" +
-                    (o.validate_candidates ? " with validate_candidates" : ""));
+  check_limit(join_field(field, "rounds"), o.rounds, max_rounds,
+              o.validate_candidates ? "rounds with validate_candidates" : "rounds");
   if (static_cast<std::int64_t>(o.horizon) > 10LL * o.anchor_every)
     throw Error(ErrorCode::kLimit, join_field(field, "horizon"),
                 "may be at most 10 x anchor_every on this server (each round would run more than 10x the training "
@@ -71,20 +209,18 @@ void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const 
 namespace {
 
 // Caps an experiment against the limits: runs, every "size" inside a "reservoir" object, every
-// "steps", and every "free_run_training" object.
+// "steps", and every "free_run_training" object. (Walks the document by key names until the
+// experiment kinds have typed configs; experiment_cost() is where their estimate will come from.)
 void check_experiment_limits(const Json& cfg, const Limits& limits, const std::string& path) {
   if (cfg.is_object()) {
     for (const auto& [k, v] : cfg.items()) {
       std::string f = join_field(path, k);
       if (k == "free_run_training" && v.is_object())
         check_free_run_training_limits(esn::FreeRunTrainingOptions::from_json(v, f), limits, f);
-      if (k == "reservoir" && v.is_object() && v.contains("size") && v["size"].is_number() &&
-          v["size"].get<double>() > limits.max_reservoir_size)
-        throw Error(ErrorCode::kLimit, join_field(f, "size"),
-                    "exceeds the server's limit of " + std::to_string(limits.max_reservoir_size) + " units");
-      if ((k == "steps" || k == "train_steps" || k == "test_steps") && v.is_number() &&
-          v.get<double>() > static_cast<double>(limits.max_steps))
-        throw Error(ErrorCode::kLimit, f, "exceeds the server's limit of " + std::to_string(limits.max_steps) + " steps");
+      if (k == "reservoir" && v.is_object() && v.contains("size") && v["size"].is_number())
+        check_limit(join_field(f, "size"), v["size"].get<double>(), limits.max_reservoir_size, "units");
+      if ((k == "steps" || k == "train_steps" || k == "test_steps") && v.is_number())
+        check_limit(f, v.get<double>(), static_cast<double>(limits.max_steps), "steps");
       check_experiment_limits(v, limits, f);
     }
   } else if (cfg.is_array()) {
@@ -92,54 +228,69 @@ void check_experiment_limits(const Json& cfg, const Limits& limits, const std::s
   }
 }
 
-Json prepare_experiment(JsonReader& r, const Limits& limits) {
-  Json cfg;
+Json load_preset(const std::string& name) {
+  check_plain_name("preset", name);
+  std::filesystem::path p = std::filesystem::path(exp::experiments_dir()) / (name + ".json");
+  if (name == "reproduce" || !std::filesystem::is_regular_file(p))
+    throw Error(ErrorCode::kNotFound, "preset", "no experiment preset named '" + name + "'");
+  try {
+    return exp::load_experiment(p.string());
+  } catch (const Error& e) {
+    throw Error(e.code(), join_field("preset", e.field()), e.message());
+  }
+}
+
+}  // namespace
+
+ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) {
+  JsonReader r(body, "");
+  r.find("kind");
+  ExperimentJob c;
   const Json* preset = r.find("preset");
   const Json* inline_cfg = r.find("config");
   if ((preset == nullptr) == (inline_cfg == nullptr)) throw Error("preset", "give exactly one of 'preset' and 'config'");
-  std::string source;
   if (preset) {
     std::string name = json_as<std::string>(*preset, "preset");
-    check_plain_name("preset", name);
-    std::filesystem::path p = std::filesystem::path(exp::experiments_dir()) / (name + ".json");
-    if (name == "reproduce" || !std::filesystem::is_regular_file(p))
-      throw Error(ErrorCode::kNotFound, "preset", "no experiment preset named '" + name + "'");
-    try {
-      cfg = exp::load_experiment(p.string());
-    } catch (const Error& e) {
-      throw Error(e.code(), join_field("preset", e.field()), e.message());
-    }
-    source = "preset:" + name;
+    c.config = load_preset(name);
+    c.source = "preset:" + name;
   } else {
     if (!inline_cfg->is_object()) throw Error("config", "expected an object");
-    cfg = *inline_cfg;
+    c.config = *inline_cfg;
     try {
-      exp::validate_experiment(cfg);
+      exp::validate_experiment(c.config);
     } catch (const Error& e) {
       throw Error(e.code(), join_field("config", e.field()), e.message());
     }
-    source = "inline";
+    c.source = "inline";
+  }
+  if (const Json* s = r.find("source")) {  // the label of a stored request
+    if (preset) throw Error("source", "is set by the server for a preset");
+    c.source = json_as<std::string>(*s, "source");
+    if (c.source.empty() || c.source.size() > 100) throw Error("source", "must be 1 to 100 characters");
   }
   if (const Json* runs = r.find("runs")) {
     int n = json_as<int>(*runs, "runs");
     if (n < 1) throw Error("runs", "must be >= 1");
-    cfg["runs"] = n;
+    c.config["runs"] = n;
   }
-  int runs = cfg.value("runs", 1);
-  if (runs > limits.max_runs)
-    throw Error(ErrorCode::kLimit, "runs", "exceeds the server's limit of " + std::to_string(limits.max_runs) + " runs");
-  check_experiment_limits(cfg, limits, "config");
-  cfg["threads"] = 0;  // the worker's context decides
   r.finish();
-  return Json{{"kind", "experiment"}, {"source", source}, {"config", cfg}};
+  const Json* runs = c.config.contains("runs") ? &c.config["runs"] : nullptr;
+  check_limit("runs", runs && runs->is_number() ? runs->get<double>() : 1.0, ctx.limits.max_runs, "runs");
+  check_experiment_limits(c.config, ctx.limits, "config");
+  c.config["threads"] = 0;  // the worker's context decides
+  return c;
 }
 
-JobOutput run_experiment_job(const Json& req, const JobEnv& env) {
+Json ExperimentJob::to_json() const { return {{"kind", kName}, {"source", source}, {"config", config}}; }
+
+Cost ExperimentJob::cost() const { return experiment_cost(config); }
+
+JobOutput run(const ExperimentJob& c, const JobEnv& env) {
   exp::RunContext rc;
   rc.ctx = env.ctx;
   rc.cancel = env.cancel;
   rc.progress = env.progress;
-  Json res = exp::run_experiment(req.at("config"), rc);
+  Json res = exp::run_experiment(c.config, rc);
   JobOutput out;
   out.metrics = res.value("metrics", Json::object());
   out.result = std::move(res);
@@ -148,81 +299,52 @@ JobOutput run_experiment_job(const Json& req, const JobEnv& env) {
 
 // ---- simulate -----------------------------------------------------------------------------------
 
-Json prepare_simulate(JsonReader& r, const Limits& limits) {
-  Json req = {{"kind", "simulate"}};
-  std::string env = r.required<std::string>("environment");
-  load_bundled_environment("environment", env);
-  req["environment"] = env;
-  req["seed"] = r.get_or<std::uint64_t>("seed", 1);
-  std::int64_t steps = r.get_or<std::int64_t>("steps", 0);
-  int episodes = r.get_or<int>("episodes", 0);
-  int robots = r.get_or<int>("robots", 1);
-  bool noise = r.get_or<bool>("sensor_noise", false);
+SimulateJob SimulateJob::from_json(const Json& body, const JobContext& ctx) {
+  const Limits& lim = ctx.limits;
+  JsonReader r(body, "");
+  r.find("kind");
+  SimulateJob c;
+  c.environment = r.required<std::string>("environment");
+  load_bundled_environment("environment", c.environment);
+  r.get("seed", c.seed);
+  r.get("episodes", c.episodes);
+  r.get("robots", c.robots);
+  if (c.robots < 1) throw Error("robots", "must be >= 1");
+  check_limit("robots", c.robots, lim.max_robots, "robots");
+  if (c.episodes < 0) throw Error("episodes", "must be >= 0");
+  check_limit("episodes", c.episodes, lim.max_episodes, "episodes");
+  // with episodes the steps are a cap per robot, by default as many as the limits allow
+  const std::int64_t per_robot = std::min<std::int64_t>(lim.max_steps, lim.max_total_steps / c.robots);
+  c.steps = c.episodes > 0 ? per_robot : 20000;
+  r.get("steps", c.steps);
+  r.get("sensor_noise", c.sensor_noise);
   r.finish();
-  if (steps < 0) throw Error("steps", "must be >= 0");
-  if (episodes < 0) throw Error("episodes", "must be >= 0");
-  if (steps == 0 && episodes == 0) steps = 20000;
-  if (steps > 0 && episodes > 0) throw Error("steps", "give 'steps' or 'episodes', not both");
-  if (steps > limits.max_steps)
-    throw Error(ErrorCode::kLimit, "steps", "exceeds the server's limit of " + std::to_string(limits.max_steps) + " steps");
-  if (robots < 1) throw Error("robots", "must be >= 1");
-  if (robots > limits.max_robots)
-    throw Error(ErrorCode::kLimit, "robots", "exceeds the server's limit of " + std::to_string(limits.max_robots) + " robots");
-  if (steps > 0 && steps * robots > limits.max_total_steps)
+  if (c.steps < 1) throw Error("steps", "must be >= 1");
+  check_limit("steps", static_cast<double>(c.steps), static_cast<double>(lim.max_steps), "steps");
+  if (c.steps * c.robots > lim.max_total_steps)
     throw Error(ErrorCode::kLimit, "steps",
-                "robots x steps exceeds the server's limit of " + std::to_string(limits.max_total_steps) + " rows");
-  req["steps"] = steps;
-  req["episodes"] = episodes;
-  req["robots"] = robots;
-  req["sensor_noise"] = noise;
-  // with episodes: the per-robot safety cap keeps the whole batch within the row limit
-  req["max_steps"] = std::min<std::int64_t>(limits.max_steps, limits.max_total_steps / robots);
-  return req;
+                "robots x steps is " + std::to_string(c.steps * c.robots) + "; the server's limit is " +
+                    std::to_string(lim.max_total_steps) + " rows");
+  return c;
 }
 
-JobOutput run_simulate(const Json& req, const JobEnv& env) {
-  sim::Environment e = sim::load_environment(req.at("environment").get<std::string>());
-  const std::uint64_t seed = req.at("seed").get<std::uint64_t>();
-  const int robots = req.at("robots").get<int>();
-  const int episodes = req.at("episodes").get<int>();
-  const std::int64_t steps = episodes > 0 ? req.at("max_steps").get<std::int64_t>() : req.at("steps").get<std::int64_t>();
-  std::vector<sim::RobotSpec> specs(robots);
-  for (int r = 0; r < robots; ++r) {
-    specs[r].seed = seed;
-    specs[r].robot_id = static_cast<std::uint64_t>(r);
-    specs[r].max_episodes = episodes;
-  }
-  sim::Simulation simulation({e}, specs);
-  // step in chunks, polling the cancel flag and reporting progress between them
-  const std::int64_t chunk = 2000;
-  std::int64_t done_steps = 0;
-  auto all_done = [&] {
-    for (int r = 0; r < robots; ++r)
-      if (!simulation.done(r)) return false;
-    return true;
-  };
-  while (done_steps < steps && !all_done()) {
-    env.check_cancel();
-    std::int64_t n = std::min(chunk, steps - done_steps);
-    simulation.step(*env.ctx, n);
-    done_steps += n;
-    if (env.sim_steps) env.sim_steps->fetch_add(n * robots, std::memory_order_relaxed);
-    double f = episodes > 0 ? double(std::min(simulation.episodes(0), episodes)) / episodes
-                            : double(done_steps) / double(steps);
-    env.report("simulate", 0.9 * f);
-  }
-  if (episodes > 0 && !all_done())
-    throw Error(ErrorCode::kLimit, "episodes", "the robots did not finish their episodes within the step limit");
+Json SimulateJob::to_json() const {
+  return {{"kind", kName}, {"environment", environment}, {"seed", seed},    {"steps", steps},
+          {"episodes", episodes}, {"robots", robots},     {"sensor_noise", sensor_noise}};
+}
 
-  env.report("store", 0.9);
+namespace {
+
+// the datasets of a finished simulation: written, stored, summarised
+JobOutput store_simulation(const SimulateJob& c, sim::Simulation& simulation, const JobEnv& env) {
   JobOutput out;
   Json ids = Json::array(), trajectories = Json::array();
   std::int64_t total_rows = 0, captures = 0, eps = 0;
-  for (int r = 0; r < robots; ++r) {
+  for (int r = 0; r < c.robots; ++r) {
     env.check_cancel();
     sim::Dataset ds = simulation.take_dataset(r);
     ds.robot = r;
-    if (req.at("sensor_noise").get<bool>()) sim::add_sensor_noise(ds, {}, env.ctx);
+    if (c.sensor_noise) sim::add_sensor_noise(ds, {}, env.ctx);
     std::string id = new_id("ds");
     std::string path = env.store->dataset_path(id);
     sim::write_dataset(ds, path + ".tmp.npz", sim::DatasetFormat::kNpz);
@@ -230,7 +352,7 @@ JobOutput run_simulate(const Json& req, const JobEnv& env) {
     Json meta = {{"environment", ds.environment}, {"seed", ds.seed}, {"robot", r},
                  {"steps", ds.steps()}, {"sample_period", ds.sample_period},
                  {"episodes", simulation.episodes(r)}, {"captures", simulation.captures(r)},
-                 {"sensor_noise", req.at("sensor_noise")}};
+                 {"sensor_noise", c.sensor_noise}};
     env.store->insert_artifact("datasets", {id, env.job_id, now_seconds(), meta});
     ids.push_back(id);
     total_rows += static_cast<std::int64_t>(ds.steps());
@@ -238,16 +360,49 @@ JobOutput run_simulate(const Json& req, const JobEnv& env) {
     eps += simulation.episodes(r);
     trajectories.push_back({{"robot", r}, {"dataset", id}, {"x", thin(ds.x, 4000)}, {"y", thin(ds.y, 4000)}});
   }
-  out.metrics = {{"robots", robots}, {"steps", total_rows}, {"captures", captures}, {"episodes", eps}};
+  out.metrics = {{"robots", c.robots}, {"steps", total_rows}, {"captures", captures}, {"episodes", eps}};
   out.result = {{"kind", "simulate"},
                 {"datasets", ids},
                 {"metrics", out.metrics},
-                {"environment", environment_json(req.at("environment").get<std::string>())},
+                {"environment", environment_json(c.environment)},
                 {"arrays", {{"trajectories", trajectories}}}};
   return out;
 }
 
 }  // namespace
+
+JobOutput run(const SimulateJob& c, const JobEnv& env) {
+  sim::Environment e = sim::load_environment(c.environment);
+  std::vector<sim::RobotSpec> specs(c.robots);
+  for (int r = 0; r < c.robots; ++r) {
+    specs[r].seed = c.seed;
+    specs[r].robot_id = static_cast<std::uint64_t>(r);
+    specs[r].max_episodes = c.episodes;
+  }
+  sim::Simulation simulation({e}, specs);
+  // step in chunks, polling the cancel flag and reporting progress between them
+  const std::int64_t chunk = 2000;
+  std::int64_t done_steps = 0;
+  auto all_done = [&] {
+    for (int r = 0; r < c.robots; ++r)
+      if (!simulation.done(r)) return false;
+    return true;
+  };
+  while (done_steps < c.steps && !all_done()) {
+    env.check_cancel();
+    std::int64_t n = std::min(chunk, c.steps - done_steps);
+    simulation.step(*env.ctx, n);
+    done_steps += n;
+    if (env.sim_steps) env.sim_steps->fetch_add(n * c.robots, std::memory_order_relaxed);
+    double f = c.episodes > 0 ? double(std::min(simulation.episodes(0), c.episodes)) / c.episodes
+                              : double(done_steps) / double(c.steps);
+    env.report("simulate", 0.9 * f);
+  }
+  if (c.episodes > 0 && !all_done())
+    throw Error(ErrorCode::kLimit, "episodes", "the robots did not finish their episodes within the step limit");
+  env.report("store", 0.9);
+  return store_simulation(c, simulation, env);
+}
 
 Json environment_json(const std::string& name) {
   sim::Environment e = load_bundled_environment("environment", name);
@@ -281,27 +436,6 @@ Json environment_json(const std::string& name) {
           {"walls", walls},
           {"objects", objects},
           {"locations", locations}};
-}
-
-Json prepare_job(const Json& body, const Limits& limits, Store& store) {
-  JsonReader r(body, "");
-  std::string kind = r.required<std::string>("kind");
-  if (kind == "experiment") return prepare_experiment(r, limits);
-  if (kind == "simulate") return prepare_simulate(r, limits);
-  if (kind == "train") return prepare_train(r, limits, store);
-  if (kind == "evaluate") return prepare_evaluate(r, limits, store);
-  if (kind == "dream") return prepare_dream(r, limits, store);
-  throw Error("kind", "unknown job kind '" + kind + "' (simulate, train, evaluate, dream, experiment)");
-}
-
-JobOutput run_job(const Json& req, const JobEnv& env) {
-  const std::string kind = req.at("kind").get<std::string>();
-  if (kind == "experiment") return run_experiment_job(req, env);
-  if (kind == "simulate") return run_simulate(req, env);
-  if (kind == "train") return run_train(req, env);
-  if (kind == "evaluate") return run_evaluate(req, env);
-  if (kind == "dream") return run_dream(req, env);
-  throw Error("kind", "unknown job kind '" + kind + "'");
 }
 
 }  // namespace rcnav::server

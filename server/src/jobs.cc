@@ -28,6 +28,7 @@ Json job_json(const JobRecord& j, bool with_request) {
   o["timings"] = t;
   o["metrics"] = j.metrics;
   o["error"] = j.error;
+  o["estimate"] = j.estimate;
   if (with_request) o["request"] = j.request;
   return o;
 }
@@ -49,7 +50,16 @@ void JobManager::start() {
   std::lock_guard<std::mutex> lock(mu_);
   if (started_) return;
   started_ = true;
-  // jobs that were running when the previous process stopped
+  recover_running();
+  recover_queued();
+  stop_ = false;
+  accepting_ = true;
+  int n = std::max(1, opt_.workers);
+  for (int w = 0; w < n; ++w) workers_.emplace_back([this, w] { worker_loop(w); });
+}
+
+// jobs that were running when the previous process stopped
+void JobManager::recover_running() {
   for (JobRecord j : store_.jobs_in_state(JobState::kRunning)) {
     if (opt_.interrupted == InterruptedPolicy::kFail) {
       j.state = JobState::kFailed;
@@ -65,25 +75,38 @@ void JobManager::start() {
       log(j, "requeued", "(interrupted by a server stop)");
     }
   }
-  // every queued job goes back into the queue, oldest first (the capacity applies to new ones)
+}
+
+// every queued job goes back into the queue, oldest first (the capacity applies to new ones),
+// its stored canonical request parsed into the typed one again
+void JobManager::recover_queued() {
   for (JobRecord j : store_.jobs_in_state(JobState::kQueued)) {
     auto a = std::make_shared<Active>();
+    try {
+      a->request = parse_job(j.request, JobContext{opt_.limits, store_});
+    } catch (const Error& e) {
+      j.state = JobState::kFailed;
+      j.finished_at = now_seconds();
+      j.error = {{"code", error_code_name(e.code())},
+                 {"message", "the stored request no longer parses: " + e.message()},
+                 {"field", e.field()}};
+      store_.finish_job(j, nullptr);
+      log(j, "failed", "(stored request: " + e.message() + ")");
+      continue;
+    }
     a->rec = j;
     active_[j.id] = a;
     queue_.push_back(j.id);
   }
-  stop_ = false;
-  accepting_ = true;
-  int n = std::max(1, opt_.workers);
-  for (int w = 0; w < n; ++w) workers_.emplace_back([this, w] { worker_loop(w); });
 }
 
-JobRecord JobManager::submit(const Json& request) {
+JobRecord JobManager::submit(const PreparedJob& job) {
   JobRecord j;
   j.id = new_id("job");
-  j.kind = request.at("kind").get<std::string>();
+  j.kind = job.request->kind();
   j.state = JobState::kQueued;
-  j.request = request;
+  j.request = job.request->to_json();
+  j.estimate = job.estimate.to_json();
   j.created_at = now_seconds();
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -92,6 +115,7 @@ JobRecord JobManager::submit(const Json& request) {
     store_.insert_job(j);
     auto a = std::make_shared<Active>();
     a->rec = j;
+    a->request = job.request;
     active_[j.id] = a;
     queue_.push_back(j.id);
     log(j, "queued");
@@ -212,17 +236,12 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
       }
     }
   };
-  JobRecord rec;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    rec = a->rec;
-  }
   std::int64_t steps0 = reservoir_steps_.load();
   std::optional<JobOutput> out;
   Json error;
   bool cancelled = false;
   try {
-    out = run_job(rec.request, env);
+    out = a->request->run(env);
   } catch (const Error& e) {
     if (e.code() == ErrorCode::kCancelled) cancelled = true;
     else error = {{"code", error_code_name(e.code())}, {"message", e.message()}, {"field", e.field()}};
@@ -232,10 +251,14 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
     error = {{"code", "internal"}, {"message", "unknown error"}, {"field", ""}};
   }
   if (out && a->cancel.load()) cancelled = true;  // finished just as it was cancelled: keep the cancel
-  double end = now_seconds();
   std::lock_guard<std::mutex> lock(mu_);
-  rec = a->rec;
-  rec.finished_at = end;
+  if (finish_run(a, out, error, cancelled)) count_duration(a->rec.finished_at - a->rec.started_at, reservoir_steps_.load() - steps0);
+}
+
+bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobOutput>& out, const Json& error,
+                            bool cancelled) {
+  JobRecord rec = a->rec;
+  rec.finished_at = now_seconds();
   const char* what;
   if (cancelled && !a->user_cancel) {
     // shutdown: back to the queue for the next start (its work so far is discarded)
@@ -247,7 +270,7 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
     store_.update_job(rec);
     a->rec = rec;
     log(rec, "requeued", "(server shutdown)");
-    return;
+    return false;
   }
   if (cancelled) {
     rec.state = JobState::kCancelled;
@@ -270,19 +293,22 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
     what = "failed";
   }
   a->rec = rec;
-  double dur = rec.finished_at - rec.started_at;
+  char extra[64];
+  std::snprintf(extra, sizeof extra, "duration=%.3fs", rec.finished_at - rec.started_at);
+  std::string msg = extra;
+  if (!rec.error.is_null()) msg += " error=" + rec.error.dump();
+  log(rec, what, msg);
+  return true;
+}
+
+// the duration histogram and the reservoir step rate (mu_ held)
+void JobManager::count_duration(double dur, std::int64_t steps) {
   duration_sum_ += dur;
   ++duration_count_;
   for (std::size_t b = 0; b < buckets_.size(); ++b)
     if (dur <= buckets_[b]) ++bucket_counts_[b];
   ++bucket_counts_.back();
-  std::int64_t steps = reservoir_steps_.load() - steps0;
   if (steps > 0 && dur > 0) last_rate_ = static_cast<double>(steps) / dur;
-  char extra[256];
-  std::snprintf(extra, sizeof extra, "duration=%.3fs", dur);
-  std::string msg = extra;
-  if (!rec.error.is_null()) msg += " error=" + rec.error.dump();
-  log(rec, what, msg);
 }
 
 void JobManager::shutdown(double grace_s) {

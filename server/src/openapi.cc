@@ -1,5 +1,8 @@
 // The OpenAPI 3.0 document of the job service (GET /v1/openapi.json). A test requests every path
 // listed here and checks that the server routes it, and that every route is listed.
+#include <cctype>
+
+#include "rcnav/server/job_kinds.h"
 #include "rcnav/server/service.h"
 
 namespace rcnav::server {
@@ -55,12 +58,15 @@ Json openapi_document() {
           {"401", error_response("token required")}});
   paths["/v1/openapi.json"]["get"] = op("This document", {{"200", json_response("OpenAPI 3 document", {{"type", "object"}})}});
 
-  Json submit = op("Submit a job (simulate, train, evaluate, dream, experiment)",
+  std::string kinds;
+  for (const auto& n : job_kind_names()) kinds += (kinds.empty() ? "" : ", ") + n;
+  Json submit = op("Submit a job (" + kinds + ")",
                    {{"202", json_response("accepted; Location: /v1/jobs/{id}", ref("Job"))},
                     {"400", error_response("malformed JSON, unknown field, wrong type or value")},
                     {"404", error_response("an id or name in the request does not exist")},
                     {"413", error_response("body too large")},
-                    {"422", error_response("over a resource limit")},
+                    {"422", error_response("over a resource limit: a size field, or the estimated work or memory "
+                                           "(the field that dominates)")},
                     {"429", error_response("queue full; see Retry-After")},
                     {"503", error_response("shutting down; see Retry-After")}});
   submit["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", ref("JobRequest")}}}}}};
@@ -111,48 +117,27 @@ Json openapi_document() {
                            {{"code", {{"type", "string"}}},
                             {"message", {{"type", "string"}}},
                             {"field", {{"type", "string"}, {"description", "path of the offending field, '' if none"}}}}}}}}}};
-  // one schema per job kind; unknown fields are rejected by the server (additionalProperties false)
-  auto kind_schema = [](const std::string& kind, Json props, std::vector<std::string> required) {
-    props["kind"] = {{"type", "string"}, {"enum", {kind}}};
+  // one schema per job kind, from the registry (job_kinds.h); unknown fields are rejected by the
+  // server (additionalProperties false)
+  Json one_of = Json::array(), mapping = Json::object();
+  for (const JobKind& k : job_kinds()) {
+    Json props = k.schema();
+    props["kind"] = {{"type", "string"}, {"enum", {k.name}}};
+    std::vector<std::string> required = k.required;
     required.insert(required.begin(), "kind");
-    return Json{{"type", "object"}, {"required", required}, {"properties", props}, {"additionalProperties", false}};
-  };
-  const Json str = {{"type", "string"}}, integer = {{"type", "integer"}}, number = {{"type", "number"}},
-             boolean = {{"type", "boolean"}}, object = {{"type", "object"}},
-             strings = {{"type", "array"}, {"items", {{"type", "string"}}}};
-  schemas["ExperimentRequest"] = kind_schema(
-      "experiment", {{"preset", str}, {"config", object}, {"runs", {{"type", "integer"}, {"minimum", 1}}}}, {});
-  schemas["SimulateRequest"] = kind_schema(
-      "simulate",
-      {{"environment", str}, {"seed", integer}, {"steps", integer}, {"episodes", integer}, {"robots", integer},
-       {"sensor_noise", boolean}},
-      {"environment"});
-  schemas["TrainRequest"] = kind_schema(
-      "train",
-      {{"dataset", str}, {"inputs", strings}, {"outputs", strings}, {"reservoir", object}, {"features", object},
-       {"lambda", number}, {"cv", object}, {"free_run_training", object}, {"washout", integer}, {"begin", integer},
-       {"end", integer}},
-      {"dataset"});
-  schemas["EvaluateRequest"] = kind_schema(
-      "evaluate",
-      {{"model", str}, {"dataset", str}, {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}},
-       {"warmup", integer}, {"begin", integer}, {"end", integer},
-       {"broken_sensors", {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}}},
-      {"model", "dataset"});
-  schemas["DreamRequest"] = kind_schema(
-      "dream", {{"model", str}, {"dataset", str}, {"prefix", integer}, {"steps", integer}}, {"model", "dataset"});
-  schemas["JobRequest"] = {
-      {"description", "a job of one kind; see docs/server.md for the defaults"},
-      {"oneOf", Json::array({ref("SimulateRequest"), ref("TrainRequest"), ref("EvaluateRequest"), ref("DreamRequest"),
-                             ref("ExperimentRequest")})},
-      {"discriminator",
-       {{"propertyName", "kind"},
-        {"mapping",
-         {{"simulate", "#/components/schemas/SimulateRequest"},
-          {"train", "#/components/schemas/TrainRequest"},
-          {"evaluate", "#/components/schemas/EvaluateRequest"},
-          {"dream", "#/components/schemas/DreamRequest"},
-          {"experiment", "#/components/schemas/ExperimentRequest"}}}}}};
+    std::string name = std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(k.name[0])))) +
+                       k.name.substr(1) + "Request";
+    schemas[name] = {{"type", "object"},
+                     {"description", k.summary},
+                     {"required", required},
+                     {"properties", props},
+                     {"additionalProperties", false}};
+    one_of.push_back(ref(name));
+    mapping[k.name] = "#/components/schemas/" + name;
+  }
+  schemas["JobRequest"] = {{"description", "a job of one kind; see docs/server.md for the defaults"},
+                           {"oneOf", one_of},
+                           {"discriminator", {{"propertyName", "kind"}, {"mapping", mapping}}}};
   schemas["Job"] = {
       {"type", "object"},
       {"properties",
@@ -166,6 +151,10 @@ Json openapi_document() {
         {"timings", {{"type", "object"}}},
         {"metrics", {{"type", "object"}, {"nullable", true}}},
         {"error", {{"allOf", Json::array({ref("Error")})}, {"nullable", true}}},
+        {"estimate",
+         {{"type", "object"},
+          {"nullable", true},
+          {"description", "estimated work and peak memory (rcnav::Cost) the job was admitted with"}}},
         {"request", {{"type", "object"}}}}}};
   schemas["Environment"] = {{"type", "object"}, {"description", "bounds, walls, objects, locations, protocol"}};
   schemas["Experiment"] = {{"type", "object"}, {"description", "name and the experiment configuration"}};

@@ -96,7 +96,7 @@ class Stmt {
 Json json_or_null(const std::string& s) { return s.empty() ? Json() : Json::parse(s); }
 
 constexpr const char* kJobColumns =
-    "id, kind, state, request, created_at, started_at, finished_at, stage, fraction, metrics, error, attempts";
+    "id, kind, state, request, created_at, started_at, finished_at, stage, fraction, metrics, error, attempts, estimate";
 
 JobRecord read_job(const Stmt& s) {
   JobRecord j;
@@ -112,6 +112,7 @@ JobRecord read_job(const Stmt& s) {
   j.metrics = json_or_null(s.col_text(9));
   j.error = json_or_null(s.col_text(10));
   j.attempts = static_cast<int>(s.col_int(11));
+  j.estimate = json_or_null(s.col_text(12));
   return j;
 }
 
@@ -141,7 +142,8 @@ Store::Store(const std::string& data_dir) : dir_(data_dir) {
       "CREATE TABLE IF NOT EXISTS jobs (id TEXT PRIMARY KEY, kind TEXT NOT NULL, state TEXT NOT NULL, "
       "request TEXT NOT NULL, created_at REAL NOT NULL, started_at REAL NOT NULL DEFAULT 0, "
       "finished_at REAL NOT NULL DEFAULT 0, stage TEXT NOT NULL DEFAULT '', fraction REAL NOT NULL DEFAULT 0, "
-      "metrics TEXT, error TEXT, result TEXT, attempts INTEGER NOT NULL DEFAULT 0)");
+      "metrics TEXT, error TEXT, result TEXT, attempts INTEGER NOT NULL DEFAULT 0, estimate TEXT)");
+  migrate();
   exec("CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, created_at)");
   exec("CREATE INDEX IF NOT EXISTS jobs_created ON jobs(created_at)");
   exec(
@@ -150,6 +152,16 @@ Store::Store(const std::string& data_dir) : dir_(data_dir) {
   exec(
       "CREATE TABLE IF NOT EXISTS models (id TEXT PRIMARY KEY, job_id TEXT NOT NULL, created_at REAL NOT NULL, "
       "meta TEXT NOT NULL)");
+}
+
+// columns added after the first version of the jobs table
+void Store::migrate() {
+  bool has_estimate = false;
+  {
+    Stmt s(db_, "PRAGMA table_info(jobs)");
+    while (s.step()) has_estimate = has_estimate || s.col_text(1) == "estimate";
+  }
+  if (!has_estimate) exec("ALTER TABLE jobs ADD COLUMN estimate TEXT");
 }
 
 Store::~Store() {
@@ -169,12 +181,13 @@ void Store::insert_job(const JobRecord& j) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt s(db_,
          "INSERT INTO jobs (id, kind, state, request, created_at, started_at, finished_at, stage, fraction, "
-         "metrics, error, attempts) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+         "metrics, error, attempts, estimate) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
   s.text(1, j.id).text(2, j.kind).text(3, job_state_name(j.state)).text(4, j.request.dump());
   s.real(5, j.created_at).real(6, j.started_at).real(7, j.finished_at).text(8, j.stage).real(9, j.fraction);
   if (j.metrics.is_null()) s.null(10); else s.text(10, j.metrics.dump());
   if (j.error.is_null()) s.null(11); else s.text(11, j.error.dump());
   s.integer(12, j.attempts);
+  if (j.estimate.is_null()) s.null(13); else s.text(13, j.estimate.dump());
   s.step();
 }
 

@@ -385,8 +385,8 @@ enum class Kind {
 
 struct Column {
   Kind kind;
-  const std::vector<double>* group = nullptr;  // kSensor: distance, colour or contact
-  int index = 0;                                // sensor or one-hot label
+  int group = 0;  // kSensor: 0 distance, 1 colour, 2 contact
+  int index = 0;  // sensor or one-hot label
 };
 
 int max_label(const std::vector<std::int32_t>& v) {
@@ -395,25 +395,18 @@ int max_label(const std::vector<std::int32_t>& v) {
   return m;
 }
 
-}  // namespace
-
-ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& channels,
-                             const ChannelMatrixOptions& o, std::size_t begin, std::size_t end) {
-  validate_dataset(ds);
-  if (end == kAllRows) end = ds.steps();
-  if (end > ds.steps()) throw Error("end", "is past the last row (" + std::to_string(ds.steps()) + ")");
-  if (begin > end) throw Error("begin", "is after end");
+// The columns of the named channels and their names. One-hot widths come from the options, or
+// (when 0) from the labels of `ds`; without a dataset a width of 0 is an error.
+std::vector<Column> resolve_channels(const std::vector<std::string>& channels, const ChannelMatrixOptions& o,
+                                     const Dataset* ds, std::vector<std::string>& names) {
   if (o.num_locations < 0) throw Error("num_locations", "must be >= 0");
   if (o.num_targets < 0) throw Error("num_targets", "must be >= 0");
-
-  ChannelMatrix m;
   std::vector<Column> cols;
   auto add = [&](Column c, std::string name) {
     cols.push_back(c);
-    m.column_names.push_back(std::move(name));
+    names.push_back(std::move(name));
   };
-  const std::pair<const char*, const std::vector<double>*> groups[] = {
-      {"distance", &ds.distance}, {"colour", &ds.colour}, {"contact", &ds.contact}};
+  const char* const groups[] = {"distance", "colour", "contact"};
   for (std::size_t ci = 0; ci < channels.size(); ++ci) {
     const std::string& c = channels[ci];
     const std::string field = index_field("channels", ci);
@@ -421,10 +414,10 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
       if (!o.pose) throw Error(field, "'" + c + "' needs a pose normalisation (options.pose)");
     };
     bool done = false;
-    for (auto [gname, gvec] : groups) {
-      std::string g(gname);
+    for (int gi = 0; gi < 3 && !done; ++gi) {
+      std::string g(groups[gi]);
       if (c == g) {
-        for (int j = 0; j < kSensors; ++j) add({Kind::kSensor, gvec, j}, g + "_" + std::to_string(j));
+        for (int j = 0; j < kSensors; ++j) add({Kind::kSensor, gi, j}, g + "_" + std::to_string(j));
         done = true;
       } else if (c.size() > g.size() + 1 && c.compare(0, g.size() + 1, g + "_") == 0) {
         const char* s = c.data() + g.size() + 1;
@@ -433,10 +426,9 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
         auto r = std::from_chars(s, e, j);
         if (r.ec != std::errc() || r.ptr != e || j < 0 || j >= kSensors)
           throw Error(field, "unknown channel '" + c + "' (sensor index must be 0..16)");
-        add({Kind::kSensor, gvec, j}, c);
+        add({Kind::kSensor, gi, j}, c);
         done = true;
       }
-      if (done) break;
     }
     if (done) continue;
     if (c == "actuator") add({Kind::kActuator}, c);
@@ -459,21 +451,43 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
     else if (c == "episode") add({Kind::kEpisode}, c);
     else if (c == "location_onehot" || c == "target_onehot") {
       const bool loc = c == "location_onehot";
-      const auto& labels = loc ? ds.location : ds.target;
       int width = loc ? o.num_locations : o.num_targets;
-      int mx = max_label(labels);
-      if (width == 0) width = mx + 1;
-      else if (mx >= width)
-        throw Error(loc ? "num_locations" : "num_targets",
-                    "is " + std::to_string(width) + " but the data holds label " + std::to_string(mx));
-      if (width == 0) throw Error(field, "'" + c + "': the data holds no labels and no width was given");
+      if (ds) {
+        int mx = max_label(loc ? ds->location : ds->target);
+        if (width == 0) width = mx + 1;
+        else if (mx >= width)
+          throw Error(loc ? "num_locations" : "num_targets",
+                      "is " + std::to_string(width) + " but the data holds label " + std::to_string(mx));
+      }
+      if (width == 0)
+        throw Error(field, "'" + c + "': " + (ds ? "the data holds no labels" : "no data") + " and no width was given");
       for (int k = 0; k < width; ++k)
-        add({loc ? Kind::kLocationOneHot : Kind::kTargetOneHot, nullptr, k}, c + "_" + std::to_string(k));
+        add({loc ? Kind::kLocationOneHot : Kind::kTargetOneHot, 0, k}, c + "_" + std::to_string(k));
     } else {
       throw Error(field, "unknown channel '" + c + "'");
     }
   }
+  return cols;
+}
 
+}  // namespace
+
+std::vector<std::string> channel_columns(const std::vector<std::string>& channels, const ChannelMatrixOptions& options) {
+  std::vector<std::string> names;
+  resolve_channels(channels, options, nullptr, names);
+  return names;
+}
+
+ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& channels,
+                             const ChannelMatrixOptions& o, std::size_t begin, std::size_t end) {
+  validate_dataset(ds);
+  if (end == kAllRows) end = ds.steps();
+  if (end > ds.steps()) throw Error("end", "is past the last row (" + std::to_string(ds.steps()) + ")");
+  if (begin > end) throw Error("begin", "is after end");
+
+  ChannelMatrix m;
+  const std::vector<Column> cols = resolve_channels(channels, o, &ds, m.column_names);
+  const std::vector<double>* const groups[] = {&ds.distance, &ds.colour, &ds.contact};
   m.rows = end - begin;
   m.cols = cols.size();
   m.data.assign(m.rows * m.cols, 0.0);
@@ -484,7 +498,7 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
       const Column& col = cols[k];
       double v = 0.0;
       switch (col.kind) {
-        case Kind::kSensor: v = (*col.group)[t * kSensors + col.index]; break;
+        case Kind::kSensor: v = (*groups[col.group])[t * kSensors + col.index]; break;
         case Kind::kActuator: v = ds.actuator[t]; break;
         case Kind::kX: v = ds.x[t]; break;
         case Kind::kY: v = ds.y[t]; break;

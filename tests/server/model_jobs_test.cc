@@ -81,12 +81,29 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 6000}}}}.dump()),
                422, "reservoir.size");
 
+  // the old top-level readout fields are refused, naming their place in the readout block
+  auto old_field = s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds}, {"lambda", 1e-3}}.dump());
+  expect_field(old_field, 400, "lambda");
+  EXPECT_NE(Json::parse(old_field->body)["error"]["message"].get<std::string>().find("readout.ridge.lambda"),
+            std::string::npos);
+  // a λ grid far over the server's limit is refused before anything is built or stored
+  expect_field(s.post("/v1/jobs", Json{{"kind", "train"}, {"dataset", ds},
+                                       {"readout", {{"cv", {{"lambda_count", 4000000}}}}}}.dump()),
+               422, "readout.cv.lambda_count");
+
+  // the default readout: double precision, λ by 3-fold CV over the engine's 10-λ grid
   std::string train = s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 80}, {"seed", 3}}},
-                                {"washout", 50}, {"end", 2000}, {"cv", {{"folds", 3}}}});
+                                {"washout", 50}, {"end", 2000}});
   Json tj = s.wait_for(train);
   ASSERT_EQ(tj["state"], "succeeded") << tj.dump();
   std::string model = tj["metrics"]["model"];
   EXPECT_TRUE(tj["metrics"]["cross_validated"].get<bool>());
+  // the stored request is the canonical typed config; the estimate is shown with the job
+  EXPECT_EQ(tj["request"]["readout"]["precision"], "double");
+  EXPECT_EQ(tj["request"]["readout"]["cv"]["lambdas"].size(), 10u);
+  EXPECT_EQ(tj["request"]["end"], 2000);
+  EXPECT_EQ(tj["estimate"]["reservoir_unit_steps"], 80.0 * 2000);
+  EXPECT_EQ(tj["estimate"]["ridge_solves"], 31.0);
   double nmse = tj["metrics"]["train_nmse"];
   EXPECT_GT(nmse, 0.0);
   EXPECT_LT(nmse, 1.0);  // the position is learnable from the sensors far better than its mean
@@ -102,19 +119,22 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   // free-run training (trainer.h): validated, capped by the server's limits, and it changes the
   // readout of the same request (same λ, chosen by the same CV)
   Json frt_req = {{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 80}, {"seed", 3}}},
-                  {"washout", 50}, {"end", 2000}, {"cv", {{"folds", 3}}}};
+                  {"washout", 50}, {"end", 2000}};
   auto with_frt = [&](Json o) {
     Json r = frt_req;
-    r["free_run_training"] = std::move(o);
+    r["readout"]["free_run_training"] = std::move(o);
     return r.dump();
   };
-  expect_field(s.post("/v1/jobs", with_frt({{"round", 2}})), 400, "free_run_training.round");
-  expect_field(s.post("/v1/jobs", with_frt({{"rounds", -1}})), 400, "free_run_training.rounds");
-  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 51}})), 422, "free_run_training.rounds");
-  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 6}, {"validate_candidates", true}})), 422,
-               "free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"round", 2}})), 400, "readout.free_run_training.round");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", -1}})), 400, "readout.free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 51}})), 422, "readout.free_run_training.rounds");
+  expect_field(s.post("/v1/jobs", with_frt({{"rounds", 6}, {"validate_candidates", true}})), 400,
+               "readout.free_run_training.validate_candidates");  // needs free-run CV
+  Json frcv = Json::parse(with_frt({{"rounds", 6}, {"validate_candidates", true}}));
+  frcv["readout"]["cv"] = {{"validation", "free_run"}};
+  expect_field(s.post("/v1/jobs", frcv.dump()), 422, "readout.free_run_training.rounds");  // 50 / 10 with it
   expect_field(s.post("/v1/jobs", with_frt({{"rounds", 2}, {"anchor_every", 10}, {"horizon", 101}})), 422,
-               "free_run_training.horizon");
+               "readout.free_run_training.horizon");
   Json exp_cfg = exp::load_experiment("localisation_e4_free_run_training");
   exp_cfg["readout"]["free_run_training"]["rounds"] = 60;
   expect_field(s.post("/v1/jobs", Json{{"kind", "experiment"}, {"config", exp_cfg}}.dump()), 422,

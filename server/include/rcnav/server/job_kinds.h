@@ -1,46 +1,31 @@
-// rcnav/server/job_kinds.h — what a job of each kind is: its request, its validation, its work.
+// rcnav/server/job_kinds.h — the registry of job kinds and the typed request of one job.
 //
-// A job request is a JSON object {"kind": K, ...fields of K}; prepare_job() validates it strictly
-// at submission (unknown fields, wrong types, out-of-range values, unknown ids -> rcnav::Error
-// naming the field; requests over the service's Limits -> Error(kLimit)) and returns the
-// normalised request that is stored with the job and later run by run_job() on a worker.
+// A job request is a JSON object {"kind": K, ...fields of K}. parse_job() turns it into the typed
+// config of its kind (rcnav/server/job_configs.h) — parsing is the validation: unknown fields,
+// wrong types and out-of-range values are rcnav::Error naming the field (HTTP 400), unknown ids
+// Error(kNotFound), a size field over the server's Limits Error(kLimit) (HTTP 422). The typed
+// value is what a worker runs; its canonical JSON (JobRequest::to_json, parse(to_json(c)) == c)
+// is what the store keeps, parsed again only when a job is recovered after a restart.
 //
-// Kinds (fields; defaults in brackets):
-//   experiment  "preset": name | "config": {experiment}, "runs": override [the experiment's]
-//   simulate    "environment": name, "seed" [1], "steps" [20000] | "episodes" [0], "robots" [1],
-//               "sensor_noise": bool [false]
-//               -> one stored dataset per robot; the result holds the trajectories
-//   train       "dataset": id, "inputs": [channel] [["distance","colour"]], "outputs": [channel]
-//               [["x_norm","y_norm"]], "reservoir": ReservoirParams [size 400], "features":
-//               FeatureSpec, "lambda" [1e-6], "cv": CvOptions [none: the fixed lambda; given: the
-//               rows are cut into `folds` contiguous runs and lambda is chosen by k-fold CV],
-//               "washout" [100], "begin" [0], "end" [all rows]
-//               -> a stored model and its training metrics
-//   evaluate    "model": id, "dataset": id, "mode": "free" | "teacher_forced" [teacher_forced],
-//               "warmup" [100], "begin" [0], "end" [all rows], "broken_sensors": [j] []
-//               -> metrics, predictions next to the desired outputs
-//   dream       "model": id, "dataset": id, "prefix" [500] teacher-forced rows, "steps" [1000]
-//               free-run rows -> the generated outputs (and the generated path when the model
-//               predicts x_norm / y_norm) next to the real ones
-// Channels are the names of sim::channel_matrix (x_norm / y_norm use the environment's box).
+// Every kind also estimates its cost (rcnav::Cost: flops and peak bytes, each share charged to
+// the request field responsible) from the typed config; prepare_job() refuses a request whose
+// estimate is over Limits::max_job_work / max_job_memory with Error(kLimit) naming the field that
+// dominates. The kinds, their fields and defaults are listed in job_configs.h and docs/server.md.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "rcnav/core/context.h"
+#include "rcnav/core/cost.h"
 #include "rcnav/core/json_read.h"
 #include "rcnav/server/options.h"
 #include "rcnav/server/store.h"
-
-namespace rcnav::esn {
-struct FreeRunTrainingOptions;  // rcnav/esn/trainer.h (not included: Eigen after httplib's resolv.h
-                                // breaks on its `_res` macro)
-}  // namespace rcnav::esn
 
 namespace rcnav::server {
 
@@ -65,29 +50,54 @@ struct JobOutput {
   Json result = Json::object();   // the full document of GET /v1/jobs/{id}/result
 };
 
+// What parsing a request may consult: the limits (size fields) and the store (ids of datasets
+// and models, whose rows and shapes the typed config records).
+struct JobContext {
+  const Limits& limits;
+  Store& store;
+};
+
+// A parsed, validated request of one kind (the typed config behind a type-erased handle).
+class JobRequest {
+ public:
+  virtual ~JobRequest() = default;
+  virtual const std::string& kind() const = 0;
+  // canonical JSON {"kind", every field with its value}; parsing it gives an equal config
+  virtual Json to_json() const = 0;
+  // estimated work and peak memory, fields named like the request ("reservoir.size")
+  virtual Cost cost() const = 0;
+  // the work, on a worker. Throws rcnav::Error (kCancelled when cancelled).
+  virtual JobOutput run(const JobEnv& env) const = 0;
+};
+using JobRequestPtr = std::shared_ptr<const JobRequest>;
+
+// One entry of the registry.
+struct JobKind {
+  std::string name;
+  std::string summary;                                             // one line for docs and OpenAPI
+  std::function<JobRequestPtr(const Json&, const JobContext&)> parse;  // the whole body, "kind" included
+  std::function<Json()> schema;                                    // OpenAPI properties of the fields
+  std::vector<std::string> required;                               // required fields (besides "kind")
+};
+// The registry: every job kind, once (server/src/job_kinds.cc).
+const std::vector<JobKind>& job_kinds();
 std::vector<std::string> job_kind_names();
 
-// Validates a POST /v1/jobs body and returns the normalised request (see above).
-Json prepare_job(const Json& body, const Limits& limits, Store& store);
-// Runs a prepared request. Throws rcnav::Error (kCancelled when cancelled).
-JobOutput run_job(const Json& request, const JobEnv& env);
+// Parses a request (a submitted body or a stored canonical request) into its typed config.
+JobRequestPtr parse_job(const Json& body, const JobContext& ctx);
+
+// A submitted job: its typed request and the estimate it was admitted with.
+struct PreparedJob {
+  JobRequestPtr request;
+  Cost estimate;
+};
+// parse_job() and the check of the estimate against limits.max_job_work / max_job_memory:
+// Error(kLimit, dominant field, "... estimate ... limit ...").
+PreparedJob prepare_job(const Json& body, const Limits& limits, Store& store);
+void check_cost(const Cost& c, const Limits& limits);
 
 // Geometry of an environment for plots: bounds, walls, objects, locations, protocol.
 Json environment_json(const std::string& name);
-
-// internal: the model kinds (server/src/model_jobs.cc)
-Json prepare_train(JsonReader& r, const Limits& limits, Store& store);
-Json prepare_evaluate(JsonReader& r, const Limits& limits, Store& store);
-Json prepare_dream(JsonReader& r, const Limits& limits, Store& store);
-JobOutput run_train(const Json& request, const JobEnv& env);
-JobOutput run_evaluate(const Json& request, const JobEnv& env);
-JobOutput run_dream(const Json& request, const JobEnv& env);
-
-// Caps readout free-run training (trainer.h) against the limits: rounds <= max_free_run_rounds (a
-// tenth of it with validate_candidates) and horizon <= 10 x anchor_every (a round runs at most 10x
-// the training steps). 422 naming the field.
-void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
-                                    const std::string& field);
 
 // Thins a series to at most `max_points` points (every k-th, keeping the last) for plots.
 std::vector<double> thin(const std::vector<double>& v, std::size_t max_points);

@@ -5,6 +5,9 @@
 // A job that is running when the manager stops (shutdown after the grace period) has its cancel
 // flag set and goes back to "queued" in the store, so the next start runs it again; a job found
 // "running" at start-up (the process died) is re-queued or failed per InterruptedPolicy.
+// A submitted job keeps its typed request (job_kinds.h) in memory until it finishes; the stored
+// canonical request is parsed again only for the jobs start() recovers from the store (a stored
+// request that no longer parses fails its job with that error).
 //
 // Each worker owns one ExecutionContext (ServiceOptions::job_threads threads) made at start-up;
 // the engine parallelises inside a job. The queue holds at most queue_capacity jobs: submit()
@@ -62,7 +65,7 @@ class JobManager {
   // Recovers the store (interrupted jobs, queued jobs) and starts the workers.
   void start();
   // Queues a prepared request (see job_kinds.h); returns the new job. Throws QueueFull, ShuttingDown.
-  JobRecord submit(const Json& request);
+  JobRecord submit(const PreparedJob& job);
   // The job with live progress; nullopt when unknown.
   std::optional<JobRecord> get(const std::string& id);
   // Cancels a queued job at once, a running one at its next step (the returned record shows the
@@ -76,6 +79,7 @@ class JobManager {
  private:
   struct Active {
     JobRecord rec;
+    JobRequestPtr request;     // the typed request that runs
     std::atomic<bool> cancel{false};
     bool running = false;
     bool user_cancel = false;  // cancel came from DELETE (not from shutdown)
@@ -84,6 +88,11 @@ class JobManager {
   void worker_loop(int w);
   void run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx);
   void log(const JobRecord& j, const char* what, const std::string& extra = "");
+  void recover_running();
+  void recover_queued();
+  // a finished run: the record's final state, stored; false when shutdown re-queued it
+  bool finish_run(const std::shared_ptr<Active>& a, std::optional<JobOutput>& out, const Json& error, bool cancelled);
+  void count_duration(double seconds, std::int64_t reservoir_steps);
 
   ServiceOptions opt_;
   Store& store_;

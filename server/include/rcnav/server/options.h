@@ -2,8 +2,9 @@
 //
 // ServiceOptions is filled from the command line (server/cli/cmd_serve.cc) or by a test, and
 // checked once by validate() before anything starts. Limits are the resource caps that every
-// job request is checked against at submission (a request over a limit is a 422 naming the
-// field; a body over max_body_bytes is a 413).
+// job request is checked against at submission: each size field of a request against its cap,
+// and the job's estimated work and memory (job_kinds.h) against max_job_work / max_job_memory
+// (a request over a limit is a 422 naming the field; a body over max_body_bytes is a 413).
 #pragma once
 
 #include <cstdint>
@@ -21,6 +22,14 @@ struct Limits {
   int max_robots = 64;                    // largest number of robots in a simulate job
   int max_free_run_rounds = 50;           // largest readout free_run_training.rounds of a train/experiment job
   int max_list = 200;                     // largest page size of the list routes
+  // the estimate of a job (rcnav::Cost from its typed config) must stay within these
+  double max_job_work = 2e13;             // estimated floating-point operations (~10 min on 2 cores)
+  double max_job_memory = 4e9;            // estimated peak bytes of the job's data
+  // size fields without a flag of their own
+  int max_cv_lambdas = 100;               // λ candidates of readout.cv
+  int max_cv_folds = 20;                  // readout.cv.folds
+  int max_channels = 32;                  // names in a train job's inputs / outputs
+  int max_episodes = 10000;               // episodes of a simulate job
 };
 
 // What happens at start-up to a job that was running when the previous process died.

@@ -3,7 +3,7 @@
 // Layout of a data directory:
 //   rcnav.db              SQLite database (journal_mode=WAL, synchronous=NORMAL), tables
 //                           jobs(id, kind, state, request, created_at, started_at, finished_at,
-//                                stage, fraction, metrics, error, result, attempts)
+//                                stage, fraction, metrics, error, result, attempts, estimate)
 //                           datasets(id, job_id, created_at, meta)
 //                           models(id, job_id, created_at, meta)
 //   datasets/<id>.npz     one dataset per file (sim::write_dataset, npz)
@@ -14,6 +14,8 @@
 // Times are seconds since the Unix epoch (double). JSON columns hold compact JSON text; "result"
 // holds the full result document of a finished job (it can be large) and is read only on demand.
 // One connection serialised by a mutex: every call is short; thread-safe.
+// Opening a database made by an older version adds the columns it lacks (migrate(): "estimate",
+// NULL for the jobs stored before it).
 #pragma once
 
 #include <cstdint>
@@ -39,13 +41,14 @@ struct JobRecord {
   std::string id;
   std::string kind;                // simulate | train | evaluate | dream | experiment
   JobState state = JobState::kQueued;
-  Json request = Json::object();   // the validated request as submitted
+  Json request = Json::object();   // the canonical JSON of the typed request (job_kinds.h)
   double created_at = 0, started_at = 0, finished_at = 0;  // 0 = not yet
   std::string stage;               // progress stage
   double fraction = 0;             // progress in [0, 1]
   Json metrics;                    // summary metrics when succeeded (null otherwise)
   Json error;                      // {"code", "message", "field"} when failed (null otherwise)
   int attempts = 0;                // times the job was started
+  Json estimate;                   // rcnav::Cost::to_json() of the request at submission (null: unknown)
 };
 
 // A stored dataset or model: its id, the job that made it and its metadata (shape, seed, ...).
@@ -68,7 +71,7 @@ class Store {
 
   // ---- jobs
   void insert_job(const JobRecord& job);
-  // writes every column of the record (not the result)
+  // writes every column of the record (not the result, not the estimate, fixed at insertion)
   void update_job(const JobRecord& job);
   // the state and the result together (one transaction)
   void finish_job(const JobRecord& job, const Json* result);
@@ -91,6 +94,7 @@ class Store {
 
  private:
   void exec(const char* sql);
+  void migrate();
 
   std::string dir_;
   sqlite3* db_ = nullptr;

@@ -190,6 +190,12 @@ struct ChannelMatrix {
   }
 };
 
+// Names of the columns the channels give (see the channel list at the top), without data: a
+// name check for configs. One-hot channels need their width in the options (0 is an error here).
+// Throws Error("channels[i]", ...) for an unknown name, as channel_matrix does.
+std::vector<std::string> channel_columns(const std::vector<std::string>& channels,
+                                         const ChannelMatrixOptions& options = {});
+
 // Columns of the named channels for rows [begin, end) (see the channel list at the top).
 ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& channels,
                              const ChannelMatrixOptions& options = {}, std::size_t begin = 0,

@@ -1,0 +1,154 @@
+// rcnav/server/job_configs.h — the typed config of every job kind: fields, defaults, parsing,
+// canonical JSON, cost and the work itself.
+//
+// Each config C has
+//   static constexpr const char* kName;                      its "kind"
+//   static C from_json(const Json& body, const JobContext&); parse = validation (job_kinds.h)
+//   Json to_json() const;                                    canonical; from_json(to_json()) == *this
+//   Cost cost() const;                                       estimate from the typed fields
+//   bool operator==(const C&) const;
+// and a free run(const C&, const JobEnv&). Fields a request gives are listed with their
+// defaults; fields marked "from the store" are filled by from_json from the dataset / model the
+// request names (so the config alone gives the cost) and are not part of the JSON.
+// Not included by files that include httplib.h (Eigen after its resolv.h breaks on `_res`).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/server/job_kinds.h"
+
+namespace rcnav::server {
+
+// simulate: robots in a bundled environment -> one stored dataset per robot.
+struct SimulateJob {
+  static constexpr const char* kName = "simulate";
+  std::string environment;       // a bundled environment name (required)
+  std::uint64_t seed = 1;
+  std::int64_t steps = 20000;    // steps per robot; with episodes: the cap on steps per robot
+                                 // [the server's largest run, within max_total_steps]
+  int episodes = 0;              // > 0: run each robot until it finished this many episodes (T-maze)
+  int robots = 1;
+  bool sensor_noise = false;     // the paper's sensor noise on the stored datasets
+
+  static SimulateJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const SimulateJob&) const = default;
+};
+JobOutput run(const SimulateJob& c, const JobEnv& env);
+
+// train: a reservoir and a ridge readout on a stored dataset -> a stored model.
+struct TrainJob {
+  static constexpr const char* kName = "train";
+  std::string dataset;                                     // dataset id (required)
+  std::vector<std::string> inputs{"distance", "colour"};   // channels (sim::channel_names)
+  std::vector<std::string> outputs{"x_norm", "y_norm"};
+  esn::ReservoirParams reservoir;  // "reservoir" without inputs / outputs (set from the channels' columns)
+  // "readout": precision, features, ridge, cv (null: the fixed ridge.lambda; a grid: the rows are
+  // cut into cv.folds contiguous runs and λ is chosen by k-fold CV), free_run_steps,
+  // free_run_training (esn::ReadoutOptions: read and written only by readout_from_json /
+  // readout_to_json in model_jobs.cc)
+  esn::TrainOptions readout;
+  int washout = 100;            // leading rows of each run whose states are not used
+  std::int64_t begin = 0;       // rows [begin, end) of the dataset [all rows]
+  std::int64_t end = 0;
+  // from the store
+  std::string environment;      // the dataset's environment
+  std::int64_t dataset_rows = 0;
+  std::vector<std::string> input_columns, output_columns;
+
+  static TrainJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const TrainJob& o) const;
+};
+JobOutput run(const TrainJob& c, const JobEnv& env);
+
+// What evaluate and dream know of the model they run (from the store).
+struct StoredModel {
+  esn::ReservoirParams reservoir;
+  esn::FeatureSpec features;
+  std::vector<std::string> inputs, outputs;  // channel names
+  std::vector<std::string> output_columns;
+  std::string environment;
+  Json pose;                                 // the x_norm / y_norm box
+  std::int64_t dataset_rows = 0;             // rows of the dataset the job runs on
+  bool operator==(const StoredModel& o) const;
+};
+
+// evaluate: a stored model on a stored dataset (same environment) -> metrics and predictions.
+struct EvaluateJob {
+  static constexpr const char* kName = "evaluate";
+  std::string model, dataset;          // ids (required)
+  bool free_run = false;               // "mode": "free" | "teacher_forced" [teacher_forced]
+  int warmup = 100;                    // leading teacher-forced rows that are not scored
+  std::int64_t begin = 0, end = 0;     // rows [all]
+  std::vector<int> broken_sensors;     // distance sensors set to 0, each in [0, 16]
+  StoredModel stored;                  // from the store
+
+  static EvaluateJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const EvaluateJob&) const = default;
+};
+JobOutput run(const EvaluateJob& c, const JobEnv& env);
+
+// dream: a stored model teacher-forced through a prefix of a dataset, then free -> generated outputs.
+struct DreamJob {
+  static constexpr const char* kName = "dream";
+  std::string model, dataset;    // ids (required)
+  std::int64_t prefix = 500;     // teacher-forced rows
+  std::int64_t steps = 1000;     // free-run rows after them
+  StoredModel stored;            // from the store
+
+  static DreamJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const DreamJob&) const = default;
+};
+JobOutput run(const DreamJob& c, const JobEnv& env);
+
+// experiment: a bundled preset or an inline experiment document, run by its experiment kind.
+struct ExperimentJob {
+  static constexpr const char* kName = "experiment";
+  // the whole experiment document ("preset": name loads it; "config": {...} gives it; "runs"
+  // overrides its runs). Canonical form: {"config", "source"}.
+  Json config;
+  std::string source;            // "preset:<name>" or "inline" (a label; the config is what runs)
+
+  static ExperimentJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const ExperimentJob&) const = default;
+};
+JobOutput run(const ExperimentJob& c, const JobEnv& env);
+
+// The cost of an experiment config. Until exp::Experiment::cost() exists this returns an empty
+// Cost (no work or memory estimate: experiment jobs are bounded by the key checks in
+// ExperimentJob::from_json); it is the one place to switch to the experiment's own estimate.
+Cost experiment_cost(const Json& config);
+
+// The train job's "readout" block: the one reader and writer (esn::ReadoutOptions::from_json /
+// to_json once it exists; TrainOptions until then, without its runner-only keys).
+esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix);
+Json readout_to_json(const esn::TrainOptions& o);
+
+// Caps readout free-run training (trainer.h) against the limits: rounds <= max_free_run_rounds (a
+// tenth of it with validate_candidates) and horizon <= 10 x anchor_every (a round runs at most 10x
+// the training steps). Error(kLimit) naming the field.
+void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
+                                    const std::string& field);
+
+// Columns of the channels (sim::channel_columns with the environment's pose box and label
+// widths); Error naming "field[i]" on an unknown channel.
+std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,
+                                            const std::string& field);
+
+// A size field over a limit: Error(kLimit, field, "is V; the server's limit is L <what>").
+void check_limit(const std::string& field, double value, double limit, const std::string& what);
+
+}  // namespace rcnav::server

@@ -1,0 +1,128 @@
+// The cost of every job kind, from its typed config (rcnav::Cost: flops and peak bytes, each
+// share charged to the request field responsible). The constants per row and per step were
+// measured on the job service (docs/server.md, "Limits"); the formulas count the dominant terms:
+//   reservoir step   2 nnz(Wres) + 2 N (inputs + fed-back outputs) + 10 N     (sparse step, tanh)
+//   Gram row         F² + 2 F O                                               (XᵀX, XᵀY)
+//   ridge solve      F³ / 3 + 2 F² O + 2 F²                                   (Cholesky, solve)
+// with N units, F readout features and O outputs.
+#include <algorithm>
+
+#include "rcnav/server/job_configs.h"
+
+namespace rcnav::server {
+
+namespace {
+
+// a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
+// heading (doubles) and location, target, episode (int32)
+constexpr double kDatasetBytesPerRow = 3 * 17 * 8 + 4 * 8 + 3 * 4;
+// peak memory per simulated robot step: the growing dataset vectors (up to twice their size
+// while they grow), the copy taken for storing and the npz writer's buffer (measured)
+constexpr double kSimulateBytesPerRow = 1100;
+// work of one robot step in flop-equivalents: 17 rays against the walls and objects, the
+// controller and the motion (measured as time per robot step x the reservoir jobs' flop rate)
+constexpr double kFlopsPerRobotStep = 2e4;
+
+double step_flops(const esn::ReservoirParams& p) {
+  const double n = p.size, nnz = p.connectivity * n * n;
+  return 2 * nnz + 2 * n * (p.inputs + (p.feedback ? p.outputs : 0)) + 10 * n;
+}
+
+// CSR Wres (value + column index per entry), Win, Wfb, bias and a few state vectors
+double weight_bytes(const esn::ReservoirParams& p) {
+  const double n = p.size, nnz = p.connectivity * n * n;
+  return nnz * 12 + n * (p.inputs + (p.feedback ? p.outputs : 0)) * 8 + 8 * n * 8;
+}
+
+double solve_flops(double f, double o) { return f * f * f / 3 + 2 * f * f * o + 2 * f * f; }
+
+double features_of(const esn::FeatureSpec& s, const esn::ReservoirParams& p) {
+  return s.count(p.size, p.inputs, p.outputs);
+}
+
+}  // namespace
+
+Cost SimulateJob::cost() const {
+  Cost c;
+  const double rows = static_cast<double>(steps) * robots;
+  c.add_robot("steps", rows, rows * kFlopsPerRobotStep);
+  c.add_bytes("steps", rows * kSimulateBytesPerRow);
+  return c;
+}
+
+// Train, stage by stage: the harvest (reservoir steps and Gram rows), the fit (one solve, or L λ
+// x k folds candidates and a refit), free-run validation of the candidates, free-run training
+// rounds (each a free run over the anchors' horizons, Gram rows and a solve; for every candidate
+// with validate_candidates).
+Cost TrainJob::cost() const {
+  const esn::ReservoirParams& p = reservoir;
+  const double T = static_cast<double>(end - begin), N = p.size, I = p.inputs, O = p.outputs;
+  const double F = features_of(readout.features, p), step = step_flops(p);
+  const bool cv = !readout.cv.lambdas.empty();
+  const double L = cv ? static_cast<double>(readout.cv.lambdas.size()) : 0.0, k = cv ? readout.cv.folds : 1;
+  Cost c;
+  c.add_bytes("dataset", static_cast<double>(dataset_rows) * kDatasetBytesPerRow);
+  c.add_bytes("end", T * (I + O) * 8);
+  // the weights and the Gram statistics: a group per fold, the total and a working copy
+  c.add_bytes("reservoir.size", weight_bytes(p) + (k + 2) * F * F * 8);
+  c.add_reservoir("end", N * T, T * (step + F * F + 2 * F * O));
+  c.add_ridge("reservoir.size", 1, solve_flops(F, O));
+  if (cv) {
+    c.add_ridge("readout.cv.lambda_count", L * k, L * k * (solve_flops(F, O) + (k + 1) * F * F));
+    if (readout.cv.validation == esn::CvOptions::Validation::kFreeRun) {
+      // every candidate runs free over its held-out fold: L x the rows in all
+      c.add_reservoir("readout.cv.lambda_count", L * N * T, L * T * (step + 2 * F * O));
+      c.add_bytes("readout.cv.lambda_count", L * k * (N + O * F + 2 * O) * 8);
+    }
+  }
+  const esn::FreeRunTrainingOptions& fr = readout.free_run_training;
+  if (fr.rounds > 0) {
+    const double rows = T / fr.anchor_every * fr.horizon;  // free-run rows of one round
+    const double each = fr.validate_candidates ? std::max(1.0, L * k) : 1.0;
+    const double work = fr.rounds * each * (rows * (step + F * F + 2 * F * O) + solve_flops(F, O));
+    c.add_reservoir("readout.free_run_training.rounds", fr.rounds * each * rows * N, work);
+    // the free runs of a round are one batch (a state per anchor) and the rows they add
+    c.add_bytes("readout.free_run_training.horizon", (T / fr.anchor_every) * (N + F) * 8);
+    if (fr.validate_candidates)
+      c.add_bytes("readout.free_run_training.validate_candidates", L * k * F * F * 8);
+  }
+  return c;
+}
+
+namespace {
+
+// what running a stored model over `rows` rows holds: the dataset, its matrices, the weights
+void add_model_bytes(Cost& c, const StoredModel& m, double rows, const std::string& rows_field) {
+  const double I = m.reservoir.inputs, O = m.reservoir.outputs;
+  c.add_bytes("dataset", static_cast<double>(m.dataset_rows) * kDatasetBytesPerRow);
+  c.add_bytes(rows_field, rows * (I + O) * 8 + 3 * rows * O * 8);  // inputs, targets, predictions
+  c.add_bytes("model", weight_bytes(m.reservoir));
+}
+
+double model_step_flops(const StoredModel& m) {
+  const double F = features_of(m.features, m.reservoir);
+  return step_flops(m.reservoir) + 2 * F * m.reservoir.outputs;
+}
+
+}  // namespace
+
+Cost EvaluateJob::cost() const {
+  const double T = static_cast<double>(end - begin);
+  Cost c;
+  add_model_bytes(c, stored, T, "end");
+  c.add_reservoir("end", stored.reservoir.size * T, T * model_step_flops(stored));
+  return c;
+}
+
+Cost DreamJob::cost() const {
+  Cost c;
+  add_model_bytes(c, stored, static_cast<double>(prefix + steps), "steps");
+  const double n = stored.reservoir.size, step = model_step_flops(stored);
+  c.add_reservoir("prefix", n * static_cast<double>(prefix), static_cast<double>(prefix) * step);
+  c.add_reservoir("steps", n * static_cast<double>(steps), static_cast<double>(steps) * step);
+  return c;
+}
+
+Cost experiment_cost(const Json& /*config*/) { return Cost{}; }
+
+}  // namespace rcnav::server

@@ -1,0 +1,93 @@
+// What the model jobs share: stored artifacts, channel matrices, JSON of metrics and arrays.
+#include "model_data.h"
+
+#include <algorithm>
+
+#include "rcnav/server/job_configs.h"
+#include "rcnav/sim/dataset_io.h"
+#include "rcnav/sim/environment.h"
+
+namespace rcnav::server {
+
+ArtifactRecord need_artifact(Store& store, const std::string& table, const std::string& field, const std::string& id) {
+  auto a = store.get_artifact(table, id);
+  if (!a) throw Error(ErrorCode::kNotFound, field, "no " + table.substr(0, table.size() - 1) + " with id '" + id + "'");
+  return *a;
+}
+
+sim::ChannelMatrixOptions channel_options(const std::string& environment) {
+  sim::Environment e = sim::load_environment(environment);
+  sim::ChannelMatrixOptions o;
+  o.pose = sim::PoseTransform::from_box(e.world.lo().x, e.world.hi().x, e.world.lo().y, e.world.hi().y);
+  o.num_locations = 0;
+  for (const auto& l : e.world.locations()) o.num_locations = std::max(o.num_locations, l.id + 1);
+  o.num_targets = static_cast<int>(e.world.objects().size());
+  return o;
+}
+
+std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,
+                                            const std::string& field) {
+  try {
+    return sim::channel_columns(channels, channel_options(environment));
+  } catch (const Error& e) {
+    std::string f = e.field();
+    if (f.rfind("channels", 0) == 0) f = field + f.substr(8);
+    throw Error(e.code(), f, e.message());
+  }
+}
+
+Json pose_json(const sim::PoseTransform& p) {
+  return {{"x_min", p.x_min}, {"x_max", p.x_max}, {"y_min", p.y_min}, {"y_max", p.y_max}};
+}
+
+LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vector<std::string>& inputs,
+                     const std::vector<std::string>& outputs, std::int64_t begin, std::int64_t end,
+                     const std::vector<int>& broken_sensors) {
+  LoadedRows l;
+  l.ds = sim::read_dataset(store.dataset_path(dataset_id));
+  if (!broken_sensors.empty()) sim::mask_sensors(l.ds, broken_sensors);
+  sim::ChannelMatrixOptions o = channel_options(l.ds.environment);
+  l.pose = pose_json(*o.pose);
+  const auto b = static_cast<std::size_t>(begin), e = static_cast<std::size_t>(end);
+  if (!inputs.empty()) l.u = sim::channel_matrix(l.ds, inputs, o, b, e);
+  l.y = sim::channel_matrix(l.ds, outputs, o, b, e);
+  return l;
+}
+
+Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names) {
+  Json o = Json::object();
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    std::vector<double> v(static_cast<std::size_t>(m.rows()));
+    for (Eigen::Index i = 0; i < m.rows(); ++i) v[static_cast<std::size_t>(i)] = m(i, c);
+    o[names[static_cast<std::size_t>(c)]] = thin(v, 4000);
+  }
+  return o;
+}
+
+Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, const Json& pose) {
+  auto ix = std::find(names.begin(), names.end(), "x_norm");
+  auto iy = std::find(names.begin(), names.end(), "y_norm");
+  if (ix == names.end() || iy == names.end()) return Json();
+  sim::PoseTransform t = sim::pose_transform_from_json(pose, "pose");
+  std::vector<double> x, y;
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    x.push_back(t.world_x(m(i, ix - names.begin())));
+    y.push_back(t.world_y(m(i, iy - names.begin())));
+  }
+  return {{"x", thin(x, 4000)}, {"y", thin(y, 4000)}};
+}
+
+Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& names) {
+  Json per = Json::object();
+  for (Eigen::Index c = 0; c < m.nmse.size(); ++c) per[names[static_cast<std::size_t>(c)]] = m.nmse(c);
+  return {{"nmse", m.nmse_mean}, {"nrmse", m.nrmse}, {"mse", m.mean_mse}, {"samples", m.samples}, {"nmse_per_output", per}};
+}
+
+void read_row_range(JsonReader& r, std::int64_t rows, std::int64_t& begin, std::int64_t& end) {
+  begin = r.get_or<std::int64_t>("begin", 0);
+  end = r.get_or<std::int64_t>("end", rows);
+  if (begin < 0 || begin >= rows) throw Error("begin", "must be in [0, " + std::to_string(rows) + ")");
+  if (end <= begin + 1 || end > rows) throw Error("end", "must be in (begin + 1, " + std::to_string(rows) + "]");
+}
+
+}  // namespace rcnav::server

@@ -1,0 +1,44 @@
+// Private to server/src: what the model jobs (train, evaluate, dream) share — looking up stored
+// artifacts, loading a dataset's channel matrices, and the JSON of their metrics and arrays.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rcnav/esn/metrics.h"
+#include "rcnav/server/store.h"
+#include "rcnav/sim/dataset.h"
+#include "rcnav/sim/preprocess.h"
+
+namespace rcnav::server {
+
+// the artifact, or Error(kNotFound, field, "no <what> with id '<id>'")
+ArtifactRecord need_artifact(Store& store, const std::string& table, const std::string& field, const std::string& id);
+
+// channel_matrix options of an environment: x_norm / y_norm over its box, one-hot widths from it
+sim::ChannelMatrixOptions channel_options(const std::string& environment);
+Json pose_json(const sim::PoseTransform& p);
+
+// A stored dataset and its input / output matrices over rows [begin, end).
+struct LoadedRows {
+  sim::Dataset ds;
+  sim::ChannelMatrix u, y;
+  Json pose;
+};
+LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vector<std::string>& inputs,
+                     const std::vector<std::string>& outputs, std::int64_t begin, std::int64_t end,
+                     const std::vector<int>& broken_sensors);
+
+// {name: thinned column} of a matrix
+Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names);
+// x/y in world units when the columns hold x_norm and y_norm; null otherwise
+Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, const Json& pose);
+Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& names);
+
+// rows [begin, end) of a request: "begin" [0], "end" [all rows]; Error naming the field
+void read_row_range(JsonReader& r, std::int64_t rows, std::int64_t& begin, std::int64_t& end);
+
+}  // namespace rcnav::server

@@ -1,0 +1,236 @@
+// The API routes (service.h lists them): jobs, resources, health, metrics, OpenAPI and the page.
+#include <algorithm>
+#include <filesystem>
+#include <regex>
+#include <set>
+
+#include "rcnav/exp/experiment.h"
+#include "rcnav/sim/environment.h"
+#include "service_impl.h"
+
+namespace rcnav::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Strict query strings: only the named parameters, each at most once.
+struct Query {
+  Query(const Request& req, std::initializer_list<const char*> allowed) : req_(req) {
+    std::set<std::string> ok(allowed.begin(), allowed.end());
+    // a POST body sent as a form is parsed into params too: only the URL's query counts here
+    if (req.method == "POST") {
+      if (req.target.find('?') != std::string::npos) throw Error("query", "query parameters are not accepted here");
+      return;
+    }
+    for (const auto& [k, v] : req.params) {
+      if (!ok.count(k)) throw Error(k, "unknown query parameter");
+      if (req.get_param_value_count(k.c_str()) > 1) throw Error(k, "given more than once");
+    }
+  }
+  std::string str(const char* k) const { return req_.has_param(k) ? req_.get_param_value(k) : std::string(); }
+  int integer(const char* k, int fallback, int lo, int hi) const {
+    if (!req_.has_param(k)) return fallback;
+    std::string s = req_.get_param_value(k);
+    try {
+      std::size_t pos = 0;
+      long long v = std::stoll(s, &pos);
+      if (pos != s.size()) throw std::invalid_argument(s);
+      if (v < lo || v > hi) throw Error(k, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      return static_cast<int>(v);
+    } catch (const Error&) {
+      throw;
+    } catch (const std::exception&) {
+      throw Error(k, "expected an integer, got '" + s + "'");
+    }
+  }
+  const Request& req_;
+};
+
+}  // namespace
+
+const std::vector<std::pair<std::string, std::regex>>& route_patterns() {
+  static const std::vector<std::pair<std::string, std::regex>> p = {
+      {"GET", std::regex("/healthz")},
+      {"GET", std::regex("/metrics")},
+      {"GET", std::regex("/v1/openapi\\.json")},
+      {"GET POST", std::regex("/v1/jobs")},
+      {"GET DELETE", std::regex("/v1/jobs/[^/]+")},
+      {"GET", std::regex("/v1/jobs/[^/]+/result")},
+      {"GET", std::regex("/v1/(environments|experiments|datasets|models)(/[^/]+)?")},
+  };
+  return p;
+}
+
+JobRecord Service::Impl::find_job(const std::string& id) {
+  auto j = jobs.get(id);
+  if (!j) throw Error(ErrorCode::kNotFound, "id", "no job with id '" + id + "'");
+  return *j;
+}
+
+Json Service::Impl::page(const Json& items, std::int64_t total, int limit, int offset) {
+  Json o = {{"items", items}, {"total", total}, {"limit", limit}, {"offset", offset}};
+  if (offset + static_cast<std::int64_t>(items.size()) < total) o["next_offset"] = offset + items.size();
+  else o["next_offset"] = nullptr;
+  return o;
+}
+
+Json Service::Impl::artifact_json(const std::string& kind, const ArtifactRecord& a) {
+  return {{"id", a.id},
+          {"url", "/v1/" + kind + "/" + a.id},
+          {"job_id", a.job_id},
+          {"created_at", a.created_at},
+          {"meta", a.meta}};
+}
+
+Json Service::Impl::experiments_list() {
+  Json items = Json::array();
+  std::vector<std::string> names;
+  try {
+    names = exp::preset_names();
+  } catch (const Error&) {
+    // no reproduce.json: every preset file, sorted
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(exp::experiments_dir(), ec))
+      if (e.path().extension() == ".json" && e.path().stem() != "reproduce") names.push_back(e.path().stem().string());
+    std::sort(names.begin(), names.end());
+  }
+  for (const auto& n : names) {
+    fs::path p = fs::path(exp::experiments_dir()) / (n + ".json");
+    if (!fs::is_regular_file(p)) continue;
+    try {
+      Json c = read_json_file(p.string());
+      items.push_back({{"name", n},
+                       {"url", "/v1/experiments/" + n},
+                       {"kind", c.value("kind", "")},
+                       {"description", c.value("description", "")},
+                       {"runs", c.value("runs", 1)}});
+    } catch (const std::exception&) {
+      // an unreadable preset is skipped in the list (GET /v1/experiments/{name} reports it)
+    }
+  }
+  return items;
+}
+
+void Service::Impl::routes() {
+  http.Get("/healthz", wrap([this](const Request&, Response& res) {
+    send_json(res, 200, {{"status", "ok"}, {"version", RCNAV_VERSION}, {"accepting", jobs.accepting()}});
+  }));
+  http.Get("/metrics", wrap([this](const Request&, Response& res) {
+    res.status = 200;
+    res.set_content(metrics_text(jobs.stats()), "text/plain; version=0.0.4");
+  }));
+  http.Get("/v1/openapi.json", wrap([](const Request&, Response& res) { send_json(res, 200, openapi_document()); }));
+
+  http.Post("/v1/jobs", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    JobRecord j = jobs.submit(prepare_job(body_json(req), opt.limits, store));
+    res.set_header("Location", "/v1/jobs/" + j.id);
+    send_json(res, 202, job_json(j));
+  }));
+  http.Get("/v1/jobs", wrap([this](const Request& req, Response& res) {
+    Query q(req, {"state", "limit", "offset"});
+    std::optional<JobState> st;
+    if (std::string s = q.str("state"); !s.empty()) st = parse_job_state(s, "state");
+    int limit = q.integer("limit", 50, 1, opt.limits.max_list);
+    int offset = q.integer("offset", 0, 0, 1 << 30);
+    Json items = Json::array();
+    for (const auto& j : store.list_jobs(st, limit, offset)) {
+      // live progress for the running ones
+      auto live = (j.state == JobState::kRunning) ? jobs.get(j.id) : std::nullopt;
+      items.push_back(job_json(live ? *live : j, false));
+    }
+    send_json(res, 200, page(items, store.count_jobs(st), limit, offset));
+  }));
+  http.Get(R"(/v1/jobs/([^/]+))", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    send_json(res, 200, job_json(find_job(req.matches[1])));
+  }));
+  http.Delete(R"(/v1/jobs/([^/]+))", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    JobRecord j = jobs.cancel(req.matches[1]);
+    Json o = job_json(j);
+    o["cancel_requested"] = true;
+    send_json(res, j.state == JobState::kCancelled ? 200 : 202, o);
+  }));
+  http.Get(R"(/v1/jobs/([^/]+)/result)", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    JobRecord j = find_job(req.matches[1]);
+    if (j.state != JobState::kSucceeded) {
+      Json e = {{"error",
+                 {{"code", "not_ready"},
+                  {"message", std::string("the job is ") + job_state_name(j.state) + "; a result exists once it succeeded"},
+                  {"field", "id"}}},
+                {"state", job_state_name(j.state)}};
+      send_json(res, j.state == JobState::kFailed || j.state == JobState::kCancelled ? 410 : 409, e);
+      return;
+    }
+    auto r = store.get_result(j.id);
+    if (!r) throw Error(ErrorCode::kNotFound, "id", "the job has no stored result");
+    res.status = 200;
+    res.set_content(*r, kJsonType);
+  }));
+
+  http.Get("/v1/environments", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    Json items = Json::array();
+    for (const auto& n : sim::bundled_environments()) {
+      Json it = {{"name", n}, {"url", "/v1/environments/" + n}};
+      try {
+        sim::Environment e = sim::load_environment(n);
+        it["description"] = e.description;
+        it["protocol"] = sim::protocol_name(e.protocol.kind);
+      } catch (const std::exception& ex) {
+        it["error"] = ex.what();
+      }
+      items.push_back(it);
+    }
+    send_json(res, 200, page(items, items.size(), static_cast<int>(items.size()), 0));
+  }));
+  http.Get(R"(/v1/environments/([^/]+))", wrap([](const Request& req, Response& res) {
+    Query q(req, {});
+    try {
+      send_json(res, 200, environment_json(req.matches[1]));
+    } catch (const Error& e) {
+      throw Error(e.code() == ErrorCode::kInvalidArgument && e.field() == "environment" ? ErrorCode::kNotFound : e.code(),
+                  "name", e.message());
+    }
+  }));
+  http.Get("/v1/experiments", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    Json items = experiments_list();
+    send_json(res, 200, page(items, items.size(), static_cast<int>(items.size()), 0));
+  }));
+  http.Get(R"(/v1/experiments/([^/]+))", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    std::string name = req.matches[1];
+    for (const auto& it : experiments_list())
+      if (it["name"] == name) {
+        send_json(res, 200, {{"name", name}, {"config", read_json_file(
+            (fs::path(exp::experiments_dir()) / (name + ".json")).string())}});
+        return;
+      }
+    throw Error(ErrorCode::kNotFound, "name", "no experiment preset named '" + name + "'");
+  }));
+  for (std::string kind : {"datasets", "models"}) {
+    http.Get("/v1/" + kind, wrap([this, kind](const Request& req, Response& res) {
+      Query q(req, {"limit", "offset"});
+      int limit = q.integer("limit", 50, 1, opt.limits.max_list);
+      int offset = q.integer("offset", 0, 0, 1 << 30);
+      Json items = Json::array();
+      for (const auto& a : store.list_artifacts(kind, limit, offset)) items.push_back(artifact_json(kind, a));
+      send_json(res, 200, page(items, store.count_artifacts(kind), limit, offset));
+    }));
+    http.Get("/v1/" + kind + "/([^/]+)", wrap([this, kind](const Request& req, Response& res) {
+      Query q(req, {});
+      auto a = store.get_artifact(kind, req.matches[1]);
+      if (!a) throw Error(ErrorCode::kNotFound, "id", "no " + kind.substr(0, kind.size() - 1) + " with id '" +
+                                                      std::string(req.matches[1]) + "'");
+      send_json(res, 200, artifact_json(kind, *a));
+    }));
+  }
+  // the web page: everything that is not an API route
+  http.Get(R"(/((?!v1/|v1$)[^?]*))", wrap([this](const Request& req, Response& res) { serve_static(opt.web_dir, req, res); }));
+}
+
+}  // namespace rcnav::server
