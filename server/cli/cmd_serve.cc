@@ -35,8 +35,8 @@ const char* kUsage =
     "  --max-runs N         largest runs of an experiment (default 100)\n"
     "  --max-robots N       largest robots of a simulate job (default 64)\n"
     "  --max-free-run-rounds N  largest free_run_training.rounds of a train/experiment job (default 50)\n"
-    "  --max-job-work FLOP  largest estimated work of a job, in floating-point operations (default 2e13,\n"
-    "                       about 10 minutes of one worker on 2 cores); 422 naming the field that dominates\n"
+    "  --max-job-work FLOP  largest estimated work of a job, in floating-point operations (default 1e12,\n"
+    "                       7-17 minutes of a worker on 2 busy cores); 422 naming the field that dominates\n"
     "  --max-job-memory B   largest estimated peak memory of a job's data, in bytes (default 4e9)\n"
     "  --quiet              no request / job log lines\n";
 

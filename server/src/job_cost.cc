@@ -1,6 +1,7 @@
 // The cost of every job kind, from its typed config (rcnav::Cost: flops and peak bytes, each
 // share charged to the request field responsible). The constants per row and per step were
-// measured on the job service (docs/server.md, "Limits"); the formulas count the dominant terms:
+// measured on the job service (docs/server.md, "Limits": the train, evaluate and simulate estimates
+// were 0.7 to 1.4 times the measured peaks); the formulas count the dominant terms:
 //   reservoir step   2 nnz(Wres) + 2 N (inputs + fed-back outputs) + 10 N     (sparse step, tanh)
 //   Gram row         F² + 2 F O                                               (XᵀX, XᵀY)
 //   ridge solve      F³ / 3 + 2 F² O + 2 F²                                   (Cholesky, solve)
@@ -16,11 +17,13 @@ namespace {
 // a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
 // heading (doubles) and location, target, episode (int32)
 constexpr double kDatasetBytesPerRow = 3 * 17 * 8 + 4 * 8 + 3 * 4;
-// peak memory per simulated robot step: the growing dataset vectors (up to twice their size
-// while they grow), the copy taken for storing and the npz writer's buffer (measured)
-constexpr double kSimulateBytesPerRow = 1100;
+// peak memory of a simulation: every robot's growing dataset vectors (with their growth slack),
+// and, for the robot being stored, its copy and the npz writer's buffer (measured: 1 robot x
+// 100,000 / 400,000 steps peaked at 205 / 774 MB, 4 robots x 100,000 at 372 MB)
+constexpr double kSimulateBytesPerRow = 800;
+constexpr double kStoreBytesPerStep = 1100;
 // work of one robot step in flop-equivalents: 17 rays against the walls and objects, the
-// controller and the motion (measured as time per robot step x the reservoir jobs' flop rate)
+// controller and the motion (measured: a robot step took as long as 2e4 flop of a train job)
 constexpr double kFlopsPerRobotStep = 2e4;
 
 double step_flops(const esn::ReservoirParams& p) {
@@ -46,7 +49,7 @@ Cost SimulateJob::cost() const {
   Cost c;
   const double rows = static_cast<double>(steps) * robots;
   c.add_robot("steps", rows, rows * kFlopsPerRobotStep);
-  c.add_bytes("steps", rows * kSimulateBytesPerRow);
+  c.add_bytes("steps", rows * kSimulateBytesPerRow + static_cast<double>(steps) * kStoreBytesPerStep);
   return c;
 }
 

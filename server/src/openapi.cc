@@ -45,6 +45,8 @@ Json list_of(const std::string& item) {
 
 }  // namespace
 
+// One piece: the document is written top to bottom in the order it is read (paths, then the
+// schemas they refer to); splitting it would scatter one literal over several functions.
 Json openapi_document() {
   const Json paging = Json::array({query_param("limit", "integer", "page size (1 ... limits.max_list, default 50)"),
                                    query_param("offset", "integer", "items to skip (default 0)")});
@@ -125,8 +127,8 @@ Json openapi_document() {
     props["kind"] = {{"type", "string"}, {"enum", {k.name}}};
     std::vector<std::string> required = k.required;
     required.insert(required.begin(), "kind");
-    std::string name = std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(k.name[0])))) +
-                       k.name.substr(1) + "Request";
+    std::string name = k.name + "Request";  // "SimulateRequest"
+    name[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(name[0])));
     schemas[name] = {{"type", "object"},
                      {"description", k.summary},
                      {"required", required},

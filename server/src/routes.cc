@@ -112,6 +112,8 @@ Json Service::Impl::experiments_list() {
   return items;
 }
 
+// One piece: the route table, one registration per route of service.h in the same order, each a
+// few lines that validate the query and call the store or the job manager.
 void Service::Impl::routes() {
   http.Get("/healthz", wrap([this](const Request&, Response& res) {
     send_json(res, 200, {{"status", "ok"}, {"version", RCNAV_VERSION}, {"accepting", jobs.accepting()}});

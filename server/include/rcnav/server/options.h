@@ -23,7 +23,8 @@ struct Limits {
   int max_free_run_rounds = 50;           // largest readout free_run_training.rounds of a train/experiment job
   int max_list = 200;                     // largest page size of the list routes
   // the estimate of a job (rcnav::Cost from its typed config) must stay within these
-  double max_job_work = 2e13;             // estimated floating-point operations (~10 min on 2 cores)
+  double max_job_work = 1e12;             // estimated floating-point operations (~7-17 min at the
+                                          // 1-2.4e9 flop/s measured on 2 busy cores)
   double max_job_memory = 4e9;            // estimated peak bytes of the job's data
   // size fields without a flag of their own
   int max_cv_lambdas = 100;               // λ candidates of readout.cv

@@ -1,4 +1,6 @@
 // rcnav/server/service.h — the HTTP job service: routes, errors, auth, static web page.
+// (server/src: service.cc the frame and error handler, routes.cc the routes, static_files.cc the
+// page, metrics_text.cc /metrics, openapi.cc the document; service_impl.h is what they share.)
 //
 // Routes (all JSON; see openapi_document() and docs/server.md):
 //   GET    /healthz                    liveness (never needs the token)
@@ -6,7 +8,7 @@
 //   GET    /v1/openapi.json            the OpenAPI 3 document of these routes
 //   POST   /v1/jobs                    submit a job -> 202 {job}, Location: /v1/jobs/{id}
 //   GET    /v1/jobs?state=&limit=&offset=   list, newest first
-//   GET    /v1/jobs/{id}               state, progress, timings, metrics, error
+//   GET    /v1/jobs/{id}               state, progress, timings, metrics, error, request, estimate
 //   GET    /v1/jobs/{id}/result        the full result document (409 until succeeded)
 //   DELETE /v1/jobs/{id}               cancel
 //   GET    /v1/environments[/{name}]   bundled environments (geometry for plots)
