@@ -9,6 +9,7 @@
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/job_configs.h"
 #include "rcnav/server/service.h"
+#include "rcnav/sim/preprocess.h"
 #include "server_fixture.h"
 
 namespace rcnav::server {
@@ -93,6 +94,42 @@ TEST_F(Kinds, RegistryListsEveryKindOnceAndTheOpenApiDocumentAgrees) {
   expect_error({{"kind", "nope"}}, "kind");
   expect_error({{"steps", 5}}, "kind");
   expect_error({{"kind", 5}}, "kind");
+}
+
+// The channel names a train job checks without data are the columns channel_matrix builds
+TEST(ChannelColumns, EqualTheColumnsOfAChannelMatrix) {
+  sim::Dataset one;  // one row, labels within the widths below
+  one.distance.assign(sim::kSensors, 1.0);
+  one.colour.assign(sim::kSensors, 0.0);
+  one.contact.assign(sim::kSensors, 0.0);
+  one.actuator = {0.0};
+  one.x = {0.0};
+  one.y = {0.0};
+  one.heading = {0.0};
+  one.location = {2};
+  one.target = {1};
+  one.episode = {0};
+  sim::ChannelMatrixOptions o;
+  o.pose = sim::PoseTransform::from_box(0, 10, 0, 5);
+  o.num_locations = 4;
+  o.num_targets = 3;
+  const std::vector<std::string> channels = {"distance", "colour_16", "actuator", "pose_norm", "heading_sin",
+                                             "location_onehot", "target_onehot", "episode", "x"};
+  std::vector<std::string> cols = sim::channel_columns(channels, o);
+  EXPECT_EQ(cols, sim::channel_matrix(one, channels, o).column_names);
+  EXPECT_EQ(cols.size(), 17u + 1 + 1 + 3 + 1 + 4 + 3 + 1 + 1);
+  EXPECT_EQ(cols[17], "colour_16");
+  EXPECT_EQ(cols[26], "location_onehot_3");
+  try {
+    sim::channel_columns({"x", "smell"}, o);
+    ADD_FAILURE() << "an unknown channel was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.field(), "channels[1]");
+  }
+  o.num_targets = 0;  // without data a one-hot width must be given
+  EXPECT_THROW(sim::channel_columns({"target_onehot"}, o), Error);
+  o.pose.reset();
+  EXPECT_THROW(sim::channel_columns({"y_norm"}, o), Error);
 }
 
 // ---- simulate
