@@ -33,7 +33,7 @@ Json FreeRunTrainingOptions::to_json() const {
   return Json{{"rounds", rounds}, {"anchor_every", anchor_every}, {"horizon", horizon}, {"validate_candidates", validate_candidates}};
 }
 
-void TrainOptions::validate(const std::string& prefix) const {
+void ReadoutOptions::validate(const std::string& prefix) const {
   free_run_training.validate(join_field(prefix, "free_run_training"));
   if (free_run_training.validate_candidates &&
       (free_run_training.rounds < 1 || cv.lambdas.empty() || cv.validation != CvOptions::Validation::kFreeRun))
@@ -42,11 +42,10 @@ void TrainOptions::validate(const std::string& prefix) const {
   ridge.validate(join_field(prefix, "ridge"));
   if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
   if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
-  if (block_rows < 1 || block_rows > 65536) throw Error(join_field(prefix, "block_rows"), "must be in [1, 65536]");
 }
 
-TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
-  TrainOptions o;
+ReadoutOptions ReadoutOptions::from_json(const Json& j, const std::string& prefix) {
+  ReadoutOptions o;
   JsonReader r(j, prefix);
   std::string prec;
   if (r.get("precision", prec)) {
@@ -62,23 +61,46 @@ TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
     o.cv.lambdas.clear();
   }
   r.get("free_run_steps", o.free_run_steps);
-  r.get("block_rows", o.block_rows);
-  r.get("keep_final_states", o.keep_final_states);
-  if (r.has("free_run_training")) o.free_run_training = FreeRunTrainingOptions::from_json(r.require("free_run_training"), r.field("free_run_training"));
+  if (r.has("free_run_training"))
+    o.free_run_training = FreeRunTrainingOptions::from_json(r.require("free_run_training"), r.field("free_run_training"));
   r.finish();
   o.validate(prefix);
   return o;
 }
 
-Json TrainOptions::to_json() const {
+Json ReadoutOptions::to_json() const {
   return Json{{"precision", precision == Precision::kFloat ? "float" : "double"},
               {"features", features.to_json()},
               {"ridge", ridge.to_json()},
               {"cv", cv.lambdas.empty() ? Json(nullptr) : cv.to_json()},
               {"free_run_steps", free_run_steps},
-              {"block_rows", block_rows},
-              {"keep_final_states", keep_final_states},
               {"free_run_training", free_run_training.to_json()}};
+}
+
+void TrainOptions::validate(const std::string& prefix) const {
+  ReadoutOptions::validate(prefix);
+  if (block_rows < 1 || block_rows > 65536) throw Error(join_field(prefix, "block_rows"), "must be in [1, 65536]");
+}
+
+TrainOptions TrainOptions::from_json(const Json& j, const std::string& prefix) {
+  if (!j.is_object()) throw Error(prefix, "expected an object");
+  // the runtime keys here, the readout's through its one reader
+  Json readout = j;
+  TrainOptions o;
+  for (const char* k : {"block_rows", "keep_final_states"}) readout.erase(k);
+  static_cast<ReadoutOptions&>(o) = ReadoutOptions::from_json(readout, prefix);
+  JsonReader r(j, prefix);
+  r.get("block_rows", o.block_rows);
+  r.get("keep_final_states", o.keep_final_states);
+  o.validate(prefix);
+  return o;
+}
+
+Json TrainOptions::to_json() const {
+  Json j = ReadoutOptions::to_json();
+  j["block_rows"] = block_rows;
+  j["keep_final_states"] = keep_final_states;
+  return j;
 }
 
 namespace {
@@ -204,21 +226,10 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
   return rr;
 }
 
-}  // namespace
-
-std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
-                                  const std::vector<TrainingRun>& runs, const TrainOptions& options) {
-  options.validate("train");
-  check_reservoirs(reservoirs);
-  if (runs.empty()) throw Error("runs", "at least one training run is needed");
-  const int nk = static_cast<int>(reservoirs.size()), nr = static_cast<int>(runs.size());
-  const int m = reservoirs[0]->params.outputs, ni = reservoirs[0]->params.inputs;
-  const bool use_cv = !options.cv.lambdas.empty();
-  const bool free_run_cv = use_cv && options.cv.validation == CvOptions::Validation::kFreeRun;
-  const int groups = use_cv ? options.cv.folds : 1;
-
+// Checks the training runs (ranges, washouts, folds) and that every CV fold has a run.
+void check_training_runs(const std::vector<TrainingRun>& runs, bool use_cv, int groups) {
   std::vector<int> runs_per_fold(groups, 0);
-  for (int r = 0; r < nr; ++r) {
+  for (int r = 0; r < static_cast<int>(runs.size()); ++r) {
     const TrainingRun& tr = runs[r];
     const std::string f = index_field("runs", r);
     const int end = resolved_end(tr.seq, tr.t_end);
@@ -234,6 +245,203 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   }
   for (int g = 0; use_cv && g < groups; ++g)
     if (runs_per_fold[g] == 0) throw Error("train.cv.folds", "fold " + std::to_string(g) + " has no training run");
+}
+
+// What the stages of one reservoir's training share (one work item of train()).
+struct ReservoirTraining {
+  const Reservoir& res;
+  const std::vector<TrainingRun>& runs;
+  const TrainOptions& options;
+  ExecutionContext& ctx;
+  int features, m, groups, bias_col;
+  bool use_cv, free_run_cv;
+  std::string field;                             // "reservoirs[k]"
+  GramAccumulator& acc;                          // the teacher-forced Gram statistics
+  std::unique_ptr<GramAccumulator>& scratch;     // the worker's accumulator of free-run rounds
+  std::vector<Eigen::VectorXd>& warm;            // free-run CV: x where each run's features start
+  std::vector<std::vector<double>> tf_states;    // free-run training: x(t+1) of every step, per run
+
+  GramAccumulator& round_scratch() {
+    if (!scratch || scratch->features() != features) scratch = std::make_unique<GramAccumulator>(features, m, groups);
+    return *scratch;
+  }
+};
+
+// Stage 1, harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes
+// runs), their feature rows into t.acc grouped by fold.
+void harvest(ReservoirTraining& t, TrainedReadout& out) {
+  const TrainOptions& options = t.options;
+  const int nr = static_cast<int>(t.runs.size());
+  const bool rounds = options.free_run_training.rounds > 0;
+  std::vector<RunSpec> harvest;
+  t.tf_states.assign(rounds ? nr : 0, {});  // x(t+1) of every step: the anchors
+  for (int r = 0; r < nr; ++r) {
+    const TrainingRun& run = t.runs[r];
+    RunSpec s;
+    s.seq = run.seq;
+    s.run_id = run.run_id;
+    s.t_begin = run.t_begin;
+    s.t_end = run.t_end;
+    s.washout = run.washout;
+    s.mode = RunMode::kTeacherForced;
+    if (options.keep_final_states) s.final_state = out.final_states[r].data();
+    // free-run CV starts each held-out run where its features start (zeros without washout)
+    if (t.free_run_cv && run.washout > 0) s.washout_state = t.warm[r].data();
+    if (rounds) {
+      t.tf_states[r].resize(static_cast<std::size_t>(resolved_end(run.seq, run.t_end) - run.t_begin) * t.res.params.size);
+      s.states = t.tf_states[r].data();
+    }
+    harvest.push_back(s);
+  }
+  const bool use_cv = t.use_cv;
+  const std::vector<TrainingRun>& runs = t.runs;
+  const RunOptions ro = gram_sink_options(options, t.acc, [&](int b) { return use_cv ? runs[b].fold : 0; });
+  run_reservoir(t.res, harvest, ro, t.ctx);  // nested inside this item: runs serially on this thread
+}
+
+// Free-run CV: the validator that runs every (λ, fold) candidate free on the held-out runs of its
+// fold, all in one batched runner call, and scores it by the variance-normalised error (with
+// free_run_training.validate_candidates, each candidate first gets the rounds on its training folds).
+CandidateValidator free_run_validator(ReservoirTraining& t) {
+  return [&t](const std::vector<CvCandidate>& cands_in, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
+    const TrainOptions& options = t.options;
+    const FreeRunTrainingOptions& frt = options.free_run_training;
+    const std::vector<TrainingRun>& runs = t.runs;
+    const int nr = static_cast<int>(runs.size()), m = t.m;
+    // free_run_training.validate_candidates: every candidate gets the rounds on its own training folds first
+    std::vector<CvCandidate> trained;
+    std::vector<char> diverged(cands_in.size(), 0);  // its rounds diverged: scores +inf
+    if (frt.rounds > 0 && frt.validate_candidates) {
+      trained = cands_in;
+      GramAccumulator& scratch = t.round_scratch();
+      for (std::size_t ci = 0; ci < trained.size(); ++ci) {
+        CvCandidate& c = trained[ci];
+        RidgeResult start;
+        start.w_out = c.w_out;
+        start.lambda = options.cv.lambdas[c.lambda_index];
+        std::int64_t unused = 0;
+        try {
+          c.w_out = free_run_training(t.res, runs, options, t.use_cv, t.bias_col, t.acc, t.tf_states, scratch,
+                                      std::move(start), join_field(t.field, "free_run_training"), t.ctx, &unused,
+                                      c.fold)
+                        .w_out;
+        } catch (const Error& e) {
+          if (e.code() != ErrorCode::kNumerical) throw;
+          diverged[ci] = 1;  // keeps the teacher-forced fit for the (discarded) free run
+        }
+      }
+    }
+    const std::vector<CvCandidate>& cands = trained.empty() ? cands_in : trained;
+    std::vector<Readout> readouts(cands.size());
+    std::vector<RunSpec> specs;
+    std::vector<std::pair<int, int>> who;  // (candidate, run) of each column
+    std::vector<std::vector<double>> pred;
+    for (std::size_t c = 0; c < cands.size(); ++c) {
+      readouts[c] = trained_readout(options, cands[c].w_out, options.cv.lambdas[cands[c].lambda_index]);
+      for (int r = 0; r < nr; ++r) {
+        if (runs[r].fold != cands[c].fold) continue;
+        RunSpec s;
+        s.seq = runs[r].seq;
+        s.run_id = runs[r].run_id;
+        s.t_begin = runs[r].t_begin + runs[r].washout;
+        const int end = resolved_end(runs[r].seq, runs[r].t_end);
+        s.t_end = options.free_run_steps > 0 ? std::min(end, s.t_begin + options.free_run_steps) : end;
+        s.mode = RunMode::kFree;
+        s.x0 = t.warm[r].data();
+        s.readout = &readouts[c];
+        s.emit_features = false;
+        specs.push_back(s);
+        who.emplace_back(static_cast<int>(c), r);
+      }
+    }
+    pred.resize(specs.size());
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      pred[i].resize(static_cast<std::size_t>(specs[i].t_end - specs[i].t_begin) * m);
+      specs[i].predictions = pred[i].data();
+    }
+    RunOptions fo;
+    fo.precision = options.precision;
+    fo.cancel = options.cancel;
+    run_reservoir(t.res, specs, fo, t.ctx);
+    // errors per candidate, variance of the scored targets per fold
+    std::vector<Moments> fold_moments(t.groups, Moments(m));
+    mse.setZero();
+    std::vector<std::int64_t> count(cands.size(), 0);
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      const int c = who[i].first, fold = cands[c].fold;
+      const int steps = specs[i].t_end - specs[i].t_begin;
+      for (int s = 0; s < steps; ++s) {
+        const double* yd = specs[i].seq.y + static_cast<std::size_t>(specs[i].t_begin + s + 1) * m;
+        for (int o = 0; o < m; ++o) {
+          const double d = pred[i][static_cast<std::size_t>(s) * m + o] - yd[o];
+          mse(c, o) += d * d;
+        }
+        // the scored targets of a fold are the same for every λ: count them once
+        if (cands[c].lambda_index == 0) fold_moments[fold].add(yd, m);
+      }
+      count[c] += steps;
+    }
+    for (std::size_t c = 0; c < cands.size(); ++c) {
+      const Eigen::VectorXd var = fold_moments[cands[c].fold].variance();
+      for (int o = 0; o < m; ++o) {
+        mse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : mse(c, o) / static_cast<double>(count[c]);
+        nmse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : nmse_of(mse(c, o), var(o));
+      }
+    }
+  };
+}
+
+// Stage 2, fit: ridge with the fixed λ, or λ by CV (Gram or free-run validation) and the refit.
+RidgeResult fit(ReservoirTraining& t, TrainedReadout& tr) {
+  const TrainOptions& options = t.options;
+  GramAccumulator& a = t.acc;
+  if (!t.use_cv) {
+    RidgeSolver solver(a.features(), t.m, options.ridge.backend);
+    return solver.solve(a.group(0), options.ridge.lambda, options.ridge.penalise_bias ? -1 : t.bias_col,
+                        options.ridge.jitter, join_field(t.field, "ridge"));
+  }
+  CandidateValidator validator;
+  if (t.free_run_cv) validator = free_run_validator(t);
+  CvOptions cv = options.cv;
+  // serial inside this work item: one set of buffers for every fold
+  CvResult r = cross_validate(a, cv, options.ridge, t.bias_col, validator, nullptr, t.field);
+  tr.cross_validated = true;
+  tr.cv = std::move(r.report);
+  return std::move(r.readout);
+}
+
+// Stage 4, the teacher-forced training error over all groups: the Gram sums are additive, so
+// combine per group.
+void training_error(const GramAccumulator& a, int m, TrainedReadout& tr) {
+  tr.samples = 0;
+  tr.train_mse = Eigen::VectorXd::Zero(m);
+  Eigen::VectorXd y_sum = Eigen::VectorXd::Zero(m), y_sq = Eigen::VectorXd::Zero(m);
+  for (int g = 0; g < a.groups(); ++g) {
+    const GramStats& gs = a.group(g);
+    tr.samples += gs.count;
+    tr.train_mse += gram_mse(gs, tr.readout.w_out) * static_cast<double>(gs.count);
+    y_sum += gs.y_sum;
+    y_sq += gs.yty.diagonal();
+  }
+  const double n_all = static_cast<double>(tr.samples);
+  tr.train_mse /= n_all;
+  Eigen::VectorXd var = (y_sq / n_all - (y_sum / n_all).cwiseAbs2()).cwiseMax(0.0);
+  tr.train_nmse = mean_nmse(tr.train_mse, var);
+}
+
+}  // namespace
+
+std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                  const std::vector<TrainingRun>& runs, const TrainOptions& options) {
+  options.validate("train");
+  check_reservoirs(reservoirs);
+  if (runs.empty()) throw Error("runs", "at least one training run is needed");
+  const int nk = static_cast<int>(reservoirs.size()), nr = static_cast<int>(runs.size());
+  const int m = reservoirs[0]->params.outputs, ni = reservoirs[0]->params.inputs;
+  const bool use_cv = !options.cv.lambdas.empty();
+  const bool free_run_cv = use_cv && options.cv.validation == CvOptions::Validation::kFreeRun;
+  const int groups = use_cv ? options.cv.folds : 1;
+  check_training_runs(runs, use_cv, groups);
 
   // warm states (free-run CV), final states
   std::vector<TrainedReadout> out(nk);
@@ -244,11 +452,10 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     if (options.keep_final_states) out[k].final_states.assign(nr, Eigen::VectorXd::Zero(n));
   }
 
-  // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge. The Gram
-  // accumulator (F x F per fold) belongs to the worker and is reused by its next reservoir, so its
-  // memory stays hot instead of nk accumulators being first touched at once.
+  // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge -> rounds.
+  // The Gram accumulator (F x F per fold) belongs to the worker and is reused by its next
+  // reservoir, so its memory stays hot instead of nk accumulators being first touched at once.
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
-  const FreeRunTrainingOptions& frt = options.free_run_training;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -256,163 +463,22 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     std::unique_ptr<GramAccumulator>& acc = workspace[worker];
     if (!acc || acc->features() != features) acc = std::make_unique<GramAccumulator>(features, m, groups);
     else acc->reset();
-    GramAccumulator& a = *acc;
-
-    // 1. harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes runs)
-    std::vector<RunSpec> harvest;
-    std::vector<std::vector<double>> tf_states(frt.rounds > 0 ? nr : 0);  // x(t+1) of every step: the anchors
-    for (int r = 0; r < nr; ++r) {
-      RunSpec s;
-      s.seq = runs[r].seq;
-      s.run_id = runs[r].run_id;
-      s.t_begin = runs[r].t_begin;
-      s.t_end = runs[r].t_end;
-      s.washout = runs[r].washout;
-      s.mode = RunMode::kTeacherForced;
-      if (options.keep_final_states) s.final_state = out[k].final_states[r].data();
-      // free-run CV starts each held-out run where its features start (zeros without washout)
-      if (free_run_cv && runs[r].washout > 0) s.washout_state = warm[k][r].data();
-      if (frt.rounds > 0) {
-        tf_states[r].resize(static_cast<std::size_t>(resolved_end(runs[r].seq, runs[r].t_end) - runs[r].t_begin) *
-                            res.params.size);
-        s.states = tf_states[r].data();
-      }
-      harvest.push_back(s);
-    }
-    const RunOptions ro = gram_sink_options(options, a, [&](int b) { return use_cv ? runs[b].fold : 0; });
-    run_reservoir(res, harvest, ro, ctx);  // nested inside this item: runs serially on this thread
-
-    // 2. CV and ridge
-    a.finish();
-    const int n = res.params.size;
-    const int bias_col = bias_column(options.features, n, ni, m);
-    const std::string field = index_field("reservoirs", k);
+    ReservoirTraining t{res, runs, options, ctx, features, m, groups, bias_column(options.features, res.params.size, ni, m),
+                        use_cv, free_run_cv, index_field("reservoirs", k), *acc, frt_workspace[worker], warm[k], {}};
     TrainedReadout& tr = out[k];
-    RidgeResult rr;
-    if (!use_cv) {
-      RidgeSolver solver(a.features(), m, options.ridge.backend);
-      rr = solver.solve(a.group(0), options.ridge.lambda, options.ridge.penalise_bias ? -1 : bias_col,
-                        options.ridge.jitter, join_field(field, "ridge"));
-    } else {
-      CandidateValidator validator;
-      if (free_run_cv) {
-        validator = [&](const std::vector<CvCandidate>& cands_in, Eigen::MatrixXd& mse, Eigen::MatrixXd& nmse) {
-          // free_run_training.validate_candidates: every candidate gets the rounds on its own training folds first
-          std::vector<CvCandidate> trained;
-          std::vector<char> diverged(cands_in.size(), 0);  // its rounds diverged: scores +inf
-          if (frt.rounds > 0 && frt.validate_candidates) {
-            trained = cands_in;
-            std::unique_ptr<GramAccumulator>& scratch = frt_workspace[worker];
-            if (!scratch || scratch->features() != features)
-              scratch = std::make_unique<GramAccumulator>(features, m, groups);
-            for (std::size_t ci = 0; ci < trained.size(); ++ci) {
-              CvCandidate& c = trained[ci];
-              RidgeResult start;
-              start.w_out = c.w_out;
-              start.lambda = options.cv.lambdas[c.lambda_index];
-              std::int64_t unused = 0;
-              try {
-                c.w_out = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch,
-                                            std::move(start), join_field(field, "free_run_training"), ctx, &unused,
-                                            c.fold)
-                              .w_out;
-              } catch (const Error& e) {
-                if (e.code() != ErrorCode::kNumerical) throw;
-                diverged[ci] = 1;  // keeps the teacher-forced fit for the (discarded) free run
-              }
-            }
-          }
-          const std::vector<CvCandidate>& cands = trained.empty() ? cands_in : trained;
-          std::vector<Readout> readouts(cands.size());
-          std::vector<RunSpec> specs;
-          std::vector<std::pair<int, int>> who;  // (candidate, run) of each column
-          std::vector<std::vector<double>> pred;
-          for (std::size_t c = 0; c < cands.size(); ++c) {
-            readouts[c] = trained_readout(options, cands[c].w_out, options.cv.lambdas[cands[c].lambda_index]);
-            for (int r = 0; r < nr; ++r) {
-              if (runs[r].fold != cands[c].fold) continue;
-              RunSpec s;
-              s.seq = runs[r].seq;
-              s.run_id = runs[r].run_id;
-              s.t_begin = runs[r].t_begin + runs[r].washout;
-              const int end = resolved_end(runs[r].seq, runs[r].t_end);
-              s.t_end = options.free_run_steps > 0 ? std::min(end, s.t_begin + options.free_run_steps) : end;
-              s.mode = RunMode::kFree;
-              s.x0 = warm[k][r].data();
-              s.readout = &readouts[c];
-              s.emit_features = false;
-              specs.push_back(s);
-              who.emplace_back(static_cast<int>(c), r);
-            }
-          }
-          pred.resize(specs.size());
-          for (std::size_t i = 0; i < specs.size(); ++i) {
-            pred[i].resize(static_cast<std::size_t>(specs[i].t_end - specs[i].t_begin) * m);
-            specs[i].predictions = pred[i].data();
-          }
-          RunOptions fo;
-          fo.precision = options.precision;
-          fo.cancel = options.cancel;
-          run_reservoir(res, specs, fo, ctx);
-          // errors per candidate, variance of the scored targets per fold
-          std::vector<Moments> fold_moments(groups, Moments(m));
-          mse.setZero();
-          std::vector<std::int64_t> count(cands.size(), 0);
-          for (std::size_t i = 0; i < specs.size(); ++i) {
-            const int c = who[i].first, fold = cands[c].fold;
-            const int steps = specs[i].t_end - specs[i].t_begin;
-            for (int s = 0; s < steps; ++s) {
-              const double* yd = specs[i].seq.y + static_cast<std::size_t>(specs[i].t_begin + s + 1) * m;
-              for (int o = 0; o < m; ++o) {
-                const double d = pred[i][static_cast<std::size_t>(s) * m + o] - yd[o];
-                mse(c, o) += d * d;
-              }
-              // the scored targets of a fold are the same for every λ: count them once
-              if (cands[c].lambda_index == 0) fold_moments[fold].add(yd, m);
-            }
-            count[c] += steps;
-          }
-          for (std::size_t c = 0; c < cands.size(); ++c) {
-            const Eigen::VectorXd var = fold_moments[cands[c].fold].variance();
-            for (int o = 0; o < m; ++o) {
-              mse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : mse(c, o) / static_cast<double>(count[c]);
-              nmse(c, o) = diverged[c] ? std::numeric_limits<double>::infinity() : nmse_of(mse(c, o), var(o));
-            }
-          }
-        };
-      }
-      CvOptions cv = options.cv;
-      // serial inside this work item: one set of buffers for every fold
-      CvResult r = cross_validate(a, cv, options.ridge, bias_col, validator, nullptr, field);
-      rr = std::move(r.readout);
-      tr.cross_validated = true;
-      tr.cv = std::move(r.report);
-    }
+
+    harvest(t, tr);                // 1. teacher-forced harvest into the Gram statistics
+    acc->finish();
+    RidgeResult rr = fit(t, tr);   // 2. CV and ridge
     // 3. free-run training rounds (trainer.h)
     tr.free_run_training_samples = 0;
-    if (frt.rounds > 0) {
-      std::unique_ptr<GramAccumulator>& scratch = frt_workspace[worker];
-      if (!scratch || scratch->features() != features) scratch = std::make_unique<GramAccumulator>(features, m, groups);
-      rr = free_run_training(res, runs, options, use_cv, bias_col, a, tf_states, *scratch, std::move(rr),
-                             join_field(field, "free_run_training"), ctx, &tr.free_run_training_samples);
-    }
+    if (options.free_run_training.rounds > 0)
+      rr = free_run_training(res, runs, options, use_cv, t.bias_col, *acc, t.tf_states, t.round_scratch(),
+                             std::move(rr), join_field(t.field, "free_run_training"), ctx,
+                             &tr.free_run_training_samples);
     tr.readout = trained_readout(options, std::move(rr.w_out), rr.lambda);
     tr.jitter = rr.jitter;
-    // training error over all groups: the Gram sums are additive, so combine per group
-    tr.samples = 0;
-    tr.train_mse = Eigen::VectorXd::Zero(m);
-    Eigen::VectorXd y_sum = Eigen::VectorXd::Zero(m), y_sq = Eigen::VectorXd::Zero(m);
-    for (int g = 0; g < a.groups(); ++g) {
-      const GramStats& gs = a.group(g);
-      tr.samples += gs.count;
-      tr.train_mse += gram_mse(gs, tr.readout.w_out) * static_cast<double>(gs.count);
-      y_sum += gs.y_sum;
-      y_sq += gs.yty.diagonal();
-    }
-    const double n_all = static_cast<double>(tr.samples);
-    tr.train_mse /= n_all;
-    Eigen::VectorXd var = (y_sq / n_all - (y_sum / n_all).cwiseAbs2()).cwiseMax(0.0);
-    tr.train_nmse = mean_nmse(tr.train_mse, var);
+    training_error(*acc, m, tr);   // 4. teacher-forced training error
   });
   return out;
 }

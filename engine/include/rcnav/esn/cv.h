@@ -42,6 +42,7 @@ struct CvOptions {
   // "validation": "gram" | "free_run"
   static CvOptions from_json(const Json& j, const std::string& prefix = "cv");
   Json to_json() const;
+  bool operator==(const CvOptions&) const = default;
 };
 
 struct CvReport {

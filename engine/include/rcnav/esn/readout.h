@@ -25,6 +25,7 @@ struct FeatureSpec {
   }
   static FeatureSpec from_json(const Json& j, const std::string& prefix = "readout.features");
   Json to_json() const;
+  bool operator==(const FeatureSpec&) const = default;
 };
 
 struct Readout {

@@ -42,6 +42,7 @@ struct InputWeights {
   double scale = 0.2;          // a of the ternary law; half-width of the uniform law U(-scale, scale)
   double p_minus = 0.15;       // ternary only
   double p_plus = 0.15;        // ternary only
+  bool operator==(const InputWeights&) const = default;
 };
 
 struct ReservoirParams {
@@ -69,6 +70,7 @@ struct ReservoirParams {
   // strict JSON conversion (unknown keys are errors); field names as in this struct
   static ReservoirParams from_json(const Json& j, const std::string& prefix = "reservoir");
   Json to_json() const;
+  bool operator==(const ReservoirParams&) const = default;
 };
 
 // An immutable reservoir. Wres is stored as CSR (row-major sparse), Win and Wfb dense.

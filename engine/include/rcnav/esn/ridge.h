@@ -50,6 +50,7 @@ struct RidgeOptions {
   void validate(const std::string& prefix = "ridge") const;
   static RidgeOptions from_json(const Json& j, const std::string& prefix = "ridge");
   Json to_json() const;
+  bool operator==(const RidgeOptions&) const = default;
 };
 
 struct RidgeResult {

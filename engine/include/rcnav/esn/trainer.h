@@ -75,22 +75,47 @@ struct FreeRunTrainingOptions {
   // strict JSON {"rounds", "anchor_every", "horizon", "validate_candidates"}
   static FreeRunTrainingOptions from_json(const Json& j, const std::string& prefix);
   Json to_json() const;
+  bool operator==(const FreeRunTrainingOptions&) const = default;
 };
 
-struct TrainOptions {
+// What a readout is and how it is fitted: the options a config states (experiments' and train
+// jobs' "readout" block). One reader, one set of defaults (docs/engine-readout.md, "Readout
+// options"); JSON and C++ defaults are the same:
+//   "precision"          "double" (default) | "float": state precision of the runs
+//   "features"           FeatureSpec (state, input, bias on; output off)
+//   "ridge"              RidgeOptions (lambda 1e-6, bias unpenalised, backend auto)
+//   "cv"                 CvOptions (default: 10 λ log-spaced over [1e-8, 10], 3 folds, Gram
+//                        validation); "cv": null = no grid, the fixed λ ridge.lambda
+//   "free_run_steps"     0: free steps scored per held-out run by free-run CV (0: to its end)
+//   "free_run_training"  FreeRunTrainingOptions (rounds 0 = teacher forcing only)
+struct ReadoutOptions {
   Precision precision = Precision::kDouble;  // state precision of the runs
   FeatureSpec features;                      // what the readout reads
   RidgeOptions ridge;                        // λ (without grid), bias penalty, backend
   CvOptions cv;                              // λ grid and folds; lambdas empty = fixed λ
   int free_run_steps = 0;   // kFreeRun: free steps scored per held-out run (0: to its end)
+  FreeRunTrainingOptions free_run_training;   // free-run training rounds after the fit (default none)
+
+  // throws Error naming prefix + "." + the field
+  void validate(const std::string& prefix = "readout") const;
+  // strict JSON, the keys above (all optional; unknown keys are errors naming the field)
+  static ReadoutOptions from_json(const Json& j, const std::string& prefix = "readout");
+  // canonical JSON: every key, "cv": null without a grid; from_json(to_json()) == *this
+  Json to_json() const;
+  bool operator==(const ReadoutOptions&) const = default;
+};
+
+// ReadoutOptions plus what only a running training needs (never in a config).
+struct TrainOptions : ReadoutOptions {
   int block_rows = 256;     // rows per feature block of the harvest
   bool keep_final_states = false;  // return x(t_end) of every training run (to continue from)
-  FreeRunTrainingOptions free_run_training;   // free-run training rounds after the fit (default none)
   const std::atomic<bool>* cancel = nullptr;  // polled by the runner
 
+  TrainOptions() = default;
+  TrainOptions(const ReadoutOptions& r) : ReadoutOptions(r) {}  // NOLINT: a readout trains as stated
+
   void validate(const std::string& prefix = "train") const;
-  // strict JSON: {"precision": "double"|"float", "features": {...}, "ridge": {...}, "cv": {...}
-  // or null (no grid), "free_run_steps", "block_rows", "keep_final_states", "free_run_training": {...}}
+  // the ReadoutOptions keys plus "block_rows" and "keep_final_states"
   static TrainOptions from_json(const Json& j, const std::string& prefix = "train");
   Json to_json() const;
 };
