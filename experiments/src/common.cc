@@ -1,7 +1,11 @@
 #include "rcnav/exp/common.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <thread>
+
+#include "rcnav/esn/estimate.h"
 
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/simulation.h"
@@ -18,6 +22,38 @@ SimulationConfig SimulationConfig::from_json(const Json& j, const std::string& p
   if (s.episodes < 0 || s.episodes > 10000) throw Error(r.field("episodes"), "must be in [0, 10000]");
   if ((s.steps > 0) == (s.episodes > 0)) throw Error(prefix, "give exactly one of \"steps\" and \"episodes\"");
   return s;
+}
+
+Json SimulationConfig::to_json() const {
+  return episodes > 0 ? Json{{"episodes", episodes}} : Json{{"steps", steps}};
+}
+
+double PreprocessConfig::factor() const {
+  return decimate   ? decimate_options.factor
+         : resample ? static_cast<double>(resample_options.q) / resample_options.p
+                    : 1.0;
+}
+
+Json PreprocessConfig::to_json() const {
+  Json j = Json::object();
+  if (noise) {
+    const sim::SensorNoiseOptions& n = noise_options;
+    j["noise"] = {{"distance_sigma", n.distance_sigma}, {"colour_sigma", n.colour_sigma},
+                  {"contact_sigma", n.contact_sigma},   {"clip", n.clip},
+                  {"first_step", n.first_step}};
+    if (n.seed) j["noise"]["seed"] = *n.seed;
+  }
+  if (resample) {
+    const sim::DatasetResampleOptions& r = resample_options;
+    j["resample"] = {{"p", r.p},
+                     {"q", r.q},
+                     {"per_episode", r.per_episode},
+                     {"unwrap_heading", r.unwrap_heading},
+                     {"half_length_factor", r.filter.half_length_factor},
+                     {"kaiser_beta", r.filter.kaiser_beta}};
+  }
+  if (decimate) j["decimate"] = {{"factor", decimate_options.factor}, {"phase", decimate_options.phase}};
+  return j;
 }
 
 PreprocessConfig PreprocessConfig::from_json(const Json& j, const std::string& prefix) {
@@ -78,6 +114,12 @@ esn::ReservoirParams reservoir_from_json(const Json& j, const std::string& prefi
   return esn::ReservoirParams::from_json(j, prefix);
 }
 
+Json reservoir_to_json(const esn::ReservoirParams& p) {
+  Json j = p.to_json();
+  for (const char* k : {"inputs", "outputs", "feedback", "seed"}) j.erase(k);
+  return j;
+}
+
 std::vector<esn::Reservoir> build_reservoirs(const esn::ReservoirParams& base, int runs, std::uint64_t master_seed,
                                              ExecutionContext& ctx) {
   std::vector<esn::Reservoir> out(static_cast<std::size_t>(runs));
@@ -96,27 +138,6 @@ std::vector<const esn::Reservoir*> pointers(const std::vector<esn::Reservoir>& r
   return p;
 }
 
-esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
-  JsonReader r(j, prefix);
-  esn::TrainOptions t;
-  if (const Json* f = r.find("features")) t.features = esn::FeatureSpec::from_json(*f, r.field("features"));
-  if (const Json* f = r.find("ridge")) t.ridge = esn::RidgeOptions::from_json(*f, r.field("ridge"));
-  if (const Json* f = r.find("cv")) {
-    t.cv = esn::CvOptions::from_json(*f, r.field("cv"));
-  } else {
-    t.cv.lambdas.clear();  // fixed λ
-  }
-  std::string prec = r.get_or<std::string>("precision", "float");
-  if (prec == "float") t.precision = esn::Precision::kFloat;
-  else if (prec == "double") t.precision = esn::Precision::kDouble;
-  else throw Error(r.field("precision"), "must be \"float\" or \"double\"");
-  r.get("free_run_steps", t.free_run_steps);
-  if (const Json* f = r.find("free_run_training")) t.free_run_training = esn::FreeRunTrainingOptions::from_json(*f, r.field("free_run_training"));
-  r.finish();
-  t.validate(prefix);
-  return t;
-}
-
 void read_step_split(const Json& j, const std::string& field, int* train, int* test, int* washout) {
   JsonReader s(j, field);
   s.get("train", *train);
@@ -128,20 +149,64 @@ void read_step_split(const Json& j, const std::string& field, int* train, int* t
   if (*washout < 0) throw Error(s.field("washout"), "must be >= 0");
 }
 
-void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::TrainOptions& readout,
+void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::ReadoutOptions& readout,
                  int train, int test, int washout) {
   int folds = readout.cv.lambdas.empty() ? 1 : readout.cv.folds;
   if (train / folds <= washout + 10)
     throw Error("split.washout", "each of the " + std::to_string(folds) +
                                      " training segments must be longer than the washout + 10 samples");
-  double factor = pp.decimate   ? pp.decimate_options.factor
-                  : pp.resample ? static_cast<double>(pp.resample_options.q) / pp.resample_options.p
-                                : 1.0;
+  const double factor = pp.factor();
   double samples = std::floor(static_cast<double>(sim.steps) / factor);
   if (samples < train + test + 1)
     throw Error("simulation.steps", "gives about " + std::to_string(static_cast<long long>(samples)) +
                                         " samples; split.train + split.test + 1 = " +
                                         std::to_string(train + test + 1) + " are needed");
+}
+
+int cost_workers(const Experiment& e) {
+  return e.threads > 0 ? e.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+Cost data_cost(const sim::Environment& env, const SimulationConfig& s, const PreprocessConfig& pp, double robots,
+               double steps) {
+  const std::string field = s.episodes > 0 ? "simulation.episodes" : "simulation.steps";
+  Cost c = sim::estimate_simulate(env, robots, steps, field);
+  const double raw_bytes = robots * steps * sim::kDatasetBytesPerRow;
+  const double rows = robots * steps / pp.factor();
+  if (pp.noise) {
+    c.add_work("preprocessing.noise", robots * steps * 3 * sim::kSensors * 30.0);
+    c.add_bytes(field, raw_bytes);  // the noisy copy beside the recording
+  }
+  if (pp.resample) {
+    // every real channel (3 x 17 + 4) through a polyphase filter of 2·n·max(p, q) + 1 taps
+    const sim::DatasetResampleOptions& r = pp.resample_options;
+    const double taps = 2.0 * r.filter.half_length_factor * std::max(r.p, r.q) + 1.0;
+    c.add_work("preprocessing.resample.q", rows * (taps / r.p) * 2.0 * (3 * sim::kSensors + 4));
+  }
+  if (pp.resample || pp.decimate) c.add_bytes(field, rows * sim::kDatasetBytesPerRow);
+  return c;
+}
+
+Cost reservoir_cost(const esn::ReservoirParams& p, int reservoirs, int workers, const esn::ReadoutOptions& readout,
+                    double train_rows, int train_runs, double test_rows, const std::string& rows_field) {
+  esn::RunShape shape = esn::RunShape::of(p, reservoirs, workers, train_rows, train_runs);
+  shape.rows_field = rows_field;
+  Cost c = esn::estimate_build(shape);
+  Cost train = esn::estimate_train(shape, esn::TrainOptions(readout));
+  shape.rows = test_rows;
+  Cost test = esn::estimate_run(shape, readout.features, readout.precision);
+  train.then(test);
+  c += train;  // the reservoirs are held while they train and run
+  return c;
+}
+
+Cost recorded_run_cost(const Experiment& e, const sim::Environment& env, const SimulationConfig& sim,
+                       const PreprocessConfig& pp, const esn::ReservoirParams& p, const esn::ReadoutOptions& readout,
+                       double train_rows, double test_rows, const std::string& rows_field) {
+  Cost c = data_cost(env, sim, pp, 1, static_cast<double>(sim.steps));
+  const int segments = readout.cv.lambdas.empty() ? 1 : readout.cv.folds;
+  c += reservoir_cost(p, e.runs, cost_workers(e), readout, train_rows, segments, test_rows, rows_field);
+  return c;
 }
 
 Json compact(const double* v, std::size_t n, int digits) {

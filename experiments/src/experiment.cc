@@ -9,20 +9,30 @@
 #include <filesystem>
 
 #include "rcnav/core/rng.h"
+#include "kinds.h"
 
 namespace rcnav::exp {
 
 namespace {
+// The one list of the built-in kinds.
 std::map<std::string, ExperimentKind>& mutable_kinds() {
-  static std::map<std::string, ExperimentKind> k;
+  static std::map<std::string, ExperimentKind> k = [] {
+    std::map<std::string, ExperimentKind> m;
+    for (ExperimentKind kind : {tmaze::kind(), loc::localisation_kind(), loc::faulty_sensors_kind(), map_kind(),
+                                path_kind()})
+      m[kind.name] = std::move(kind);
+    return m;
+  }();
   return k;
 }
 }  // namespace
 
-KindRegistrar::KindRegistrar(ExperimentKind kind) {
+void add_kind(ExperimentKind kind) {
   std::string name = kind.name;
   mutable_kinds()[name] = std::move(kind);
 }
+
+KindRegistrar::KindRegistrar(ExperimentKind kind) { add_kind(std::move(kind)); }
 
 const std::map<std::string, ExperimentKind>& kinds() { return mutable_kinds(); }
 
@@ -48,28 +58,70 @@ static void check_name(const std::string& name) {
       throw Error("name", "may contain only a-z, 0-9, '_' and '-'");
 }
 
-void validate_experiment(const Json& config) {
-  if (!config.is_object()) throw Error("", "an experiment must be a JSON object");
-  JsonReader r(config, "");
-  check_name(r.required<std::string>("name"));
-  const ExperimentKind& kind = find_kind(r.required<std::string>("kind"));
-  int runs = r.get_or<int>("runs", 1);
-  if (runs < 1 || runs > 1000) throw Error("runs", "must be in [1, 1000]");
-  r.get_or<std::uint64_t>("seed", 1);
-  int threads = r.get_or<int>("threads", 0);
-  if (threads < 0 || threads > 256) throw Error("threads", "must be in [0, 256]");
-  r.get_or<std::string>("description", "");
-  if (const Json* p = r.find("paper"); p && !p->is_object()) throw Error("paper", "expected an object");
-  // the kind checks the rest, including unknown keys
-  if (kind.validate) kind.validate(config);
+Experiment Experiment::parse(const Json& j) {
+  if (!j.is_object()) throw Error("", "an experiment must be a JSON object");
+  JsonReader r(j, "");
+  Experiment e;
+  e.name = r.required<std::string>("name");
+  check_name(e.name);
+  e.kind = r.required<std::string>("kind");
+  const ExperimentKind& kind = find_kind(e.kind);
+  e.runs = r.get_or<int>("runs", 1);
+  if (e.runs < 1 || e.runs > 1000) throw Error("runs", "must be in [1, 1000]");
+  e.seed = r.get_or<std::uint64_t>("seed", 1);
+  e.threads = r.get_or<int>("threads", 0);
+  if (e.threads < 0 || e.threads > 256) throw Error("threads", "must be in [0, 256]");
+  e.description = r.get_or<std::string>("description", "");
+  if (const Json* p = r.find("paper")) {
+    if (!p->is_object()) throw Error("paper", "expected an object");
+    e.paper = *p;
+  }
+  // the kind reads the rest; what nobody read is an unknown key
+  e.config = kind.parse(r, e);
+  r.finish();
+  return e;
 }
+
+Json Experiment::to_json() const {
+  Json j = Json::object();
+  j["name"] = name;
+  j["kind"] = kind;
+  if (!description.empty()) j["description"] = description;
+  j["seed"] = seed;
+  j["runs"] = runs;
+  j["threads"] = threads;
+  if (!paper.empty()) j["paper"] = paper;
+  if (config) {
+    const Json fields = config->to_json();  // named: items() of a temporary would dangle
+    for (const auto& [k, v] : fields.items()) j[k] = v;
+  }
+  return j;
+}
+
+Cost Experiment::cost() const { return config ? config->cost(*this) : Cost{}; }
+
+bool Experiment::operator==(const Experiment& o) const {
+  if (name != o.name || kind != o.kind || description != o.description || seed != o.seed || runs != o.runs ||
+      threads != o.threads || paper != o.paper)
+    return false;
+  if (!config || !o.config) return !config && !o.config;
+  return config->equals(*o.config);
+}
+
+std::string estimate_line(const Experiment& e) {
+  const Cost c = e.cost();
+  return "estimate: " + format_flops(c.work) + " (" + c.dominant_work_field() + "), " + format_bytes(c.peak_bytes) +
+         " peak (" + c.dominant_memory_field() + ")";
+}
+
+void validate_experiment(const Json& config) { (void)Experiment::parse(config); }
 
 std::string experiments_dir() {
   if (const char* e = std::getenv("RCNAV_EXPERIMENTS_DIR"); e && *e) return e;
   return RCNAV_EXPERIMENTS_DIR;
 }
 
-Json load_experiment(const std::string& name_or_path, const std::string& dir) {
+Json read_experiment(const std::string& name_or_path, const std::string& dir) {
   namespace fs = std::filesystem;
   std::string d = dir.empty() ? experiments_dir() : dir;
   Json j;
@@ -83,6 +135,11 @@ Json load_experiment(const std::string& name_or_path, const std::string& dir) {
       throw Error(ErrorCode::kNotFound, "experiment", "no experiment file or preset named '" + name_or_path + "'");
     j = read_json_file(p.string());
   }
+  return j;
+}
+
+Json load_experiment(const std::string& name_or_path, const std::string& dir) {
+  Json j = read_experiment(name_or_path, dir);
   validate_experiment(j);
   return j;
 }
@@ -126,36 +183,36 @@ Json summary(const std::vector<double>& v) {
   return s;
 }
 
-Json run_experiment(const Json& config, const RunContext& rc_in) {
-  validate_experiment(config);
-  const ExperimentKind& kind = find_kind(config.at("kind").get<std::string>());
+Json run_experiment(const Experiment& e, const RunContext& rc_in) {
+  const ExperimentKind& kind = find_kind(e.kind);
   RunContext rc = rc_in;
-  int threads = config.value("threads", 0);
   std::unique_ptr<ExecutionContext> own;
-  if (threads > 0 || rc.ctx == nullptr) {
-    own = std::make_unique<ExecutionContext>(threads);
+  if (e.threads > 0 || rc.ctx == nullptr) {
+    own = std::make_unique<ExecutionContext>(e.threads);
     rc.ctx = own.get();
   }
   auto t0 = std::chrono::steady_clock::now();
   rc.report("start", 0.0);
-  KindOutput out = kind.run(config, rc);
+  KindOutput out = kind.run(e, rc);
   double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   rc.report("done", 1.0);
 
   Json res = Json::object();
-  res["name"] = config.at("name");
+  res["name"] = e.name;
   res["kind"] = kind.name;
   res["version"] = RCNAV_VERSION;
-  res["seed"] = config.value("seed", std::uint64_t{1});
+  res["seed"] = e.seed;
   res["threads"] = rc.ctx->threads();
-  res["config"] = config;
+  res["config"] = e.to_json();
   out.timings["total_s"] = total;
   res["timings"] = std::move(out.timings);
   res["metrics"] = std::move(out.metrics);
   res["per_run"] = std::move(out.per_run);
   res["arrays"] = std::move(out.arrays);
-  res["paper"] = config.contains("paper") ? config["paper"] : Json::object();
+  res["paper"] = e.paper;
   return res;
 }
+
+Json run_experiment(const Json& config, const RunContext& rc) { return run_experiment(Experiment::parse(config), rc); }
 
 }  // namespace rcnav::exp

@@ -25,15 +25,20 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The faulty_sensors kind's typed config: the localisation blocks and "broken".
 struct FaultyConfig {
   Config base;
   std::vector<int> k;  // numbers of broken sensors tested
+
+  static FaultyConfig parse(JsonReader& r, const Experiment& common);
+  Json to_json() const;
+  Cost cost(const Experiment& e) const;
+  bool operator==(const FaultyConfig&) const = default;
 };
 
-FaultyConfig faulty_config_of(const Json& config) {
-  JsonReader r(config, "");
+FaultyConfig FaultyConfig::parse(JsonReader& r, const Experiment& common) {
   FaultyConfig c;
-  c.base = parse_config(r);
+  c.base = Config::parse(r, common);
   if (c.base.protocol.continue_from_training)
     throw Error("protocol.test_start", "kind faulty_sensors tests from the zero state only (\"zero\")");
   if (const Json* b = r.find("broken")) {
@@ -48,7 +53,24 @@ FaultyConfig faulty_config_of(const Json& config) {
   } else {
     for (int k = 0; k <= sim::kSensors; ++k) c.k.push_back(k);
   }
-  r.finish();
+  return c;
+}
+
+Json FaultyConfig::to_json() const {
+  Json j = base.to_json();
+  j["broken"] = {{"k", k}};
+  return j;
+}
+
+Cost FaultyConfig::cost(const Experiment& e) const {
+  // Setup 2 as the localisation kind (its test aside), then Setup 4 (pose and sensors), then
+  // every (k, setup) test run of every reservoir
+  Cost c = base.cost(e);
+  const int pose = base.protocol.heading == HeadingEncoding::kSinCos ? 4 : base.protocol.heading == HeadingEncoding::kNone ? 2 : 3;
+  const int segments = base.readout.cv.lambdas.empty() ? 1 : base.readout.cv.folds;
+  c.then(reservoir_cost(reservoir_params(base, pose + sim::kSensors), e.runs, cost_workers(e), base.readout,
+                        base.protocol.train_samples, segments,
+                        2.0 * static_cast<double>(k.size()) * base.protocol.test_samples, "broken.k"));
   return c;
 }
 
@@ -62,8 +84,7 @@ esn::Reservoir with_sensor_outputs(const esn::Reservoir& r) {
   return s;
 }
 
-KindOutput run_faulty(const Json& config, const RunContext& rc) {
-  const FaultyConfig fc = faulty_config_of(config);
+KindOutput run_faulty(const Experiment&, const FaultyConfig& fc, const RunContext& rc) {
   const Config& cfg = fc.base;
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
@@ -263,18 +284,12 @@ std::map<std::string, std::string> figures(const Json& res) {
   return f;
 }
 
-ExperimentKind make_kind() {
-  ExperimentKind k;
-  k.name = "faulty_sensors";
-  k.summary = "Fig. 7: localisation with k broken distance sensors, Setup 2 vs Setup 4 (predicted sensors)";
-  k.validate = [](const Json& c) { (void)faulty_config_of(c); };
-  k.run = run_faulty;
-  k.report_markdown = markdown;
-  k.figures = figures;
-  return k;
+}  // namespace
+
+ExperimentKind faulty_sensors_kind() {
+  return typed_kind<FaultyConfig>(
+      "faulty_sensors", "Fig. 7: localisation with k broken distance sensors, Setup 2 vs Setup 4 (predicted sensors)",
+      run_faulty, markdown, figures);
 }
 
-KindRegistrar reg(make_kind());
-
-}  // namespace
 }  // namespace rcnav::exp::loc

@@ -66,17 +66,24 @@ Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
   return p;
 }
 
-Config parse_config(JsonReader& r) {
-  Config c;
-  // common fields (validated by validate_experiment); marked read here
-  r.find("name");
-  r.find("kind");
-  r.find("description");
-  r.find("threads");
-  r.find("paper");
-  c.runs = r.get_or<int>("runs", 1);
-  c.seed = r.get_or<std::uint64_t>("seed", 1);
+Json Protocol::to_json() const {
+  return Json{{"train_samples", train_samples},
+              {"test_samples", test_samples},
+              {"offset", offset},
+              {"washout", washout},
+              {"warmup", warmup},
+              {"heading", heading == HeadingEncoding::kSinCos ? "sincos"
+                          : heading == HeadingEncoding::kNone ? "none"
+                                                               : "normalised"},
+              {"test_mode", free_run ? "free" : "teacher_forced"},
+              {"feedback_noise", feedback_noise},
+              {"test_start", continue_from_training ? "training_state" : "zero"}};
+}
 
+Config Config::parse(JsonReader& r, const Experiment& common) {
+  Config c;
+  c.runs = common.runs;
+  c.seed = common.seed;
   c.environment = r.required<std::string>("environment");
   try {
     (void)sim::load_environment(c.environment);
@@ -91,7 +98,7 @@ Config parse_config(JsonReader& r) {
   c.protocol = Protocol::from_json(pr ? *pr : Json::object(), "protocol");
   c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
   const Json* ro = r.find("readout");
-  c.readout = readout_from_json(ro ? *ro : Json::object(), "readout");
+  c.readout = esn::ReadoutOptions::from_json(ro ? *ro : Json::object(), "readout");
   if (!c.readout.cv.lambdas.empty()) {
     const int seg = c.protocol.train_samples / c.readout.cv.folds;
     if (seg - c.protocol.washout < 3)
@@ -99,6 +106,22 @@ Config parse_config(JsonReader& r) {
                                           " samples) must keep at least 3 samples after the washout");
   }
   return c;
+}
+
+Json Config::to_json() const {
+  return Json{{"environment", environment},
+              {"simulation", simulation.to_json()},
+              {"preprocessing", preprocessing.to_json()},
+              {"protocol", protocol.to_json()},
+              {"reservoir", reservoir_to_json(reservoir)},
+              {"readout", readout.to_json()}};
+}
+
+Cost Config::cost(const Experiment& e, int outputs) const {
+  if (outputs == 0) outputs = protocol.heading == HeadingEncoding::kSinCos ? 4 : protocol.heading == HeadingEncoding::kNone ? 2 : 3;
+  return recorded_run_cost(e, sim::load_environment(environment), simulation, preprocessing,
+                           reservoir_params(*this, outputs), readout, protocol.train_samples, protocol.test_samples,
+                           "protocol.train_samples");
 }
 
 esn::ReservoirParams reservoir_params(const Config& cfg, int outputs) {
@@ -366,13 +389,6 @@ std::string track_figure(const Json& result, const std::string& title) {
 
 namespace {
 
-Config config_of(const Json& config) {
-  JsonReader r(config, "");
-  Config c = parse_config(r);
-  r.finish();
-  return c;
-}
-
 // median index of values (the lower middle one)
 std::size_t median_index(const std::vector<double>& v) {
   std::vector<std::size_t> idx(v.size());
@@ -383,8 +399,7 @@ std::size_t median_index(const std::vector<double>& v) {
   return idx[(idx.size() - 1) / 2];
 }
 
-KindOutput run_localisation(const Json& config, const RunContext& rc) {
-  const Config cfg = config_of(config);
+KindOutput run_localisation(const Experiment&, const Config& cfg, const RunContext& rc) {
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
   auto t0 = std::chrono::steady_clock::now();
@@ -597,18 +612,13 @@ std::map<std::string, std::string> figures(const Json& res) {
   return f;
 }
 
-ExperimentKind make_kind() {
-  ExperimentKind k;
-  k.name = "localisation";
-  k.summary = "Position detection, Setup (b): distance sensors in, normalised pose out and fed back; free-run test NMSE";
-  k.validate = [](const Json& c) { (void)config_of(c); };
-  k.run = run_localisation;
-  k.report_markdown = markdown;
-  k.figures = figures;
-  return k;
+}  // namespace
+
+ExperimentKind localisation_kind() {
+  return typed_kind<Config>(
+      "localisation",
+      "Position detection, Setup (b): distance sensors in, normalised pose out and fed back; free-run test NMSE",
+      run_localisation, markdown, figures);
 }
 
-KindRegistrar reg(make_kind());
-
-}  // namespace
 }  // namespace rcnav::exp::loc

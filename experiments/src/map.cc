@@ -30,6 +30,7 @@
 #include "rcnav/exp/report.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/preprocess.h"
+#include "rcnav/sim/simulation.h"
 
 namespace rcnav::exp {
 namespace {
@@ -61,8 +62,18 @@ void check_channels(const std::vector<std::string>& ch, const std::string& field
   }
 }
 
+// columns of an input channel (channel_matrix): sensor groups 17, one-hot vectors one per label
+int channel_width(const std::string& c, const sim::Environment& env) {
+  if (c == "distance" || c == "colour" || c == "contact") return sim::kSensors;
+  if (c == "pose_norm") return 3;
+  if (c == "location_onehot") return static_cast<int>(env.world.locations().size());
+  if (c == "target_onehot") return static_cast<int>(env.world.objects().size());
+  return 1;
+}
+
+// The map kind's typed config (experiment.h, TypedConfig).
 struct MapConfig {
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;  // the experiment's (common fields)
   int runs = 1;
   std::string environment;
   SimulationConfig simulation;
@@ -73,16 +84,14 @@ struct MapConfig {
   int washout = 100;                 // leading samples of each training segment not used
   bool input_lead = true;            // u(t) = inputs of sample t + 1 (the pose of the predicted reading)
   esn::ReservoirParams reservoir;
-  esn::TrainOptions readout;
+  esn::ReadoutOptions readout;
   ProjectionOptions projection;
   MapQualityOptions quality;
 
-  static MapConfig from_json(const Json& j) {
-    JsonReader r(j, "");
+  static MapConfig parse(JsonReader& r, const Experiment& common) {
     MapConfig c;
-    for (const char* k : {"name", "kind", "description", "threads", "paper"}) r.find(k);
-    c.seed = r.get_or<std::uint64_t>("seed", 1);
-    c.runs = r.get_or<int>("runs", 1);
+    c.seed = common.seed;
+    c.runs = common.runs;
     c.environment = r.required<std::string>("environment");
     c.simulation = SimulationConfig::from_json(r.require("simulation"), "simulation");
     if (c.simulation.steps <= 0) throw Error("simulation.steps", "map learning needs \"steps\" (a continuous run)");
@@ -97,16 +106,40 @@ struct MapConfig {
     }
     read_step_split(r.require("split"), "split", &c.train, &c.test, &c.washout);
     c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
-    c.readout = readout_from_json(r.require("readout"), "readout");
+    c.readout = esn::ReadoutOptions::from_json(r.require("readout"), "readout");
     read_map_options(r.find("map"), "map", &c.projection, &c.quality);
-    r.finish();
     check_split(c.simulation, c.preprocessing, c.readout, c.train, c.test, c.washout);
     return c;
   }
+
+  Json to_json() const {
+    return Json{{"environment", environment},
+                {"simulation", simulation.to_json()},
+                {"preprocessing", preprocessing.to_json()},
+                {"inputs", inputs},
+                {"input_timing", input_lead ? "lead" : "same"},
+                {"split", {{"train", train}, {"test", test}, {"washout", washout}}},
+                {"reservoir", reservoir_to_json(reservoir)},
+                {"readout", readout.to_json()},
+                {"map", map_options_to_json(projection, quality)}};
+  }
+
+  // the recording (noisy and clean preprocessed copies), then training and the free-run test
+  Cost cost(const Experiment& e) const {
+    const sim::Environment env = sim::load_environment(environment);
+    esn::ReservoirParams p = reservoir;
+    p.inputs = 0;
+    for (const std::string& ch : inputs) p.inputs += channel_width(ch, env);
+    p.outputs = sim::kSensors;
+    p.feedback = true;
+    Cost c = recorded_run_cost(e, env, simulation, preprocessing, p, readout, train, test, "split.train");
+    c.add_bytes("simulation.steps", simulation.steps / preprocessing.factor() * sim::kDatasetBytesPerRow);  // clean copy
+    return c;
+  }
+  bool operator==(const MapConfig&) const = default;
 };
 
-KindOutput run_map(const Json& config, const RunContext& rc) {
-  MapConfig c = MapConfig::from_json(config);
+KindOutput run_map(const Experiment&, const MapConfig& c, const RunContext& rc) {
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
   auto t0 = Clock::now();
@@ -295,7 +328,6 @@ KindOutput run_map(const Json& config, const RunContext& rc) {
   return out;
 }
 
-void validate_map(const Json& config) { MapConfig::from_json(config); }
 
 std::string q_cells(const Json& q) {
   auto f = [](const Json& v, int d) { return v.is_number() ? fmt_num(v.get<double>(), d) : std::string("–"); };
@@ -347,18 +379,12 @@ std::map<std::string, std::string> figures_map(const Json& r) {
   return f;
 }
 
-ExperimentKind make_map_kind() {
-  ExperimentKind k;
-  k.name = "map";
-  k.summary = "Setup (c): map learning — predict the 17 distance sensors from the pose (or location), generated maps";
-  k.validate = validate_map;
-  k.run = run_map;
-  k.report_markdown = report_map;
-  k.figures = figures_map;
-  return k;
+}  // namespace
+
+ExperimentKind map_kind() {
+  return typed_kind<MapConfig>(
+      "map", "Setup (c): map learning — predict the 17 distance sensors from the pose (or location), generated maps",
+      run_map, report_map, figures_map);
 }
 
-const KindRegistrar kRegistrar(make_map_kind());
-
-}  // namespace
 }  // namespace rcnav::exp

@@ -366,4 +366,10 @@ void read_map_options(const Json* m, const std::string& field, ProjectionOptions
     throw Error(mr.field("max_reading"), "must be in (0, 1.5]");
 }
 
+Json map_options_to_json(const ProjectionOptions& projection, const MapQualityOptions& quality) {
+  return Json{{"tolerance", quality.tolerance},
+              {"coverage_step", quality.coverage_step},
+              {"max_reading", projection.max_reading}};
+}
+
 }  // namespace rcnav::exp

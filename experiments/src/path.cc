@@ -37,6 +37,7 @@
 #include "rcnav/exp/report.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/preprocess.h"
+#include "rcnav/sim/simulation.h"
 
 namespace rcnav::exp {
 
@@ -45,8 +46,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// The path kind's typed config (experiment.h, TypedConfig).
 struct PathConfig {
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;  // the experiment's (common fields)
   int runs = 1;
   std::string environment;
   SimulationConfig simulation;
@@ -60,16 +62,14 @@ struct PathConfig {
   std::vector<int> windows = {200, 1200};  // NMSE over the first w dream steps (w <= test)
   double visit_radius = 150;    // d.u.
   esn::ReservoirParams reservoir;
-  esn::TrainOptions readout;
+  esn::ReadoutOptions readout;
   ProjectionOptions projection;
   MapQualityOptions quality;
 
-  static PathConfig from_json(const Json& j) {
-    JsonReader r(j, "");
+  static PathConfig parse(JsonReader& r, const Experiment& common) {
     PathConfig c;
-    for (const char* k : {"name", "kind", "description", "threads", "paper"}) r.find(k);
-    c.seed = r.get_or<std::uint64_t>("seed", 1);
-    c.runs = r.get_or<int>("runs", 1);
+    c.seed = common.seed;
+    c.runs = common.runs;
     c.environment = r.required<std::string>("environment");
     c.simulation = SimulationConfig::from_json(r.require("simulation"), "simulation");
     if (c.simulation.steps <= 0) throw Error("simulation.steps", "path generation needs \"steps\" (a continuous run)");
@@ -94,12 +94,38 @@ struct PathConfig {
           throw Error(index_field(s.field("windows"), i), "must be in [2, split.test]");
     }
     c.reservoir = reservoir_from_json(r.require("reservoir"), "reservoir");
-    c.readout = readout_from_json(r.require("readout"), "readout");
+    c.readout = esn::ReadoutOptions::from_json(r.require("readout"), "readout");
     read_map_options(r.find("map"), "map", &c.projection, &c.quality);
-    r.finish();
     check_split(c.simulation, c.preprocessing, c.readout, c.train, c.test, c.washout);
     return c;
   }
+
+  Json to_json() const {
+    return Json{{"environment", environment},
+                {"simulation", simulation.to_json()},
+                {"preprocessing", preprocessing.to_json()},
+                {"heading", sincos ? "sincos" : "normalised"},
+                {"split", {{"train", train}, {"test", test}, {"washout", washout}}},
+                {"dream",
+                 {{"steps", dream_steps},
+                  {"pose_threshold", pose_threshold},
+                  {"windows", windows},
+                  {"visit_radius", visit_radius}}},
+                {"reservoir", reservoir_to_json(reservoir)},
+                {"readout", readout.to_json()},
+                {"map", map_options_to_json(projection, quality)}};
+  }
+
+  // the recording, then training on sensors and pose and the dream (free run) of every reservoir
+  Cost cost(const Experiment& e) const {
+    esn::ReservoirParams p = reservoir;
+    p.inputs = 0;
+    p.outputs = sim::kSensors + (sincos ? 4 : 3);
+    p.feedback = true;
+    return recorded_run_cost(e, sim::load_environment(environment), simulation, preprocessing, p, readout, train,
+                             dream_steps, "dream.steps");
+  }
+  bool operator==(const PathConfig&) const = default;
 };
 
 // decoded pose of one output row (world units): x, y, heading
@@ -115,8 +141,7 @@ struct PoseDecoder {
 };
 
 
-KindOutput run_path(const Json& config, const RunContext& rc) {
-  PathConfig c = PathConfig::from_json(config);
+KindOutput run_path(const Experiment&, const PathConfig& c, const RunContext& rc) {
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
   auto t0 = Clock::now();
@@ -439,7 +464,6 @@ KindOutput run_path(const Json& config, const RunContext& rc) {
   return out;
 }
 
-void validate_path(const Json& config) { PathConfig::from_json(config); }
 
 std::string fmt_s(const Json& s, int digits = 3) { return fmt_mean_std(s, digits); }
 
@@ -531,18 +555,12 @@ std::map<std::string, std::string> figures_path(const Json& r) {
   return f;
 }
 
-ExperimentKind make_path_kind() {
-  ExperimentKind k;
-  k.name = "path";
-  k.summary = "Setup (d): path generation — dream sensors and pose in free run; dreamed path, generated map";
-  k.validate = validate_path;
-  k.run = run_path;
-  k.report_markdown = report_path;
-  k.figures = figures_path;
-  return k;
+}  // namespace
+
+ExperimentKind path_kind() {
+  return typed_kind<PathConfig>(
+      "path", "Setup (d): path generation — dream sensors and pose in free run; dreamed path, generated map", run_path,
+      report_path, figures_path);
 }
 
-const KindRegistrar kRegistrar(make_path_kind());
-
-}  // namespace
 }  // namespace rcnav::exp

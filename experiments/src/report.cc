@@ -326,13 +326,14 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   const std::vector<std::string>& names = plan.order;
   fs::create_directories(fs::path(o.out_dir) / "results");
   fs::create_directories(fs::path(o.out_dir) / "figures");
-  // load and validate every experiment first, so a bad file fails before anything runs
-  std::vector<Json> configs;
+  // parse every experiment first, so a bad file fails before anything runs
+  std::vector<Experiment> configs;
   for (const auto& name : names) {
-    Json cfg = load_experiment(name, o.experiments_dir);
+    Json cfg = read_experiment(name, o.experiments_dir);
     if (o.max_runs > 0 && cfg.value("runs", 1) > o.max_runs) cfg["runs"] = o.max_runs;
-    configs.push_back(std::move(cfg));
+    configs.push_back(Experiment::parse(cfg));
   }
+  if (o.on_parsed) o.on_parsed(configs);
   ExecutionContext* ctx = rc.ctx;
   std::unique_ptr<ExecutionContext> own;
   if (ctx == nullptr) {

@@ -19,6 +19,7 @@
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
+#include "rcnav/esn/estimate.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/common.h"
@@ -28,6 +29,7 @@
 #include "rcnav/sim/geometry.h"
 #include "rcnav/sim/preprocess.h"
 #include "rcnav/sim/robot.h"
+#include "rcnav/sim/simulation.h"
 
 namespace rcnav::exp::tmaze {
 
@@ -113,28 +115,13 @@ struct ClosedLoopConfig {
   double step_limit_factor = 2.0;  // raw-step limit = factor x mean raw length of the recorded episodes
   int paths = 4;                   // paths of reservoir 0 kept for the figure
   int path_every = 10;             // raw steps between kept path points
+  bool operator==(const ClosedLoopConfig&) const = default;
 };
 
 struct SensitivityConfig {
   std::vector<std::string> environments;  // variants of the environment (e.g. stem ±30%)
   int runs = 10;                          // reservoirs per variant: the first `runs` of the experiment
-};
-
-struct Config {
-  std::uint64_t seed = 1;
-  int runs = 1;
-  std::string environment;
-  SimulationConfig simulation;
-  PreprocessConfig preprocessing;
-  esn::ReservoirParams reservoir;
-  esn::TrainOptions readout;
-  int folds = 3;            // outer CV folds by episode
-  bool shuffle = false;     // shuffle the episodes before cutting the folds
-  ArmOptions arm;           // "ends in the arm" tolerance
-  int tracks = 4;           // test tracks (reservoir 0, fold 0) kept for the figure
-  bool baseline = false;    // also fit a memoryless readout (inputs and bias only, no reservoir state)
-  ClosedLoopConfig closed_loop;
-  SensitivityConfig sensitivity;
+  bool operator==(const SensitivityConfig&) const = default;
 };
 
 sim::Environment load_env(const std::string& name, const std::string& field) {
@@ -145,12 +132,33 @@ sim::Environment load_env(const std::string& name, const std::string& field) {
   }
 }
 
-Config parse(const Json& j) {
-  JsonReader r(j, "");
-  for (const char* k : {"name", "kind", "description", "threads", "paper"}) r.find(k);
+// The tmaze kind's typed config (experiment.h, TypedConfig).
+struct Config {
+  std::uint64_t seed = 1;   // the experiment's (common fields)
+  int runs = 1;
+  std::string environment;
+  SimulationConfig simulation;
+  PreprocessConfig preprocessing;
+  esn::ReservoirParams reservoir;
+  esn::ReadoutOptions readout;
+  int folds = 3;            // outer CV folds by episode
+  bool shuffle = false;     // shuffle the episodes before cutting the folds
+  ArmOptions arm;           // "ends in the arm" tolerance
+  int tracks = 4;           // test tracks (reservoir 0, fold 0) kept for the figure
+  bool baseline = false;    // also fit a memoryless readout (inputs and bias only, no reservoir state)
+  ClosedLoopConfig closed_loop;
+  SensitivityConfig sensitivity;
+
+  static Config parse(JsonReader& r, const Experiment& common);
+  Json to_json() const;
+  Cost cost(const Experiment& e) const;
+  bool operator==(const Config&) const = default;
+};
+
+Config Config::parse(JsonReader& r, const Experiment& common) {
   Config c;
-  c.seed = r.get_or<std::uint64_t>("seed", 1);
-  c.runs = r.get_or<int>("runs", 1);
+  c.seed = common.seed;
+  c.runs = common.runs;
   c.environment = r.required<std::string>("environment");
   c.simulation = SimulationConfig::from_json(r.require("simulation"), "simulation");
   if (c.simulation.episodes == 0) throw Error("simulation.episodes", "the tmaze experiment records episodes");
@@ -160,7 +168,7 @@ Config parse(const Json& j) {
   c.reservoir.outputs = 1;
   c.reservoir.feedback = false;
   c.reservoir.validate("reservoir");
-  c.readout = readout_from_json(r.require("readout"), "readout");
+  c.readout = esn::ReadoutOptions::from_json(r.require("readout"), "readout");
   if (c.readout.features.output) throw Error("readout.features.output", "the tmaze readout has no output feedback");
   if (const Json* p = r.find("protocol")) {
     JsonReader pr(*p, "protocol");
@@ -204,15 +212,66 @@ Config parse(const Json& j) {
     if (c.sensitivity.runs < 1) throw Error("sensitivity.runs", "must be >= 1");
     c.sensitivity.runs = std::min(c.sensitivity.runs, c.runs);
   }
-  r.finish();
-  return c;
-}
-
-void validate(const Json& j) {
-  Config c = parse(j);
+  // the environments must be two-sided T-mazes
   maze_frame(load_env(c.environment, "environment"));
   for (std::size_t i = 0; i < c.sensitivity.environments.size(); ++i)
     maze_frame(load_env(c.sensitivity.environments[i], index_field("sensitivity.environments", i)));
+  return c;
+}
+
+Json Config::to_json() const {
+  Json j{{"environment", environment},
+         {"simulation", simulation.to_json()},
+         {"preprocessing", preprocessing.to_json()},
+         {"reservoir", reservoir_to_json(reservoir)},
+         {"readout", readout.to_json()},
+         {"protocol",
+          {{"folds", folds}, {"shuffle", shuffle}, {"arm_tolerance", arm.tolerance}, {"tracks", tracks},
+           {"inputs_only_baseline", baseline}}},
+         {"closed_loop",
+          {{"enabled", closed_loop.enabled},
+           {"episodes", closed_loop.episodes},
+           {"step_limit_factor", closed_loop.step_limit_factor},
+           {"paths", closed_loop.paths},
+           {"path_every", closed_loop.path_every}}}};
+  if (!sensitivity.environments.empty())
+    j["sensitivity"] = {{"environments", sensitivity.environments}, {"runs", sensitivity.runs}};
+  return j;
+}
+
+// One environment's recording and its outer-fold CV over `reservoirs` reservoirs (every fold
+// trains on the other folds' episodes and tests on its own), fold after fold.
+Cost protocol_cost(const Config& c, const sim::Environment& env, int reservoirs, int workers) {
+  const double raw = c.simulation.episodes * sim::estimate_episode_steps(env);
+  Cost cost = data_cost(env, c.simulation, c.preprocessing, 1, raw);
+  const double rows = raw / c.preprocessing.factor(), share = (c.folds - 1.0) / c.folds;
+  const int train_eps = static_cast<int>(c.simulation.episodes * share);
+  Cost fold = reservoir_cost(c.reservoir, reservoirs, workers, c.readout, rows * share, train_eps, rows / c.folds,
+                             "simulation.episodes");
+  for (int f = 0; f < c.folds; ++f) cost.then(fold);
+  return cost;
+}
+
+Cost Config::cost(const Experiment& e) const {
+  const int workers = cost_workers(e);
+  const sim::Environment env = load_env(environment, "environment");
+  Cost c = protocol_cost(*this, env, runs, workers);
+  if (closed_loop.enabled) {
+    // every reservoir drives the robot for up to step_limit_factor x the mean episode length
+    const double raw = runs * closed_loop.episodes * closed_loop.step_limit_factor * sim::estimate_episode_steps(env);
+    Cost cl = sim::estimate_simulate(env, 1, raw, "closed_loop.episodes");
+    cl.peak_bytes = 0;  // the closed loop keeps a few paths, no recording
+    cl.bytes_by_field.clear();
+    esn::RunShape shape = esn::RunShape::of(reservoir, runs, workers, raw / preprocessing.factor(), 1);
+    shape.rows_field = "closed_loop.episodes";
+    cl.then(esn::estimate_run(shape, readout.features, readout.precision));
+    c.then(cl);
+  }
+  for (const std::string& v : sensitivity.environments) {
+    Cost variant = protocol_cost(*this, load_env(v, "sensitivity.environments"), sensitivity.runs, workers);
+    c.then(variant);
+  }
+  return c;
 }
 
 // ---- data ----------------------------------------------------------------------------------------
@@ -655,8 +714,7 @@ Json env_entry(const std::string& name, const Data& d, const Outcome& o, std::si
               {"desired_effective_test", o.desired_eff_test}};
 }
 
-KindOutput run(const Json& j, const RunContext& rc) {
-  const Config c = parse(j);
+KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
   auto t = std::chrono::steady_clock::now();
@@ -986,19 +1044,13 @@ std::map<std::string, std::string> figures(const Json& res) {
   return out;
 }
 
-ExperimentKind make_kind() {
-  ExperimentKind k;
-  k.name = "tmaze";
-  k.summary = "T-maze road-sign task, Setup (a): actuator from distance + colour sensors, effective trajectories, "
-              "closed loop";
-  k.validate = validate;
-  k.run = run;
-  k.report_markdown = report;
-  k.figures = figures;
-  return k;
+}  // namespace
+
+ExperimentKind kind() {
+  return typed_kind<Config>("tmaze",
+                            "T-maze road-sign task, Setup (a): actuator from distance + colour sensors, effective "
+                            "trajectories, closed loop",
+                            run, report, figures);
 }
 
-const KindRegistrar registrar(make_kind());
-
-}  // namespace
 }  // namespace rcnav::exp::tmaze

@@ -13,12 +13,13 @@ const char* kUsage =
     "usage: rcnav reproduce [--out DIR] [--only a,b,...] [--threads N] [--max-runs N] [--quiet]\n\n"
     "Runs every experiment preset (listed in experiments/reproduce.json; side by side, one per thread —\n"
     "the numbers do not depend on it) and writes DIR/REPORT.md\n"
-    "with each table next to the paper's published numbers, DIR/figures/*.svg and DIR/results/*.json.\n\n"
+    "with each table next to the paper's published numbers, DIR/figures/*.svg and DIR/results/*.json.\n"
+    "Before they start, it prints one line per experiment: its estimated work and peak memory.\n\n"
     "  --out DIR      output folder (default: reproduction)\n"
     "  --only LIST    comma-separated preset names instead of all\n"
     "  --threads N    threads (0 = all cores, the default; results do not depend on it)\n"
     "  --max-runs N   cap the number of reservoirs of every experiment (a quick, smaller report)\n"
-    "  --quiet        no progress display\n";
+    "  --quiet        no estimate lines and no progress display\n";
 
 int reproduce_cmd(rcnav::cli::Args& args) {
   using namespace rcnav;
@@ -38,6 +39,11 @@ int reproduce_cmd(rcnav::cli::Args& args) {
     if (q > p) o.names.push_back(only.substr(p, q - p));
     p = q + 1;
   }
+  if (!quiet)
+    o.on_parsed = [](const std::vector<exp::Experiment>& es) {
+      for (const exp::Experiment& e : es) std::printf("%-28s %s\n", e.name.c_str(), exp::estimate_line(e).c_str());
+      std::fflush(stdout);
+    };
   ExecutionContext ctx(threads);
   cli::ProgressLine progress(!quiet);
   exp::RunContext rc;

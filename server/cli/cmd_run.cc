@@ -13,11 +13,12 @@ const char* kUsage =
     "usage: rcnav run <experiment.json | preset name> [--out result.json] [--threads N] [--runs N] [--quiet]\n\n"
     "Runs one experiment (a JSON file, or a preset from the experiments folder, e.g. tmaze_e1), shows\n"
     "progress on stderr, prints its table next to the paper's numbers and writes the full result\n"
-    "document (metrics, per-run values, arrays for plots).\n\n"
+    "document (metrics, per-run values, arrays for plots). Before it starts, it prints the estimated\n"
+    "work and peak memory, with the config field responsible for the most of each.\n\n"
     "  --out PATH    where to write the result JSON (default: <name>.result.json)\n"
     "  --threads N   threads (0 = all cores, the default; results do not depend on it)\n"
     "  --runs N      override the experiment's number of reservoirs\n"
-    "  --quiet       no progress display\n";
+    "  --quiet       no estimate line and no progress display\n";
 
 int run_cmd(rcnav::cli::Args& args) {
   using namespace rcnav;
@@ -27,19 +28,21 @@ int run_cmd(rcnav::cli::Args& args) {
   bool quiet = args.flag("quiet");
   args.finish();
   if (args.positional().size() != 1) throw Error("experiment", "give exactly one experiment file or preset name");
-  Json cfg = exp::load_experiment(args.positional()[0]);
+  Json cfg = exp::read_experiment(args.positional()[0]);
   if (runs > 0) cfg["runs"] = runs;
   if (threads < 0) throw Error("--threads", "must be >= 0");
+  const exp::Experiment e = exp::Experiment::parse(cfg);
+  if (!quiet) std::printf("%s\n", exp::estimate_line(e).c_str());
   ExecutionContext ctx(threads);
   cli::ProgressLine progress(!quiet);
   exp::RunContext rc;
   rc.ctx = &ctx;
   rc.progress = [&](std::string_view stage, double f) { progress.update(stage, f); };
-  Json res = exp::run_experiment(cfg, rc);
+  Json res = exp::run_experiment(e, rc);
   progress.finish();
   const auto& kind = exp::find_kind(res["kind"].get<std::string>());
   std::printf("%s (%s), %d runs, %.3f s on %d threads\n\n", res["name"].get<std::string>().c_str(),
-              kind.name.c_str(), cfg.value("runs", 1), res["timings"]["total_s"].get<double>(), ctx.threads());
+              kind.name.c_str(), e.runs, res["timings"]["total_s"].get<double>(), ctx.threads());
   if (kind.report_markdown) std::printf("%s\n", kind.report_markdown(res).c_str());
   if (out.empty()) out = res["name"].get<std::string>() + ".result.json";
   std::ofstream f(out, std::ios::trunc);

@@ -2,6 +2,7 @@
 #include "rcnav/sim/simulation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include "rcnav/core/error.h"
@@ -272,6 +273,30 @@ std::vector<Dataset> simulate(const Environment& env, const SimulateOptions& o, 
   std::vector<Dataset> out;
   for (int i = 0; i < o.robots; ++i) out.push_back(sim.take_dataset(i));
   return out;
+}
+
+double estimate_episode_steps(const Environment& env) {
+  const ProtocolParams& p = env.protocol;
+  const auto& objects = env.world.objects();
+  double sum = 0.0;
+  int n = 0;
+  for (const TMazeSide& side : p.sides) {
+    if (side.goal < 0 || side.goal >= static_cast<int>(objects.size())) continue;
+    const Vec2 g = objects[side.goal].centre;
+    sum += std::abs(g.x - p.start.x) + std::abs(g.y - p.start.y);
+    ++n;
+  }
+  const double speed = env.robot.speed > 0 ? env.robot.speed : 1.0;
+  return n == 0 ? 0.0 : 1.5 * sum / n / speed;
+}
+
+Cost estimate_simulate(const Environment& env, double robots, double steps, const std::string& field) {
+  Cost c;
+  const double bodies = static_cast<double>(env.world.walls().size() + env.world.objects().size());
+  // per step: 17 rays against every wall and object (~30 flops each), controller and motion
+  c.add_robot(field, robots * steps, robots * steps * (kSensors * bodies * 30.0 + 200.0));
+  c.add_bytes(field, robots * steps * kDatasetBytesPerRow);
+  return c;
 }
 
 }  // namespace rcnav::sim

@@ -360,7 +360,7 @@ TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTra
 // run clearly better than with the paper's teacher-forced readout (1.5 -> 0.16 at full size)
 TEST(LocalisationReduced, FreeRunTrainingRoundsImproveTheFreeRun) {
   Json c = reduced("localisation_e4", 900, 300, 30);
-  c["readout"].erase("cv");
+  c["readout"]["cv"] = nullptr;  // a fixed λ
   c["readout"]["ridge"] = Json{{"lambda", 0.1}};
   Json tf = run(c, 2);
   c["readout"]["free_run_training"] = Json{{"rounds", 6}, {"anchor_every", 50}, {"horizon", 100}};

@@ -119,42 +119,53 @@ inline Json test_experiment(int runs, int work_ms, std::uint64_t seed = 7, bool 
 // The "server_test" kind: per run, `work_ms` of sleeping in 1 ms slices (polling the cancel flag,
 // reporting progress), then the mean of 1000 uniform draws keyed by (seed, run). "fail": true
 // makes it throw an Error naming "fail".
-inline exp::ExperimentKind make_test_kind() {
-  exp::ExperimentKind k;
-  k.name = "server_test";
-  k.summary = "a slow, cancellable test kind";
-  k.validate = [](const Json& c) {
-    JsonReader r(c, "");
-    r.find("name"), r.find("kind"), r.find("seed"), r.find("runs"), r.find("threads"), r.find("description");
-    r.find("paper");
-    int ms = r.get_or<int>("work_ms", 0);
-    if (ms < 0) throw Error("work_ms", "must be >= 0");
-    r.get_or<bool>("fail", false);
-    r.finish();
-  };
-  k.run = [](const Json& c, const exp::RunContext& rc) {
-    exp::KindOutput out;
-    int runs = c.value("runs", 1), ms = c.value("work_ms", 0);
-    std::uint64_t seed = c.value("seed", std::uint64_t{1});
-    if (c.value("fail", false)) throw Error("fail", "asked to fail");
-    std::vector<double> means;
-    for (int r = 0; r < runs; ++r) {
-      for (int t = 0; t < ms; ++t) {
-        rc.check_cancel();
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        rc.report("work", (r + double(t) / std::max(1, ms)) / runs);
-      }
-      RngStream s(make_key(seed, 99, static_cast<std::uint64_t>(r)));
-      double m = 0;
-      for (int i = 0; i < 1000; ++i) m += s.uniform();
-      means.push_back(m / 1000);
-      out.per_run.push_back({{"run", r}, {"mean", m / 1000}});
+struct TestKindConfig {
+  std::uint64_t seed = 1;
+  int runs = 1;
+  int work_ms = 0;
+  bool fail = false;
+  static TestKindConfig parse(JsonReader& r, const exp::Experiment& e) {
+    TestKindConfig c;
+    c.seed = e.seed;
+    c.runs = e.runs;
+    c.work_ms = r.get_or<int>("work_ms", 0);
+    if (c.work_ms < 0) throw Error("work_ms", "must be >= 0");
+    c.fail = r.get_or<bool>("fail", false);
+    return c;
+  }
+  Json to_json() const { return {{"work_ms", work_ms}, {"fail", fail}}; }
+  Cost cost(const exp::Experiment&) const {
+    Cost c;
+    c.add_work("work_ms", runs * 1000.0 * 2);
+    return c;
+  }
+  bool operator==(const TestKindConfig&) const = default;
+};
+
+inline exp::KindOutput run_test_kind(const exp::Experiment&, const TestKindConfig& c, const exp::RunContext& rc) {
+  exp::KindOutput out;
+  const int runs = c.runs, ms = c.work_ms;
+  if (c.fail) throw Error("fail", "asked to fail");
+  std::vector<double> means;
+  for (int r = 0; r < runs; ++r) {
+    for (int t = 0; t < ms; ++t) {
+      rc.check_cancel();
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      rc.report("work", (r + double(t) / std::max(1, ms)) / runs);
     }
-    out.metrics["mean"] = exp::summary(means);
-    out.arrays["curve"] = {{"x", std::vector<double>{0, 1, 2}}, {"y", means}};
-    return out;
-  };
-  return k;
+    RngStream s(make_key(c.seed, 99, static_cast<std::uint64_t>(r)));
+    double m = 0;
+    for (int i = 0; i < 1000; ++i) m += s.uniform();
+    means.push_back(m / 1000);
+    out.per_run.push_back({{"run", r}, {"mean", m / 1000}});
+  }
+  out.metrics["mean"] = exp::summary(means);
+  out.arrays["curve"] = {{"x", std::vector<double>{0, 1, 2}}, {"y", means}};
+  return out;
+}
+
+inline exp::ExperimentKind make_test_kind() {
+  return exp::typed_kind<TestKindConfig>("server_test", "a slow, cancellable test kind", run_test_kind);
 }
 inline exp::KindRegistrar test_kind_registrar{make_test_kind()};
 

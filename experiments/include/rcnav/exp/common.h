@@ -10,10 +10,9 @@
 //       "decimate": { "factor": 30 }            1 sample every n (optional; not with resample) }
 //   "reservoir": { ReservoirParams fields except inputs, outputs, feedback and seed — the kind sets
 //                  those; each run's seed is run_seed(seed, kPurposeReservoir, run) }
-//   "readout":   { "features": {...}, "ridge": {...}, "cv": {...} | absent (fixed λ),
-//                  "precision": "float" | "double", "free_run_steps": 0,
-//                  "free_run_training": { "rounds": 0, "anchor_every": 100, "horizon": 100 } (optional,
-//                  not in the paper: esn::FreeRunTrainingOptions, rounds 0 = teacher forcing only) }
+//   "readout":   esn::ReadoutOptions (trainer.h; the one reader and its defaults, shared with the
+//                engine and the server: precision "double", the 10-λ CV grid; "cv": null = the
+//                fixed λ ridge.lambda; free_run_training not in the paper, rounds 0 = none)
 //
 // Seeds: the experiment's master seed gives every run its reservoir seed and the data its own
 // seeds through run_seed(master, purpose, index), so adding runs never changes earlier ones.
@@ -24,6 +23,7 @@
 #include <vector>
 
 #include "rcnav/core/context.h"
+#include "rcnav/core/cost.h"
 #include "rcnav/core/json_read.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/trainer.h"
@@ -32,6 +32,8 @@
 #include "rcnav/sim/preprocess.h"
 
 namespace rcnav::exp {
+
+struct Experiment;
 
 // purposes of run_seed(master, purpose, index)
 enum SeedPurpose : std::uint64_t {
@@ -47,6 +49,8 @@ struct SimulationConfig {
   std::int64_t steps = 0;  // raw steps (used when episodes == 0)
   int episodes = 0;        // T-maze episodes
   static SimulationConfig from_json(const Json& j, const std::string& prefix = "simulation");
+  Json to_json() const;  // {"steps"} or {"episodes"}: the one given
+  bool operator==(const SimulationConfig&) const = default;
 };
 
 // ---- preprocessing -------------------------------------------------------------------------------
@@ -58,6 +62,10 @@ struct PreprocessConfig {
   bool decimate = false;
   sim::DecimateOptions decimate_options;
   static PreprocessConfig from_json(const Json& j, const std::string& prefix = "preprocessing");
+  Json to_json() const;  // the blocks switched on, every key explicit
+  bool operator==(const PreprocessConfig&) const = default;
+  // raw steps per sample after resampling or decimation (1 without either)
+  double factor() const;
 };
 
 // Simulates `count` recorded runs of the environment (robot ids 0..count-1, seeds from the
@@ -76,8 +84,10 @@ std::vector<esn::Reservoir> build_reservoirs(const esn::ReservoirParams& base, i
                                              ExecutionContext& ctx);
 std::vector<const esn::Reservoir*> pointers(const std::vector<esn::Reservoir>& rs);
 
-// The "readout" block as trainer options.
-esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix = "readout");
+// The "reservoir" block of a typed config: ReservoirParams::to_json without the fields the kind sets.
+Json reservoir_to_json(const esn::ReservoirParams& p);
+// The "readout" block is esn::ReadoutOptions::from_json(j, "readout") (one reader, one set of
+// defaults: docs/engine-readout.md).
 
 // Reads a "split" block {"train", "test", "washout"} (each optional, keeping the given values):
 // train in [10, 1e7], test in [1, 1e7], washout >= 0; errors name field + ".key".
@@ -86,8 +96,30 @@ void read_step_split(const Json& j, const std::string& field, int* train, int* t
 // Checks that a step split fits: each of the readout's CV segments (1 without a λ grid) is longer
 // than washout + 10 samples (Error "split.washout"), and the simulated stream, after resampling
 // or decimation, holds train + test + 1 samples (Error "simulation.steps").
-void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::TrainOptions& readout,
+void check_split(const SimulationConfig& sim, const PreprocessConfig& pp, const esn::ReadoutOptions& readout,
                  int train, int test, int washout);
+
+// ---- cost ----------------------------------------------------------------------------------------
+// Reservoirs trained at once by an experiment: its "threads", or the machine's cores for 0.
+int cost_workers(const Experiment& e);
+// Simulating `robots` recordings of `steps` raw steps each (charged to "simulation.steps" or
+// "simulation.episodes"), then the preprocessing: noise, resampling ("preprocessing.resample.q")
+// or decimation. Memory: the raw recordings, the noisy copy and the preprocessed datasets held
+// together (per robot, robots at once).
+Cost data_cost(const sim::Environment& env, const SimulationConfig& sim, const PreprocessConfig& pp, double robots,
+               double steps_per_robot);
+// The usual reservoir work of a kind: `reservoirs` reservoirs built from `p` (inputs, outputs and
+// feedback as the kind sets them), trained on `train_rows` teacher-forced rows in `train_runs`
+// runs, then run for `test_rows` steps with the trained readout; workers = the reservoirs trained
+// at once. Fields: "reservoir.size", "runs", rows_field.
+Cost reservoir_cost(const esn::ReservoirParams& p, int reservoirs, int workers, const esn::ReadoutOptions& readout,
+                    double train_rows, int train_runs, double test_rows, const std::string& rows_field);
+// The kinds that record one continuous run (localisation, map, path): data_cost of that run, then
+// e.runs reservoirs `p` trained on its first train_rows samples (one segment per CV fold) and run
+// for test_rows steps; the data is held while they train.
+Cost recorded_run_cost(const Experiment& e, const sim::Environment& env, const SimulationConfig& sim,
+                       const PreprocessConfig& pp, const esn::ReservoirParams& p, const esn::ReadoutOptions& readout,
+                       double train_rows, double test_rows, const std::string& rows_field);
 
 // ---- results -------------------------------------------------------------------------------------
 // rounds to `digits` significant digits, to keep result arrays small (NaN/inf become null)

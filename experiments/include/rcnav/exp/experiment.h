@@ -13,10 +13,12 @@
 //     ... kind-specific fields (environment, protocol, preprocessing, reservoir, readout) }
 //
 // and the kind validates the rest strictly (unknown keys are errors naming the field).
+// Experiment::parse turns the JSON into a typed Experiment once, at the boundary (the CLI, the
+// server); the kinds run on their typed configs and never see the JSON again.
 //
 // A result document is
 //
-//   { "name", "kind", "version", "seed", "config": <the experiment as run>,
+//   { "name", "kind", "version", "seed", "config": <the experiment as run: canonical JSON>,
 //     "timings": { "total_s": ..., <stage>_s: ... },
 //     "metrics": { ... summary (means, stds) ... },
 //     "per_run": [ { ... one entry per reservoir ... } ],
@@ -29,11 +31,14 @@
 #include <atomic>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "rcnav/core/context.h"
+#include "rcnav/core/cost.h"
+#include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
 
 namespace rcnav::exp {
@@ -60,28 +65,113 @@ struct KindOutput {
   Json timings = Json::object();  // stage -> seconds (the framework adds total_s)
 };
 
-// One experiment kind (tmaze, localisation, faulty_sensors, map, path).
+struct Experiment;
+
+// The typed config of one kind (its own struct, behind this interface so that an Experiment can
+// hold any kind's). Made by the kind's parse; immutable and shared.
+class KindConfig {
+ public:
+  virtual ~KindConfig() = default;
+  virtual Json to_json() const = 0;  // the kind's fields, canonical (every field, explicit)
+  virtual bool equals(const KindConfig& other) const = 0;
+  virtual Cost cost(const Experiment& e) const = 0;
+};
+
+// A validated experiment: the common fields and the kind's typed config. Parse once, at the
+// boundary; everything after works on this value.
+struct Experiment {
+  std::string name;
+  std::string kind;
+  std::string description;           // "" when absent
+  std::uint64_t seed = 1;
+  int runs = 1;                      // [1, 1000]
+  int threads = 0;                   // [0, 256]; 0 = the caller's execution context
+  Json paper = Json::object();       // the published figures ({} when absent)
+  std::shared_ptr<const KindConfig> config;  // the kind's fields (never null after parse)
+
+  // Parsing is validation: the common fields, then the kind's (unknown keys and wrong types are
+  // Errors naming the field, e.g. "readout.cv.folds").
+  static Experiment parse(const Json& j);
+  // Canonical JSON: the common fields ("description" and "paper" only when not empty) and every
+  // field of the kind's config, defaults made explicit; parse(to_json()) == *this.
+  Json to_json() const;
+  // Estimated work and peak memory, from the typed config (core/cost.h).
+  Cost cost() const;
+  bool operator==(const Experiment& other) const;
+
+  // The kind's config as its own type (Error when the kind holds another type).
+  template <class C>
+  const C& typed() const;
+};
+
+// One experiment kind (tmaze, localisation, faulty_sensors, map, path). Built by typed_kind().
 struct ExperimentKind {
   std::string name;
   std::string summary;
-  // strict validation of the whole config (common fields already checked); throws Error
-  std::function<void(const Json& config)> validate;
-  std::function<KindOutput(const Json& config, const RunContext& rc)> run;
+  // reads the kind's own fields from the top-level reader (the common fields are read and in
+  // `common`); the caller then calls r.finish(). Throws Error naming the field.
+  std::function<std::shared_ptr<const KindConfig>(JsonReader& r, const Experiment& common)> parse;
+  std::function<KindOutput(const Experiment& e, const RunContext& rc)> run;
   // Markdown for the report: the result's table next to the paper's numbers, with comments
   std::function<std::string(const Json& result)> report_markdown;
   // SVG figures for the report: file stem -> SVG text
   std::function<std::map<std::string, std::string>(const Json& result)> figures;
 };
 
-// Every registered kind, by name.
+// The holder of a kind's config type C. C provides
+//   static C parse(JsonReader& r, const Experiment& common);   the kind's fields
+//   Json to_json() const;                                       the kind's fields, canonical
+//   Cost cost(const Experiment& e) const;
+//   bool operator==(const C&) const;
+template <class C>
+struct TypedConfig final : KindConfig {
+  C value;
+  explicit TypedConfig(C v) : value(std::move(v)) {}
+  Json to_json() const override { return value.to_json(); }
+  bool equals(const KindConfig& other) const override {
+    const auto* o = dynamic_cast<const TypedConfig*>(&other);
+    return o != nullptr && o->value == value;
+  }
+  Cost cost(const Experiment& e) const override { return value.cost(e); }
+};
+
+template <class C>
+const C& Experiment::typed() const {
+  const auto* t = dynamic_cast<const TypedConfig<C>*>(config.get());
+  if (t == nullptr) throw Error("kind", "experiment '" + name + "' does not hold a config of this kind");
+  return t->value;
+}
+
+// A kind from its config type and its run (see TypedConfig for what C provides).
+template <class C>
+ExperimentKind typed_kind(std::string name, std::string summary,
+                          KindOutput (*run)(const Experiment&, const C&, const RunContext&),
+                          std::function<std::string(const Json&)> report_markdown = {},
+                          std::function<std::map<std::string, std::string>(const Json&)> figures = {}) {
+  ExperimentKind k;
+  k.name = std::move(name);
+  k.summary = std::move(summary);
+  k.parse = [](JsonReader& r, const Experiment& common) -> std::shared_ptr<const KindConfig> {
+    return std::make_shared<TypedConfig<C>>(C::parse(r, common));
+  };
+  k.run = [run](const Experiment& e, const RunContext& rc) { return run(e, e.typed<C>(), rc); };
+  k.report_markdown = std::move(report_markdown);
+  k.figures = std::move(figures);
+  return k;
+}
+
+// Every kind, by name: the built-in table (experiment.cc lists them once) and any added with
+// add_kind.
 const std::map<std::string, ExperimentKind>& kinds();
 const ExperimentKind& find_kind(const std::string& name);  // Error("kind", ...) when unknown
 
-// Checks the common fields and then the kind's own; throws Error naming the field.
+// Compatibility: Experiment::parse(config), result discarded.
 void validate_experiment(const Json& config);
 
-// Loads an experiment by path, or by preset name from the experiments folder
-// (RCNAV_EXPERIMENTS_DIR or the folder given). Error(kNotFound) when absent.
+// The JSON of an experiment by path, or by preset name from the experiments folder
+// (RCNAV_EXPERIMENTS_DIR or the folder given), not yet parsed. Error(kNotFound) when absent.
+Json read_experiment(const std::string& name_or_path, const std::string& dir = "");
+// read_experiment, validated (parsed once); returns the JSON as written.
 Json load_experiment(const std::string& name_or_path, const std::string& dir = "");
 // The bundled presets, in reproduction order (the order of experiments/reproduce.json).
 std::vector<std::string> preset_names(const std::string& dir = "");
@@ -94,7 +184,12 @@ struct PresetPlan {
 PresetPlan preset_plan(const std::string& dir = "");
 std::string experiments_dir();
 
-// Validates, runs and wraps the kind's output into the result document.
+// Runs the kind on the typed config and wraps its output into the result document ("config" is
+// e.to_json(), the canonical JSON).
+Json run_experiment(const Experiment& e, const RunContext& rc);
+// "estimate: 3.1e+11 flop (reservoir.size), 420 MB peak (simulation.steps)": e.cost() for people.
+std::string estimate_line(const Experiment& e);
+// Compatibility: run_experiment(Experiment::parse(config), rc).
 Json run_experiment(const Json& config, const RunContext& rc);
 
 // Seed of run r of an experiment (reservoir seeds, dataset seeds): distinct and stable.
@@ -106,8 +201,9 @@ Json summary(const std::vector<double>& values);
 }  // namespace rcnav::exp
 
 namespace rcnav::exp {
-// Registers a kind at static-initialisation time (each kind's .cc file holds one):
-//   static KindRegistrar reg(make_tmaze_kind());
+// Adds a kind beside the built-in ones (tests and tools); a kind of the same name is replaced.
+void add_kind(ExperimentKind kind);
+// add_kind from a static initialiser (test binaries): static KindRegistrar reg(make_test_kind());
 struct KindRegistrar {
   explicit KindRegistrar(ExperimentKind kind);
 };

@@ -67,6 +67,8 @@ struct Protocol {
                                         // at the first test row (kind "localisation" only)
 
   static Protocol from_json(const Json& j, const std::string& prefix = "protocol");
+  Json to_json() const;  // canonical: every key
+  bool operator==(const Protocol&) const = default;
 };
 
 // A localisation experiment's own fields, validated.
@@ -76,14 +78,19 @@ struct Config {
   PreprocessConfig preprocessing;  // sensor noise, resampling
   Protocol protocol;
   esn::ReservoirParams reservoir;  // inputs 17, outputs 3 (4 with sincos), feedback on
-  esn::TrainOptions readout;       // features, ridge, λ grid
-  int runs = 30;                   // reservoirs
-  std::uint64_t seed = 1;          // master seed
-};
+  esn::ReadoutOptions readout;     // features, ridge, λ grid
+  int runs = 30;                   // reservoirs (the experiment's common field)
+  std::uint64_t seed = 1;          // master seed (the experiment's common field)
 
-// Reads the common fields and the blocks above from the experiment JSON (r is the top-level
-// reader; the caller reads its own extra keys and calls r.finish()).
-Config parse_config(JsonReader& r);
+  // Reads the blocks above from the experiment's top-level reader (common fields already read;
+  // the caller reads its own extra keys and calls r.finish()).
+  static Config parse(JsonReader& r, const Experiment& common);
+  Json to_json() const;  // the blocks above, canonical
+  // simulation, preprocessing, training and the free-run test of every reservoir; `outputs`
+  // trained outputs (the pose, or the pose and the sensors)
+  Cost cost(const Experiment& e, int outputs = 0) const;
+  bool operator==(const Config&) const = default;
+};
 
 // The prepared matrices of one experiment.
 struct Data {

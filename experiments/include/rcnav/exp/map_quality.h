@@ -69,6 +69,7 @@ struct ProjectionOptions {
   double max_reading = 0.9;   // readings d >= this are "nothing in range" and give no point
   double min_reading = -0.5;  // readings d < this are discarded as nonsense (predictions only)
   int every = 1;              // use one row out of `every`
+  bool operator==(const ProjectionOptions&) const = default;
 };
 
 struct MapPoints {
@@ -86,12 +87,15 @@ MapPoints project_readings(const double* readings, const double* px, const doubl
 struct MapQualityOptions {
   double tolerance = 10.0;     // d.u.: a point closer than this to a wall is "on the wall"
   double coverage_step = 10.0; // d.u.: spacing of the wall samples of the coverage figure
+  bool operator==(const MapQualityOptions&) const = default;
 };
 
 // Reads an experiment's optional "map" block {"tolerance", "coverage_step", "max_reading"} into
 // the options (absent block: keeps them); errors name field + ".key".
 void read_map_options(const Json* map, const std::string& field, ProjectionOptions* projection,
                       MapQualityOptions* quality);
+// The "map" block of the options, every key: {"tolerance", "coverage_step", "max_reading"}.
+Json map_options_to_json(const ProjectionOptions& projection, const MapQualityOptions& quality);
 
 struct MapQuality {
   std::size_t points = 0;  // map points measured

@@ -7,6 +7,7 @@
 //   figures/<name>_<fig>.svg  the figures the report embeds
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,8 @@ struct ReproduceOptions {
   std::vector<std::string> names;   // presets to run; empty = all, in experiments/reproduce.json order
   std::string experiments_dir;      // empty = the bundled folder
   int max_runs = 0;                 // > 0: cap every experiment's "runs" (a quicker, smaller reproduction)
+  // called with the parsed experiments before any of them runs (the CLI prints their estimates)
+  std::function<void(const std::vector<Experiment>&)> on_parsed;
 };
 
 // Runs the experiments and writes the folder; returns the result documents. rc.progress receives

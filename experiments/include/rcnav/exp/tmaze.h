@@ -48,6 +48,7 @@ MazeFrame maze_frame(const sim::Environment& env);
 
 struct ArmOptions {
   double tolerance = 75.0;  // d.u. the arm band is widened by, along `forward`, on both sides
+  bool operator==(const ArmOptions&) const = default;
 };
 
 // 0 = left arm, 1 = right arm, -1 = neither.

@@ -64,6 +64,7 @@ struct SensorNoiseOptions {
   bool clip = false;            // clip noisy values to [0, 1] (the paper does not clip)
   std::optional<std::uint64_t> seed;  // noise seed; default: the dataset's own seed
   std::uint64_t first_step = 0;       // step number of row 0 (non-zero for a slice of a longer run)
+  bool operator==(const SensorNoiseOptions&) const = default;
 };
 // {"distance_sigma", "colour_sigma", "contact_sigma", "clip", "seed", "first_step"}, all optional
 SensorNoiseOptions sensor_noise_options_from_json(const Json& j, const std::string& path);
@@ -83,6 +84,7 @@ struct DatasetResampleOptions {
                                 // default: the whole recorded stream, episodes split afterwards
   bool unwrap_heading = true;   // filter the unwrapped heading and wrap the result to (-pi, pi]
   ResampleOptions filter;       // filter design (Matlab's n = 10, beta = 5)
+  bool operator==(const DatasetResampleOptions&) const = default;
 };
 // {"p", "q", "per_episode", "unwrap_heading", "half_length_factor", "kaiser_beta"}
 DatasetResampleOptions resample_options_from_json(const Json& j, const std::string& path);
@@ -96,6 +98,7 @@ Dataset resample_dataset(const Dataset& ds, const DatasetResampleOptions& option
 struct DecimateOptions {
   int factor = 1;  // keep one row every `factor` (the paper's Setup (c))
   int phase = 0;   // index of the first kept row, in [0, factor)
+  bool operator==(const DecimateOptions&) const = default;
 };
 // Rows phase, phase + factor, ...; sample_period becomes sample_period * factor.
 Dataset decimate(const Dataset& ds, const DecimateOptions& options);

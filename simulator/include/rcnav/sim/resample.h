@@ -34,6 +34,7 @@ namespace rcnav::sim {
 struct ResampleOptions {
   int half_length_factor = 10;  // N: the filter spans ±N·max(p, q) upsampled samples (Matlab's n)
   double kaiser_beta = 5.0;     // Kaiser window shape β (Matlab's beta)
+  bool operator==(const ResampleOptions&) const = default;
 };
 
 // Modified Bessel function of the first kind, order 0, by its power series Σ ((x/2)^k / k!)².

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "rcnav/core/context.h"
+#include "rcnav/core/cost.h"
 #include "rcnav/sim/dataset.h"
 #include "rcnav/sim/environment.h"
 
@@ -97,5 +98,17 @@ struct SimulateOptions {
   std::int64_t max_steps = 100'000'000;  // safety cap with episodes
 };
 std::vector<Dataset> simulate(const Environment& env, const SimulateOptions& opts, ExecutionContext& ctx);
+
+// Bytes of one recorded row of a Dataset (17 x 3 sensor doubles, actuator, x, y, heading, three
+// int32 labels).
+inline constexpr double kDatasetBytesPerRow = 3 * kSensors * 8.0 + 4 * 8.0 + 3 * 4.0;
+// Raw steps of one T-maze episode, estimated from the protocol's geometry: the start-to-goal
+// distance of each side (along the stem, then the arm) over the robot's speed, 1.5 times for the
+// turns and the way the controller wanders.
+double estimate_episode_steps(const Environment& env);
+// What simulate() costs for `robots` robots of `steps` raw steps each: robot-steps, the sensing
+// and motion work (17 rays against every wall and object) and the recorded datasets
+// (kDatasetBytesPerRow per row), charged to `field` ("simulation.steps").
+Cost estimate_simulate(const Environment& env, double robots, double steps, const std::string& field);
 
 }  // namespace rcnav::sim
