@@ -1,5 +1,5 @@
 # Install rules and the exported CMake package. `cmake --install build --prefix P` puts
-#   P/lib/librcnav_*.a (rcnav_exp, an OBJECT library, as object files under lib/rcnav-objects),
+#   P/lib/librcnav_*.a,
 #   P/include/rcnav/{core,esn,sim,exp,server}/*.h, P/bin/rcnav,
 #   P/share/rcnav/{environments,experiments,web} (the bundled data, see rcnav/core/data_dir.h),
 #   P/lib/cmake/rcnav/ (rcnavConfig.cmake, its version file and rcnavTargets.cmake),
