@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "rcnav/exp/kind_reports.h"
 #include "rcnav/exp/plot.h"
 
 namespace rcnav::exp {
@@ -119,13 +120,20 @@ TEST(SvgPlot, MapsDataToTheAxesAndEscapesText) {
 }
 
 
-// The findings table: verdicts computed from hand-made result documents (no experiment runs).
+// ---- the findings table: verdicts computed from hand-made result documents (no experiment runs)
+
+Json result(const std::string& name, const std::string& kind, Json metrics, Json paper) {
+  return Json{{"name", name}, {"kind", kind}, {"metrics", metrics},
+              {"config", Json{{"runs", 1}, {"paper", paper}}}, {"timings", Json{{"total_s", 0.1}}}};
+}
+Json s(double mean) { return Json{{"mean", mean}, {"std", 0.0}}; }
+// the table row of a finding in md ("" when absent)
+std::string row_of(const std::string& md, const std::string& finding) {
+  const auto at = md.find("| " + finding);
+  return at == std::string::npos ? std::string() : md.substr(at, md.find('\n', at) - at);
+}
+
 TEST(ReportFindings, VerdictsFollowTheNumbers) {
-  auto result = [](const std::string& name, const std::string& kind, Json metrics, Json paper) {
-    return Json{{"name", name}, {"kind", kind}, {"metrics", metrics},
-                {"config", Json{{"runs", 1}, {"paper", paper}}}, {"timings", Json{{"total_s", 0.1}}}};
-  };
-  auto s = [](double m) { return Json{{"mean", m}, {"std", 0.0}}; };
   std::vector<Json> rs;
   rs.push_back(result("tmaze_e1", "tmaze", {{"test_nmse", s(0.01)}, {"effective_test", s(20.0)}},
                       {{"test_nmse", s(0.022)}, {"effective_test", 20}}));
@@ -138,9 +146,8 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   rs.push_back(result("localisation_e5", "localisation", {{"nmse", s(0.9)}}, {{"nmse", s(0.283)}}));
   const std::string md = findings_markdown(rs);
   auto row = [&](const std::string& finding) {
-    const auto at = md.find("| " + finding);
-    EXPECT_NE(at, std::string::npos) << finding;
-    return at == std::string::npos ? std::string() : md.substr(at, md.find('\n', at) - at);
+    EXPECT_NE(md.find("| " + finding), std::string::npos) << finding;
+    return row_of(md, finding);
   };
   const std::string grows = row("T-maze test error grows from E1 to E3");
   EXPECT_NE(grows.find("| holds |"), std::string::npos) << grows;  // 5x from E1 to E3
@@ -179,6 +186,50 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   // presets absent from the results: their findings are left out
   EXPECT_EQ(md.find("Fig. 7"), std::string::npos);
   EXPECT_EQ(md.find("dream follows"), std::string::npos);
+}
+
+// The faulty-sensor, map and path kinds' findings (faulty_sensors_findings.cc, map_findings.cc,
+// path_findings.cc), and every kind's rows in the order of kind_findings().
+TEST(ReportFindings, EachKindChecksItsOwnPresetsInKindOrder) {
+  std::vector<Json> rs;
+  rs.push_back(result("path_e4", "path", {{"periodic_share", 0.2}, {"visits", s(3.0)}, {"steps_close", s(150.0)}},
+                      Json::object()));
+  rs.push_back(result("map_e4_targets_colour", "map", {{"generated_map", {{"mean", s(5.0)}, {"within", s(0.9)}}}},
+                      Json::object()));
+  rs.push_back(result("map_e4_targets_nocolour", "map", {{"generated_map", {{"mean", s(20.0)}, {"within", s(0.4)}}}},
+                      Json::object()));
+  // Setup 4 rises by 0.1, Setup 2 by 1.9: flat enough (10 x 0.1 < 1.9)
+  rs.push_back(result("faulty_sensors_e5", "faulty_sensors",
+                      {{"curve", Json::array({Json{{"k", 0}, {"setup2", s(0.1)}, {"setup4", s(0.1)}},
+                                              Json{{"k", 17}, {"setup2", s(2.0)}, {"setup4", s(0.2)}}})}},
+                      Json::object()));
+  rs.push_back(result("localisation_e4", "localisation", {{"nmse", s(0.02)}}, {{"nmse", s(0.025)}}));
+  rs.push_back(result("localisation_e5", "localisation", {{"nmse", s(0.3)}}, {{"nmse", s(0.283)}}));
+  std::string md = findings_markdown(rs);
+  const std::string fs = row_of(md, "Fig. 7: Setup 4 stays nearly flat");
+  EXPECT_NE(fs.find("| k = 0 → 17: Setup 2 0.1 → 2, Setup 4 0.1 → 0.2 | holds |"), std::string::npos) << fs;
+  const std::string mp = row_of(md, "Fig. 11: colour inputs remove the shifted walls");
+  EXPECT_NE(mp.find("mean distance to the walls 5 (colour) vs 20 d.u. (none); share within tolerance 0.9 vs 0.4 | holds |"),
+            std::string::npos)
+      << mp;
+  const std::string pe = row_of(md, "The dream follows a cyclic path");
+  EXPECT_NE(pe.find("share of periodic dreams 0.2, target visits per dream 3, dream within 100 d.u. of the real path "
+                    "for 150 samples | partly |"),
+            std::string::npos)
+      << pe;
+  EXPECT_NE(md.find("- **The dream follows a cyclic path through the targets** (partly): The same gap"), std::string::npos);
+  EXPECT_NE(row_of(md, "E4 localisation error").find("| holds |"), std::string::npos);  // 0.02 x 3 <= 0.3
+  // rows by kind, whatever the order of the results: localisation, faulty sensors, map, path
+  const auto loc = md.find("| E4 localisation error"), fsr = md.find("| Fig. 7"), map = md.find("| Fig. 11"),
+             path = md.find("| The dream follows");
+  EXPECT_LT(loc, fsr);
+  EXPECT_LT(fsr, map);
+  EXPECT_LT(map, path);
+  // Setup 4 rising as much as Setup 2: the finding fails
+  rs[3]["metrics"]["curve"][1]["setup4"] = s(2.0);
+  md = findings_markdown(rs);
+  EXPECT_NE(row_of(md, "Fig. 7").find("| does not hold |"), std::string::npos);
+  EXPECT_EQ(kind_findings().size(), 5u);
 }
 
 }  // namespace

@@ -32,7 +32,8 @@ std::string report_markdown(const std::vector<Json>& results, double total_secon
 
 // The section "The paper's findings on our simulator": each qualitative finding of the paper the
 // issue lists, with the published and our numbers and a verdict computed from them, for the
-// presets present in results (empty when none is). Part of report_markdown().
+// presets present in results (empty when none is). Part of report_markdown(); each kind's checks
+// are beside the kind (kind_reports.h), this assembles their rows (findings.cc).
 std::string findings_markdown(const std::vector<Json>& results);
 
 // Markdown helpers for the kinds' sections.
