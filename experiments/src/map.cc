@@ -16,26 +16,26 @@
 //     "split": {"train": 2400, "test": 1300, "washout": 100},
 //     "reservoir": {...}, "readout": {...},
 //     "map": {"tolerance": 10, "coverage_step": 10, "max_reading": 0.9} }
+//
+// The paper's finding it checks is in map_findings.cc.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <set>
 
 #include "rcnav/core/error.h"
+#include "rcnav/esn/metrics.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/exp/map_quality.h"
 #include "rcnav/exp/plot.h"
 #include "rcnav/exp/report.h"
+#include "rcnav/exp/stage.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/preprocess.h"
 
 namespace rcnav::exp {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // channel names an input list may use (preprocess.h), without the per-sensor forms
 const std::set<std::string>& known_channels() {
@@ -105,71 +105,67 @@ struct MapConfig {
   }
 };
 
-KindOutput run_map(const Json& config, const RunContext& rc) {
-  MapConfig c = MapConfig::from_json(config);
-  ExecutionContext& ctx = *rc.ctx;
-  KindOutput out;
-  auto t0 = Clock::now();
+// ---- the stages of run_map, in its order: simulate → build reservoirs → train → test (free run)
+// ---- → maps → metrics → arrays
 
-  // ---- data: one recorded run, noisy (for training and the real map) and clean
-  rc.report("simulate", 0.02);
-  sim::Environment env = sim::load_environment(c.environment);
-  std::vector<sim::Dataset> raw = simulate_datasets(env, c.simulation, c.seed, 1, ctx);
-  sim::Dataset ds = preprocess(raw[0], c.preprocessing, c.seed, ctx);
+// One recorded run, noisy (for training and the real map) and clean, with the reservoir's inputs
+// and outputs (the 17 distance sensors).
+struct MapData {
+  sim::Environment env;
+  sim::Dataset ds, clean;   // the preprocessed run with and without sensor noise, T samples
+  sim::ChannelMatrix u, y;  // T x inputs, T x 17
+  std::size_t T = 0;
+  int inputs = 0;
+  esn::SequenceView seq() const { return {u.data.data(), y.data.data(), static_cast<int>(T)}; }
+};
+
+// Takes the config; gives the simulated run, preprocessed with and without noise, and its input and
+// output matrices (Error "simulation.steps" when shorter than split.train + split.test + 1 samples).
+MapData simulate_map(const MapConfig& c, ExecutionContext& ctx) {
+  MapData d;
+  d.env = sim::load_environment(c.environment);
+  std::vector<sim::Dataset> raw = simulate_datasets(d.env, c.simulation, c.seed, 1, ctx);
+  d.ds = preprocess(raw[0], c.preprocessing, c.seed, ctx);
   PreprocessConfig clean_pp = c.preprocessing;
   clean_pp.noise = false;
-  sim::Dataset clean = preprocess(raw[0], clean_pp, c.seed, ctx);
+  d.clean = preprocess(raw[0], clean_pp, c.seed, ctx);
   raw.clear();
-  out.timings["simulate_s"] = seconds_since(t0);
-  rc.check_cancel();
-
-  const std::size_t T = ds.steps();
-  if (T < static_cast<std::size_t>(c.train + c.test + 1))
-    throw Error("simulation.steps", "the preprocessed stream has " + std::to_string(T) + " samples, fewer than split.train + split.test + 1");
+  d.T = d.ds.steps();
+  if (d.T < static_cast<std::size_t>(c.train + c.test + 1))
+    throw Error("simulation.steps", "the preprocessed stream has " + std::to_string(d.T) +
+                                        " samples, fewer than split.train + split.test + 1");
+  const sim::World& w = d.env.world;
   sim::ChannelMatrixOptions cmo;
-  cmo.pose = sim::PoseTransform::from_box(env.world.lo().x, env.world.hi().x, env.world.lo().y, env.world.hi().y);
+  cmo.pose = sim::PoseTransform::from_box(w.lo().x, w.hi().x, w.lo().y, w.hi().y);
   int max_loc = -1;
-  for (const auto& l : env.world.locations()) max_loc = std::max(max_loc, l.id);
+  for (const auto& l : w.locations()) max_loc = std::max(max_loc, l.id);
   cmo.num_locations = max_loc + 1;
-  sim::ChannelMatrix u = sim::channel_matrix(ds, c.inputs, cmo);
+  d.u = sim::channel_matrix(d.ds, c.inputs, cmo);
   if (c.input_lead) {
     // u(t) := inputs of row t + 1, so the readout's y(t + 1) is predicted for the pose it is read at
-    const std::size_t w = u.cols;
-    std::copy(u.data.begin() + static_cast<std::ptrdiff_t>(w), u.data.end(), u.data.begin());
+    std::copy(d.u.data.begin() + static_cast<std::ptrdiff_t>(d.u.cols), d.u.data.end(), d.u.data.begin());
   }
-  sim::ChannelMatrix y = sim::channel_matrix(ds, {"distance"}, cmo);
-  const int inputs = static_cast<int>(u.cols), outputs = sim::kSensors;
-  esn::SequenceView seq{u.data.data(), y.data.data(), static_cast<int>(T)};
+  d.y = sim::channel_matrix(d.ds, {"distance"}, cmo);
+  d.inputs = static_cast<int>(d.u.cols);
+  return d;
+}
 
-  // ---- reservoirs and training
-  auto t1 = Clock::now();
-  rc.report("build reservoirs", 0.08);
+// Takes the config and the number of inputs; gives the runs' reservoirs (17 outputs, fed back).
+std::vector<esn::Reservoir> map_reservoirs(const MapConfig& c, int inputs, ExecutionContext& ctx) {
   esn::ReservoirParams base = c.reservoir;
   base.inputs = inputs;
-  base.outputs = outputs;
+  base.outputs = sim::kSensors;
   base.feedback = true;
-  std::vector<esn::Reservoir> res = build_reservoirs(base, c.runs, c.seed, ctx);
-  auto ptrs = pointers(res);
-  out.timings["build_s"] = seconds_since(t1);
-  rc.check_cancel();
+  return build_reservoirs(base, c.runs, c.seed, ctx);
+}
 
-  auto t2 = Clock::now();
-  rc.report("train", 0.2);
-  const int folds = c.readout.cv.lambdas.empty() ? 1 : c.readout.cv.folds;
-  std::vector<esn::TrainingRun> truns = training_segments(seq, c.train, c.washout, folds);
-  esn::TrainOptions topt = c.readout;
-  topt.keep_final_states = true;
-  topt.cancel = rc.cancel;
-  std::vector<esn::TrainedReadout> trained = esn::train(ctx, ptrs, truns, topt);
-  out.timings["train_s"] = seconds_since(t2);
-  rc.check_cancel();
-
-  // ---- test: continue from x(train), true inputs, own sensor predictions fed back
-  auto t3 = Clock::now();
-  rc.report("test (free run)", 0.7);
+// Takes the trained readouts and their final training states; gives the test of every reservoir:
+// from x(train), the true inputs, its own sensor predictions fed back (split.test rows).
+std::vector<esn::EvalResult> test_map(const MapConfig& c, const MapData& d, const std::vector<esn::Reservoir>& res,
+                                      const std::vector<esn::TrainedReadout>& trained, ExecutionContext& ctx) {
   std::vector<const esn::Readout*> readouts;
   esn::EvalRun er;
-  er.seq = seq;
+  er.seq = d.seq();
   er.t_begin = c.train;
   er.t_end = c.train + c.test;
   er.mode = esn::RunMode::kFree;
@@ -178,120 +174,153 @@ KindOutput run_map(const Json& config, const RunContext& rc) {
     readouts.push_back(&t.readout);
     er.x0.push_back(t.final_states.back().data());
   }
-  std::vector<esn::EvalResult> ev = esn::evaluate(ctx, ptrs, readouts, {er}, topt.precision);
-  out.timings["test_s"] = seconds_since(t3);
-  rc.check_cancel();
+  return esn::evaluate(ctx, pointers(res), readouts, {er}, c.readout.precision);
+}
 
-  // ---- maps: predicted row s is yhat(train + 1 + s), read at the true pose of that row
-  auto t4 = Clock::now();
-  rc.report("maps", 0.9);
-  const std::size_t r0 = static_cast<std::size_t>(c.train) + 1;
-  const std::size_t rows = static_cast<std::size_t>(c.test);
-  MapGeometry geo = MapGeometry::from_world(env.world);
+// The real maps (recorded and noise-free readings) and every run's generated map, with their
+// quality. Predicted row s is yhat(train + 1 + s), read at the true pose of that row.
+struct Maps {
+  MapGeometry geo;
+  MapPoints real, real_clean;
+  MapQuality q_real, q_clean;
+  std::vector<MapPoints> gen;
+  std::vector<MapQuality> q_gen;
+};
+
+// Takes the recorded run and the test predictions; gives the maps.
+Maps build_maps(const MapConfig& c, const MapData& d, const std::vector<esn::EvalResult>& ev, ExecutionContext& ctx) {
+  const std::size_t r0 = static_cast<std::size_t>(c.train) + 1, rows = static_cast<std::size_t>(c.test);
+  Maps mp;
+  mp.geo = MapGeometry::from_world(d.env.world);
   ProjectionOptions proj = c.projection;
-  proj.radius = env.robot.radius;
-  proj.range = env.robot.range;
-  MapPoints real = project_readings(ds.distance.data() + r0 * sim::kSensors, ds.x.data() + r0, ds.y.data() + r0,
-                                    ds.heading.data() + r0, rows, proj);
-  MapPoints real_clean = project_readings(clean.distance.data() + r0 * sim::kSensors, clean.x.data() + r0,
-                                          clean.y.data() + r0, clean.heading.data() + r0, rows, proj);
-  MapQuality q_real = map_quality(geo, real, c.quality);
-  MapQuality q_clean = map_quality(geo, real_clean, c.quality);
-
-  const std::size_t K = res.size();
-  std::vector<MapPoints> gen(K);
-  std::vector<MapQuality> q_gen(K);
+  proj.radius = d.env.robot.radius;
+  proj.range = d.env.robot.range;
+  auto project = [&](const double* readings, const sim::Dataset& at) {
+    return project_readings(readings, at.x.data() + r0, at.y.data() + r0, at.heading.data() + r0, rows, proj);
+  };
+  mp.real = project(d.ds.distance.data() + r0 * sim::kSensors, d.ds);
+  mp.real_clean = project(d.clean.distance.data() + r0 * sim::kSensors, d.clean);
+  mp.q_real = map_quality(mp.geo, mp.real, c.quality);
+  mp.q_clean = map_quality(mp.geo, mp.real_clean, c.quality);
+  const std::size_t K = ev.size();
+  mp.gen.resize(K);
+  mp.q_gen.resize(K);
   ctx.parallel_for(K, [&](std::size_t k) {
     // predictions are (rows x 17), column-major Eigen: copy to row-major
     const Eigen::MatrixXd& P = ev[k].predictions[0];
     std::vector<double> pr(rows * sim::kSensors);
     for (std::size_t t = 0; t < rows; ++t)
       for (int j = 0; j < sim::kSensors; ++j) pr[t * sim::kSensors + j] = P(static_cast<Eigen::Index>(t), j);
-    gen[k] = project_readings(pr.data(), ds.x.data() + r0, ds.y.data() + r0, ds.heading.data() + r0, rows, proj);
-    q_gen[k] = map_quality(geo, gen[k], c.quality);
+    mp.gen[k] = project(pr.data(), d.ds);
+    mp.q_gen[k] = map_quality(mp.geo, mp.gen[k], c.quality);
   });
-  out.timings["maps_s"] = seconds_since(t4);
+  return mp;
+}
 
-  // ---- metrics (test NMSE also against the noise-free readings of the same rows)
+// Takes the test predictions; gives every run's test NMSE against the noise-free readings of the
+// same rows.
+std::vector<double> clean_test_nmse(const MapConfig& c, const MapData& d, const std::vector<esn::EvalResult>& ev) {
+  const std::size_t r0 = static_cast<std::size_t>(c.train) + 1, rows = static_cast<std::size_t>(c.test);
   Eigen::MatrixXd clean_y(static_cast<Eigen::Index>(rows), sim::kSensors);
   for (std::size_t t = 0; t < rows; ++t)
-    for (int j = 0; j < sim::kSensors; ++j) clean_y(static_cast<Eigen::Index>(t), j) = clean.distance[(r0 + t) * sim::kSensors + j];
-  std::vector<double> test_nmse_clean(K);
-  for (std::size_t k = 0; k < K; ++k)
-    test_nmse_clean[k] = esn::compute_errors(ev[k].predictions[0], clean_y, "predictions").nmse_mean;
-  std::vector<double> test_nmse(K), train_nmse(K), lambdas(K), g_mean(K), g_median(K), g_p90(K), g_within(K),
-      g_cov(K), g_points(K);
-  for (std::size_t k = 0; k < K; ++k) {
-    test_nmse[k] = ev[k].metrics.nmse_mean;
-    train_nmse[k] = trained[k].train_nmse;
-    lambdas[k] = trained[k].readout.lambda;
-    g_mean[k] = q_gen[k].mean;
-    g_median[k] = q_gen[k].median;
-    g_p90[k] = q_gen[k].p90;
-    g_within[k] = q_gen[k].within;
-    g_cov[k] = q_gen[k].coverage;
-    g_points[k] = static_cast<double>(q_gen[k].points);
-    Json pr = Json::object();
-    pr["run"] = k;
-    pr["seed"] = res[k].params.seed;
-    pr["lambda"] = lambdas[k];
-    pr["train_nmse"] = train_nmse[k];
-    if (trained[k].cross_validated) pr["cv_nmse"] = compact(trained[k].cv.mean_nmse, 4);
-    pr["test_nmse"] = std::isfinite(test_nmse[k]) ? Json(test_nmse[k]) : Json(nullptr);
-    pr["test_nmse_clean"] = std::isfinite(test_nmse_clean[k]) ? Json(test_nmse_clean[k]) : Json(nullptr);
-    pr["test_nmse_per_sensor"] = compact(ev[k].metrics.nmse.data(), static_cast<std::size_t>(ev[k].metrics.nmse.size()), 4);
-    pr["map"] = q_gen[k].to_json();
-    out.per_run.push_back(pr);
-  }
-  Json& m = out.metrics;
-  m["test_nmse"] = summary_finite(test_nmse);
-  m["test_nmse_clean"] = summary_finite(test_nmse_clean);
-  m["train_nmse"] = summary_finite(train_nmse);
-  m["lambda"] = summary_finite(lambdas);
-  m["generated_map"] = Json::object();
-  m["generated_map"]["mean"] = summary_finite(g_mean);
-  m["generated_map"]["median"] = summary_finite(g_median);
-  m["generated_map"]["p90"] = summary_finite(g_p90);
-  m["generated_map"]["within"] = summary_finite(g_within);
-  m["generated_map"]["coverage"] = summary_finite(g_cov);
-  m["generated_map"]["points"] = summary_finite(g_points);
-  m["real_map"] = q_real.to_json();
-  m["clean_map"] = q_clean.to_json();
-  m["tolerance"] = c.quality.tolerance;
-  m["inputs"] = static_cast<int>(inputs);
-  m["samples"] = Json::object();
-  m["samples"]["total"] = T;
-  m["samples"]["train"] = c.train;
-  m["samples"]["test"] = c.test;
-  m["samples"]["sample_period"] = ds.sample_period;
+    for (int j = 0; j < sim::kSensors; ++j)
+      clean_y(static_cast<Eigen::Index>(t), j) = d.clean.distance[(r0 + t) * sim::kSensors + j];
+  return per_run_values(ev.size(), [&](std::size_t k) {
+    return esn::compute_errors(ev[k].predictions[0], clean_y, "predictions").nmse_mean;
+  });
+}
 
-  // ---- arrays: the median run's generated map next to the real one
-  std::size_t fig = median_index(test_nmse);
-  m["figure_run"] = fig;
-  Json& a = out.arrays;
-  a["geometry"] = geometry_json(geo);
-  a["real_map"] = points_json(real);
-  a["generated_map"] = points_json(gen[fig]);
+// Takes one run's reservoir, readout, test and map; gives its per_run entry.
+Json per_run_json(std::size_t k, const esn::Reservoir& res, const esn::TrainedReadout& tr, const esn::EvalResult& ev,
+                  double test_nmse_clean, const MapQuality& q) {
+  Json pr = Json::object();
+  pr["run"] = k;
+  pr["seed"] = res.params.seed;
+  pr["lambda"] = tr.readout.lambda;
+  pr["train_nmse"] = tr.train_nmse;
+  if (tr.cross_validated) pr["cv_nmse"] = compact(tr.cv.mean_nmse, 4);
+  pr["test_nmse"] = finite_or_null(ev.metrics.nmse_mean);
+  pr["test_nmse_clean"] = finite_or_null(test_nmse_clean);
+  pr["test_nmse_per_sensor"] = compact(ev.metrics.nmse.data(), static_cast<std::size_t>(ev.metrics.nmse.size()), 4);
+  pr["map"] = q.to_json();
+  return pr;
+}
+
+// Takes every run's readout, test and maps; gives the result's metrics (summaries over the runs,
+// the real and clean maps, the sample counts).
+Json summary_json(const MapConfig& c, const MapData& d, const std::vector<esn::TrainedReadout>& trained,
+                  const std::vector<esn::EvalResult>& ev, const std::vector<double>& test_nmse_clean, const Maps& mp) {
+  const std::size_t K = ev.size();
+  auto over_runs = [&](auto value) { return summary_finite(per_run_values(K, value)); };
+  Json m = Json::object();
+  m["test_nmse"] = over_runs([&](std::size_t k) { return ev[k].metrics.nmse_mean; });
+  m["test_nmse_clean"] = summary_finite(test_nmse_clean);
+  m["train_nmse"] = over_runs([&](std::size_t k) { return trained[k].train_nmse; });
+  m["lambda"] = over_runs([&](std::size_t k) { return trained[k].readout.lambda; });
+  const std::vector<MapQuality>& g = mp.q_gen;
+  m["generated_map"] = Json{{"mean", over_runs([&](std::size_t k) { return g[k].mean; })},
+                            {"median", over_runs([&](std::size_t k) { return g[k].median; })},
+                            {"p90", over_runs([&](std::size_t k) { return g[k].p90; })},
+                            {"within", over_runs([&](std::size_t k) { return g[k].within; })},
+                            {"coverage", over_runs([&](std::size_t k) { return g[k].coverage; })},
+                            {"points", over_runs([&](std::size_t k) { return static_cast<double>(g[k].points); })}};
+  m["real_map"] = mp.q_real.to_json();
+  m["clean_map"] = mp.q_clean.to_json();
+  m["tolerance"] = c.quality.tolerance;
+  m["inputs"] = d.inputs;
+  m["samples"] = Json{{"total", d.T}, {"train", c.train}, {"test", c.test}, {"sample_period", d.ds.sample_period}};
+  return m;
+}
+
+// Takes the maps and the figure run; gives the result's arrays: its generated map next to the real
+// one, the trajectory, and sensors 0, 8 and 16 over time, predicted and desired.
+Json map_arrays(const MapConfig& c, const MapData& d, const std::vector<esn::EvalResult>& ev, const Maps& mp,
+                std::size_t fig) {
+  const std::size_t r0 = static_cast<std::size_t>(c.train) + 1, rows = static_cast<std::size_t>(c.test);
+  Json a = Json::object();
+  a["geometry"] = geometry_json(mp.geo);
+  a["real_map"] = points_json(mp.real);
+  a["generated_map"] = points_json(mp.gen[fig]);
   a["figure_run"] = fig;
-  a["trajectory"] = Json::object();
-  a["trajectory"]["x"] = compact(ds.x.data() + r0, rows, 5);
-  a["trajectory"]["y"] = compact(ds.y.data() + r0, rows, 5);
-  {
-    // a few sensors of the figure run over time: predicted vs desired (sensors 0, 8, 16)
-    const Eigen::MatrixXd& P = ev[fig].predictions[0];
-    const Eigen::MatrixXd& D = ev[fig].desired[0];
-    Json s = Json::object();
-    for (int j : {0, 8, 16}) {
-      std::vector<double> p(rows), d(rows);
-      for (std::size_t t = 0; t < rows; ++t) {
-        p[t] = P(static_cast<Eigen::Index>(t), j);
-        d[t] = D(static_cast<Eigen::Index>(t), j);
-      }
-      s["predicted_" + std::to_string(j)] = compact(p, 4);
-      s["desired_" + std::to_string(j)] = compact(d, 4);
+  a["trajectory"] = Json{{"x", compact(d.ds.x.data() + r0, rows, 5)}, {"y", compact(d.ds.y.data() + r0, rows, 5)}};
+  const Eigen::MatrixXd& P = ev[fig].predictions[0];
+  const Eigen::MatrixXd& D = ev[fig].desired[0];
+  Json s = Json::object();
+  for (int j : {0, 8, 16}) {
+    std::vector<double> p(rows), dd(rows);
+    for (std::size_t t = 0; t < rows; ++t) {
+      p[t] = P(static_cast<Eigen::Index>(t), j);
+      dd[t] = D(static_cast<Eigen::Index>(t), j);
     }
-    a["sensors"] = s;
+    s["predicted_" + std::to_string(j)] = compact(p, 4);
+    s["desired_" + std::to_string(j)] = compact(dd, 4);
   }
+  a["sensors"] = s;
+  return a;
+}
+
+KindOutput run_map(const Json& config, const RunContext& rc) {
+  MapConfig c = MapConfig::from_json(config);
+  ExecutionContext& ctx = *rc.ctx;
+  KindOutput out;
+
+  const MapData d = run_stage(rc, out, "simulate", 0.02, "simulate_s", [&] { return simulate_map(c, ctx); });
+  const std::vector<esn::Reservoir> res =
+      run_stage(rc, out, "build reservoirs", 0.08, "build_s", [&] { return map_reservoirs(c, d.inputs, ctx); });
+  const std::vector<esn::TrainedReadout> trained = run_stage(rc, out, "train", 0.2, "train_s", [&] {
+    return train_from_start(c.readout, d.seq(), c.train, c.washout, res, rc);
+  });
+  const std::vector<esn::EvalResult> ev =
+      run_stage(rc, out, "test (free run)", 0.7, "test_s", [&] { return test_map(c, d, res, trained, ctx); });
+  const Maps maps = run_stage(rc, out, "maps", 0.9, "maps_s", [&] { return build_maps(c, d, ev, ctx); });
+  const std::vector<double> nmse_clean = clean_test_nmse(c, d, ev);
+  for (std::size_t k = 0; k < res.size(); ++k)
+    out.per_run.push_back(per_run_json(k, res[k], trained[k], ev[k], nmse_clean[k], maps.q_gen[k]));
+  out.metrics = summary_json(c, d, trained, ev, nmse_clean, maps);
+  // the figure: the median run by test NMSE
+  const std::size_t fig = median_index(per_run_values(ev.size(), [&](std::size_t k) { return ev[k].metrics.nmse_mean; }));
+  out.metrics["figure_run"] = fig;
+  out.arrays = map_arrays(c, d, ev, maps, fig);
   return out;
 }
 

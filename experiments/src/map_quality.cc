@@ -299,6 +299,18 @@ std::vector<esn::TrainingRun> training_segments(const esn::SequenceView& seq, in
   return runs;
 }
 
+std::vector<esn::TrainedReadout> train_from_start(const esn::TrainOptions& readout, const esn::SequenceView& seq,
+                                                  int train, int washout, const std::vector<esn::Reservoir>& res,
+                                                  const RunContext& rc) {
+  const int folds = readout.cv.lambdas.empty() ? 1 : readout.cv.folds;
+  esn::TrainOptions topt = readout;
+  topt.keep_final_states = true;
+  topt.cancel = rc.cancel;
+  return esn::train(*rc.ctx, pointers(res), training_segments(seq, train, washout, folds), topt);
+}
+
+Json finite_or_null(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
 Json summary_finite(const std::vector<double>& v) {
   std::vector<double> f;
   for (double x : v)

@@ -30,6 +30,7 @@
 
 #include "rcnav/core/json_read.h"
 #include "rcnav/esn/trainer.h"
+#include "rcnav/exp/experiment.h"
 #include "rcnav/exp/plot.h"
 #include "rcnav/sim/geometry.h"
 #include "rcnav/sim/world.h"
@@ -132,10 +133,25 @@ PlotOptions map_plot_options(const std::string& title);
 // The first `train` samples of one sequence cut into `folds` contiguous training runs (fold f =
 // run f, run_id f), each from a zero state with its own washout.
 std::vector<esn::TrainingRun> training_segments(const esn::SequenceView& seq, int train, int washout, int folds);
+// Trains the readouts teacher-forced on the first `train` samples of seq (training_segments, one
+// per CV fold of the readout, 1 without a λ grid), keeping each run's final training state: the
+// map test and the dream continue from x(train). Polls rc.cancel.
+std::vector<esn::TrainedReadout> train_from_start(const esn::TrainOptions& readout, const esn::SequenceView& seq,
+                                                  int train, int washout, const std::vector<esn::Reservoir>& res,
+                                                  const RunContext& rc);
 // summary() (experiment.h) of the finite values, plus "non_finite": how many were dropped
 Json summary_finite(const std::vector<double>& v);
 // index of the median of v (non-finite values sort last; lower median; stable), 0 when empty
 std::size_t median_index(const std::vector<double>& v);
+// v, or null when it is not finite (a per-run entry of a result document)
+Json finite_or_null(double v);
+// value(k) for k = 0 .. runs - 1
+template <class F>
+std::vector<double> per_run_values(std::size_t runs, F value) {
+  std::vector<double> v(runs);
+  for (std::size_t k = 0; k < runs; ++k) v[k] = value(k);
+  return v;
+}
 
 }  // namespace rcnav::exp
 
