@@ -5,25 +5,203 @@
 // Per run r (one reservoir R_r): Setup 2 is trained as in the localisation kind; Setup 4 trains
 // the same reservoir on the targets [pose ; sensors] (its 17 extra feedback columns are zero, so
 // the teacher-forced states are those of Setup 2). Both readouts are rewritten for the
-// substituted reservoir R'_r (localisation.h) and all (k, setup) test runs of a reservoir go
+// substituted reservoir R'_r (faulty_sensors.h) and all (k, setup) test runs of a reservoir go
 // through the engine's mixed mode in one batched call: working sensors teacher-forced to their
 // readings, broken ones taken from the readout (0 for Setup 2, the prediction for Setup 4).
 // Broken sets: sim::choose_broken_sensors(k, run_seed(seed, kPurposeBroken, r), k), the same set
-// for both setups (a paired comparison).
-#include <chrono>
+// for both setups (a paired comparison). The paper's finding it checks: faulty_sensors_findings.cc.
+#include <algorithm>
 #include <cmath>
 
 #include "rcnav/core/error.h"
+#include "rcnav/esn/metrics.h"
+#include "rcnav/esn/run.h"
+#include "rcnav/exp/faulty_sensors.h"
 #include "rcnav/exp/localisation.h"
 #include "rcnav/exp/plot.h"
 #include "rcnav/exp/report.h"
+#include "rcnav/exp/stage.h"
 
 namespace rcnav::exp::loc {
+
+// ---- the substituted test model (faulty_sensors.h) ------------------------------------------
+
+esn::Reservoir substituted_reservoir(const esn::Reservoir& r) {
+  RCNAV_ASSERT(r.params.feedback && r.params.inputs == sim::kSensors);
+  const int n = r.size(), p = r.params.outputs;
+  esn::Reservoir s;
+  s.params = r.params;
+  s.params.inputs = 0;
+  s.params.outputs = p + sim::kSensors;
+  s.params.feedback = true;
+  s.params.state_noise = 0.0;
+  s.params.noise_in_free_run = false;
+  s.w_res = r.w_res;
+  s.w_in = Eigen::MatrixXd(n, 0);
+  s.w_fb.resize(n, p + sim::kSensors);
+  s.w_fb.leftCols(p) = r.w_fb;
+  s.w_fb.rightCols(sim::kSensors) = r.w_in;
+  s.bias = r.bias;
+  s.unscaled_radius = r.unscaled_radius;
+  return s;
+}
+
+esn::Readout substituted_readout(const esn::Readout& trained, int n, int pose_outputs, int trained_outputs) {
+  const esn::FeatureSpec& f = trained.features;
+  const int ns = sim::kSensors, mp = pose_outputs, mt = trained_outputs, m = mp + ns;
+  RCNAV_ASSERT(trained.w_out.rows() == mt && trained.w_out.cols() == f.count(n, ns, mt));
+  // trained column offsets
+  const int t_state = 0, t_in = f.state ? n : 0, t_out = t_in + (f.input ? ns : 0), t_bias = t_out + (f.output ? mt : 0);
+  esn::Readout s;
+  s.features = esn::FeatureSpec{f.state, false, true, f.bias};
+  s.lambda = trained.lambda;
+  s.bias_penalised = trained.bias_penalised;
+  const int c_out = f.state ? n : 0, c_bias = c_out + m;
+  s.w_out = Eigen::MatrixXd::Zero(m, s.features.count(n, 0, m));
+  for (int o = 0; o < std::min(mt, m); ++o) {
+    if (f.state)
+      for (int j = 0; j < n; ++j) s.w_out(o, j) = trained.w_out(o, t_state + j);
+    if (f.output)
+      for (int q = 0; q < mp; ++q) s.w_out(o, c_out + q) = trained.w_out(o, t_out + q);
+    for (int j = 0; j < ns; ++j) {
+      double w = 0;
+      if (f.input) w += trained.w_out(o, t_in + j);
+      if (f.output && mt > mp) w += trained.w_out(o, t_out + mp + j);  // duplicate feature y_d = u
+      s.w_out(o, c_out + mp + j) = w;
+    }
+    if (f.bias) s.w_out(o, c_bias) = trained.w_out(o, t_bias);
+  }
+  return s;
+}
+
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+// The buffers of one masked run, allocated before any run spec points into them.
+struct MaskBuffers {
+  std::vector<std::uint8_t> forced_warm, forced_free;  // per channel [pose ; sensors]: teacher-forced
+  std::vector<double> y0_warm, y0_free, x_warm, yhat_warm;
+};
+
+// Takes one masked run of a reservoir of n units; gives its buffers: pose and working sensors
+// forced in the warm-up, working sensors only afterwards, y(t_begin) with the broken sensors at 0
+// (nothing is known of a broken sensor at the start).
+MaskBuffers mask_buffers(const MaskedRun& run, int n, const double* yd, int t_begin, int mp) {
+  const int ns = sim::kSensors, m = mp + ns;
+  std::vector<std::uint8_t> broken(ns, 0);
+  for (int s : run.broken) broken[s] = 1;
+  MaskBuffers B;
+  B.forced_warm.assign(m, 1);
+  B.forced_free.assign(m, 0);
+  B.y0_warm.assign(yd + static_cast<std::size_t>(t_begin) * m, yd + static_cast<std::size_t>(t_begin + 1) * m);
+  for (int s = 0; s < ns; ++s) {
+    B.forced_warm[mp + s] = broken[s] ? 0 : 1;
+    B.forced_free[mp + s] = broken[s] ? 0 : 1;
+    if (broken[s]) B.y0_warm[mp + s] = 0.0;
+  }
+  B.x_warm.assign(n, 0.0);
+  B.yhat_warm.assign(m, 0.0);
+  return B;
 }
+
+// Takes a masked run; gives its mixed-mode spec over [t_begin, t_end) of yd with the given forced
+// channels and y(t_begin).
+esn::RunSpec mixed_spec(const MaskedRun& run, const double* yd, int length, int t_begin, int t_end,
+                        const std::uint8_t* forced, const double* y0) {
+  esn::RunSpec s;
+  s.seq = esn::SequenceView{nullptr, yd, length};
+  s.run_id = run.run_id;
+  s.t_begin = t_begin;
+  s.t_end = t_end;
+  s.mode = esn::RunMode::kMixed;
+  s.forced = forced;
+  s.y0 = y0;
+  s.readout = run.readout;
+  s.emit_features = false;
+  return s;
+}
+
+// Takes a masked run and its buffers; gives the spec of its warm-up (t_begin .. t_free), which
+// leaves the final state and prediction in the buffers.
+esn::RunSpec warmup_spec(const MaskedRun& run, MaskBuffers& B, const double* yd, int length, int t_begin,
+                         int t_free) {
+  esn::RunSpec s = mixed_spec(run, yd, length, t_begin, t_free, B.forced_warm.data(), B.y0_warm.data());
+  s.final_state = B.x_warm.data();
+  s.final_output = B.yhat_warm.data();
+  return s;
+}
+
+// Takes a masked run and its buffers after the warm-up (warm: there was one); gives the spec of its
+// scored run (t_free .. t_end, predictions into run.predictions): the pose free from y_d(t_free),
+// as after a teacher-forced warm-up, a broken sensor from the warm-up's last prediction.
+esn::RunSpec scored_spec(MaskedRun& run, MaskBuffers& B, const double* yd, int length, int t_free, int t_end,
+                         int mp, bool warm) {
+  const int m = mp + sim::kSensors;
+  B.y0_free.assign(yd + static_cast<std::size_t>(t_free) * m, yd + static_cast<std::size_t>(t_free + 1) * m);
+  for (int s = 0; s < sim::kSensors; ++s)
+    if (!B.forced_free[mp + s]) B.y0_free[mp + s] = warm ? B.yhat_warm[mp + s] : 0.0;
+  esn::RunSpec s = mixed_spec(run, yd, length, t_free, t_end, B.forced_free.data(), B.y0_free.data());
+  s.x0 = warm ? B.x_warm.data() : nullptr;
+  s.predictions = run.predictions.data();
+  return s;
+}
+
+}  // namespace
+
+void run_masked(ExecutionContext& ctx, const std::vector<const esn::Reservoir*>& substituted,
+                std::vector<std::vector<MaskedRun>>& runs, const double* yd, int length, int t_begin, int t_end,
+                int warmup, int mp, esn::Precision precision, const std::atomic<bool>* cancel) {
+  const int m = mp + sim::kSensors;
+  const int nk = static_cast<int>(substituted.size());
+  RCNAV_ASSERT(static_cast<int>(runs.size()) == nk);
+  const int t_free = t_begin + warmup;
+  std::vector<std::vector<MaskBuffers>> buf(nk);
+  for (int k = 0; k < nk; ++k) {
+    for (MaskedRun& run : runs[k]) {
+      buf[k].push_back(mask_buffers(run, substituted[k]->size(), yd, t_begin, mp));
+      run.predictions.assign(static_cast<std::size_t>(t_end - t_free) * m, 0.0);
+    }
+  }
+  esn::RunOptions ro;
+  ro.precision = precision;
+  ro.cancel = cancel;
+  // one batched runner call over every reservoir's masked runs, spec(k, b) each
+  auto run_all = [&](auto spec) {
+    std::vector<esn::ReservoirRuns> batch(nk);
+    for (int k = 0; k < nk; ++k) {
+      batch[k].reservoir = substituted[k];
+      for (std::size_t b = 0; b < runs[k].size(); ++b) batch[k].runs.push_back(spec(k, b));
+    }
+    esn::run_batch(batch, ro, ctx);
+  };
+  // 1. warm-up: pose and working sensors teacher-forced, broken sensors from the readout
+  if (warmup > 0)
+    run_all([&](int k, std::size_t b) { return warmup_spec(runs[k][b], buf[k][b], yd, length, t_begin, t_free); });
+  // 2. scored: pose free, working sensors forced, broken sensors from the readout
+  run_all([&](int k, std::size_t b) {
+    return scored_spec(runs[k][b], buf[k][b], yd, length, t_free, t_end, mp, warmup > 0);
+  });
+}
+
+double broken_sensor_nmse(const double* predicted, const double* desired, int rows, int stride, int mp,
+                          const std::vector<int>& broken) {
+  if (broken.empty()) return std::nan("");
+  double acc = 0;
+  for (int s : broken) {
+    double mean = 0, var = 0, mse = 0;
+    for (int t = 0; t < rows; ++t) mean += desired[static_cast<std::size_t>(t) * stride + mp + s];
+    mean /= rows;
+    for (int t = 0; t < rows; ++t) {
+      const double dv = desired[static_cast<std::size_t>(t) * stride + mp + s];
+      const double pv = predicted[static_cast<std::size_t>(t) * stride + mp + s];
+      var += (dv - mean) * (dv - mean);
+      mse += (pv - dv) * (pv - dv);
+    }
+    acc += esn::nmse_of(mse / rows, var / rows);
+  }
+  return acc / static_cast<double>(broken.size());
+}
+
+namespace {
 
 struct FaultyConfig {
   Config base;
@@ -62,54 +240,56 @@ esn::Reservoir with_sensor_outputs(const esn::Reservoir& r) {
   return s;
 }
 
-KindOutput run_faulty(const Json& config, const RunContext& rc) {
-  const FaultyConfig fc = faulty_config_of(config);
-  const Config& cfg = fc.base;
-  ExecutionContext& ctx = *rc.ctx;
-  KindOutput out;
-  auto t0 = std::chrono::steady_clock::now();
+// ---- the stages of run_faulty, in its order: data → reservoirs → train Setups 2 and 4 → the
+// ---- masked test runs → errors → the curve
 
-  rc.report("simulate", 0.0);
-  const Data data = prepare_data(cfg, ctx);
+// Takes the prepared data; gives the [pose ; sensors] targets (T x (P + 17) row-major): Setup 4's
+// training targets and every test run's desired outputs.
+std::vector<double> pose_and_sensors(const Data& data) {
   const int mp = data.outputs, ns = sim::kSensors, m = mp + ns;
-  // [pose ; sensors] targets: Setup 4's training targets and every test run's desired outputs
   std::vector<double> y4(static_cast<std::size_t>(data.rows) * m);
   for (int t = 0; t < data.rows; ++t) {
     for (int o = 0; o < mp; ++o) y4[static_cast<std::size_t>(t) * m + o] = data.y[static_cast<std::size_t>(t) * mp + o];
     for (int s = 0; s < ns; ++s) y4[static_cast<std::size_t>(t) * m + mp + s] = data.u[static_cast<std::size_t>(t) * ns + s];
   }
-  out.timings["data_s"] = seconds_since(t0);
-  rc.check_cancel();
+  return y4;
+}
 
-  rc.report("reservoirs", 0.1);
-  t0 = std::chrono::steady_clock::now();
-  std::vector<esn::Reservoir> r2 = build_reservoirs(reservoir_params(cfg, mp), cfg.runs, cfg.seed, ctx);
+// The trained readouts of both setups, one per reservoir.
+struct SetupReadouts {
+  std::vector<esn::TrainedReadout> t2, t4;
+};
+
+// Takes the Setup 2 reservoirs; gives both setups' readouts (Setup 4: the same reservoirs with 17
+// more outputs, the sensors, whose feedback columns are zero).
+SetupReadouts train_setups(const Config& cfg, const Data& data, const std::vector<double>& y4,
+                           const std::vector<esn::Reservoir>& r2, const RunContext& rc) {
+  const int mp = data.outputs, m = mp + sim::kSensors;
   std::vector<esn::Reservoir> r4(r2.size());
   for (std::size_t k = 0; k < r2.size(); ++k) r4[k] = with_sensor_outputs(r2[k]);
-  out.timings["reservoirs_s"] = seconds_since(t0);
-  rc.check_cancel();
-
-  rc.report("train setup 2", 0.2);
-  t0 = std::chrono::steady_clock::now();
   esn::TrainOptions topt = cfg.readout;
   topt.cancel = rc.cancel;
-  std::vector<esn::TrainedReadout> t2 = esn::train(ctx, pointers(r2), training_runs(cfg, data, data.y.data(), mp), topt);
+  SetupReadouts t;
+  t.t2 = esn::train(*rc.ctx, pointers(r2), training_runs(cfg, data, data.y.data(), mp), topt);
   rc.report("train setup 4", 0.4);
-  std::vector<esn::TrainedReadout> t4 = esn::train(ctx, pointers(r4), training_runs(cfg, data, y4.data(), m), topt);
-  out.timings["train_s"] = seconds_since(t0);
-  r4.clear();
-  rc.check_cancel();
+  t.t4 = esn::train(*rc.ctx, pointers(r4), training_runs(cfg, data, y4.data(), m), topt);
+  return t;
+}
 
-  rc.report("test", 0.6);
-  t0 = std::chrono::steady_clock::now();
-  const int nk = static_cast<int>(fc.k.size()), nres = cfg.runs;
+// Takes the Setup 2 reservoirs (freed once substituted) and both readouts; gives, per reservoir, the
+// masked test runs of every k, Setup 2 then Setup 4 on the same broken set, predictions filled.
+std::vector<std::vector<MaskedRun>> test_setups(const FaultyConfig& fc, const Data& data, const std::vector<double>& y4,
+                                                std::vector<esn::Reservoir> r2, const SetupReadouts& t,
+                                                const RunContext& rc) {
+  const Config& cfg = fc.base;
+  const int mp = data.outputs, m = mp + sim::kSensors, nk = static_cast<int>(fc.k.size()), nres = cfg.runs;
   std::vector<esn::Reservoir> sub(nres);
   std::vector<esn::Readout> ro2(nres), ro4(nres);
   std::vector<std::vector<MaskedRun>> runs(nres);
   for (int r = 0; r < nres; ++r) {
     sub[r] = substituted_reservoir(r2[r]);
-    ro2[r] = substituted_readout(t2[r].readout, r2[r].size(), mp, mp);
-    ro4[r] = substituted_readout(t4[r].readout, r2[r].size(), mp, m);
+    ro2[r] = substituted_readout(t.t2[r].readout, r2[r].size(), mp, mp);
+    ro4[r] = substituted_readout(t.t4[r].readout, r2[r].size(), mp, m);
     const std::uint64_t bseed = run_seed(cfg.seed, kPurposeBroken, static_cast<std::uint64_t>(r));
     for (int i = 0; i < nk; ++i) {
       std::vector<int> broken = sim::choose_broken_sensors(fc.k[i], bseed, static_cast<std::uint64_t>(fc.k[i]));
@@ -123,63 +303,66 @@ KindOutput run_faulty(const Json& config, const RunContext& rc) {
     }
   }
   r2.clear();
-  const int t_begin = data.test_begin, t_end = data.test_end - 1, warm = cfg.protocol.warmup;
-  run_masked(ctx, pointers(sub), runs, y4.data(), data.rows, t_begin, t_end, warm, mp, cfg.readout.precision,
-             rc.cancel);
-  out.timings["test_s"] = seconds_since(t0);
+  run_masked(*rc.ctx, pointers(sub), runs, y4.data(), data.rows, data.test_begin, data.test_end - 1,
+             cfg.protocol.warmup, mp, cfg.readout.precision, rc.cancel);
+  for (auto& rs : runs)
+    for (MaskedRun& mr : rs) mr.readout = nullptr;  // the substituted readouts end here
+  return runs;
+}
 
-  // errors: pose outputs only (the paper's localisation NMSE), and Setup 4's error on the broken
-  // sensors it replaces
-  const int scored = t_end - (t_begin + warm);
-  const double* desired = y4.data() + static_cast<std::size_t>(t_begin + warm + 1) * m;
-  std::vector<std::vector<double>> e2(nk), e4(nk), sens(nk);
-  for (int r = 0; r < nres; ++r) {
+// The errors per k (index into broken.k) and run: the pose NMSE of both setups (the paper's
+// localisation NMSE) and Setup 4's NMSE on the broken sensors it replaces (k > 0).
+struct FaultyErrors {
+  std::vector<std::vector<double>> e2, e4, sens;
+  int scored = 0;  // scored test steps
+};
+
+// Takes the masked test runs; gives the errors, and appends each run's per_run entry.
+FaultyErrors faulty_errors(const FaultyConfig& fc, const Data& data, const std::vector<double>& y4,
+                           const std::vector<std::vector<MaskedRun>>& runs, const SetupReadouts& t, Json* per_run) {
+  const int mp = data.outputs, m = mp + sim::kSensors, nk = static_cast<int>(fc.k.size());
+  const int t_begin = data.test_begin + fc.base.protocol.warmup;
+  FaultyErrors e{std::vector<std::vector<double>>(nk), std::vector<std::vector<double>>(nk),
+                 std::vector<std::vector<double>>(nk), data.test_end - 1 - t_begin};
+  const double* desired = y4.data() + static_cast<std::size_t>(t_begin + 1) * m;
+  for (int r = 0; r < static_cast<int>(runs.size()); ++r) {
     Json pr = Json::object();
     pr["run"] = r;
-    pr["lambda_setup2"] = t2[r].readout.lambda;
-    pr["lambda_setup4"] = t4[r].readout.lambda;
+    pr["lambda_setup2"] = t.t2[r].readout.lambda;
+    pr["lambda_setup4"] = t.t4[r].readout.lambda;
     Json n2 = Json::array(), n4 = Json::array(), bl = Json::array();
     for (int i = 0; i < nk; ++i) {
       const MaskedRun& a = runs[r][2 * i];
       const MaskedRun& b = runs[r][2 * i + 1];
-      PoseErrors ea = pose_errors(data, a.predictions.data(), desired, scored, m);
-      PoseErrors eb = pose_errors(data, b.predictions.data(), desired, scored, m);
-      e2[i].push_back(ea.nmse);
-      e4[i].push_back(eb.nmse);
-      n2.push_back(ea.nmse);
-      n4.push_back(eb.nmse);
+      const double ea = pose_errors(data, a.predictions.data(), desired, e.scored, m).nmse;
+      const double eb = pose_errors(data, b.predictions.data(), desired, e.scored, m).nmse;
+      e.e2[i].push_back(ea);
+      e.e4[i].push_back(eb);
+      n2.push_back(ea);
+      n4.push_back(eb);
       bl.push_back(a.broken);
-      // NMSE of Setup 4's predictions of its broken sensors (their true readings as targets)
-      if (!b.broken.empty()) {
-        double acc = 0;
-        for (int s : b.broken) {
-          double mean = 0, var = 0, mse = 0;
-          for (int t = 0; t < scored; ++t) mean += desired[static_cast<std::size_t>(t) * m + mp + s];
-          mean /= scored;
-          for (int t = 0; t < scored; ++t) {
-            const double dv = desired[static_cast<std::size_t>(t) * m + mp + s];
-            const double pv = b.predictions[static_cast<std::size_t>(t) * m + mp + s];
-            var += (dv - mean) * (dv - mean);
-            mse += (pv - dv) * (pv - dv);
-          }
-          acc += esn::nmse_of(mse / scored, var / scored);
-        }
-        sens[i].push_back(acc / static_cast<double>(b.broken.size()));
-      }
+      if (!b.broken.empty())
+        e.sens[i].push_back(broken_sensor_nmse(b.predictions.data(), desired, e.scored, m, mp, b.broken));
     }
     pr["nmse_setup2"] = n2;
     pr["nmse_setup4"] = n4;
     pr["broken"] = bl;
-    out.per_run.push_back(pr);
+    per_run->push_back(pr);
   }
+  return e;
+}
+
+// Takes the errors; gives the result's metrics (the curve over k, the λs) and arrays (the curve).
+void faulty_summary(const FaultyConfig& fc, const Data& data, const SetupReadouts& t, const FaultyErrors& e,
+                    KindOutput* out) {
   Json curve = Json::array();
   std::vector<double> ks, m2, s2, m4, s4;
-  for (int i = 0; i < nk; ++i) {
+  for (std::size_t i = 0; i < fc.k.size(); ++i) {
     Json c = Json::object();
     c["k"] = fc.k[i];
-    c["setup2"] = summary(e2[i]);
-    c["setup4"] = summary(e4[i]);
-    if (!sens[i].empty()) c["setup4_broken_sensor_nmse"] = summary(sens[i]);
+    c["setup2"] = summary(e.e2[i]);
+    c["setup4"] = summary(e.e4[i]);
+    if (!e.sens[i].empty()) c["setup4_broken_sensor_nmse"] = summary(e.sens[i]);
     curve.push_back(c);
     ks.push_back(fc.k[i]);
     m2.push_back(c["setup2"]["mean"].get<double>());
@@ -187,18 +370,38 @@ KindOutput run_faulty(const Json& config, const RunContext& rc) {
     m4.push_back(c["setup4"]["mean"].get<double>());
     s4.push_back(c["setup4"]["std"].get<double>());
   }
-  out.metrics["curve"] = curve;
-  out.metrics["outputs"] = data.output_names;
-  out.metrics["scored_steps"] = scored;
+  out->metrics["curve"] = curve;
+  out->metrics["outputs"] = data.output_names;
+  out->metrics["scored_steps"] = e.scored;
   std::vector<double> l2, l4;
-  for (int r = 0; r < nres; ++r) l2.push_back(t2[r].readout.lambda), l4.push_back(t4[r].readout.lambda);
-  out.metrics["lambda_setup2"] = summary(l2);
-  out.metrics["lambda_setup4"] = summary(l4);
-  out.arrays["k"] = compact(ks);
-  out.arrays["setup2_mean"] = compact(m2);
-  out.arrays["setup2_std"] = compact(s2);
-  out.arrays["setup4_mean"] = compact(m4);
-  out.arrays["setup4_std"] = compact(s4);
+  for (std::size_t r = 0; r < t.t2.size(); ++r) l2.push_back(t.t2[r].readout.lambda), l4.push_back(t.t4[r].readout.lambda);
+  out->metrics["lambda_setup2"] = summary(l2);
+  out->metrics["lambda_setup4"] = summary(l4);
+  out->arrays["k"] = compact(ks);
+  out->arrays["setup2_mean"] = compact(m2);
+  out->arrays["setup2_std"] = compact(s2);
+  out->arrays["setup4_mean"] = compact(m4);
+  out->arrays["setup4_std"] = compact(s4);
+}
+
+KindOutput run_faulty(const Json& config, const RunContext& rc) {
+  const FaultyConfig fc = faulty_config_of(config);
+  const Config& cfg = fc.base;
+  ExecutionContext& ctx = *rc.ctx;
+  KindOutput out;
+
+  const Data data = run_stage(rc, out, "simulate", 0.0, "data_s", [&] { return prepare_data(cfg, ctx); });
+  const std::vector<double> y4 = pose_and_sensors(data);
+  std::vector<esn::Reservoir> r2 = run_stage(rc, out, "reservoirs", 0.1, "reservoirs_s", [&] {
+    return build_reservoirs(reservoir_params(cfg, data.outputs), cfg.runs, cfg.seed, ctx);
+  });
+  const SetupReadouts trained =
+      run_stage(rc, out, "train setup 2", 0.2, "train_s", [&] { return train_setups(cfg, data, y4, r2, rc); });
+  const std::vector<std::vector<MaskedRun>> runs = run_stage(rc, out, "test", 0.6, "test_s", [&] {
+    return test_setups(fc, data, y4, std::move(r2), trained, rc);
+  });
+  const FaultyErrors errors = faulty_errors(fc, data, y4, runs, trained, &out.per_run);
+  faulty_summary(fc, data, trained, errors, &out);
   return out;
 }
 

@@ -1,9 +1,9 @@
 // Position detection, Setup (b) (kind "localisation"), and the helpers shared with the
-// faulty-sensor kind (rcnav/exp/localisation.h).
+// faulty-sensor kind (rcnav/exp/localisation.h; the faulty-sensor test model is in faulty_sensors.cc).
+// The paper's findings it checks: localisation_findings.cc.
 #include "rcnav/exp/localisation.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numeric>
 
@@ -13,6 +13,7 @@
 #include "rcnav/esn/run.h"
 #include "rcnav/exp/plot.h"
 #include "rcnav/exp/report.h"
+#include "rcnav/exp/stage.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/svg.h"
 
@@ -20,10 +21,6 @@ namespace rcnav::exp::loc {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 }  // namespace
 
 // ---- configuration -----------------------------------------------------------------------------
@@ -202,142 +199,6 @@ PoseErrors pose_errors(const Data& data, const double* predicted, const double* 
   return e;
 }
 
-// ---- substituted model -------------------------------------------------------------------------
-
-esn::Reservoir substituted_reservoir(const esn::Reservoir& r) {
-  RCNAV_ASSERT(r.params.feedback && r.params.inputs == sim::kSensors);
-  const int n = r.size(), p = r.params.outputs;
-  esn::Reservoir s;
-  s.params = r.params;
-  s.params.inputs = 0;
-  s.params.outputs = p + sim::kSensors;
-  s.params.feedback = true;
-  s.params.state_noise = 0.0;
-  s.params.noise_in_free_run = false;
-  s.w_res = r.w_res;
-  s.w_in = Eigen::MatrixXd(n, 0);
-  s.w_fb.resize(n, p + sim::kSensors);
-  s.w_fb.leftCols(p) = r.w_fb;
-  s.w_fb.rightCols(sim::kSensors) = r.w_in;
-  s.bias = r.bias;
-  s.unscaled_radius = r.unscaled_radius;
-  return s;
-}
-
-esn::Readout substituted_readout(const esn::Readout& trained, int n, int pose_outputs, int trained_outputs) {
-  const esn::FeatureSpec& f = trained.features;
-  const int ns = sim::kSensors, mp = pose_outputs, mt = trained_outputs, m = mp + ns;
-  RCNAV_ASSERT(trained.w_out.rows() == mt && trained.w_out.cols() == f.count(n, ns, mt));
-  // trained column offsets
-  const int t_state = 0, t_in = f.state ? n : 0, t_out = t_in + (f.input ? ns : 0), t_bias = t_out + (f.output ? mt : 0);
-  esn::Readout s;
-  s.features = esn::FeatureSpec{f.state, false, true, f.bias};
-  s.lambda = trained.lambda;
-  s.bias_penalised = trained.bias_penalised;
-  const int c_out = f.state ? n : 0, c_bias = c_out + m;
-  s.w_out = Eigen::MatrixXd::Zero(m, s.features.count(n, 0, m));
-  for (int o = 0; o < std::min(mt, m); ++o) {
-    if (f.state)
-      for (int j = 0; j < n; ++j) s.w_out(o, j) = trained.w_out(o, t_state + j);
-    if (f.output)
-      for (int q = 0; q < mp; ++q) s.w_out(o, c_out + q) = trained.w_out(o, t_out + q);
-    for (int j = 0; j < ns; ++j) {
-      double w = 0;
-      if (f.input) w += trained.w_out(o, t_in + j);
-      if (f.output && mt > mp) w += trained.w_out(o, t_out + mp + j);  // duplicate feature y_d = u
-      s.w_out(o, c_out + mp + j) = w;
-    }
-    if (f.bias) s.w_out(o, c_bias) = trained.w_out(o, t_bias);
-  }
-  return s;
-}
-
-void run_masked(ExecutionContext& ctx, const std::vector<const esn::Reservoir*>& substituted,
-                std::vector<std::vector<MaskedRun>>& runs, const double* yd, int length, int t_begin, int t_end,
-                int warmup, int mp, esn::Precision precision, const std::atomic<bool>* cancel) {
-  const int ns = sim::kSensors, m = mp + ns;
-  const int nk = static_cast<int>(substituted.size());
-  RCNAV_ASSERT(static_cast<int>(runs.size()) == nk);
-  const int t_free = t_begin + warmup;
-  // per-run buffers, allocated before any spec points into them
-  struct Buffers {
-    std::vector<std::uint8_t> forced_warm, forced_free;
-    std::vector<double> y0_warm, y0_free, x_warm, yhat_warm;
-  };
-  std::vector<std::vector<Buffers>> buf(nk);
-  for (int k = 0; k < nk; ++k) {
-    const int n = substituted[k]->size();
-    buf[k].resize(runs[k].size());
-    for (std::size_t b = 0; b < runs[k].size(); ++b) {
-      Buffers& B = buf[k][b];
-      std::vector<std::uint8_t> broken(ns, 0);
-      for (int s : runs[k][b].broken) broken[s] = 1;
-      B.forced_warm.assign(m, 1);
-      B.forced_free.assign(m, 0);
-      B.y0_warm.assign(yd + static_cast<std::size_t>(t_begin) * m, yd + static_cast<std::size_t>(t_begin + 1) * m);
-      for (int s = 0; s < ns; ++s) {
-        B.forced_warm[mp + s] = broken[s] ? 0 : 1;
-        B.forced_free[mp + s] = broken[s] ? 0 : 1;
-        if (broken[s]) B.y0_warm[mp + s] = 0.0;  // nothing is known of a broken sensor at the start
-      }
-      B.x_warm.assign(n, 0.0);
-      B.yhat_warm.assign(m, 0.0);
-      runs[k][b].predictions.assign(static_cast<std::size_t>(t_end - t_free) * m, 0.0);
-    }
-  }
-  esn::RunOptions ro;
-  ro.precision = precision;
-  ro.cancel = cancel;
-  // 1. warm-up: pose and working sensors teacher-forced, broken sensors from the readout
-  if (warmup > 0) {
-    std::vector<esn::ReservoirRuns> batch(nk);
-    for (int k = 0; k < nk; ++k) {
-      batch[k].reservoir = substituted[k];
-      for (std::size_t b = 0; b < runs[k].size(); ++b) {
-        esn::RunSpec s;
-        s.seq = esn::SequenceView{nullptr, yd, length};
-        s.run_id = runs[k][b].run_id;
-        s.t_begin = t_begin;
-        s.t_end = t_free;
-        s.mode = esn::RunMode::kMixed;
-        s.forced = buf[k][b].forced_warm.data();
-        s.y0 = buf[k][b].y0_warm.data();
-        s.readout = runs[k][b].readout;
-        s.emit_features = false;
-        s.final_state = buf[k][b].x_warm.data();
-        s.final_output = buf[k][b].yhat_warm.data();
-        batch[k].runs.push_back(s);
-      }
-    }
-    esn::run_batch(batch, ro, ctx);
-  }
-  // 2. scored: pose free from y_d(t_free) (as after a teacher-forced warm-up), sensors as before
-  std::vector<esn::ReservoirRuns> batch(nk);
-  for (int k = 0; k < nk; ++k) {
-    batch[k].reservoir = substituted[k];
-    for (std::size_t b = 0; b < runs[k].size(); ++b) {
-      Buffers& B = buf[k][b];
-      B.y0_free.assign(yd + static_cast<std::size_t>(t_free) * m, yd + static_cast<std::size_t>(t_free + 1) * m);
-      for (int s = 0; s < ns; ++s)
-        if (!B.forced_free[mp + s]) B.y0_free[mp + s] = warmup > 0 ? B.yhat_warm[mp + s] : 0.0;
-      esn::RunSpec s;
-      s.seq = esn::SequenceView{nullptr, yd, length};
-      s.run_id = runs[k][b].run_id;
-      s.t_begin = t_free;
-      s.t_end = t_end;
-      s.mode = esn::RunMode::kMixed;
-      s.forced = B.forced_free.data();
-      s.y0 = B.y0_free.data();
-      s.x0 = warmup > 0 ? B.x_warm.data() : nullptr;
-      s.readout = runs[k][b].readout;
-      s.emit_features = false;
-      s.predictions = runs[k][b].predictions.data();
-      batch[k].runs.push_back(s);
-    }
-  }
-  esn::run_batch(batch, ro, ctx);
-}
-
 // ---- figures -----------------------------------------------------------------------------------
 
 std::string track_figure(const Json& result, const std::string& title) {
@@ -383,49 +244,42 @@ std::size_t median_index(const std::vector<double>& v) {
   return idx[(idx.size() - 1) / 2];
 }
 
-KindOutput run_localisation(const Json& config, const RunContext& rc) {
-  const Config cfg = config_of(config);
-  ExecutionContext& ctx = *rc.ctx;
-  KindOutput out;
-  auto t0 = std::chrono::steady_clock::now();
+// ---- the stages of run_localisation, in its order: data → reservoirs → train → test → metrics →
+// ---- arrays
 
-  rc.report("simulate", 0.0);
-  const Data data = prepare_data(cfg, ctx);
-  out.timings["data_s"] = seconds_since(t0);
-  rc.check_cancel();
+// Takes the prepared data; gives the training targets with the teacher-forcing noise of
+// protocol.feedback_noise (N(0, σ²) on the training rows of y_d, fed back and targets; a stream per
+// row), or an empty vector without it (train on data.y).
+std::vector<double> noisy_targets(const Config& cfg, const Data& data) {
+  if (!(cfg.protocol.feedback_noise > 0.0)) return {};
+  constexpr std::uint64_t kStreamFeedbackNoise = 0x66626e6f697365;  // "fbnoise"
+  std::vector<double> y = data.y;
+  for (int t = data.train_begin; t < data.train_end; ++t) {
+    RngStream g(make_key(cfg.seed, kStreamFeedbackNoise, static_cast<std::uint64_t>(t)));
+    for (int o = 0; o < data.outputs; ++o)
+      y[static_cast<std::size_t>(t) * data.outputs + o] += cfg.protocol.feedback_noise * g.normal();
+  }
+  return y;
+}
 
-  rc.report("reservoirs", 0.15);
-  t0 = std::chrono::steady_clock::now();
-  std::vector<esn::Reservoir> res = build_reservoirs(reservoir_params(cfg, data.outputs), cfg.runs, cfg.seed, ctx);
-  out.timings["reservoirs_s"] = seconds_since(t0);
-  rc.check_cancel();
-
-  rc.report("train", 0.3);
-  t0 = std::chrono::steady_clock::now();
+// Takes the reservoirs; gives their readouts trained teacher-forced on the training rows (on the
+// noisy targets with protocol.feedback_noise), with the final training states when the test
+// continues from them.
+std::vector<esn::TrainedReadout> train_localisation(const Config& cfg, const Data& data,
+                                                    const std::vector<esn::Reservoir>& res, const RunContext& rc) {
   esn::TrainOptions topt = cfg.readout;
   topt.cancel = rc.cancel;
   topt.keep_final_states = cfg.protocol.continue_from_training;
-  // optional teacher-forcing noise: the training rows of y_d (fed back and targets) get N(0, σ²)
-  std::vector<double> y_train;
-  const double* y_fit = data.y.data();
-  if (cfg.protocol.feedback_noise > 0.0) {
-    constexpr std::uint64_t kStreamFeedbackNoise = 0x66626e6f697365;  // "fbnoise"
-    y_train = data.y;
-    for (int t = data.train_begin; t < data.train_end; ++t) {
-      RngStream g(make_key(cfg.seed, kStreamFeedbackNoise, static_cast<std::uint64_t>(t)));
-      for (int o = 0; o < data.outputs; ++o)
-        y_train[static_cast<std::size_t>(t) * data.outputs + o] += cfg.protocol.feedback_noise * g.normal();
-    }
-    y_fit = y_train.data();
-  }
-  std::vector<esn::TrainedReadout> trained =
-      esn::train(ctx, pointers(res), training_runs(cfg, data, y_fit, data.outputs), topt);
-  out.timings["train_s"] = seconds_since(t0);
-  rc.check_cancel();
+  const std::vector<double> y_noisy = noisy_targets(cfg, data);
+  const double* y_fit = y_noisy.empty() ? data.y.data() : y_noisy.data();
+  return esn::train(*rc.ctx, pointers(res), training_runs(cfg, data, y_fit, data.outputs), topt);
+}
 
-  // test: the state noise is a training regulariser only (also during the warm-up)
-  rc.report("test", 0.8);
-  t0 = std::chrono::steady_clock::now();
+// Takes the reservoirs and their readouts; gives the test of every reservoir (free run or
+// teacher-forced, after the warm-up; from the zero state or the last training state). The state
+// noise is a training regulariser only: it is switched off here (also for the warm-up).
+std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, std::vector<esn::Reservoir>& res,
+                                               const std::vector<esn::TrainedReadout>& trained, ExecutionContext& ctx) {
   for (auto& r : res) r.params.state_noise = 0.0;
   std::vector<const esn::Readout*> ro;
   for (const auto& t : trained) ro.push_back(&t.readout);
@@ -443,10 +297,13 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
   er.warmup = cfg.protocol.warmup;
   er.mode = cfg.protocol.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
   er.run_id = 1000;
-  std::vector<esn::EvalResult> ev = esn::evaluate(ctx, pointers(res), ro, {er}, cfg.readout.precision);
-  out.timings["test_s"] = seconds_since(t0);
+  return esn::evaluate(ctx, pointers(res), ro, {er}, cfg.readout.precision);
+}
 
-  // metrics
+// Takes the tests and readouts; gives the result's per_run entries and metrics, and returns every
+// run's pose NMSE.
+std::vector<double> localisation_metrics(const Config& cfg, const Data& data, const std::vector<esn::EvalResult>& ev,
+                                         const std::vector<esn::TrainedReadout>& trained, KindOutput* out) {
   const int m = data.outputs;
   std::vector<double> nmse, pos, head, lambdas, train_nmse;
   std::vector<std::vector<double>> per_out(m);
@@ -470,26 +327,31 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
     pr_json["train_nmse"] = trained[k].train_nmse;
     pr_json["lambda"] = trained[k].readout.lambda;
     pr_json["jitter"] = trained[k].jitter;
-    out.per_run.push_back(pr_json);
+    out->per_run.push_back(pr_json);
     for (int o = 0; o < m; ++o) per_out[o].push_back(e.nmse_per_output[o]);
   }
-  out.metrics["nmse"] = summary(nmse);
+  Json& mt = out->metrics;
+  mt["nmse"] = summary(nmse);
   Json po = Json::object();
   for (int o = 0; o < m; ++o) po[data.output_names[o]] = summary(per_out[o]);
-  out.metrics["nmse_per_output"] = po;
-  out.metrics["position_error"] = summary(pos);
-  if (data.heading != HeadingEncoding::kNone) out.metrics["heading_error_deg"] = summary(head);
-  out.metrics["train_nmse"] = summary(train_nmse);
-  out.metrics["lambda"] = summary(lambdas);
-  out.metrics["outputs"] = data.output_names;
-  out.metrics["scored_steps"] = ev[0].predictions[0].rows();
-  out.metrics["sample_period"] = data.sample_period;
-  out.metrics["raw_steps"] = data.raw_steps;
+  mt["nmse_per_output"] = po;
+  mt["position_error"] = summary(pos);
+  if (data.heading != HeadingEncoding::kNone) mt["heading_error_deg"] = summary(head);
+  mt["train_nmse"] = summary(train_nmse);
+  mt["lambda"] = summary(lambdas);
+  mt["outputs"] = data.output_names;
+  mt["scored_steps"] = ev[0].predictions[0].rows();
+  mt["sample_period"] = data.sample_period;
+  mt["raw_steps"] = data.raw_steps;
+  return nmse;
+}
 
-  // arrays: the median reservoir's test track (world units) and its normalised outputs
-  const std::size_t med = median_index(nmse);
-  const Eigen::MatrixXd& p = ev[med].predictions[0];
-  const Eigen::MatrixXd& d = ev[med].desired[0];
+// Takes the test of the figure run `med`; gives the result's arrays: its test track in world units
+// next to the true one, and its normalised outputs over the test steps.
+Json localisation_arrays(const Config& cfg, const Data& data, const esn::EvalResult& ev, std::size_t med) {
+  const int m = data.outputs;
+  const Eigen::MatrixXd& p = ev.predictions[0];
+  const Eigen::MatrixXd& d = ev.desired[0];
   Json tr = Json::object(), pd = Json::object(), outs_p = Json::object(), outs_d = Json::object();
   std::vector<double> tx, ty, th, px, py, ph, step;
   for (Eigen::Index i = 0; i < p.rows(); ++i) {
@@ -509,12 +371,33 @@ KindOutput run_localisation(const Json& config, const RunContext& rc) {
     outs_p[data.output_names[o]] = compact(cp);
     outs_d[data.output_names[o]] = compact(cd);
   }
-  out.arrays["run"] = med;
-  out.arrays["test_step"] = compact(step);
-  out.arrays["true"] = tr;
-  out.arrays["predicted"] = pd;
-  out.arrays["desired_outputs"] = outs_d;
-  out.arrays["predicted_outputs"] = outs_p;
+  Json a = Json::object();
+  a["run"] = med;
+  a["test_step"] = compact(step);
+  a["true"] = tr;
+  a["predicted"] = pd;
+  a["desired_outputs"] = outs_d;
+  a["predicted_outputs"] = outs_p;
+  return a;
+}
+
+KindOutput run_localisation(const Json& config, const RunContext& rc) {
+  const Config cfg = config_of(config);
+  ExecutionContext& ctx = *rc.ctx;
+  KindOutput out;
+
+  const Data data = run_stage(rc, out, "simulate", 0.0, "data_s", [&] { return prepare_data(cfg, ctx); });
+  std::vector<esn::Reservoir> res = run_stage(rc, out, "reservoirs", 0.15, "reservoirs_s", [&] {
+    return build_reservoirs(reservoir_params(cfg, data.outputs), cfg.runs, cfg.seed, ctx);
+  });
+  const std::vector<esn::TrainedReadout> trained =
+      run_stage(rc, out, "train", 0.3, "train_s", [&] { return train_localisation(cfg, data, res, rc); });
+  const std::vector<esn::EvalResult> ev =
+      run_stage(rc, out, "test", 0.8, "test_s", [&] { return test_localisation(cfg, data, res, trained, ctx); });
+  const std::vector<double> nmse = localisation_metrics(cfg, data, ev, trained, &out);
+  // the figure: the median reservoir by NMSE
+  const std::size_t med = median_index(nmse);
+  out.arrays = localisation_arrays(cfg, data, ev[med], med);
   return out;
 }
 

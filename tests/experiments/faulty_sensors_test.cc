@@ -1,13 +1,16 @@
 // Tests of the faulty-sensor kind (experiments/src/faulty_sensors.cc): config validation and a
 // reduced Fig. 7 run (Setup 2 degrades as sensors break, Setup 4 much less; same numbers with 1
 // and 2 threads). The substituted model itself is checked against a plain loop in
-// localisation_test.cc.
+// localisation_test.cc; broken_sensor_nmse against its closed form here.
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "experiments/experiment_test_util.h"
 #include "rcnav/exp/experiment.h"
+#include "rcnav/exp/faulty_sensors.h"
+#include "rcnav/sim/dataset.h"
 
 namespace rcnav::exp {
 namespace {
@@ -27,6 +30,27 @@ TEST(FaultySensorsConfig, PresetValidatesAndErrorsNameTheField) {
   c = load_experiment("faulty_sensors_e5");
   c["readout"]["precision"] = "half";
   EXPECT_EQ(error_field(c), "readout.precision");
+}
+
+// Setup 4's error on its broken sensors: desired sensor s reads t (t = 0 .. n-1, variance
+// (n² - 1) / 12), the prediction is off by a constant c_s, so its NMSE is c_s² / ((n² - 1) / 12);
+// the pose columns and the working sensors do not count.
+TEST(FaultySensorsErrors, BrokenSensorNmseIsTheOffsetOverTheVariance) {
+  const int n = 10, mp = 3, stride = mp + sim::kSensors;
+  std::vector<double> desired(static_cast<std::size_t>(n) * stride, 0.0), predicted = desired;
+  for (int t = 0; t < n; ++t) {
+    for (int j = 0; j < stride; ++j) {
+      desired[t * stride + j] = t;
+      predicted[t * stride + j] = t + 100.0;  // every column wrong ...
+    }
+    predicted[t * stride + mp + 2] = t + 0.5;   // ... except the broken sensors' offsets
+    predicted[t * stride + mp + 9] = t - 2.0;
+  }
+  const double var = (n * n - 1) / 12.0;
+  EXPECT_DOUBLE_EQ(loc::broken_sensor_nmse(predicted.data(), desired.data(), n, stride, mp, {2}), 0.25 / var);
+  EXPECT_DOUBLE_EQ(loc::broken_sensor_nmse(predicted.data(), desired.data(), n, stride, mp, {2, 9}),
+                   (0.25 / var + 4.0 / var) / 2.0);
+  EXPECT_TRUE(std::isnan(loc::broken_sensor_nmse(predicted.data(), desired.data(), n, stride, mp, {})));
 }
 
 Json reduced() {

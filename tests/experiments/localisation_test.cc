@@ -1,6 +1,6 @@
 // Tests of the position-detection kind (experiments/src/localisation.cc): pose error metrics on
-// hand-made cases, the substituted test model against a plain stepping loop, config validation,
-// and a reduced run of the E4 preset (findings, determinism over thread counts).
+// hand-made cases, the substituted test model (faulty_sensors.h) against a plain stepping loop,
+// config validation, and a reduced run of the E4 preset (findings, determinism over thread counts).
 #include <cmath>
 #include <vector>
 
@@ -11,6 +11,7 @@
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/exp/experiment.h"
+#include "rcnav/exp/faulty_sensors.h"
 #include "rcnav/exp/localisation.h"
 
 namespace rcnav::exp::loc {
