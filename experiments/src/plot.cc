@@ -1,3 +1,4 @@
+// plot.cc — svg_plot (plot.h): the frame and its data range, the axes, the series, the legend.
 #include "rcnav/exp/plot.h"
 
 #include <algorithm>
@@ -52,9 +53,17 @@ double nice_step(double range, int target) {
   return s * mag;
 }
 
-}  // namespace
+// The plot area in pixels and the data range it shows.
+struct Frame {
+  double xmin, xmax, ymin, ymax;  // data range
+  double left, top, pw, ph;       // plot area: origin (pixels) and size
+  double X(double x) const { return left + (x - xmin) / (xmax - xmin) * pw; }
+  double Y(double y) const { return top + ph - (y - ymin) / (ymax - ymin) * ph; }
+};
 
-std::string svg_plot(const std::vector<Series>& series, const PlotOptions& o) {
+// Takes the series and options; gives the frame: the data range (with error bars) padded, or the
+// options' ranges, widened to the same scale on both axes with equal_aspect.
+Frame plot_frame(const std::vector<Series>& series, const PlotOptions& o) {
   double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
   for (const auto& s : series) {
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
@@ -83,30 +92,28 @@ std::string svg_plot(const std::vector<Series>& series, const PlotOptions& o) {
     xmin = cx - pw / s / 2, xmax = cx + pw / s / 2;
     ymin = cy - ph / s / 2, ymax = cy + ph / s / 2;
   }
-  auto X = [&](double x) { return left + (x - xmin) / (xmax - xmin) * pw; };
-  auto Y = [&](double y) { return top + ph - (y - ymin) / (ymax - ymin) * ph; };
+  return Frame{xmin, xmax, ymin, ymax, left, top, pw, ph};
+}
 
+// Takes the frame; gives the title, the grid with tick labels, the frame's outline and the axis labels.
+std::string axes_svg(const Frame& f, const PlotOptions& o) {
   std::string out;
-  out += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(o.width) + "\" height=\"" +
-         std::to_string(o.height) + "\" viewBox=\"0 0 " + std::to_string(o.width) + " " + std::to_string(o.height) +
-         "\" font-family=\"sans-serif\" font-size=\"11\">\n";
-  out += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   if (!o.title.empty())
     out += "<text x=\"" + num(o.width / 2.0) + "\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">" +
            xml_escape(o.title) + "</text>\n";
-  // grid and ticks
-  double xs = nice_step(xmax - xmin, 8), ys = nice_step(ymax - ymin, 6);
-  for (double t = std::ceil(xmin / xs) * xs; t <= xmax + 1e-9 * xs; t += xs) {
-    out += "<line x1=\"" + num(X(t)) + "\" y1=\"" + num(top) + "\" x2=\"" + num(X(t)) + "\" y2=\"" + num(top + ph) +
-           "\" stroke=\"#e5e5e5\"/>\n";
-    out += "<text x=\"" + num(X(t)) + "\" y=\"" + num(top + ph + 14) + "\" text-anchor=\"middle\">" +
+  const double left = f.left, top = f.top, pw = f.pw, ph = f.ph;
+  double xs = nice_step(f.xmax - f.xmin, 8), ys = nice_step(f.ymax - f.ymin, 6);
+  for (double t = std::ceil(f.xmin / xs) * xs; t <= f.xmax + 1e-9 * xs; t += xs) {
+    out += "<line x1=\"" + num(f.X(t)) + "\" y1=\"" + num(top) + "\" x2=\"" + num(f.X(t)) + "\" y2=\"" +
+           num(top + ph) + "\" stroke=\"#e5e5e5\"/>\n";
+    out += "<text x=\"" + num(f.X(t)) + "\" y=\"" + num(top + ph + 14) + "\" text-anchor=\"middle\">" +
            tick_label(t, xs) + "</text>\n";
   }
-  for (double t = std::ceil(ymin / ys) * ys; t <= ymax + 1e-9 * ys; t += ys) {
-    out += "<line x1=\"" + num(left) + "\" y1=\"" + num(Y(t)) + "\" x2=\"" + num(left + pw) + "\" y2=\"" + num(Y(t)) +
-           "\" stroke=\"#e5e5e5\"/>\n";
-    out += "<text x=\"" + num(left - 4) + "\" y=\"" + num(Y(t) + 4) + "\" text-anchor=\"end\">" + tick_label(t, ys) +
-           "</text>\n";
+  for (double t = std::ceil(f.ymin / ys) * ys; t <= f.ymax + 1e-9 * ys; t += ys) {
+    out += "<line x1=\"" + num(left) + "\" y1=\"" + num(f.Y(t)) + "\" x2=\"" + num(left + pw) + "\" y2=\"" +
+           num(f.Y(t)) + "\" stroke=\"#e5e5e5\"/>\n";
+    out += "<text x=\"" + num(left - 4) + "\" y=\"" + num(f.Y(t) + 4) + "\" text-anchor=\"end\">" +
+           tick_label(t, ys) + "</text>\n";
   }
   out += "<rect x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(pw) + "\" height=\"" + num(ph) +
          "\" fill=\"none\" stroke=\"#333\"/>\n";
@@ -116,53 +123,75 @@ std::string svg_plot(const std::vector<Series>& series, const PlotOptions& o) {
   if (!o.ylabel.empty())
     out += "<text transform=\"translate(14," + num(top + ph / 2) + ") rotate(-90)\" text-anchor=\"middle\">" +
            xml_escape(o.ylabel) + "</text>\n";
-  // clip to the plot area
-  out += "<defs><clipPath id=\"plotarea\"><rect x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(pw) +
-         "\" height=\"" + num(ph) + "\"/></clipPath></defs>\n<g clip-path=\"url(#plotarea)\">\n";
+  return out;
+}
+
+// Takes the frame and series si; gives its polyline (broken at NaN), error bars and markers.
+std::string series_svg(const Frame& f, const Series& s, std::size_t si) {
+  std::string out;
+  std::string color = s.color.empty() ? kPalette[si % 10] : s.color;
+  std::string op = s.opacity < 1 ? " opacity=\"" + num(s.opacity) + "\"" : "";
+  std::size_t n = std::min(s.x.size(), s.y.size());
+  if (s.line) {
+    std::string pts;
+    auto flush = [&] {
+      if (!pts.empty())
+        out += "<polyline fill=\"none\" stroke=\"" + color + "\" stroke-width=\"1.5\"" + op + " points=\"" + pts +
+               "\"/>\n";
+      pts.clear();
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) { flush(); continue; }
+      pts += num(f.X(s.x[i])) + "," + num(f.Y(s.y[i])) + " ";
+    }
+    flush();
+  }
+  for (std::size_t i = 0; i < n && i < s.err.size(); ++i) {
+    if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]) || !std::isfinite(s.err[i])) continue;
+    out += "<line x1=\"" + num(f.X(s.x[i])) + "\" y1=\"" + num(f.Y(s.y[i] - s.err[i])) + "\" x2=\"" +
+           num(f.X(s.x[i])) + "\" y2=\"" + num(f.Y(s.y[i] + s.err[i])) + "\" stroke=\"" + color + "\"" + op + "/>\n";
+  }
+  if (s.markers) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      out += "<circle cx=\"" + num(f.X(s.x[i])) + "\" cy=\"" + num(f.Y(s.y[i])) + "\" r=\"" + num(s.marker_radius) +
+             "\" fill=\"" + color + "\"" + op + "/>\n";
+    }
+  }
+  return out;
+}
+
+// Takes the frame and series; gives the legend: a colour box and the label of each labelled series.
+std::string legend_svg(const Frame& f, const std::vector<Series>& series) {
+  std::string out;
+  int row = 0;
   for (std::size_t si = 0; si < series.size(); ++si) {
-    const auto& s = series[si];
-    std::string color = s.color.empty() ? kPalette[si % 10] : s.color;
-    std::string op = s.opacity < 1 ? " opacity=\"" + num(s.opacity) + "\"" : "";
-    std::size_t n = std::min(s.x.size(), s.y.size());
-    if (s.line) {
-      std::string pts;
-      auto flush = [&] {
-        if (!pts.empty())
-          out += "<polyline fill=\"none\" stroke=\"" + color + "\" stroke-width=\"1.5\"" + op + " points=\"" + pts +
-                 "\"/>\n";
-        pts.clear();
-      };
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) { flush(); continue; }
-        pts += num(X(s.x[i])) + "," + num(Y(s.y[i])) + " ";
-      }
-      flush();
-    }
-    for (std::size_t i = 0; i < n && i < s.err.size(); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]) || !std::isfinite(s.err[i])) continue;
-      out += "<line x1=\"" + num(X(s.x[i])) + "\" y1=\"" + num(Y(s.y[i] - s.err[i])) + "\" x2=\"" + num(X(s.x[i])) +
-             "\" y2=\"" + num(Y(s.y[i] + s.err[i])) + "\" stroke=\"" + color + "\"" + op + "/>\n";
-    }
-    if (s.markers) {
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-        out += "<circle cx=\"" + num(X(s.x[i])) + "\" cy=\"" + num(Y(s.y[i])) + "\" r=\"" + num(s.marker_radius) +
-               "\" fill=\"" + color + "\"" + op + "/>\n";
-      }
-    }
+    if (series[si].label.empty()) continue;
+    std::string color = series[si].color.empty() ? kPalette[si % 10] : series[si].color;
+    double ly = f.top + 12 + 15 * row++;
+    out += "<rect x=\"" + num(f.left + 8) + "\" y=\"" + num(ly - 8) + "\" width=\"12\" height=\"8\" fill=\"" + color +
+           "\"/>\n<text x=\"" + num(f.left + 24) + "\" y=\"" + num(ly) + "\">" + xml_escape(series[si].label) +
+           "</text>\n";
   }
+  return out;
+}
+
+}  // namespace
+
+std::string svg_plot(const std::vector<Series>& series, const PlotOptions& o) {
+  const Frame f = plot_frame(series, o);
+  std::string out;
+  out += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(o.width) + "\" height=\"" +
+         std::to_string(o.height) + "\" viewBox=\"0 0 " + std::to_string(o.width) + " " + std::to_string(o.height) +
+         "\" font-family=\"sans-serif\" font-size=\"11\">\n";
+  out += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  out += axes_svg(f, o);
+  // the series, clipped to the plot area
+  out += "<defs><clipPath id=\"plotarea\"><rect x=\"" + num(f.left) + "\" y=\"" + num(f.top) + "\" width=\"" +
+         num(f.pw) + "\" height=\"" + num(f.ph) + "\"/></clipPath></defs>\n<g clip-path=\"url(#plotarea)\">\n";
+  for (std::size_t si = 0; si < series.size(); ++si) out += series_svg(f, series[si], si);
   out += "</g>\n";
-  if (o.legend) {
-    int row = 0;
-    for (std::size_t si = 0; si < series.size(); ++si) {
-      if (series[si].label.empty()) continue;
-      std::string color = series[si].color.empty() ? kPalette[si % 10] : series[si].color;
-      double ly = top + 12 + 15 * row++;
-      out += "<rect x=\"" + num(left + 8) + "\" y=\"" + num(ly - 8) + "\" width=\"12\" height=\"8\" fill=\"" + color +
-             "\"/>\n<text x=\"" + num(left + 24) + "\" y=\"" + num(ly) + "\">" + xml_escape(series[si].label) +
-             "</text>\n";
-    }
-  }
+  if (o.legend) out += legend_svg(f, series);
   out += "</svg>\n";
   return out;
 }
