@@ -126,6 +126,14 @@ Cost DreamJob::cost() const {
   return c;
 }
 
-Cost experiment_cost(const Json& /*config*/) { return Cost{}; }
+Cost experiment_cost(const exp::Experiment& e) {
+  Cost c = e.cost();
+  std::map<std::string, double> work, bytes;
+  for (const auto& [f, v] : c.work_by_field) work[join_field("config", f)] += v;
+  for (const auto& [f, v] : c.bytes_by_field) bytes[join_field("config", f)] += v;
+  c.work_by_field = std::move(work);
+  c.bytes_by_field = std::move(bytes);
+  return c;
+}
 
 }  // namespace rcnav::server

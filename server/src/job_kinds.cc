@@ -208,33 +208,13 @@ void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const 
 
 namespace {
 
-// Caps an experiment against the limits: runs, every "size" inside a "reservoir" object, every
-// "steps", and every "free_run_training" object. (Walks the document by key names until the
-// experiment kinds have typed configs; experiment_cost() is where their estimate will come from.)
-void check_experiment_limits(const Json& cfg, const Limits& limits, const std::string& path) {
-  if (cfg.is_object()) {
-    for (const auto& [k, v] : cfg.items()) {
-      std::string f = join_field(path, k);
-      if (k == "free_run_training" && v.is_object())
-        check_free_run_training_limits(esn::FreeRunTrainingOptions::from_json(v, f), limits, f);
-      if (k == "reservoir" && v.is_object() && v.contains("size") && v["size"].is_number())
-        check_limit(join_field(f, "size"), v["size"].get<double>(), limits.max_reservoir_size, "units");
-      if ((k == "steps" || k == "train_steps" || k == "test_steps") && v.is_number())
-        check_limit(f, v.get<double>(), static_cast<double>(limits.max_steps), "steps");
-      check_experiment_limits(v, limits, f);
-    }
-  } else if (cfg.is_array()) {
-    for (std::size_t i = 0; i < cfg.size(); ++i) check_experiment_limits(cfg[i], limits, index_field(path, i));
-  }
-}
-
 Json load_preset(const std::string& name) {
   check_plain_name("preset", name);
   std::filesystem::path p = std::filesystem::path(exp::experiments_dir()) / (name + ".json");
   if (name == "reproduce" || !std::filesystem::is_regular_file(p))
     throw Error(ErrorCode::kNotFound, "preset", "no experiment preset named '" + name + "'");
   try {
-    return exp::load_experiment(p.string());
+    return exp::read_experiment(p.string());
   } catch (const Error& e) {
     throw Error(e.code(), join_field("preset", e.field()), e.message());
   }
@@ -249,18 +229,16 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
   const Json* preset = r.find("preset");
   const Json* inline_cfg = r.find("config");
   if ((preset == nullptr) == (inline_cfg == nullptr)) throw Error("preset", "give exactly one of 'preset' and 'config'");
+  Json config;
+  std::string field = "config";
   if (preset) {
     std::string name = json_as<std::string>(*preset, "preset");
-    c.config = load_preset(name);
+    config = load_preset(name);
     c.source = "preset:" + name;
+    field = "preset";
   } else {
     if (!inline_cfg->is_object()) throw Error("config", "expected an object");
-    c.config = *inline_cfg;
-    try {
-      exp::validate_experiment(c.config);
-    } catch (const Error& e) {
-      throw Error(e.code(), join_field("config", e.field()), e.message());
-    }
+    config = *inline_cfg;
     c.source = "inline";
   }
   if (const Json* s = r.find("source")) {  // the label of a stored request
@@ -271,26 +249,31 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
   if (const Json* runs = r.find("runs")) {
     int n = json_as<int>(*runs, "runs");
     if (n < 1) throw Error("runs", "must be >= 1");
-    c.config["runs"] = n;
+    config["runs"] = n;
   }
   r.finish();
-  const Json* runs = c.config.contains("runs") ? &c.config["runs"] : nullptr;
-  check_limit("runs", runs && runs->is_number() ? runs->get<double>() : 1.0, ctx.limits.max_runs, "runs");
-  check_experiment_limits(c.config, ctx.limits, "config");
-  c.config["threads"] = 0;  // the worker's context decides
+  config["threads"] = 0;  // the worker's context decides
+  try {
+    c.experiment = exp::Experiment::parse(config);  // parsing is validation
+  } catch (const Error& e) {
+    throw Error(e.code(), join_field(field, e.field()), e.message());
+  }
+  check_limit("runs", c.experiment.runs, ctx.limits.max_runs, "runs");
   return c;
 }
 
-Json ExperimentJob::to_json() const { return {{"kind", kName}, {"source", source}, {"config", config}}; }
+Json ExperimentJob::to_json() const {
+  return {{"kind", kName}, {"source", source}, {"config", experiment.to_json()}};
+}
 
-Cost ExperimentJob::cost() const { return experiment_cost(config); }
+Cost ExperimentJob::cost() const { return experiment_cost(experiment); }
 
 JobOutput run(const ExperimentJob& c, const JobEnv& env) {
   exp::RunContext rc;
   rc.ctx = env.ctx;
   rc.cancel = env.cancel;
   rc.progress = env.progress;
-  Json res = exp::run_experiment(c.config, rc);
+  Json res = exp::run_experiment(c.experiment, rc);
   JobOutput out;
   out.metrics = res.value("metrics", Json::object());
   out.result = std::move(res);

@@ -414,13 +414,13 @@ TEST_F(Kinds, ExperimentPresetInlineErrorsRoundTrip) {
   ASSERT_FALSE(presets.empty());
   ExperimentJob p = ExperimentJob::from_json({{"kind", "experiment"}, {"preset", presets[0]}}, ctx);
   EXPECT_EQ(p.source, "preset:" + presets[0]);
-  EXPECT_EQ(p.config["threads"], 0);
-  EXPECT_EQ(p.config["kind"], exp::load_experiment(presets[0])["kind"]);
+  EXPECT_EQ(p.experiment.threads, 0);
+  EXPECT_EQ(p.experiment.kind, exp::load_experiment(presets[0])["kind"].get<std::string>());
   expect_round_trip<ExperimentJob>({{"kind", "experiment"}, {"preset", presets[0]}});
   expect_round_trip<ExperimentJob>({{"kind", "experiment"}, {"config", testing::test_experiment(2, 1)}, {"runs", 3}});
   ExperimentJob i = ExperimentJob::from_json(
       {{"kind", "experiment"}, {"config", testing::test_experiment(2, 1)}, {"runs", 3}}, ctx);
-  EXPECT_EQ(i.config["runs"], 3);
+  EXPECT_EQ(i.experiment.runs, 3);
   EXPECT_EQ(i.source, "inline");
 
   Json cfg = testing::test_experiment(1, 1);
@@ -436,8 +436,13 @@ TEST_F(Kinds, ExperimentPresetInlineErrorsRoundTrip) {
   expect_error({{"kind", "experiment"}, {"config", bad}}, "config.work_ms");
   expect_error({{"kind", "experiment"}, {"preset", presets[0]}, {"source", "x"}}, "source");
   expect_error({{"kind", "experiment"}, {"config", cfg}, {"source", ""}}, "source");
-  // experiment jobs have no estimate until the experiment kinds report one (experiment_cost)
-  EXPECT_EQ(i.cost().work, 0);
+  // a preset's estimate is its kind's, from the typed config, charged to "config.<field>"
+  const Cost pc = p.cost();
+  EXPECT_GT(pc.work, 0);
+  EXPECT_GT(pc.peak_bytes, 0);
+  EXPECT_DOUBLE_EQ(pc.work, p.experiment.cost().work);
+  EXPECT_EQ(pc.dominant_work_field().rfind("config.", 0), 0u) << pc.dominant_work_field();
+  EXPECT_EQ(pc.dominant_memory_field().rfind("config.", 0), 0u) << pc.dominant_memory_field();
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/trainer.h"
+#include "rcnav/exp/experiment.h"
 #include "rcnav/server/job_kinds.h"
 
 namespace rcnav::server {
@@ -115,9 +116,10 @@ JobOutput run(const DreamJob& c, const JobEnv& env);
 // experiment: a bundled preset or an inline experiment document, run by its experiment kind.
 struct ExperimentJob {
   static constexpr const char* kName = "experiment";
-  // the whole experiment document ("preset": name loads it; "config": {...} gives it; "runs"
-  // overrides its runs). Canonical form: {"config", "source"}.
-  Json config;
+  // the experiment, parsed once ("preset": name loads it; "config": {...} gives it; "runs"
+  // overrides its runs; threads = 0: the worker's context). Canonical form: {"config": the
+  // experiment's canonical JSON, "source"}.
+  exp::Experiment experiment;
   std::string source;            // "preset:<name>" or "inline" (a label; the config is what runs)
 
   static ExperimentJob from_json(const Json& body, const JobContext& ctx);
@@ -127,10 +129,9 @@ struct ExperimentJob {
 };
 JobOutput run(const ExperimentJob& c, const JobEnv& env);
 
-// The cost of an experiment config. Until exp::Experiment::cost() exists this returns an empty
-// Cost (no work or memory estimate: experiment jobs are bounded by the key checks in
-// ExperimentJob::from_json); it is the one place to switch to the experiment's own estimate.
-Cost experiment_cost(const Json& config);
+// The cost of an experiment: its kind's estimate from the typed config (exp::Experiment::cost),
+// every share charged to "config.<field>".
+Cost experiment_cost(const exp::Experiment& e);
 
 // The train job's "readout" block: the one reader and writer (esn::ReadoutOptions::from_json /
 // to_json once it exists; TrainOptions until then, without its runner-only keys).
