@@ -248,7 +248,9 @@ Cost protocol_cost(const Config& c, const sim::Environment& env, int reservoirs,
   const int train_eps = static_cast<int>(c.simulation.episodes * share);
   Cost fold = reservoir_cost(c.reservoir, reservoirs, workers, c.readout, rows * share, train_eps, rows / c.folds,
                              "simulation.episodes");
-  for (int f = 0; f < c.folds; ++f) cost.then(fold);
+  Cost folds;
+  for (int f = 0; f < c.folds; ++f) folds.then(fold);
+  cost += folds;  // the recording is held while the folds train one after another
   return cost;
 }
 

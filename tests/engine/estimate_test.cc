@@ -3,15 +3,13 @@
 #include "rcnav/esn/estimate.h"
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <functional>
 #include <string>
 
+#include "peak_rss.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/trainer.h"
 
@@ -56,39 +54,6 @@ TEST(Estimate, CountsFollowTheOptions) {
   EXPECT_EQ(estimate_train(s, TrainOptions()).dominant_memory_field(), "reservoir.size");
 }
 
-// kB of a /proc/self/status line ("VmHWM:  1234 kB")
-double status_kb(const char* key) {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind(key, 0) == 0) return std::stod(line.substr(std::string(key).size() + 1));
-  return -1;
-}
-
-// Runs `work` in a forked child and returns the growth of its peak resident set over its
-// resident set at the start (bytes): the high-water mark is reset to the current RSS first.
-double child_peak_growth(const std::function<void()>& work) {
-  int fd[2];
-  if (pipe(fd) != 0) return -1;
-  const pid_t pid = fork();
-  if (pid == 0) {
-    close(fd[0]);
-    { std::ofstream("/proc/self/clear_refs") << "5"; }  // VmHWM := VmRSS
-    const double base = status_kb("VmRSS");
-    work();
-    const double growth = (status_kb("VmHWM") - base) * 1024.0;
-    if (write(fd[1], &growth, sizeof growth) != sizeof growth) _exit(2);
-    _exit(0);
-  }
-  close(fd[1]);
-  double growth = -1;
-  if (read(fd[0], &growth, sizeof growth) != sizeof growth) growth = -1;
-  close(fd[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return growth;
-}
-
 struct Size {
   int n, rows, rounds;
   const char* what;
@@ -120,7 +85,7 @@ TEST(Estimate, PeakMemoryIsWithinTwiceTheMeasuredPeak) {
     RunShape shape = RunShape::of(p, 1, 1, z.rows, folds);
     const double data = 2.0 * z.rows * 8.0;  // u and y_d
     const double estimate = estimate_build(shape).peak_bytes + estimate_train(shape, o).peak_bytes + data;
-    const double measured = child_peak_growth([&] {
+    const double measured = testing_rss::child_peak_growth([&] {
       ExecutionContext ctx(1);
       std::vector<double> u(z.rows), y(z.rows);
       RngStream rng(make_key(7, 1, 0));

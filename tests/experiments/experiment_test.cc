@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 #include "experiment_test_util.h"
+#include "peak_rss.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/experiment.h"
 
@@ -263,6 +265,36 @@ TEST(ExperimentConfig, ResultDocumentCarriesTheCanonicalConfig) {
   RunContext rc;
   rc.ctx = &ctx;
   EXPECT_EQ(run_experiment(e, rc)["per_run"], res["per_run"]);
+}
+
+// ---- cost ----------------------------------------------------------------------------------------
+
+// The memory estimate of a whole experiment is within 2x of its measured peak, at three lengths
+// of the recording (the data dominates: the recording, its noisy copy and the resampled stream).
+TEST(ExperimentCost, PeakMemoryIsWithinTwiceTheMeasuredPeak) {
+  for (int steps : {150000, 300000, 600000}) {
+    Json j = read_experiment("localisation_e4");
+    j["runs"] = 1;
+    j["threads"] = 1;
+    j["simulation"]["steps"] = steps;
+    j["reservoir"]["size"] = 50;
+    j["protocol"]["train_samples"] = 600;
+    j["protocol"]["test_samples"] = 200;
+    const Experiment e = Experiment::parse(j);
+    const double estimate = e.cost().peak_bytes;
+    const double measured = testing_rss::child_peak_growth([&] {
+      ExecutionContext ctx(1);
+      RunContext rc;
+      rc.ctx = &ctx;
+      (void)run_experiment(e, rc);
+    });
+    std::printf("[ estimate ] localisation, %d raw steps: estimated %.1f MB (%s), measured peak growth %.1f MB\n", steps,
+                estimate / 1e6, e.cost().dominant_memory_field().c_str(), measured / 1e6);
+    ASSERT_GT(measured, 0);
+    EXPECT_LT(estimate, 2.0 * measured) << steps;
+    EXPECT_GT(estimate, 0.5 * measured) << steps;
+    EXPECT_EQ(e.cost().dominant_memory_field(), "simulation.steps");
+  }
 }
 
 // ---- the one readout-options reader --------------------------------------------------------------
