@@ -10,13 +10,13 @@
 #include "bench_main.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
-#include "rcnav/sim/preprocess.h"
-#include "rcnav/sim/resample.h"
+#include "rcnav/data/preprocess.h"
+#include "rcnav/data/resample.h"
 
 namespace {
 
 using namespace rcnav;
-using namespace rcnav::sim;
+using namespace rcnav::data;
 
 constexpr std::size_t kRawSteps = 320000;  // E5: 320k raw steps -> 6400 samples at /50
 constexpr std::size_t kChannels = 55;      // 17 distance + 17 colour + 17 contact + actuator, x, y, heading

@@ -1,10 +1,10 @@
 # Install rules and the exported CMake package. `cmake --install build --prefix P` puts
 #   P/lib/librcnav_*.a,
-#   P/include/rcnav/{core,esn,sim,exp,server}/*.h, P/bin/rcnav,
+#   P/include/rcnav/{core,data,esn,sim,exp,server}/*.h, P/bin/rcnav,
 #   P/share/rcnav/{environments,experiments,web} (the bundled data, see rcnav/core/data_dir.h),
 #   P/lib/cmake/rcnav/ (rcnavConfig.cmake, its version file and rcnavTargets.cmake),
 # so that a project outside the tree uses `find_package(rcnav)` and links rcnav::core,
-# rcnav::engine, rcnav::sim, rcnav::exp or rcnav::server (tests/consumer/ is such a project).
+# rcnav::data, rcnav::engine, rcnav::sim, rcnav::exp or rcnav::server (tests/consumer/ is such a project).
 include(CMakePackageConfigHelpers)
 set(RCNAV_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/rcnav)
 

@@ -1,4 +1,5 @@
 # rcnav_core: execution context, counter-based RNG, errors, strict JSON reading, .npy/.npz I/O.
+# rcnav_data: datasets, channels, noise, resampling, splits (see below).
 # rcnav_engine: reservoirs, batched runs, readout training, metrics, model files.
 file(GLOB RCNAV_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
 add_library(rcnav_core STATIC ${RCNAV_CORE_SOURCES})
@@ -7,6 +8,14 @@ target_include_directories(rcnav_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_S
 target_link_libraries(rcnav_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
                                  PRIVATE PkgConfig::OPENBLAS ZLIB::ZLIB)
 target_compile_definitions(rcnav_core PUBLIC RCNAV_VERSION="${PROJECT_VERSION}")
+
+# rcnav_data: the dataset layer (datasets and their formats, the channel registry, noise,
+# resampling, splits), shared by the simulator and users' own data; uses rcnav_core only.
+file(GLOB RCNAV_DATA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/data/*.cc)
+add_library(rcnav_data STATIC ${RCNAV_DATA_SOURCES})
+add_library(rcnav::data ALIAS rcnav_data)
+target_include_directories(rcnav_data PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(rcnav_data PUBLIC rcnav::core)
 
 file(GLOB RCNAV_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/esn/*.cc)
 # The step-kernel sets (src/esn/kernels/, rcnav/esn/kernels.h): each in its own units with its own

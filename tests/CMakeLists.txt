@@ -14,6 +14,7 @@ function(rcnav_test_dir name dir)
 endfunction()
 
 rcnav_test_dir(core_tests core rcnav::core)
+rcnav_test_dir(data_tests data rcnav::data)
 rcnav_test_dir(engine_tests engine rcnav::engine)
 rcnav_test_dir(simulator_tests simulator rcnav::sim)
 rcnav_test_dir(experiments_tests experiments rcnav::exp rcnav::engine rcnav::sim)

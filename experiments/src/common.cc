@@ -37,14 +37,14 @@ double PreprocessConfig::factor() const {
 Json PreprocessConfig::to_json() const {
   Json j = Json::object();
   if (noise) {
-    const sim::SensorNoiseOptions& n = noise_options;
+    const data::SensorNoiseOptions& n = noise_options;
     j["noise"] = {{"distance_sigma", n.distance_sigma}, {"colour_sigma", n.colour_sigma},
                   {"contact_sigma", n.contact_sigma},   {"clip", n.clip},
                   {"first_step", n.first_step}};
     if (n.seed) j["noise"]["seed"] = *n.seed;
   }
   if (resample) {
-    const sim::DatasetResampleOptions& r = resample_options;
+    const data::DatasetResampleOptions& r = resample_options;
     j["resample"] = {{"p", r.p},
                      {"q", r.q},
                      {"per_episode", r.per_episode},
@@ -61,11 +61,11 @@ PreprocessConfig PreprocessConfig::from_json(const Json& j, const std::string& p
   PreprocessConfig p;
   if (const Json* n = r.find("noise")) {
     p.noise = true;
-    p.noise_options = sim::sensor_noise_options_from_json(*n, r.field("noise"));
+    p.noise_options = data::sensor_noise_options_from_json(*n, r.field("noise"));
   }
   if (const Json* s = r.find("resample")) {
     p.resample = true;
-    p.resample_options = sim::resample_options_from_json(*s, r.field("resample"));
+    p.resample_options = data::resample_options_from_json(*s, r.field("resample"));
   }
   if (const Json* d = r.find("decimate")) {
     JsonReader dr(*d, r.field("decimate"));
@@ -83,7 +83,7 @@ PreprocessConfig PreprocessConfig::from_json(const Json& j, const std::string& p
   return p;
 }
 
-std::vector<sim::Dataset> simulate_datasets(const sim::Environment& env, const SimulationConfig& s,
+std::vector<data::Dataset> simulate_datasets(const sim::Environment& env, const SimulationConfig& s,
                                             std::uint64_t master_seed, int count, ExecutionContext& ctx) {
   sim::SimulateOptions o;
   o.seed = run_seed(master_seed, kPurposeSimulation, 0);
@@ -94,16 +94,16 @@ std::vector<sim::Dataset> simulate_datasets(const sim::Environment& env, const S
   return sim::simulate(env, o, ctx);
 }
 
-sim::Dataset preprocess(const sim::Dataset& raw, const PreprocessConfig& pp, std::uint64_t master_seed,
+data::Dataset preprocess(const data::Dataset& raw, const PreprocessConfig& pp, std::uint64_t master_seed,
                         ExecutionContext& ctx) {
-  sim::Dataset ds = raw;
+  data::Dataset ds = raw;
   if (pp.noise) {
-    sim::SensorNoiseOptions n = pp.noise_options;
+    data::SensorNoiseOptions n = pp.noise_options;
     if (!n.seed) n.seed = run_seed(master_seed, kPurposeNoise, static_cast<std::uint64_t>(raw.robot));
-    sim::add_sensor_noise(ds, n, &ctx);
+    data::add_sensor_noise(ds, n, &ctx);
   }
-  if (pp.resample) return sim::resample_dataset(ds, pp.resample_options, &ctx);
-  if (pp.decimate) return sim::decimate(ds, pp.decimate_options);
+  if (pp.resample) return data::resample_dataset(ds, pp.resample_options, &ctx);
+  if (pp.decimate) return data::decimate(ds, pp.decimate_options);
   return ds;
 }
 
@@ -171,7 +171,7 @@ Cost data_cost(const sim::Environment& env, const SimulationConfig& s, const Pre
                double steps) {
   const std::string field = s.episodes > 0 ? "simulation.episodes" : "simulation.steps";
   Cost c = sim::estimate_simulate(env, robots, steps, field);
-  const double raw_bytes = robots * steps * sim::kDatasetBytesPerRow;
+  const double raw_bytes = robots * steps * data::kDatasetBytesPerRow;
   const double rows = robots * steps / pp.factor();
   if (pp.noise) {
     c.add_work("preprocessing.noise", robots * steps * 3 * sim::kSensors * 30.0);
@@ -179,11 +179,11 @@ Cost data_cost(const sim::Environment& env, const SimulationConfig& s, const Pre
   }
   if (pp.resample) {
     // every real channel (3 x 17 + 4) through a polyphase filter of 2·n·max(p, q) + 1 taps
-    const sim::DatasetResampleOptions& r = pp.resample_options;
+    const data::DatasetResampleOptions& r = pp.resample_options;
     const double taps = 2.0 * r.filter.half_length_factor * std::max(r.p, r.q) + 1.0;
     c.add_work("preprocessing.resample.q", rows * (taps / r.p) * 2.0 * (3 * sim::kSensors + 4));
   }
-  if (pp.resample || pp.decimate) c.add_bytes(field, rows * sim::kDatasetBytesPerRow);
+  if (pp.resample || pp.decimate) c.add_bytes(field, rows * data::kDatasetBytesPerRow);
   return c;
 }
 

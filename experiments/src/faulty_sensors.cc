@@ -8,7 +8,7 @@
 // substituted reservoir R'_r (faulty_sensors.h) and all (k, setup) test runs of a reservoir go
 // through the engine's mixed mode in one batched call: working sensors teacher-forced to their
 // readings, broken ones taken from the readout (0 for Setup 2, the prediction for Setup 4).
-// Broken sets: sim::choose_broken_sensors(k, run_seed(seed, kPurposeBroken, r), k), the same set
+// Broken sets: data::choose_broken_sensors(k, run_seed(seed, kPurposeBroken, r), k), the same set
 // for both setups (a paired comparison). The paper's finding it checks: faulty_sensors_findings.cc.
 #include <algorithm>
 #include <cmath>
@@ -314,7 +314,7 @@ std::vector<std::vector<MaskedRun>> test_setups(const FaultyConfig& fc, const Da
     ro4[r] = substituted_readout(t.t4[r].readout, r2[r].size(), mp, m);
     const std::uint64_t bseed = run_seed(cfg.seed, kPurposeBroken, static_cast<std::uint64_t>(r));
     for (int i = 0; i < nk; ++i) {
-      std::vector<int> broken = sim::choose_broken_sensors(fc.k[i], bseed, static_cast<std::uint64_t>(fc.k[i]));
+      std::vector<int> broken = data::choose_broken_sensors(fc.k[i], bseed, static_cast<std::uint64_t>(fc.k[i]));
       for (int setup = 0; setup < 2; ++setup) {
         MaskedRun mr;
         mr.readout = setup == 0 ? &ro2[r] : &ro4[r];

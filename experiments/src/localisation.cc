@@ -133,8 +133,8 @@ esn::ReservoirParams reservoir_params(const Config& cfg, int outputs) {
 
 Data prepare_data(const Config& cfg, ExecutionContext& ctx) {
   const sim::Environment env = sim::load_environment(cfg.environment);
-  std::vector<sim::Dataset> raw = simulate_datasets(env, cfg.simulation, cfg.seed, 1, ctx);
-  const sim::Dataset ds = preprocess(raw[0], cfg.preprocessing, cfg.seed, ctx);
+  std::vector<data::Dataset> raw = simulate_datasets(env, cfg.simulation, cfg.seed, 1, ctx);
+  const data::Dataset ds = preprocess(raw[0], cfg.preprocessing, cfg.seed, ctx);
   const Protocol& p = cfg.protocol;
   const std::size_t need = static_cast<std::size_t>(p.offset) + p.train_samples + p.test_samples;
   if (ds.steps() < need)
@@ -144,7 +144,7 @@ Data prepare_data(const Config& cfg, ExecutionContext& ctx) {
   d.raw_steps = static_cast<std::int64_t>(raw[0].steps());
   d.sample_period = ds.sample_period;
   d.heading = p.heading;
-  d.pose = sim::PoseTransform::from_box(env.world.lo().x, env.world.hi().x, env.world.lo().y, env.world.hi().y);
+  d.pose = data::PoseTransform::from_box(env.world.lo().x, env.world.hi().x, env.world.lo().y, env.world.hi().y);
   switch (p.heading) {
     case HeadingEncoding::kNormalised: d.output_names = {"x_norm", "y_norm", "heading_norm"}; break;
     case HeadingEncoding::kSinCos: d.output_names = {"x_norm", "y_norm", "heading_sin", "heading_cos"}; break;
@@ -152,10 +152,10 @@ Data prepare_data(const Config& cfg, ExecutionContext& ctx) {
   }
   d.outputs = static_cast<int>(d.output_names.size());
   const std::size_t b = static_cast<std::size_t>(p.offset), e = b + p.train_samples + p.test_samples;
-  sim::ChannelMatrixOptions mo;
+  data::ChannelMatrixOptions mo;
   mo.pose = d.pose;
-  sim::ChannelMatrix u = sim::channel_matrix(ds, {"distance"}, mo, b, e);
-  sim::ChannelMatrix y = sim::channel_matrix(ds, d.output_names, mo, b, e);
+  data::ChannelMatrix u = data::channel_matrix(ds, {"distance"}, mo, b, e);
+  data::ChannelMatrix y = data::channel_matrix(ds, d.output_names, mo, b, e);
   d.rows = static_cast<int>(e - b);
   d.u = std::move(u.data);
   d.y = std::move(y.data);
@@ -194,8 +194,8 @@ WorldPose world_pose(const Data& data, const double* row) {
   w.x = data.pose.world_x(row[0]);
   w.y = data.pose.world_y(row[1]);
   switch (data.heading) {
-    case HeadingEncoding::kNormalised: w.heading = sim::PoseTransform::world_heading(row[2]); break;
-    case HeadingEncoding::kSinCos: w.heading = sim::heading_from_sincos(row[2], row[3]); break;
+    case HeadingEncoding::kNormalised: w.heading = data::PoseTransform::world_heading(row[2]); break;
+    case HeadingEncoding::kSinCos: w.heading = data::heading_from_sincos(row[2], row[3]); break;
     case HeadingEncoding::kNone: w.heading = std::nan(""); break;  // not predicted
   }
   return w;
@@ -230,7 +230,7 @@ std::string track_figure(const Json& result, const std::string& title) {
   if (!a.contains("true") || !a.contains("predicted")) return "";
   sim::Environment env = sim::load_environment(result.at("config").at("environment").get<std::string>());
   auto track = [](const Json& t) {
-    sim::Dataset d;
+    data::Dataset d;
     for (std::size_t i = 0; i < t.at("x").size(); ++i) {
       if (t["x"][i].is_null() || t["y"][i].is_null()) continue;
       d.x.push_back(t["x"][i].get<double>());
@@ -239,7 +239,7 @@ std::string track_figure(const Json& result, const std::string& title) {
     }
     return d;
   };
-  sim::Dataset truth = track(a["true"]), pred = track(a["predicted"]);
+  data::Dataset truth = track(a["true"]), pred = track(a["predicted"]);
   sim::SvgOptions o;
   o.scale = 400.0 / std::max(env.world.hi().x - env.world.lo().x, env.world.hi().y - env.world.lo().y);
   o.locations = false;

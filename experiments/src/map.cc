@@ -32,43 +32,32 @@
 #include "rcnav/exp/report.h"
 #include "rcnav/exp/stage.h"
 #include "rcnav/sim/environment.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/channels.h"
+#include "rcnav/data/preprocess.h"
 #include "rcnav/sim/simulation.h"
 
 namespace rcnav::exp {
 namespace {
 
-// channel names an input list may use (preprocess.h), without the per-sensor forms
-const std::set<std::string>& known_channels() {
-  static const std::set<std::string> k = {"distance",     "colour",       "contact",     "x_norm",
-                                          "y_norm",       "heading_norm", "pose_norm",   "heading_sin",
-                                          "heading_cos",  "location_onehot", "target_onehot"};
-  return k;
-}
-
+// An input list may name the registry's normalised channels (rcnav/data/channels.h).
 void check_channels(const std::vector<std::string>& ch, const std::string& field) {
   if (ch.empty()) throw Error(field, "give at least one input channel");
   for (std::size_t i = 0; i < ch.size(); ++i) {
-    const std::string& c = ch[i];
-    bool ok = known_channels().count(c) > 0;
-    for (const char* g : {"distance_", "colour_", "contact_"}) {
-      std::string p = g;
-      if (c.rfind(p, 0) == 0 && c.size() > p.size()) {
-        std::string n = c.substr(p.size());
-        ok = std::all_of(n.begin(), n.end(), ::isdigit) && n.size() <= 2 && std::stoi(n) < sim::kSensors;
-      }
-    }
-    if (!ok) throw Error(index_field(field, i), "unknown input channel '" + c + "'");
+    const data::Channel* c = data::find_channel(ch[i]);
+    if (!c || !c->normalised)
+      throw Error(index_field(field, i), "unknown input channel '" + ch[i] + "' (a normalised channel of " +
+                                             "rcnav/data/channels.h)");
   }
 }
 
-// columns of an input channel (channel_matrix): sensor groups 17, one-hot vectors one per label
-int channel_width(const std::string& c, const sim::Environment& env) {
-  if (c == "distance" || c == "colour" || c == "contact") return sim::kSensors;
-  if (c == "pose_norm") return 3;
-  if (c == "location_onehot") return static_cast<int>(env.world.locations().size());
-  if (c == "target_onehot") return static_cast<int>(env.world.objects().size());
-  return 1;
+// columns of an input channel (the registry's width; one-hot vectors one per label)
+int channel_width(const std::string& name, const sim::Environment& env) {
+  int sensor = -1;
+  const data::Channel* c = data::find_channel(name, &sensor);
+  if (c == nullptr || sensor >= 0) return 1;
+  if (c->id == data::ChannelId::kLocationOneHot) return static_cast<int>(env.world.locations().size());
+  if (c->id == data::ChannelId::kTargetOneHot) return static_cast<int>(env.world.objects().size());
+  return c->width;
 }
 
 // The map kind's typed config (experiment.h, TypedConfig).
@@ -133,7 +122,7 @@ struct MapConfig {
     p.outputs = sim::kSensors;
     p.feedback = true;
     Cost c = recorded_run_cost(e, env, simulation, preprocessing, p, readout, train, test, "split.train");
-    c.add_bytes("simulation.steps", simulation.steps / preprocessing.factor() * sim::kDatasetBytesPerRow);  // clean copy
+    c.add_bytes("simulation.steps", simulation.steps / preprocessing.factor() * data::kDatasetBytesPerRow);  // clean copy
     return c;
   }
   bool operator==(const MapConfig&) const = default;
@@ -146,8 +135,8 @@ struct MapConfig {
 // and outputs (the 17 distance sensors).
 struct MapData {
   sim::Environment env;
-  sim::Dataset ds, clean;   // the preprocessed run with and without sensor noise, T samples
-  sim::ChannelMatrix u, y;  // T x inputs, T x 17
+  data::Dataset ds, clean;   // the preprocessed run with and without sensor noise, T samples
+  data::ChannelMatrix u, y;  // T x inputs, T x 17
   std::size_t T = 0;
   int inputs = 0;
   esn::SequenceView seq() const { return {u.data.data(), y.data.data(), static_cast<int>(T)}; }
@@ -158,7 +147,7 @@ struct MapData {
 MapData simulate_map(const MapConfig& c, ExecutionContext& ctx) {
   MapData d;
   d.env = sim::load_environment(c.environment);
-  std::vector<sim::Dataset> raw = simulate_datasets(d.env, c.simulation, c.seed, 1, ctx);
+  std::vector<data::Dataset> raw = simulate_datasets(d.env, c.simulation, c.seed, 1, ctx);
   d.ds = preprocess(raw[0], c.preprocessing, c.seed, ctx);
   PreprocessConfig clean_pp = c.preprocessing;
   clean_pp.noise = false;
@@ -169,17 +158,17 @@ MapData simulate_map(const MapConfig& c, ExecutionContext& ctx) {
     throw Error("simulation.steps", "the preprocessed stream has " + std::to_string(d.T) +
                                         " samples, fewer than split.train + split.test + 1");
   const sim::World& w = d.env.world;
-  sim::ChannelMatrixOptions cmo;
-  cmo.pose = sim::PoseTransform::from_box(w.lo().x, w.hi().x, w.lo().y, w.hi().y);
+  data::ChannelMatrixOptions cmo;
+  cmo.pose = data::PoseTransform::from_box(w.lo().x, w.hi().x, w.lo().y, w.hi().y);
   int max_loc = -1;
   for (const auto& l : w.locations()) max_loc = std::max(max_loc, l.id);
   cmo.num_locations = max_loc + 1;
-  d.u = sim::channel_matrix(d.ds, c.inputs, cmo);
+  d.u = data::channel_matrix(d.ds, c.inputs, cmo);
   if (c.input_lead) {
     // u(t) := inputs of row t + 1, so the readout's y(t + 1) is predicted for the pose it is read at
     std::copy(d.u.data.begin() + static_cast<std::ptrdiff_t>(d.u.cols), d.u.data.end(), d.u.data.begin());
   }
-  d.y = sim::channel_matrix(d.ds, {"distance"}, cmo);
+  d.y = data::channel_matrix(d.ds, {"distance"}, cmo);
   d.inputs = static_cast<int>(d.u.cols);
   return d;
 }
@@ -229,7 +218,7 @@ Maps build_maps(const MapConfig& c, const MapData& d, const std::vector<esn::Eva
   ProjectionOptions proj = c.projection;
   proj.radius = d.env.robot.radius;
   proj.range = d.env.robot.range;
-  auto project = [&](const double* readings, const sim::Dataset& at) {
+  auto project = [&](const double* readings, const data::Dataset& at) {
     return project_readings(readings, at.x.data() + r0, at.y.data() + r0, at.heading.data() + r0, rows, proj);
   };
   mp.real = project(d.ds.distance.data() + r0 * sim::kSensors, d.ds);

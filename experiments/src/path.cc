@@ -39,7 +39,7 @@
 #include "rcnav/exp/report.h"
 #include "rcnav/exp/stage.h"
 #include "rcnav/sim/environment.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 #include "rcnav/sim/simulation.h"
 
 namespace rcnav::exp {
@@ -130,13 +130,13 @@ struct PathConfig {
 
 // decoded pose of one output row (world units): x, y, heading
 struct PoseDecoder {
-  sim::PoseTransform tf;
+  data::PoseTransform tf;
   bool sincos = false;
   int first = sim::kSensors;  // column of x_norm
   void decode(const double* row, double* x, double* y, double* h) const {
     *x = tf.world_x(row[first]);
     *y = tf.world_y(row[first + 1]);
-    *h = sincos ? sim::heading_from_sincos(row[first + 2], row[first + 3]) : sim::PoseTransform::world_heading(row[first + 2]);
+    *h = sincos ? data::heading_from_sincos(row[first + 2], row[first + 3]) : data::PoseTransform::world_heading(row[first + 2]);
   }
 };
 
@@ -148,8 +148,8 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 // The recorded run and the reservoir's outputs: the 17 sensors, then the pose.
 struct PathData {
   sim::Environment env;
-  sim::Dataset ds;           // the preprocessed recorded run, T samples
-  sim::ChannelMatrix y;      // T x O outputs
+  data::Dataset ds;           // the preprocessed recorded run, T samples
+  data::ChannelMatrix y;      // T x O outputs
   std::vector<double> ypad;  // y padded to the dream's length: its last row repeated
   std::size_t T = 0;
   int O = 0, P = 0;          // outputs, of which pose outputs
@@ -170,8 +170,8 @@ PathData simulate_path(const PathConfig& c, ExecutionContext& ctx) {
     throw Error("simulation.steps", "the preprocessed stream has " + std::to_string(d.T) +
                                         " samples, fewer than split.train + split.test + 1");
   const sim::World& w = d.env.world;
-  sim::ChannelMatrixOptions cmo;
-  cmo.pose = sim::PoseTransform::from_box(w.lo().x, w.hi().x, w.lo().y, w.hi().y);
+  data::ChannelMatrixOptions cmo;
+  cmo.pose = data::PoseTransform::from_box(w.lo().x, w.hi().x, w.lo().y, w.hi().y);
   std::vector<std::string> channels = {"distance", "x_norm", "y_norm"};
   if (c.sincos) {
     channels.push_back("heading_sin");
@@ -179,7 +179,7 @@ PathData simulate_path(const PathConfig& c, ExecutionContext& ctx) {
   } else {
     channels.push_back("heading_norm");
   }
-  d.y = sim::channel_matrix(d.ds, channels, cmo);
+  d.y = data::channel_matrix(d.ds, channels, cmo);
   d.O = static_cast<int>(d.y.cols);
   d.P = d.O - sim::kSensors;
   d.dec = PoseDecoder{*cmo.pose, c.sincos, sim::kSensors};

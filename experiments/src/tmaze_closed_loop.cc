@@ -10,7 +10,7 @@
 //      inside it, no tolerance), a goal reached (either side's goal within the protocol's capture
 //      gap: the episode ends there and its steps are counted up to that pose), the kept path
 //      points (every path_every raw steps and the last one);
-//   2. the preprocessing's noise is added to the rows by sim::add_sensor_noise, the function that
+//   2. the preprocessing's noise is added to the rows by data::add_sensor_noise, the function that
 //      noises the recording, keyed by the rows' own step numbers, and the rows' distance and
 //      colour channels are averaged (causal: only the period just driven);
 //   3. one reservoir step for every running robot, all in one batched esn::run_batch call,
@@ -45,7 +45,7 @@ struct Bot {
 
 // Stage 1: walks the poses after each step of the period (row j + 1 holds the pose after row j's
 // step; `last` is the pose after the period's last step), from raw step t0 on.
-void read_period(const Data& d, const ClosedLoopSetup& s, const sim::Dataset& rows, sim::Pose last, std::int64_t t0,
+void read_period(const Data& d, const ClosedLoopSetup& s, const data::Dataset& rows, sim::Pose last, std::int64_t t0,
                  Bot& b) {
   const sim::ProtocolParams& pp = d.env.protocol;
   const std::vector<sim::Object>& objects = d.env.world.objects();
@@ -71,11 +71,11 @@ void read_period(const Data& d, const ClosedLoopSetup& s, const sim::Dataset& ro
 
 // Stage 2: the preprocessing's noise on the period's rows (row 0 = raw step t0), then the mean
 // of each distance and colour sensor over the rows.
-void average_inputs(sim::Dataset& rows, const ClosedLoopSetup& s, std::int64_t t0, double* u) {
+void average_inputs(data::Dataset& rows, const ClosedLoopSetup& s, std::int64_t t0, double* u) {
   if (s.noise) {
-    sim::SensorNoiseOptions o = *s.noise;
+    data::SensorNoiseOptions o = *s.noise;
     o.first_step = static_cast<std::uint64_t>(t0);
-    sim::add_sensor_noise(rows, o);
+    data::add_sensor_noise(rows, o);
   }
   const std::size_t n = rows.steps();
   double sum[kInputs] = {};
@@ -189,7 +189,7 @@ ClosedLoop run_closed_loop(const Data& d, const ClosedLoopSetup& s, const std::v
       Bot& b = bots[i];
       if (b.status != -1) return;
       const int r = static_cast<int>(i);
-      sim::Dataset rows = simulation.take_dataset(r);
+      data::Dataset rows = simulation.take_dataset(r);
       read_period(d, s, rows, simulation.pose(r), t0, b);
       if (b.status != -1) {
         simulation.finish(r);

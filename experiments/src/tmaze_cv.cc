@@ -39,7 +39,7 @@ Outcome cross_validate(const Data& d, const CvSetup& c, const std::vector<const 
   o.lambda.assign(nk, {});
   std::vector<int> ids;
   for (const Episode& e : d.episodes) ids.push_back(e.id);
-  const auto splits = sim::kfold_by_episode(ids, c.folds, c.shuffle, run_seed(c.seed, kPurposeFolds, 0));
+  const auto splits = data::kfold_by_episode(ids, c.folds, c.shuffle, run_seed(c.seed, kPurposeFolds, 0));
   esn::TrainOptions opts = c.readout;
   opts.cancel = rc.cancel;
   const double speed = d.env.robot.speed;

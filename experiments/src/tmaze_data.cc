@@ -16,24 +16,24 @@ Data prepare_episodes(sim::Environment env, const SimulationConfig& simulation, 
   d.env = std::move(env);
   d.stem_length = cast_walls(d.env.world, d.frame.origin, {-d.frame.forward.x, -d.frame.forward.y}) +
                   0.5 * (d.frame.floor[0] + d.frame.floor[1]);
-  sim::Dataset raw = simulate_datasets(d.env, simulation, seed, 1, ctx)[0];
-  sim::Dataset ds = preprocess(raw, pp, seed, ctx);
+  data::Dataset raw = simulate_datasets(d.env, simulation, seed, 1, ctx)[0];
+  data::Dataset ds = preprocess(raw, pp, seed, ctx);
   d.period = ds.sample_period;
-  std::map<int, sim::RowRange> raw_ranges;
-  for (const sim::RowRange& rr : sim::episode_ranges(raw)) raw_ranges[rr.episode] = rr;
+  std::map<int, data::RowRange> raw_ranges;
+  for (const data::RowRange& rr : data::episode_ranges(raw)) raw_ranges[rr.episode] = rr;
   const auto& sides = d.env.protocol.sides;
-  for (const sim::RowRange& rr : sim::episode_ranges(ds)) {
+  for (const data::RowRange& rr : data::episode_ranges(ds)) {
     auto it = raw_ranges.find(rr.episode);
     if (it == raw_ranges.end() || rr.end - rr.begin < 3) continue;  // a sliver at a boundary
     if (d.index.count(rr.episode))
       throw Error("preprocessing", "episode " + std::to_string(rr.episode) + " is split in the resampled stream");
-    const sim::RowRange& raw_rr = it->second;
+    const data::RowRange& raw_rr = it->second;
     Episode e;
     e.id = rr.episode;
     e.rows = static_cast<int>(rr.end - rr.begin);
     e.raw_steps = static_cast<std::int64_t>(raw_rr.end - raw_rr.begin);
-    e.u = sim::channel_matrix(ds, {"distance", "colour"}, {}, rr.begin, rr.end).data;
-    e.y = sim::channel_matrix(ds, {"actuator"}, {}, rr.begin, rr.end).data;
+    e.u = data::channel_matrix(ds, {"distance", "colour"}, {}, rr.begin, rr.end).data;
+    e.y = data::channel_matrix(ds, {"actuator"}, {}, rr.begin, rr.end).data;
     // the raw row at the centre of the episode's first sample, inside the episode
     auto row = static_cast<std::size_t>(std::llround(static_cast<double>(rr.begin) * ds.sample_period));
     row = std::clamp(row, raw_rr.begin, raw_rr.end - 1);

@@ -4,7 +4,7 @@
 
 #include "command.h"
 #include "rcnav/core/error.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/svg.h"
 
@@ -21,6 +21,7 @@ const char* kUsage =
 
 int run_render(rcnav::cli::Args& args) {
   using namespace rcnav::sim;
+  using namespace rcnav::data;
   std::string env_name = args.str("env");
   std::string out = args.str("out");
   std::string dataset = args.str("dataset", "");

@@ -5,7 +5,7 @@
 #include "command.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 #include "rcnav/sim/simulation.h"
 #include "rcnav/sim/svg.h"
 
@@ -37,6 +37,7 @@ std::string with_suffix(const std::string& path, int i, int k) {
 
 int run_simulate(rcnav::cli::Args& args) {
   using namespace rcnav::sim;
+  using namespace rcnav::data;
   std::string env_name = args.str("env");
   std::string out = args.str("out");
   long long seed = args.integer("seed", 1);

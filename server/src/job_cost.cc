@@ -8,6 +8,7 @@
 // with N units, F readout features and O outputs.
 #include <algorithm>
 
+#include "rcnav/data/dataset.h"
 #include "rcnav/server/job_configs.h"
 
 namespace rcnav::server {
@@ -16,7 +17,7 @@ namespace {
 
 // a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
 // heading (doubles) and location, target, episode (int32)
-constexpr double kDatasetBytesPerRow = 3 * 17 * 8 + 4 * 8 + 3 * 4;
+using data::kDatasetBytesPerRow;
 // peak memory of a simulation: every robot's growing dataset vectors (with their growth slack),
 // and, for the robot being stored, its copy and the npz writer's buffer (measured: 1 robot x
 // 100,000 / 400,000 steps peaked at 205 / 774 MB, 4 robots x 100,000 at 372 MB)

@@ -10,9 +10,9 @@
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/job_configs.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 #include "rcnav/sim/environment.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 #include "rcnav/sim/simulation.h"
 
 namespace rcnav::server {
@@ -325,12 +325,12 @@ JobOutput store_simulation(const SimulateJob& c, sim::Simulation& simulation, co
   std::int64_t total_rows = 0, captures = 0, eps = 0;
   for (int r = 0; r < c.robots; ++r) {
     env.check_cancel();
-    sim::Dataset ds = simulation.take_dataset(r);
+    data::Dataset ds = simulation.take_dataset(r);
     ds.robot = r;
-    if (c.sensor_noise) sim::add_sensor_noise(ds, {}, env.ctx);
+    if (c.sensor_noise) data::add_sensor_noise(ds, {}, env.ctx);
     std::string id = new_id("ds");
     std::string path = env.store->dataset_path(id);
-    sim::write_dataset(ds, path + ".tmp.npz", sim::DatasetFormat::kNpz);
+    data::write_dataset(ds, path + ".tmp.npz", data::DatasetFormat::kNpz);
     std::filesystem::rename(path + ".tmp.npz", path);
     Json meta = {{"environment", ds.environment}, {"seed", ds.seed}, {"robot", r},
                  {"steps", ds.steps()}, {"sample_period", ds.sample_period},

@@ -4,7 +4,7 @@
 #include <algorithm>
 
 #include "rcnav/server/job_configs.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 #include "rcnav/sim/environment.h"
 
 namespace rcnav::server {
@@ -15,10 +15,10 @@ ArtifactRecord need_artifact(Store& store, const std::string& table, const std::
   return *a;
 }
 
-sim::ChannelMatrixOptions channel_options(const std::string& environment) {
+data::ChannelMatrixOptions channel_options(const std::string& environment) {
   sim::Environment e = sim::load_environment(environment);
-  sim::ChannelMatrixOptions o;
-  o.pose = sim::PoseTransform::from_box(e.world.lo().x, e.world.hi().x, e.world.lo().y, e.world.hi().y);
+  data::ChannelMatrixOptions o;
+  o.pose = data::PoseTransform::from_box(e.world.lo().x, e.world.hi().x, e.world.lo().y, e.world.hi().y);
   o.num_locations = 0;
   for (const auto& l : e.world.locations()) o.num_locations = std::max(o.num_locations, l.id + 1);
   o.num_targets = static_cast<int>(e.world.objects().size());
@@ -28,7 +28,7 @@ sim::ChannelMatrixOptions channel_options(const std::string& environment) {
 std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,
                                             const std::string& field) {
   try {
-    return sim::channel_columns(channels, channel_options(environment));
+    return data::channel_columns(channels, channel_options(environment));
   } catch (const Error& e) {
     std::string f = e.field();
     if (f.rfind("channels", 0) == 0) f = field + f.substr(8);
@@ -36,7 +36,7 @@ std::vector<std::string> channel_columns_of(const std::vector<std::string>& chan
   }
 }
 
-Json pose_json(const sim::PoseTransform& p) {
+Json pose_json(const data::PoseTransform& p) {
   return {{"x_min", p.x_min}, {"x_max", p.x_max}, {"y_min", p.y_min}, {"y_max", p.y_max}};
 }
 
@@ -44,13 +44,13 @@ LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vec
                      const std::vector<std::string>& outputs, std::int64_t begin, std::int64_t end,
                      const std::vector<int>& broken_sensors) {
   LoadedRows l;
-  l.ds = sim::read_dataset(store.dataset_path(dataset_id));
-  if (!broken_sensors.empty()) sim::mask_sensors(l.ds, broken_sensors);
-  sim::ChannelMatrixOptions o = channel_options(l.ds.environment);
+  l.ds = data::read_dataset(store.dataset_path(dataset_id));
+  if (!broken_sensors.empty()) data::mask_sensors(l.ds, broken_sensors);
+  data::ChannelMatrixOptions o = channel_options(l.ds.environment);
   l.pose = pose_json(*o.pose);
   const auto b = static_cast<std::size_t>(begin), e = static_cast<std::size_t>(end);
-  if (!inputs.empty()) l.u = sim::channel_matrix(l.ds, inputs, o, b, e);
-  l.y = sim::channel_matrix(l.ds, outputs, o, b, e);
+  if (!inputs.empty()) l.u = data::channel_matrix(l.ds, inputs, o, b, e);
+  l.y = data::channel_matrix(l.ds, outputs, o, b, e);
   return l;
 }
 
@@ -68,7 +68,7 @@ Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, 
   auto ix = std::find(names.begin(), names.end(), "x_norm");
   auto iy = std::find(names.begin(), names.end(), "y_norm");
   if (ix == names.end() || iy == names.end()) return Json();
-  sim::PoseTransform t = sim::pose_transform_from_json(pose, "pose");
+  data::PoseTransform t = data::pose_transform_from_json(pose, "pose");
   std::vector<double> x, y;
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     x.push_back(t.world_x(m(i, ix - names.begin())));

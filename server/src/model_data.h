@@ -10,8 +10,8 @@
 
 #include "rcnav/esn/metrics.h"
 #include "rcnav/server/store.h"
-#include "rcnav/sim/dataset.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/dataset.h"
+#include "rcnav/data/preprocess.h"
 
 namespace rcnav::server {
 
@@ -19,13 +19,13 @@ namespace rcnav::server {
 ArtifactRecord need_artifact(Store& store, const std::string& table, const std::string& field, const std::string& id);
 
 // channel_matrix options of an environment: x_norm / y_norm over its box, one-hot widths from it
-sim::ChannelMatrixOptions channel_options(const std::string& environment);
-Json pose_json(const sim::PoseTransform& p);
+data::ChannelMatrixOptions channel_options(const std::string& environment);
+Json pose_json(const data::PoseTransform& p);
 
 // A stored dataset and its input / output matrices over rows [begin, end).
 struct LoadedRows {
-  sim::Dataset ds;
-  sim::ChannelMatrix u, y;
+  data::Dataset ds;
+  data::ChannelMatrix u, y;
   Json pose;
 };
 LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vector<std::string>& inputs,

@@ -1,6 +1,7 @@
 // The jobs that run a stored model: evaluate (model + dataset -> metrics and predictions,
 // optionally with broken sensors) and dream (model + dataset prefix -> free run).
 #include "model_data.h"
+#include "rcnav/data/dataset.h"
 #include "rcnav/esn/model_io.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
@@ -56,9 +57,9 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   read_row_range(r, c.stored.dataset_rows, c.begin, c.end);
   r.finish();
   if (c.warmup < 0 || c.warmup >= c.end - c.begin - 1) throw Error("warmup", "must be in [0, rows - 1)");
-  check_limit("broken_sensors", static_cast<double>(c.broken_sensors.size()), sim::kSensors, "sensors");
+  check_limit("broken_sensors", static_cast<double>(c.broken_sensors.size()), data::kSensors, "sensors");
   for (std::size_t i = 0; i < c.broken_sensors.size(); ++i)
-    if (c.broken_sensors[i] < 0 || c.broken_sensors[i] >= sim::kSensors)
+    if (c.broken_sensors[i] < 0 || c.broken_sensors[i] >= data::kSensors)
       throw Error(index_field("broken_sensors", i), "must be in [0, 16]");
   check_limit("end", static_cast<double>(c.end - c.begin), static_cast<double>(ctx.limits.max_steps),
               "rows (end - begin)");

@@ -17,19 +17,10 @@ namespace fs = std::filesystem;
 // ---- the readout block --------------------------------------------------------------------------
 
 esn::TrainOptions readout_from_json(const Json& j, const std::string& prefix) {
-  // block_rows and keep_final_states belong to the runner, not to the readout
-  if (j.is_object())
-    for (const char* k : {"block_rows", "keep_final_states"})
-      if (j.contains(k)) throw Error(join_field(prefix, k), "unknown key");
-  return esn::TrainOptions::from_json(j, prefix);
+  return esn::ReadoutOptions::from_json(j, prefix);  // the engine's one reader and defaults
 }
 
-Json readout_to_json(const esn::TrainOptions& o) {
-  Json j = o.to_json();
-  j.erase("block_rows");
-  j.erase("keep_final_states");
-  return j;
-}
+Json readout_to_json(const esn::TrainOptions& o) { return static_cast<const esn::ReadoutOptions&>(o).to_json(); }
 
 namespace {
 

@@ -342,7 +342,7 @@ Cost estimate_simulate(const Environment& env, double robots, double steps, cons
   const double bodies = static_cast<double>(env.world.walls().size() + env.world.objects().size());
   // per step: 17 rays against every wall and object (~30 flops each), controller and motion
   c.add_robot(field, robots * steps, robots * steps * (kSensors * bodies * 30.0 + 200.0));
-  c.add_bytes(field, robots * steps * kDatasetBytesPerRow);
+  c.add_bytes(field, robots * steps * data::kDatasetBytesPerRow);
   return c;
 }
 

@@ -32,7 +32,7 @@ std::string esc(const std::string& s) {
 }
 }  // namespace
 
-std::string render_svg(const Environment& env, const std::vector<const Dataset*>& trajectories,
+std::string render_svg(const Environment& env, const std::vector<const data::Dataset*>& trajectories,
                        const SvgOptions& o) {
   check_positive("svg.scale", o.scale);
   if (o.hit_every < 1) throw Error("svg.hit_every", "must be at least 1");
@@ -82,7 +82,7 @@ std::string render_svg(const Environment& env, const std::vector<const Dataset*>
   }
   static const double kTrajHues[] = {0, 210, 120, 30, 280, 180, 330, 60};
   for (std::size_t k = 0; k < trajectories.size(); ++k) {
-    const Dataset& d = *trajectories[k];
+    const data::Dataset& d = *trajectories[k];
     const std::size_t n = d.steps();
     if (n == 0) continue;
     const std::size_t stride = (n + o.max_points - 1) / o.max_points;

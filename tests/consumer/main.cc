@@ -36,7 +36,7 @@ int main() {
   sim::Environment env = sim::load_environment(std::string(RCNAV_ENV_DIR) + "/e1.json");
   sim::Simulation simulation({env}, {sim::RobotSpec{0, 7, 0}, sim::RobotSpec{0, 7, 1}});
   simulation.step(ctx, kSteps);
-  const sim::Dataset& d = simulation.dataset(0);
+  const data::Dataset& d = simulation.dataset(0);
   if (static_cast<int>(d.x.size()) != kSteps || simulation.steps(1) != kSteps) return fail("rows != steps");
   const sim::Vec2 lo = env.world.lo(), hi = env.world.hi();
   for (int t = 0; t < kSteps; ++t)

@@ -10,7 +10,7 @@
 #include "experiments/experiment_test_util.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/exp/faulty_sensors.h"
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 
 namespace rcnav::exp {
 namespace {
@@ -36,7 +36,7 @@ TEST(FaultySensorsConfig, PresetValidatesAndErrorsNameTheField) {
 // (n² - 1) / 12), the prediction is off by a constant c_s, so its NMSE is c_s² / ((n² - 1) / 12);
 // the pose columns and the working sensors do not count.
 TEST(FaultySensorsErrors, BrokenSensorNmseIsTheOffsetOverTheVariance) {
-  const int n = 10, mp = 3, stride = mp + sim::kSensors;
+  const int n = 10, mp = 3, stride = mp + data::kSensors;
   std::vector<double> desired(static_cast<std::size_t>(n) * stride, 0.0), predicted = desired;
   for (int t = 0; t < n; ++t) {
     for (int j = 0; j < stride; ++j) {

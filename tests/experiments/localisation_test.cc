@@ -21,7 +21,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 Data hand_data(HeadingEncoding h) {
   Data d;
-  d.pose = sim::PoseTransform::from_box(0, 100, 0, 200);
+  d.pose = data::PoseTransform::from_box(0, 100, 0, 200);
   d.heading = h;
   d.outputs = h == HeadingEncoding::kNormalised ? 3 : 4;
   return d;

@@ -147,7 +147,7 @@ ClosedLoopSetup setup(int episodes, std::int64_t step_limit) {
   s.step_limit = step_limit;
   s.paths = episodes;
   s.path_every = 10;
-  s.noise = sim::SensorNoiseOptions{};  // the presets' noise: it must not matter to a silent readout
+  s.noise = data::SensorNoiseOptions{};  // the presets' noise: it must not matter to a silent readout
   s.seed = 77;
   return s;
 }

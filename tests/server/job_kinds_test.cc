@@ -7,9 +7,10 @@
 #include <cmath>
 
 #include "rcnav/exp/experiment.h"
+#include "rcnav/exp/localisation.h"
 #include "rcnav/server/job_configs.h"
 #include "rcnav/server/service.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 #include "server_fixture.h"
 
 namespace rcnav::server {
@@ -98,7 +99,7 @@ TEST_F(Kinds, RegistryListsEveryKindOnceAndTheOpenApiDocumentAgrees) {
 
 // The channel names a train job checks without data are the columns channel_matrix builds
 TEST(ChannelColumns, EqualTheColumnsOfAChannelMatrix) {
-  sim::Dataset one;  // one row, labels within the widths below
+  data::Dataset one;  // one row, labels within the widths below
   one.distance.assign(sim::kSensors, 1.0);
   one.colour.assign(sim::kSensors, 0.0);
   one.contact.assign(sim::kSensors, 0.0);
@@ -109,27 +110,27 @@ TEST(ChannelColumns, EqualTheColumnsOfAChannelMatrix) {
   one.location = {2};
   one.target = {1};
   one.episode = {0};
-  sim::ChannelMatrixOptions o;
-  o.pose = sim::PoseTransform::from_box(0, 10, 0, 5);
+  data::ChannelMatrixOptions o;
+  o.pose = data::PoseTransform::from_box(0, 10, 0, 5);
   o.num_locations = 4;
   o.num_targets = 3;
   const std::vector<std::string> channels = {"distance", "colour_16", "actuator", "pose_norm", "heading_sin",
                                              "location_onehot", "target_onehot", "episode", "x"};
-  std::vector<std::string> cols = sim::channel_columns(channels, o);
-  EXPECT_EQ(cols, sim::channel_matrix(one, channels, o).column_names);
+  std::vector<std::string> cols = data::channel_columns(channels, o);
+  EXPECT_EQ(cols, data::channel_matrix(one, channels, o).column_names);
   EXPECT_EQ(cols.size(), 17u + 1 + 1 + 3 + 1 + 4 + 3 + 1 + 1);
   EXPECT_EQ(cols[17], "colour_16");
   EXPECT_EQ(cols[26], "location_onehot_3");
   try {
-    sim::channel_columns({"x", "smell"}, o);
+    data::channel_columns({"x", "smell"}, o);
     ADD_FAILURE() << "an unknown channel was accepted";
   } catch (const Error& e) {
     EXPECT_EQ(e.field(), "channels[1]");
   }
   o.num_targets = 0;  // without data a one-hot width must be given
-  EXPECT_THROW(sim::channel_columns({"target_onehot"}, o), Error);
+  EXPECT_THROW(data::channel_columns({"target_onehot"}, o), Error);
   o.pose.reset();
-  EXPECT_THROW(sim::channel_columns({"y_norm"}, o), Error);
+  EXPECT_THROW(data::channel_columns({"y_norm"}, o), Error);
 }
 
 // ---- simulate
@@ -214,6 +215,28 @@ TEST_F(Kinds, TrainDefaults) {
       {{"kind", "train"}, {"dataset", "ds_e1"}, {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-3}}}}}}, ctx);
   EXPECT_TRUE(f.readout.cv.lambdas.empty());
   EXPECT_EQ(f.readout.ridge.lambda, 1e-3);
+}
+
+// The same "readout" block through the three paths that read one: the engine's reader, an
+// experiment config (a localisation preset with the block replaced) and a train request.
+TEST_F(Kinds, ReadoutBlockIsTheSameThroughEngineExperimentAndTrainJob) {
+  for (const Json& block : {Json::object(),
+                            Json{{"precision", "float"}, {"features", {{"input", false}}}, {"cv", nullptr},
+                                 {"ridge", {{"lambda", 0.25}}}},
+                            Json{{"cv", {{"lambda_count", 4}, {"lambda_min", 1e-6}, {"lambda_max", 1}, {"folds", 2}}},
+                                 {"free_run_steps", 50},
+                                 {"free_run_training", {{"rounds", 2}, {"anchor_every", 50}, {"horizon", 20}}}}}) {
+    const esn::ReadoutOptions engine = esn::ReadoutOptions::from_json(block, "readout");
+    Json cfg = exp::load_experiment("localisation_e4");
+    cfg["readout"] = block;
+    const exp::Experiment e = exp::Experiment::parse(cfg);
+    const esn::ReadoutOptions experiment = e.typed<exp::loc::Config>().readout;
+    const TrainJob t = TrainJob::from_json({{"kind", "train"}, {"dataset", "ds_e1"}, {"readout", block}}, ctx);
+    const esn::ReadoutOptions train = t.readout;
+    EXPECT_TRUE(engine == experiment) << block.dump();
+    EXPECT_TRUE(engine == train) << block.dump();
+    EXPECT_EQ(engine.to_json(), train.to_json()) << block.dump();
+  }
 }
 
 TEST_F(Kinds, TrainErrorsNameTheirField) {

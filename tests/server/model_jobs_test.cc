@@ -3,7 +3,7 @@
 #include "rcnav/esn/model_io.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/store.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 #include "rcnav/sim/environment.h"
 #include "rcnav/sim/simulation.h"
 #include "server_fixture.h"
@@ -38,13 +38,13 @@ TEST(ModelJobs, SimulateStoresTheDatasetOfADirectRun) {
   o.steps = 4500;
   o.robots = 2;
   ExecutionContext ctx(2);
-  std::vector<sim::Dataset> direct = sim::simulate(sim::load_environment("e1"), o, ctx);
+  std::vector<data::Dataset> direct = sim::simulate(sim::load_environment("e1"), o, ctx);
   for (int r = 0; r < 2; ++r) {
     std::string ds_id = result["datasets"][r];
     Json meta = s.get_json("/v1/datasets/" + ds_id)["meta"];
     EXPECT_EQ(meta["steps"], 4500);
     EXPECT_EQ(meta["robot"], r);
-    sim::Dataset stored = sim::read_dataset(s.service->store().dataset_path(ds_id));
+    data::Dataset stored = data::read_dataset(s.service->store().dataset_path(ds_id));
     EXPECT_EQ(stored.x, direct[r].x) << "robot " << r;
     EXPECT_EQ(stored.y, direct[r].y);
     EXPECT_EQ(stored.distance, direct[r].distance);
@@ -167,7 +167,7 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   // the evaluate arrays: the desired outputs are the dataset's normalised pose
   Json er = s.get_json("/v1/jobs/" + ev + "/result");
   Json env = s.get_json("/v1/environments/e1");
-  sim::Dataset d = sim::read_dataset(s.service->store().dataset_path(ds));
+  data::Dataset d = data::read_dataset(s.service->store().dataset_path(ds));
   double x0 = env["bounds"]["x_min"], x1 = env["bounds"]["x_max"];
   auto desired_x = er["arrays"]["desired"]["x_norm"].get<std::vector<double>>();
   ASSERT_FALSE(desired_x.empty());

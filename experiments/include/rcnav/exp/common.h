@@ -27,9 +27,9 @@
 #include "rcnav/core/json_read.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/trainer.h"
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 #include "rcnav/sim/environment.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 
 namespace rcnav::exp {
 
@@ -56,11 +56,11 @@ struct SimulationConfig {
 // ---- preprocessing -------------------------------------------------------------------------------
 struct PreprocessConfig {
   bool noise = false;
-  sim::SensorNoiseOptions noise_options;
+  data::SensorNoiseOptions noise_options;
   bool resample = false;
-  sim::DatasetResampleOptions resample_options;
+  data::DatasetResampleOptions resample_options;
   bool decimate = false;
-  sim::DecimateOptions decimate_options;
+  data::DecimateOptions decimate_options;
   static PreprocessConfig from_json(const Json& j, const std::string& prefix = "preprocessing");
   Json to_json() const;  // the blocks switched on, every key explicit
   bool operator==(const PreprocessConfig&) const = default;
@@ -70,10 +70,10 @@ struct PreprocessConfig {
 
 // Simulates `count` recorded runs of the environment (robot ids 0..count-1, seeds from the
 // master seed), in one batch over the context.
-std::vector<sim::Dataset> simulate_datasets(const sim::Environment& env, const SimulationConfig& sim,
+std::vector<data::Dataset> simulate_datasets(const sim::Environment& env, const SimulationConfig& sim,
                                             std::uint64_t master_seed, int count, ExecutionContext& ctx);
 // noise (seeded from the master seed and the dataset's robot id), then resample or decimate
-sim::Dataset preprocess(const sim::Dataset& raw, const PreprocessConfig& pp, std::uint64_t master_seed,
+data::Dataset preprocess(const data::Dataset& raw, const PreprocessConfig& pp, std::uint64_t master_seed,
                         ExecutionContext& ctx);
 
 // ---- reservoirs and readouts ---------------------------------------------------------------------

@@ -49,4 +49,10 @@ const std::vector<FindingsFn>& kind_findings();
 std::string report_path(const Json& result);
 std::map<std::string, std::string> figures_path(const Json& result);
 
+// ---- the T-maze kind's report pieces (tmaze_report.cc) -------------------------------------------
+namespace tmaze {
+std::string report(const Json& result);
+std::map<std::string, std::string> figures(const Json& result);
+}  // namespace tmaze
+
 }  // namespace rcnav::exp

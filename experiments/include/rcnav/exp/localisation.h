@@ -38,7 +38,7 @@
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 
 namespace rcnav::exp::loc {
 
@@ -88,7 +88,7 @@ struct Config {
 
 // The prepared matrices of one experiment.
 struct Data {
-  sim::PoseTransform pose;                 // world box of the environment -> [0, 1]
+  data::PoseTransform pose;                 // world box of the environment -> [0, 1]
   HeadingEncoding heading = HeadingEncoding::kNormalised;
   std::vector<std::string> output_names;   // "x_norm", "y_norm", "heading_norm" | "heading_sin", ...
   int rows = 0;                            // T = train_samples + test_samples

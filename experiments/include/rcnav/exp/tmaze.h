@@ -24,7 +24,7 @@
 #include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/exp/tmaze_metric.h"
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 
 namespace rcnav::exp::tmaze {
 
@@ -93,7 +93,7 @@ struct ClosedLoopSetup {
   std::int64_t step_limit = 0;  // raw steps before an episode times out
   int paths = 4;                // paths of reservoir 0 kept for the figure
   int path_every = 10;          // raw steps between kept path points
-  std::optional<sim::SensorNoiseOptions> noise;  // the recording's preprocessing noise (none: nullopt)
+  std::optional<data::SensorNoiseOptions> noise;  // the recording's preprocessing noise (none: nullopt)
   std::uint64_t seed = 1;       // seed of the closed-loop robots (start poses, noise)
   esn::Precision precision = esn::Precision::kDouble;
 };

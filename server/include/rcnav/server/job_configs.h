@@ -46,7 +46,7 @@ JobOutput run(const SimulateJob& c, const JobEnv& env);
 struct TrainJob {
   static constexpr const char* kName = "train";
   std::string dataset;                                     // dataset id (required)
-  std::vector<std::string> inputs{"distance", "colour"};   // channels (sim::channel_names)
+  std::vector<std::string> inputs{"distance", "colour"};   // channels (data::channel_names)
   std::vector<std::string> outputs{"x_norm", "y_norm"};
   esn::ReservoirParams reservoir;  // "reservoir" without inputs / outputs (set from the channels' columns)
   // "readout": precision, features, ridge, cv (null: the fixed ridge.lambda; a grid: the rows are
@@ -144,7 +144,7 @@ Json readout_to_json(const esn::TrainOptions& o);
 void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
                                     const std::string& field);
 
-// Columns of the channels (sim::channel_columns with the environment's pose box and label
+// Columns of the channels (data::channel_columns with the environment's pose box and label
 // widths); Error naming "field[i]" on an unknown channel.
 std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,
                                             const std::string& field);

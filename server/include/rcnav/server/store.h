@@ -6,7 +6,7 @@
 //                                stage, fraction, metrics, error, result, attempts, estimate)
 //                           datasets(id, job_id, created_at, meta)
 //                           models(id, job_id, created_at, meta)
-//   datasets/<id>.npz     one dataset per file (sim::write_dataset, npz)
+//   datasets/<id>.npz     one dataset per file (data::write_dataset, npz)
 //   models/<id>/          one model directory per model (esn::save_model)
 // Files are written under a temporary name and renamed before their row is inserted, so a row
 // always points at a complete file. Clients only ever see ids, never paths.

@@ -17,10 +17,13 @@
 #include <cstdint>
 
 #include "rcnav/core/rng.h"
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 #include "rcnav/sim/world.h"
 
 namespace rcnav::sim {
+
+// the robot's 17 sensors: the dataset layer owns the row layout (rcnav/data/dataset.h)
+using data::kSensors;
 
 struct RobotParams {
   double radius = 15.0;          // body radius, d.u.

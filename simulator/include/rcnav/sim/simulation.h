@@ -26,10 +26,13 @@
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/cost.h"
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 #include "rcnav/sim/environment.h"
 
 namespace rcnav::sim {
+
+// robots record into the dataset layer's Dataset (rcnav/data/dataset.h)
+using data::Dataset;
 
 // stream ids of make_key(seed, stream, robot_id, step, k)
 enum RngStreamId : std::uint64_t {
@@ -137,9 +140,6 @@ struct SimulateOptions {
 };
 std::vector<Dataset> simulate(const Environment& env, const SimulateOptions& opts, ExecutionContext& ctx);
 
-// Bytes of one recorded row of a Dataset (17 x 3 sensor doubles, actuator, x, y, heading, three
-// int32 labels).
-inline constexpr double kDatasetBytesPerRow = 3 * kSensors * 8.0 + 4 * 8.0 + 3 * 4.0;
 // Raw steps of one T-maze episode, estimated from the protocol's geometry: the start-to-goal
 // distance of each side (along the stem, then the arm) over the robot's speed, 1.5 times for the
 // turns and the way the controller wanders.

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 #include "rcnav/sim/environment.h"
 
 namespace rcnav::sim {
@@ -25,7 +25,7 @@ struct SvgOptions {
 };
 
 // Validates options (Error naming "svg.<field>").
-std::string render_svg(const Environment& env, const std::vector<const Dataset*>& trajectories,
+std::string render_svg(const Environment& env, const std::vector<const data::Dataset*>& trajectories,
                        const SvgOptions& opts = {});
 // Writes text to path; Error(kIo, path, ...) on failure.
 void write_text_file(const std::string& path, const std::string& text);

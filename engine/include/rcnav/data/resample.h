@@ -1,4 +1,4 @@
-// rcnav/sim/resample.h — Matlab-compatible rational resampling, resample(x, p, q).
+// rcnav/data/resample.h — Matlab-compatible rational resampling, resample(x, p, q).
 //
 // The paper downsampled its simulator streams with Matlab's resample(x, 1, q) (q = 100, 30, 50).
 // This reproduces that function (and scipy.signal.resample_poly, which designs the same filter):
@@ -29,7 +29,7 @@ namespace rcnav {
 class ExecutionContext;
 }
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 struct ResampleOptions {
   int half_length_factor = 10;  // N: the filter spans ±N·max(p, q) upsampled samples (Matlab's n)
@@ -85,4 +85,4 @@ class Resampler {
 // One-channel convenience: Matlab's resample(x, p, q).
 std::vector<double> resample(std::span<const double> x, int p, int q, const ResampleOptions& options = {});
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

@@ -1,6 +1,6 @@
-// Tests for rcnav/sim/dataset_io.h: round trips, the CSV layout, and NumPy (/usr/bin/python3)
+// Tests for rcnav/data/dataset_io.h: round trips, the CSV layout, and NumPy (/usr/bin/python3)
 // reading the npz and CSV files and seeing the same numbers.
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/dataset_io.h"
 
 #include <unistd.h>
 
@@ -18,7 +18,7 @@
 #include "rcnav/core/json_read.h"
 #include "rcnav/core/npy.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 namespace {
 
 namespace fs = std::filesystem;
@@ -257,4 +257,4 @@ TEST_F(DatasetIo, Errors) {
 }
 
 }  // namespace
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

@@ -1,4 +1,4 @@
-// rcnav/sim/dataset.h — a recorded run of one robot, and the shape of every dataset in rcnav.
+// rcnav/data/dataset.h — a recorded run of one robot, and the shape of every dataset in rcnav.
 //
 // Layout: T rows (time steps), one per sample. Per-sensor channels are row-major T x 17:
 // sensor j of row t is distance[t * kSensors + j]. Sensor j sits at angle
@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 inline constexpr int kSensors = 17;
 
@@ -42,4 +42,8 @@ struct Dataset {
   std::size_t steps() const { return x.size(); }
 };
 
-}  // namespace rcnav::sim
+// Bytes of one row of a Dataset (17 x 3 sensor doubles, actuator, x, y, heading, three int32
+// labels): what memory estimates charge per recorded or stored row.
+inline constexpr double kDatasetBytesPerRow = 3 * kSensors * 8.0 + 4 * 8.0 + 3 * 4.0;
+
+}  // namespace rcnav::data

@@ -1,5 +1,5 @@
 // resample.cc — Kaiser-windowed sinc design and polyphase evaluation of resample(x, p, q).
-#include "rcnav/sim/resample.h"
+#include "rcnav/data/resample.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 double bessel_i0(double x) {
   // Σ_k ((x/2)^k / k!)²; terms shrink quickly once k > x/2
@@ -151,4 +151,4 @@ std::vector<double> resample(std::span<const double> x, int p, int q, const Resa
   return r.apply(x, x.size(), 1);
 }
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

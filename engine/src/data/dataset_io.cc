@@ -1,5 +1,5 @@
-// dataset_io.cc — CSV / npy-directory / npz export and import of sim::Dataset.
-#include "rcnav/sim/dataset_io.h"
+// dataset_io.cc — CSV / npy-directory / npz export and import of data::Dataset.
+#include "rcnav/data/dataset_io.h"
 
 #include <charconv>
 #include <cstdio>
@@ -13,7 +13,7 @@
 #include "rcnav/core/json_read.h"
 #include "rcnav/core/npy.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 namespace fs = std::filesystem;
 
@@ -241,4 +241,4 @@ Dataset read_dataset(const std::string& path) {
   return from_arrays(arrays, parse_json(meta, path + ":meta"), path);
 }
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

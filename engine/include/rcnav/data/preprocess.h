@@ -1,4 +1,4 @@
-// rcnav/sim/preprocess.h — turning a recorded Dataset into the engine's input/target matrices.
+// rcnav/data/preprocess.h — turning a recorded Dataset into the engine's input/target matrices.
 //
 // The paper's pipeline, one composable step per function (each validates its arguments and
 // throws rcnav::Error naming the offending field; none changes the units documented in
@@ -37,14 +37,14 @@
 #include <Eigen/Core>
 
 #include "rcnav/core/json_read.h"
-#include "rcnav/sim/dataset.h"
-#include "rcnav/sim/resample.h"
+#include "rcnav/data/dataset.h"
+#include "rcnav/data/resample.h"
 
 namespace rcnav {
 class ExecutionContext;
 }
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 // RNG stream ids of the sensor noise: key = make_key(seed, stream, robot, row)
 inline constexpr std::uint64_t kStreamDistanceNoise = 0xD15A0001;
@@ -204,4 +204,4 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
                              const ChannelMatrixOptions& options = {}, std::size_t begin = 0,
                              std::size_t end = kAllRows);
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

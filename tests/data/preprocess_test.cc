@@ -1,5 +1,5 @@
-// Tests for rcnav/sim/preprocess.h: each step against a plain reference or a closed form.
-#include "rcnav/sim/preprocess.h"
+// Tests for rcnav/data/preprocess.h: each step against a plain reference or a closed form.
+#include "rcnav/data/preprocess.h"
 
 #include <cmath>
 #include <set>
@@ -12,7 +12,7 @@
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -501,4 +501,4 @@ TEST(ChannelMatrix, Errors) {
 }
 
 }  // namespace
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

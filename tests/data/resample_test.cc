@@ -1,6 +1,6 @@
-// Tests for rcnav/sim/resample.h against scipy.signal.resample_poly golden data
+// Tests for rcnav/data/resample.h against scipy.signal.resample_poly golden data
 // (gen_resample_golden.py), a naive upsample-filter-downsample reference and closed forms.
-#include "rcnav/sim/resample.h"
+#include "rcnav/data/resample.h"
 
 #include <cmath>
 #include <string>
@@ -13,7 +13,7 @@
 #include "rcnav/core/npy.h"
 #include "rcnav/core/rng.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 namespace {
 
 const std::map<std::string, NpyArray>& golden() {
@@ -233,4 +233,4 @@ TEST(Resampler, RejectsBadArguments) {
 }
 
 }  // namespace
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

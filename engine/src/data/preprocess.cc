@@ -1,5 +1,5 @@
 // preprocess.cc — noise, resampling, decimation, pose normalisation, splits and matrices.
-#include "rcnav/sim/preprocess.h"
+#include "rcnav/data/preprocess.h"
 
 #include <algorithm>
 #include <charconv>
@@ -9,9 +9,10 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
-#include "rcnav/sim/dataset_io.h"
+#include "rcnav/data/channels.h"
+#include "rcnav/data/dataset_io.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 namespace {
 
@@ -406,65 +407,61 @@ std::vector<Column> resolve_channels(const std::vector<std::string>& channels, c
     cols.push_back(c);
     names.push_back(std::move(name));
   };
-  const char* const groups[] = {"distance", "colour", "contact"};
   for (std::size_t ci = 0; ci < channels.size(); ++ci) {
     const std::string& c = channels[ci];
     const std::string field = index_field("channels", ci);
-    auto need_pose = [&] {
-      if (!o.pose) throw Error(field, "'" + c + "' needs a pose normalisation (options.pose)");
-    };
-    bool done = false;
-    for (int gi = 0; gi < 3 && !done; ++gi) {
-      std::string g(groups[gi]);
-      if (c == g) {
-        for (int j = 0; j < kSensors; ++j) add({Kind::kSensor, gi, j}, g + "_" + std::to_string(j));
-        done = true;
-      } else if (c.size() > g.size() + 1 && c.compare(0, g.size() + 1, g + "_") == 0) {
-        const char* s = c.data() + g.size() + 1;
-        const char* e = c.data() + c.size();
-        int j = -1;
-        auto r = std::from_chars(s, e, j);
-        if (r.ec != std::errc() || r.ptr != e || j < 0 || j >= kSensors)
-          throw Error(field, "unknown channel '" + c + "' (sensor index must be 0..16)");
-        add({Kind::kSensor, gi, j}, c);
-        done = true;
-      }
+    int sensor = -1;
+    const Channel* ch = find_channel(c, &sensor);  // the registry, rcnav/data/channels.h
+    if (!ch) {
+      const bool per_sensor = c.rfind("distance_", 0) == 0 || c.rfind("colour_", 0) == 0 || c.rfind("contact_", 0) == 0;
+      throw Error(field, "unknown channel '" + c + "'" +
+                             (per_sensor ? " (sensor index must be 0..16)" : " (known: " + channel_list() + ")"));
     }
-    if (done) continue;
-    if (c == "actuator") add({Kind::kActuator}, c);
-    else if (c == "x") add({Kind::kX}, c);
-    else if (c == "y") add({Kind::kY}, c);
-    else if (c == "heading") add({Kind::kHeading}, c);
-    else if (c == "x_norm") { need_pose(); add({Kind::kXn}, c); }
-    else if (c == "y_norm") { need_pose(); add({Kind::kYn}, c); }
-    else if (c == "heading_norm") add({Kind::kHn}, c);
-    else if (c == "pose_norm") {
-      need_pose();
-      add({Kind::kXn}, "x_norm");
-      add({Kind::kYn}, "y_norm");
-      add({Kind::kHn}, "heading_norm");
-    }
-    else if (c == "heading_sin") add({Kind::kSin}, c);
-    else if (c == "heading_cos") add({Kind::kCos}, c);
-    else if (c == "location") add({Kind::kLocation}, c);
-    else if (c == "target") add({Kind::kTarget}, c);
-    else if (c == "episode") add({Kind::kEpisode}, c);
-    else if (c == "location_onehot" || c == "target_onehot") {
-      const bool loc = c == "location_onehot";
-      int width = loc ? o.num_locations : o.num_targets;
-      if (ds) {
-        int mx = max_label(loc ? ds->location : ds->target);
-        if (width == 0) width = mx + 1;
-        else if (mx >= width)
-          throw Error(loc ? "num_locations" : "num_targets",
-                      "is " + std::to_string(width) + " but the data holds label " + std::to_string(mx));
+    if (ch->needs_pose && !o.pose) throw Error(field, "'" + c + "' needs a pose normalisation (options.pose)");
+    switch (ch->id) {
+      case ChannelId::kDistance:
+      case ChannelId::kColour:
+      case ChannelId::kContact: {
+        const int g = static_cast<int>(ch->id) - static_cast<int>(ChannelId::kDistance);
+        if (sensor >= 0) add({Kind::kSensor, g, sensor}, c);
+        else
+          for (int j = 0; j < kSensors; ++j) add({Kind::kSensor, g, j}, c + "_" + std::to_string(j));
+        break;
       }
-      if (width == 0)
-        throw Error(field, "'" + c + "': " + (ds ? "the data holds no labels" : "no data") + " and no width was given");
-      for (int k = 0; k < width; ++k)
-        add({loc ? Kind::kLocationOneHot : Kind::kTargetOneHot, 0, k}, c + "_" + std::to_string(k));
-    } else {
-      throw Error(field, "unknown channel '" + c + "'");
+      case ChannelId::kActuator: add({Kind::kActuator}, c); break;
+      case ChannelId::kX: add({Kind::kX}, c); break;
+      case ChannelId::kY: add({Kind::kY}, c); break;
+      case ChannelId::kHeading: add({Kind::kHeading}, c); break;
+      case ChannelId::kXNorm: add({Kind::kXn}, c); break;
+      case ChannelId::kYNorm: add({Kind::kYn}, c); break;
+      case ChannelId::kHeadingNorm: add({Kind::kHn}, c); break;
+      case ChannelId::kPoseNorm:
+        add({Kind::kXn}, "x_norm");
+        add({Kind::kYn}, "y_norm");
+        add({Kind::kHn}, "heading_norm");
+        break;
+      case ChannelId::kHeadingSin: add({Kind::kSin}, c); break;
+      case ChannelId::kHeadingCos: add({Kind::kCos}, c); break;
+      case ChannelId::kLocation: add({Kind::kLocation}, c); break;
+      case ChannelId::kTarget: add({Kind::kTarget}, c); break;
+      case ChannelId::kEpisode: add({Kind::kEpisode}, c); break;
+      case ChannelId::kLocationOneHot:
+      case ChannelId::kTargetOneHot: {
+        const bool loc = ch->id == ChannelId::kLocationOneHot;
+        int width = loc ? o.num_locations : o.num_targets;
+        if (ds) {
+          int mx = max_label(loc ? ds->location : ds->target);
+          if (width == 0) width = mx + 1;
+          else if (mx >= width)
+            throw Error(loc ? "num_locations" : "num_targets",
+                        "is " + std::to_string(width) + " but the data holds label " + std::to_string(mx));
+        }
+        if (width == 0)
+          throw Error(field, "'" + c + "': " + (ds ? "the data holds no labels" : "no data") + " and no width was given");
+        for (int k = 0; k < width; ++k)
+          add({loc ? Kind::kLocationOneHot : Kind::kTargetOneHot, 0, k}, c + "_" + std::to_string(k));
+        break;
+      }
     }
   }
   return cols;
@@ -520,4 +517,4 @@ ChannelMatrix channel_matrix(const Dataset& ds, const std::vector<std::string>& 
   return m;
 }
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data

@@ -1,4 +1,4 @@
-// rcnav/sim/dataset_io.h — writing and reading datasets (CSV, a directory of .npy, .npz).
+// rcnav/data/dataset_io.h — writing and reading datasets (CSV, a directory of .npy, .npz).
 //
 // Formats (channel layout and units as in dataset.h; T = number of rows):
 //  * csv: one header row, then one row per time step:
@@ -20,9 +20,9 @@
 
 #include <string>
 
-#include "rcnav/sim/dataset.h"
+#include "rcnav/data/dataset.h"
 
-namespace rcnav::sim {
+namespace rcnav::data {
 
 enum class DatasetFormat { kCsv, kNpy, kNpz };
 
@@ -42,4 +42,4 @@ void write_dataset(const Dataset& ds, const std::string& path, const std::string
 // Reads an .npz file or an npy directory written by write_dataset.
 Dataset read_dataset(const std::string& path);
 
-}  // namespace rcnav::sim
+}  // namespace rcnav::data
