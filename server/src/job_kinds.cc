@@ -259,6 +259,11 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
     throw Error(e.code(), join_field(field, e.field()), e.message());
   }
   check_limit("runs", c.experiment.runs, ctx.limits.max_runs, "runs");
+  // the limits on single options, read from the typed config (the rest is the cost's)
+  if (const esn::ReservoirParams* p = c.experiment.config->reservoir())
+    check_limit("config.reservoir.size", p->size, ctx.limits.max_reservoir_size, "units");
+  if (const esn::ReadoutOptions* o = c.experiment.config->readout())
+    check_free_run_training_limits(o->free_run_training, ctx.limits, "config.readout.free_run_training");
   return c;
 }
 

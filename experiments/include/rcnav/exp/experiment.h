@@ -41,6 +41,11 @@
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
 
+namespace rcnav::esn {
+struct ReadoutOptions;  // rcnav/esn/trainer.h
+struct ReservoirParams;  // rcnav/esn/reservoir.h
+}  // namespace rcnav::esn
+
 namespace rcnav::exp {
 
 // What a running experiment may use: the threads, a progress callback and a cancel flag.
@@ -75,6 +80,10 @@ class KindConfig {
   virtual Json to_json() const = 0;  // the kind's fields, canonical (every field, explicit)
   virtual bool equals(const KindConfig& other) const = 0;
   virtual Cost cost(const Experiment& e) const = 0;
+  // the kind's "readout" / "reservoir" block (nullptr when the kind has none): typed access for
+  // limits that look at one option (the server's free-run training rounds, the reservoir size)
+  virtual const esn::ReadoutOptions* readout() const = 0;
+  virtual const esn::ReservoirParams* reservoir() const = 0;
 };
 
 // A validated experiment: the common fields and the kind's typed config. Parse once, at the
@@ -133,6 +142,14 @@ struct TypedConfig final : KindConfig {
     return o != nullptr && o->value == value;
   }
   Cost cost(const Experiment& e) const override { return value.cost(e); }
+  const esn::ReadoutOptions* readout() const override {
+    if constexpr (requires { value.readout; }) return &value.readout;
+    else return nullptr;
+  }
+  const esn::ReservoirParams* reservoir() const override {
+    if constexpr (requires { value.reservoir; }) return &value.reservoir;
+    else return nullptr;
+  }
 };
 
 template <class C>
