@@ -413,7 +413,9 @@ std::vector<Column> resolve_channels(const std::vector<std::string>& channels, c
     int sensor = -1;
     const Channel* ch = find_channel(c, &sensor);  // the registry, rcnav/data/channels.h
     if (!ch) {
-      const bool per_sensor = c.rfind("distance_", 0) == 0 || c.rfind("colour_", 0) == 0 || c.rfind("contact_", 0) == 0;
+      bool per_sensor = false;  // a per-sensor form with a bad index ("colour_17")
+      for (const Channel& g : data::channels())
+        per_sensor = per_sensor || (g.per_sensor && c.rfind(std::string(g.name) + "_", 0) == 0);
       throw Error(field, "unknown channel '" + c + "'" +
                              (per_sensor ? " (sensor index must be 0..16)" : " (known: " + channel_list() + ")"));
     }
