@@ -26,6 +26,10 @@ rcnav_test_dir(server_tests server rcnav::server rcnav::exp rcnav::engine rcnav:
 # says why and is reported as skipped (exit code 77).
 add_test(NAME server_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/smoke.sh $<TARGET_FILE:rcnav>)
 set_tests_properties(server_smoke PROPERTIES TIMEOUT 180)
+# ... and as a hostile client and an unlucky operator would use it (tests/hostile.py); serial:
+# it holds many connections, mounts a small tmpfs (as root) and times shutdowns
+add_test(NAME server_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile.sh $<TARGET_FILE:rcnav>)
+set_tests_properties(server_hostile PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 find_program(RCNAV_NODE node)
 add_test(NAME web_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web_browser.sh $<TARGET_FILE:rcnav> "${RCNAV_NODE}")
 set_tests_properties(web_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)

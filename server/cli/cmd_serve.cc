@@ -1,5 +1,12 @@
 // `rcnav serve`: the HTTP job service (REST API, durable jobs, web page) until SIGINT / SIGTERM.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstdlib>
+#include <string>
+#include <vector>
 #include <cstdio>
 #include <filesystem>
 #include <thread>
@@ -24,7 +31,15 @@ const char* kUsage =
     "                       installed copy when present; '' = none)\n"
     "  --workers N          jobs running at once (default 1)\n"
     "  --job-threads N      threads per job (default 0 = cores / workers)\n"
-    "  --http-threads N     HTTP handler threads (default 8)\n"
+    "  --http-threads N     connections served at once, one thread each, started on demand (default 128;\n"
+    "                       more connections wait their turn)\n"
+    "  --read-timeout S     drop a client silent for S seconds while sending a request (default 5)\n"
+    "  --write-timeout S    drop a client not reading its answer for S seconds (default 5)\n"
+    "  --keep-alive-timeout S  close an idle keep-alive connection after S seconds (default 5)\n"
+    "  --allow-host NAMES   Host names served besides IP addresses and localhost (comma-separated; other\n"
+    "                       names get 403, against DNS rebinding)\n"
+    "  --allow-origin LIST  origins (scheme://host:port) whose pages may call the API (CORS); requests\n"
+    "                       from any other page's origin get 403\n"
     "  --queue N            queued jobs before 429 (default 64)\n"
     "  --token T            require 'Authorization: Bearer T' on every route but /healthz\n"
     "                       (or set RCNAV_TOKEN)\n"
@@ -40,7 +55,54 @@ const char* kUsage =
     "  --max-job-work FLOP  largest estimated work of a job, in floating-point operations (default 1e12,\n"
     "                       7-17 minutes of a worker on 2 busy cores); 422 naming the field that dominates\n"
     "  --max-job-memory B   largest estimated peak memory of a job's data, in bytes (default 4e9)\n"
-    "  --quiet              no request / job log lines\n";
+    "  --max-job-seconds S  a job running longer fails with code time_limit and frees its worker\n"
+    "                       (default 3600; 0 = no limit)\n"
+    "  --max-attempts N     starts of one job across restarts (a crash or kill -9 mid-job) before it\n"
+    "                       fails for good (default 3)\n"
+    "  --min-free-disk B    new jobs get 507 while the data directory's device has fewer free bytes\n"
+    "                       (default 1e8)\n"
+    "  --quiet              no request / job log lines\n\n"
+    "Bodies must be sent as 'Content-Type: application/json' (415 otherwise) with a Content-Length or\n"
+    "chunked (411 otherwise). One server per data directory (locked; a second one exits naming the\n"
+    "holder's pid) and per port (a taken port is an error). A full disk fails the job that hit it\n"
+    "(code storage_full), new jobs get 507 and /healthz says \"degraded\" until space returns.\n";
+
+int g_signal_pipe[2] = {-1, -1};
+
+void on_stop_signal(int sig) {
+  const int saved = errno;
+  unsigned char b = static_cast<unsigned char>(sig);
+  ssize_t n = write(g_signal_pipe[1], &b, 1);
+  (void)n;
+  errno = saved;
+}
+
+// the next signal's number (blocks); 0 when the pipe is gone
+int wait_signal() {
+  unsigned char b = 0;
+  for (;;) {
+    ssize_t n = read(g_signal_pipe[0], &b, 1);
+    if (n == 1) return b;
+    if (n < 0 && errno == EINTR) continue;
+    return 0;
+  }
+}
+
+// "a,b, c" -> {"a", "b", "c"}
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s + ",") {
+    if (c == ',') {
+      while (!cur.empty() && cur.back() == ' ') cur.pop_back();
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else if (c != ' ' || !cur.empty()) {
+      cur += c;
+    }
+  }
+  return out;
+}
 
 int serve_cmd(rcnav::cli::Args& args) {
   using namespace rcnav;
@@ -71,17 +133,31 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.limits.max_free_run_rounds = static_cast<int>(args.integer("max-free-run-rounds", o.limits.max_free_run_rounds));
   o.limits.max_job_work = args.number("max-job-work", o.limits.max_job_work);
   o.limits.max_job_memory = args.number("max-job-memory", o.limits.max_job_memory);
+  o.limits.max_job_seconds = args.number("max-job-seconds", o.limits.max_job_seconds);
+  o.max_attempts = static_cast<int>(args.integer("max-attempts", o.max_attempts));
+  o.min_free_bytes = args.number("min-free-disk", o.min_free_bytes);
+  o.read_timeout_s = static_cast<int>(args.integer("read-timeout", o.read_timeout_s));
+  o.write_timeout_s = static_cast<int>(args.integer("write-timeout", o.write_timeout_s));
+  o.keep_alive_timeout_s = static_cast<int>(args.integer("keep-alive-timeout", o.keep_alive_timeout_s));
+  o.allow_hosts = split_list(args.str("allow-host", ""));
+  o.allow_origins = split_list(args.str("allow-origin", ""));
   bool quiet = args.flag("quiet");
   args.finish();
   if (!args.positional().empty()) throw Error(args.positional()[0], "unexpected argument");
   o.log_requests = o.log_jobs = !quiet;
 
-  // SIGINT / SIGTERM are taken by a waiting thread (not an async handler)
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // before any thread starts, so all inherit it
+  // SIGINT / SIGTERM: a handler that only writes the signal's number to a pipe, so whichever
+  // thread the kernel picks (a library may have started threads before main), the process
+  // never dies of the default action; the main thread reads the pipe. A second signal while
+  // stopping is logged and ignored (SIGKILL remains for an operator in a hurry).
+  if (pipe2(g_signal_pipe, O_CLOEXEC) != 0) throw Error(ErrorCode::kIo, "serve", "cannot create the signal pipe");
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);  // a client that hangs up is an error on its socket, not the end
 
   server::Service service(o);
   int port = service.start();
@@ -90,11 +166,24 @@ int serve_cmd(rcnav::cli::Args& args) {
                o.web_dir.empty() ? ", no web page" : "");
   std::printf("port %d\n", port);
   std::fflush(stdout);
-  int sig = 0;
-  sigwait(&set, &sig);
+  int sig = wait_signal();
   std::fprintf(stderr, "rcnav serve: %s, stopping (grace %.1f s)\n", sig == SIGTERM ? "SIGTERM" : "SIGINT",
                o.shutdown_grace_s);
+  std::thread later([] {
+    for (int s; (s = wait_signal()) > 0;)
+      std::fprintf(stderr, "rcnav serve: %s again; already stopping (SIGKILL ends at once)\n",
+                   s == SIGTERM ? "SIGTERM" : "SIGINT");
+  });
+  later.detach();
   service.stop();
+  if (service.abandoned_jobs() > 0) {
+    // a job was still in a stage that polls no cancel flag: it is re-queued in the store, and the
+    // process ends now, without running destructors under its worker's feet
+    std::fprintf(stderr, "rcnav serve: stopped (%d job(s) re-queued after the grace period)\n", service.abandoned_jobs());
+    std::fflush(stderr);
+    std::fflush(stdout);
+    std::_Exit(0);
+  }
   std::fprintf(stderr, "rcnav serve: stopped\n");
   return 0;
 }

@@ -335,8 +335,7 @@ JobOutput store_simulation(const SimulateJob& c, sim::Simulation& simulation, co
     if (c.sensor_noise) data::add_sensor_noise(ds, {}, env.ctx);
     std::string id = new_id("ds");
     std::string path = env.store->dataset_path(id);
-    data::write_dataset(ds, path + ".tmp.npz", data::DatasetFormat::kNpz);
-    std::filesystem::rename(path + ".tmp.npz", path);
+    env.store->write_file(path, [&](const std::string& tmp) { data::write_dataset(ds, tmp, data::DatasetFormat::kNpz); });
     Json meta = {{"environment", ds.environment}, {"seed", ds.seed}, {"robot", r},
                  {"steps", ds.steps()}, {"sample_period", ds.sample_period},
                  {"episodes", simulation.episodes(r)}, {"captures", simulation.captures(r)},

@@ -52,16 +52,68 @@ void JobManager::start() {
   started_ = true;
   recover_running();
   recover_queued();
+  if (int n = store_.remove_orphan_files(); n > 0 && opt_.log_jobs)
+    std::fprintf(stderr, "store: removed %d temporary or orphan file(s) of interrupted jobs\n", n);
   stop_ = false;
+  abandoned_ = 0;
   accepting_ = true;
   int n = std::max(1, opt_.workers);
   for (int w = 0; w < n; ++w) workers_.emplace_back([this, w] { worker_loop(w); });
+  monitor_ = std::thread([this] { monitor_loop(); });
+}
+
+// Time limits of the running jobs (every 0.2 s) and the finished records the store could not
+// take yet (every second).
+void JobManager::monitor_loop() {
+  std::unique_lock<std::mutex> lock(mu_);
+  double last_flush = 0;
+  while (!stop_) {
+    monitor_cv_.wait_for(lock, std::chrono::milliseconds(200));
+    if (stop_) break;
+    const double now = now_seconds();
+    if (opt_.limits.max_job_seconds > 0)
+      for (auto& [id, a] : active_)
+        if (a->running && !a->cancel && now - a->rec.started_at > opt_.limits.max_job_seconds) {
+          a->timed_out = true;
+          a->cancel = true;
+          log(a->rec, "time limit", "(stopping it)");
+        }
+    if (!unsaved_.empty() && now - last_flush >= 1.0) {
+      last_flush = now;
+      flush_unsaved_locked();
+    }
+  }
+}
+
+// mu_ held
+void JobManager::flush_unsaved_locked() {
+  for (auto it = unsaved_.begin(); it != unsaved_.end();) {
+    try {
+      store_.finish_job(it->second, nullptr);
+      log(it->second, "stored", "(the store takes writes again)");
+      it = unsaved_.erase(it);
+    } catch (const std::exception&) {
+      return;  // still full: the next round
+    }
+  }
 }
 
 // jobs that were running when the previous process stopped
 void JobManager::recover_running() {
   for (JobRecord j : store_.jobs_in_state(JobState::kRunning)) {
-    if (opt_.interrupted == InterruptedPolicy::kFail) {
+    // what the interrupted run stored is incomplete: its datasets and models go
+    if (int n = store_.delete_artifacts_of_job(j.id); n > 0) log(j, "cleaned", std::to_string(n) + " artifact(s) of the interrupted run removed");
+    if (opt_.interrupted == InterruptedPolicy::kRequeue && j.attempts >= opt_.max_attempts) {
+      j.state = JobState::kFailed;
+      j.finished_at = now_seconds();
+      j.error = {{"code", "too_many_attempts"},
+                 {"message", "the server stopped while the job was running, " + std::to_string(j.attempts) +
+                                 " time(s); it is not started again (--max-attempts " +
+                                 std::to_string(opt_.max_attempts) + ")"},
+                 {"field", ""}};
+      store_.update_job(j);
+      log(j, "failed", "(interrupted " + std::to_string(j.attempts) + " times)");
+    } else if (opt_.interrupted == InterruptedPolicy::kFail) {
       j.state = JobState::kFailed;
       j.finished_at = now_seconds();
       j.error = {{"code", "interrupted"}, {"message", "the server stopped while the job was running"}, {"field", ""}};
@@ -108,6 +160,11 @@ JobRecord JobManager::submit(const PreparedJob& job) {
   j.request = job.request->to_json();
   j.estimate = job.estimate.to_json();
   j.created_at = now_seconds();
+  if (const double free = static_cast<double>(store_.free_bytes()); free < opt_.min_free_bytes)
+    throw Error(ErrorCode::kStorageFull, "",
+                "the data directory's device has " + format_bytes(free) + " free, less than the " +
+                    format_bytes(opt_.min_free_bytes) + " this server keeps for its jobs (--min-free-disk); retry "
+                    "when space is freed");
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (!accepting_) throw ShuttingDown();
@@ -129,6 +186,8 @@ std::optional<JobRecord> JobManager::get(const std::string& id) {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = active_.find(id);
     if (it != active_.end()) return it->second->rec;
+    auto u = unsaved_.find(id);
+    if (u != unsaved_.end()) return u->second;
   }
   return store_.get_job(id);
 }
@@ -189,13 +248,19 @@ void JobManager::worker_loop(int w) {
       a->rec.metrics = Json();
       ++running_;
     }
-    // a store that cannot be written must not end the worker thread (and with it the process)
+    // a store that cannot be written must not end the worker thread (and with it the process),
+    // nor leave the job "running": the job fails, and its record waits in memory for the store
+    bool started = false;
     try {
       store_.update_job(a->rec);
+      started = true;
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mu_);
+      fail_unsaved_locked(a, e);
+    }
+    if (started) {
       log(a->rec, "running", "worker=" + std::to_string(w) + " threads=" + std::to_string(ctx.threads()));
       run_one(a, ctx);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "job %s: store error: %s\n", a->rec.id.c_str(), e.what());
     }
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -250,9 +315,50 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
   } catch (...) {
     error = {{"code", "internal"}, {"message", "unknown error"}, {"field", ""}};
   }
-  if (out && a->cancel.load()) cancelled = true;  // finished just as it was cancelled: keep the cancel
+  if (out && a->cancel.load() && !a->timed_out) cancelled = true;  // finished just as it was cancelled
+  if (a->timed_out) {  // stopped by the monitor: its work so far is discarded
+    out.reset();
+    cancelled = false;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the job ran longer than the server's limit of %g s (--max-job-seconds) and was stopped",
+                  opt_.limits.max_job_seconds);
+    error = {{"code", "time_limit"}, {"message", buf}, {"field", ""}};
+  }
   std::lock_guard<std::mutex> lock(mu_);
-  if (finish_run(a, out, error, cancelled)) count_duration(a->rec.finished_at - a->rec.started_at, reservoir_steps_.load() - steps0);
+  if (a->abandoned) return;  // shutdown gave up waiting and re-queued it in the store already
+  try {
+    if (finish_run(a, out, error, cancelled))
+      count_duration(a->rec.finished_at - a->rec.started_at, reservoir_steps_.load() - steps0);
+  } catch (const std::exception& e) {
+    fail_unsaved_locked(a, e);
+  }
+}
+
+// A job whose final state the store refused (a full device): it fails with the store's error,
+// its artifacts go (freeing what they took), and the record waits in unsaved_ until the store
+// takes it (monitor_loop); GET shows it meanwhile. mu_ held.
+void JobManager::fail_unsaved_locked(const std::shared_ptr<Active>& a, const std::exception& e) {
+  JobRecord rec = a->rec;
+  const Error* err = dynamic_cast<const Error*>(&e);
+  rec.state = JobState::kFailed;
+  rec.stage = "failed";
+  rec.finished_at = now_seconds();
+  rec.metrics = Json();
+  rec.error = {{"code", err ? error_code_name(err->code()) : "io_error"},
+               {"message", std::string("the job's state could not be stored: ") + (err ? err->message() : e.what())},
+               {"field", ""}};
+  try {
+    store_.delete_artifacts_of_job(rec.id);
+  } catch (const std::exception&) {
+  }
+  a->rec = rec;
+  try {
+    store_.finish_job(rec, nullptr);
+    log(rec, "failed", "error=" + dump_json(rec.error));
+  } catch (const std::exception& e2) {
+    unsaved_[rec.id] = rec;
+    log(rec, "failed", std::string("(not stored yet: ") + e2.what() + ")");
+  }
 }
 
 bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobOutput>& out, const Json& error,
@@ -267,6 +373,7 @@ bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobO
     rec.fraction = 0;
     rec.finished_at = 0;
     rec.started_at = 0;
+    rec.attempts = std::max(0, rec.attempts - 1);  // an operator's stop is not a failed attempt
     store_.update_job(rec);
     a->rec = rec;
     log(rec, "requeued", "(server shutdown)");
@@ -275,6 +382,7 @@ bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobO
   if (cancelled) {
     rec.state = JobState::kCancelled;
     rec.stage = "cancelled";
+    store_.delete_artifacts_of_job(rec.id);  // a job that did not finish leaves no datasets or models
     store_.finish_job(rec, nullptr);
     what = "cancelled";
   } else if (out) {
@@ -289,6 +397,7 @@ bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobO
   } else {
     rec.state = JobState::kFailed;
     rec.error = error;
+    store_.delete_artifacts_of_job(rec.id);
     store_.finish_job(rec, nullptr);
     what = "failed";
   }
@@ -296,7 +405,7 @@ bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobO
   char extra[64];
   std::snprintf(extra, sizeof extra, "duration=%.3fs", rec.finished_at - rec.started_at);
   std::string msg = extra;
-  if (!rec.error.is_null()) msg += " error=" + rec.error.dump();
+  if (!rec.error.is_null()) msg += " error=" + dump_json(rec.error);
   log(rec, what, msg);
   return true;
 }
@@ -322,14 +431,55 @@ void JobManager::shutdown(double grace_s) {
     // the rest: cancel (they go back to "queued" in the store)
     for (auto& [id, a] : active_)
       if (a->running) a->cancel = true;
+    // a stage that polls no cancel flag (a dataset being compressed) gets one more second; then
+    // the job is re-queued in the store here and its worker abandoned (the process is ending)
+    idle_cv_.wait_for(lock, std::chrono::seconds(1), [&] { return running_ == 0; });
+    for (auto& [id, a] : active_)
+      if (a->running && !a->abandoned) {
+        a->abandoned = true;
+        ++abandoned_;
+        JobRecord rec = a->rec;
+        rec.state = JobState::kQueued;
+        rec.stage = "requeued";
+        rec.fraction = 0;
+        rec.started_at = rec.finished_at = 0;
+        rec.attempts = std::max(0, rec.attempts - 1);
+        try {
+          store_.update_job(rec);
+          log(rec, "requeued", "(server shutdown; the grace period is over)");
+        } catch (const std::exception& e) {
+          log(rec, "not requeued", e.what());  // found "running" at the next start: re-queued then
+        }
+      }
+    flush_unsaved_locked();
     stop_ = true;
   }
   cv_.notify_all();
-  for (auto& t : workers_) t.join();
-  workers_.clear();
+  monitor_cv_.notify_all();
+  if (monitor_.joinable()) monitor_.join();
+  std::vector<std::thread> left;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto& t : workers_) left.push_back(std::move(t));
+    workers_.clear();
+  }
+  for (auto& t : left) {
+    if (abandoned_ > 0) t.detach();  // the caller ends the process (rcnav serve: _exit)
+    else t.join();
+  }
   std::lock_guard<std::mutex> lock(mu_);
-  active_.clear();
+  if (abandoned_ == 0) active_.clear();
   started_ = false;
+}
+
+JobManager::Health JobManager::health() {
+  Health h;
+  h.storage_error = store_.storage_error();
+  h.free_bytes = store_.free_bytes();
+  h.low_space = static_cast<double>(h.free_bytes) < opt_.min_free_bytes;
+  std::lock_guard<std::mutex> lock(mu_);
+  h.unsaved = static_cast<int>(unsaved_.size());
+  return h;
 }
 
 JobStats JobManager::stats() {

@@ -172,8 +172,7 @@ JobOutput run(const TrainJob& c, const JobEnv& env) {
   std::string id = new_id("mdl");
   std::string dir = env.store->model_path(id);
   esn::Model model{std::move(reservoir), std::move(tr.readout), {}, {}};
-  esn::save_model(model, dir + ".tmp");
-  fs::rename(dir + ".tmp", dir);
+  env.store->write_file(dir, [&](const std::string& tmp) { esn::save_model(model, tmp); });
   Json metrics = {{"model", id}, {"train_nmse", tr.train_nmse}, {"samples", tr.samples},
                   {"lambda", model.readout.lambda}, {"reservoir_size", c.reservoir.size}, {"jitter", tr.jitter},
                   {"cross_validated", tr.cross_validated}};

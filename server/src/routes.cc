@@ -6,6 +6,7 @@
 
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/environment.h"
+#include "rcnav/core/text.h"
 #include "service_impl.h"
 
 namespace rcnav::server {
@@ -32,6 +33,10 @@ struct Query {
   int integer(const char* k, int fallback, int lo, int hi) const {
     if (!req_.has_param(k)) return fallback;
     std::string s = req_.get_param_value(k);
+    // digits only (std::stoll would take " 5" and "+5")
+    const std::size_t digits = s.size() - (!s.empty() && s[0] == '-');
+    if (digits == 0 || digits > 18 || s.find_first_not_of("0123456789", s.size() - digits) != std::string::npos)
+      throw Error(k, "expected an integer, got '" + printable(s, 40) + "'");
     try {
       std::size_t pos = 0;
       long long v = std::stoll(s, &pos);
@@ -41,7 +46,7 @@ struct Query {
     } catch (const Error&) {
       throw;
     } catch (const std::exception&) {
-      throw Error(k, "expected an integer, got '" + s + "'");
+      throw Error(k, "expected an integer, got '" + printable(s, 40) + "'");
     }
   }
   const Request& req_;
@@ -116,7 +121,13 @@ Json Service::Impl::experiments_list() {
 // few lines that validate the query and call the store or the job manager.
 void Service::Impl::routes() {
   http.Get("/healthz", wrap([this](const Request&, Response& res) {
-    send_json(res, 200, {{"status", "ok"}, {"version", RCNAV_VERSION}, {"accepting", jobs.accepting()}});
+    // alive (200) either way: a restart would not free the disk; "degraded" says what is wrong
+    JobManager::Health h = jobs.health();
+    Json storage = {{"ok", !h.degraded()}, {"free_bytes", h.free_bytes}, {"low_space", h.low_space},
+                    {"unsaved_jobs", h.unsaved}};
+    if (!h.storage_error.empty()) storage["error"] = h.storage_error;
+    send_json(res, 200, {{"status", h.degraded() ? "degraded" : "ok"}, {"version", RCNAV_VERSION},
+                         {"accepting", jobs.accepting()}, {"storage", storage}});
   }));
   http.Get("/metrics", wrap([this](const Request&, Response& res) {
     res.status = 200;
@@ -124,12 +135,15 @@ void Service::Impl::routes() {
   }));
   http.Get("/v1/openapi.json", wrap([](const Request&, Response& res) { send_json(res, 200, openapi_document()); }));
 
-  http.Post("/v1/jobs", wrap([this](const Request& req, Response& res) {
-    Query q(req, {});
-    JobRecord j = jobs.submit(prepare_job(body_json(req), opt.limits, store));
-    res.set_header("Location", "/v1/jobs/" + j.id);
-    send_json(res, 202, job_json(j));
-  }));
+  http.Post("/v1/jobs", [this](const Request& req, Response& res, const httplib::ContentReader& reader) {
+    wrap([&](const Request& req, Response& res) {
+      Query q(req, {});
+      std::string body = read_body(reader, res);
+      JobRecord j = jobs.submit(prepare_job(body_json(body), opt.limits, store));
+      res.set_header("Location", "/v1/jobs/" + j.id);
+      send_json(res, 202, job_json(j));
+    })(req, res);
+  });
   http.Get("/v1/jobs", wrap([this](const Request& req, Response& res) {
     Query q(req, {"state", "limit", "offset"});
     std::optional<JobState> st;

@@ -2,11 +2,19 @@
 // life cycle (routes in routes.cc, the web page in static_files.cc, /metrics in metrics_text.cc).
 #include "rcnav/server/service.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <regex>
 
+#include "http_pool.h"
+#include "rcnav/core/text.h"
 #include "service_impl.h"
 
 namespace rcnav::server {
@@ -19,7 +27,17 @@ void ServiceOptions::validate() const {
   if (data_dir.empty()) throw Error("data_dir", "must not be empty");
   if (workers < 1 || workers > 64) throw Error("workers", "must be in [1, 64]");
   if (job_threads < 0 || job_threads > 256) throw Error("job_threads", "must be in [0, 256]");
-  if (http_threads < 1 || http_threads > 256) throw Error("http_threads", "must be in [1, 256]");
+  if (http_threads < 1 || http_threads > 4096) throw Error("http_threads", "must be in [1, 4096]");
+  if (read_timeout_s < 1 || read_timeout_s > 3600) throw Error("read_timeout_s", "must be in [1, 3600]");
+  if (write_timeout_s < 1 || write_timeout_s > 3600) throw Error("write_timeout_s", "must be in [1, 3600]");
+  if (keep_alive_timeout_s < 1 || keep_alive_timeout_s > 3600) throw Error("keep_alive_timeout_s", "must be in [1, 3600]");
+  if (keep_alive_max_requests < 1) throw Error("keep_alive_max_requests", "must be >= 1");
+  if (max_attempts < 1) throw Error("max_attempts", "must be >= 1");
+  if (!(min_free_bytes >= 0)) throw Error("min_free_bytes", "must be >= 0");
+  if (!(limits.max_job_seconds >= 0)) throw Error("limits.max_job_seconds", "must be >= 0 (0: no limit)");
+  for (const auto& o : allow_origins)
+    if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0)
+      throw Error("allow_origins", "an origin is scheme://host[:port], got '" + o + "'");
   if (queue_capacity < 0 || queue_capacity > 100000) throw Error("queue_capacity", "must be in [0, 100000]");
   if (retry_after_s < 1) throw Error("retry_after_s", "must be >= 1");
   if (!(shutdown_grace_s >= 0)) throw Error("shutdown_grace_s", "must be >= 0");
@@ -48,28 +66,23 @@ int http_status(ErrorCode code) {
     case ErrorCode::kNumerical: return 422;
     case ErrorCode::kLimit: return 422;
     case ErrorCode::kCancelled: return 409;
+    case ErrorCode::kStorageFull: return 507;
   }
   return 500;
 }
 
 void send_json(Response& res, int status, const Json& body) {
   res.status = status;
-  res.set_content(body.dump(), kJsonType);
+  res.set_content(dump_json(body), kJsonType);
 }
 
 void send_error(Response& res, int status, const std::string& code, const std::string& message,
                 const std::string& field) {
-  send_json(res, status, {{"error", {{"code", code}, {"message", message}, {"field", field}}}});
+  send_json(res, status,
+            {{"error", {{"code", code}, {"message", printable(message, 2000)}, {"field", printable(field, 200)}}}});
 }
 
 namespace {
-
-bool constant_time_equal(const std::string& a, const std::string& b) {
-  if (a.size() != b.size()) return false;
-  unsigned char d = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return d == 0;
-}
 
 thread_local std::chrono::steady_clock::time_point t_request_start;
 
@@ -100,92 +113,175 @@ void check_nesting(const std::string& text, int max_depth) {
 Service::Impl::Handler Service::Impl::wrap(Handler fn) {
   return [this, fn](const Request& req, Response& res) {
     try {
-      fn(req, res);
-    } catch (const Error& e) {
-      send_error(res, http_status(e.code()), error_code_name(e.code()), e.message(), e.field());
-    } catch (const QueueFull& e) {
-      res.set_header("Retry-After", std::to_string(opt.retry_after_s));
-      send_error(res, 429, "queue_full", std::string(e.what()) + "; retry later");
-    } catch (const ShuttingDown& e) {
-      res.set_header("Retry-After", std::to_string(opt.retry_after_s));
-      send_error(res, 503, "unavailable", e.what());
-    } catch (const AlreadyFinished& e) {
-      send_error(res, 409, "conflict", e.what(), "id");
-    } catch (const std::exception& e) {
-      send_error(res, 500, "internal", e.what());
+      try {
+        fn(req, res);
+      } catch (const Error& e) {
+        if (e.code() == ErrorCode::kStorageFull) res.set_header("Retry-After", std::to_string(opt.retry_after_s));
+        send_error(res, http_status(e.code()), error_code_name(e.code()), e.message(), e.field());
+      } catch (const HttpError& e) {
+        send_error(res, e.status, e.code, e.what(), e.field);
+      } catch (const QueueFull& e) {
+        res.set_header("Retry-After", std::to_string(opt.retry_after_s));
+        send_error(res, 429, "queue_full", std::string(e.what()) + "; retry later");
+      } catch (const ShuttingDown& e) {
+        res.set_header("Retry-After", std::to_string(opt.retry_after_s));
+        send_error(res, 503, "unavailable", e.what());
+      } catch (const AlreadyFinished& e) {
+        send_error(res, 409, "conflict", e.what(), "id");
+      } catch (const std::exception& e) {
+        send_error(res, 500, "internal", e.what());
+      } catch (...) {
+        send_error(res, 500, "internal", "unknown error");
+      }
     } catch (...) {
-      send_error(res, 500, "internal", "unknown error");
+      // even the error answer failed (out of memory): a bare 500, never an escaping exception
+      res.status = 500;
+      res.body.clear();
     }
   };
 }
 
-Json Service::Impl::body_json(const Request& req) {
-  if (req.body.empty()) throw Error("body", "a JSON object is required");
-  check_nesting(req.body, kMaxJsonDepth);
-  Json j = parse_json(req.body, "body");
+Json Service::Impl::body_json(const std::string& body) {
+  if (body.empty()) throw Error("body", "a JSON object is required");
+  check_nesting(body, kMaxJsonDepth);
+  Json j = parse_json(body, "body");
   if (!j.is_object()) throw Error("body", "expected a JSON object");
   return j;
 }
 
+std::string Service::Impl::read_body(const httplib::ContentReader& reader, Response& res) {
+  std::string body;
+  bool too_big = false;
+  bool ok = reader([&](const char* data, std::size_t n) {
+    if (body.size() + n > opt.limits.max_body_bytes) {
+      too_big = true;  // stop reading: a chunked body is capped while it streams
+      return false;
+    }
+    body.append(data, n);
+    return true;
+  });
+  if (too_big || !ok) res.set_header("Connection", "close");  // the rest of the body is not read
+  if (too_big)
+    throw HttpError(413, "payload_too_large",
+                    "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
+  if (!ok) throw HttpError(400, "bad_request", "the body could not be read (cut short or badly chunked)", "body");
+  return body;
+}
+
+namespace {
+
+// SO_REUSEADDR only (cpp-httplib's default adds SO_REUSEPORT, with which a second server binds
+// the same port and the kernel splits the connections between the two)
+void exclusive_socket_options(socket_t sock) {
+  int yes = 1;
+  setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<void*>(&yes), sizeof(yes));
+}
+
+}  // namespace
+
 void Service::Impl::install() {
-  http.new_task_queue = [n = opt.http_threads] { return new httplib::ThreadPool(static_cast<size_t>(n)); };
+  http.new_task_queue = [this] {
+    auto* p = new ElasticPool(static_cast<std::size_t>(opt.http_threads), 30.0);
+    pool = p;
+    return p;
+  };
+  http.set_socket_options(exclusive_socket_options);
   http.set_payload_max_length(opt.limits.max_body_bytes);
-  http.set_read_timeout(10, 0);
-  http.set_write_timeout(10, 0);
-  http.set_keep_alive_max_count(1000);
-  http.set_keep_alive_timeout(5);
+  http.set_read_timeout(opt.read_timeout_s, 0);
+  http.set_write_timeout(opt.write_timeout_s, 0);
+  http.set_keep_alive_max_count(static_cast<std::size_t>(opt.keep_alive_max_requests));
+  http.set_keep_alive_timeout(opt.keep_alive_timeout_s);
   http.set_tcp_nodelay(true);  // no 40 ms Nagle / delayed-ACK stall on small answers
   http.set_pre_routing_handler([this](const Request& req, Response& res) {
     t_request_start = std::chrono::steady_clock::now();
-    res.set_header("Cache-Control", "no-store");
-    bool protected_route = req.path.rfind("/v1/", 0) == 0 || req.path == "/v1" || req.path == "/metrics";
-    if (!opt.token.empty() && protected_route) {
-      std::string h = req.get_header_value("Authorization");
-      if (h.rfind("Bearer ", 0) != 0 || !constant_time_equal(h.substr(7), opt.token)) {
-        res.set_header("WWW-Authenticate", "Bearer");
-        send_error(res, 401, "unauthorized", "a valid 'Authorization: Bearer <token>' header is required");
-        return httplib::Server::HandlerResponse::Handled;
-      }
+    try {
+      return guard(req, res);
+    } catch (...) {
+      res.status = 500;
+      res.body.clear();
+      return httplib::Server::HandlerResponse::Handled;
     }
-    return httplib::Server::HandlerResponse::Unhandled;
   });
   // errors that httplib produces itself (no route, body too large, bad request line)
   http.set_error_handler(httplib::Server::HandlerWithResponse([this](const Request& req, Response& res) {
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    if (res.status == 404) {
-      for (const auto& [methods, re] : route_patterns())
-        if (std::regex_match(req.path, re)) {
-          res.set_header("Allow", methods);
-          send_error(res, 405, "method_not_allowed", req.method + " is not allowed on " + req.path);
-          return httplib::Server::HandlerResponse::Handled;
-        }
-      send_error(res, 404, "not_found", "no route " + req.method + " " + req.path);
-    } else if (res.status == 413) {
-      send_error(res, 413, "payload_too_large",
-                 "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
-    } else {
-      send_error(res, res.status, res.status >= 500 ? "internal" : "bad_request", "HTTP " + std::to_string(res.status));
+    try {
+      if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+      const std::string path = printable(req.path, 200);
+      if (res.status == 404) {
+        for (const auto& [methods, re] : route_patterns())
+          if (std::regex_match(req.path, re)) {
+            res.set_header("Allow", methods);
+            send_error(res, 405, "method_not_allowed", printable(req.method, 20) + " is not allowed on " + path);
+            return httplib::Server::HandlerResponse::Handled;
+          }
+        send_error(res, 404, "not_found", "no route " + printable(req.method, 20) + " " + path);
+      } else if (res.status == 413) {
+        res.set_header("Connection", "close");
+        send_error(res, 413, "payload_too_large",
+                   "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
+      } else {
+        send_error(res, res.status, res.status >= 500 ? "internal" : "bad_request", "HTTP " + std::to_string(res.status));
+      }
+    } catch (...) {
+      res.body.clear();
     }
     return httplib::Server::HandlerResponse::Handled;
   }));
   http.set_exception_handler([](const Request&, Response& res, std::exception_ptr ep) {
-    std::string what = "unknown error";
     try {
-      if (ep) std::rethrow_exception(ep);
-    } catch (const std::exception& e) {
-      what = e.what();
+      std::string what = "unknown error";
+      try {
+        if (ep) std::rethrow_exception(ep);
+      } catch (const std::exception& e) {
+        what = e.what();
+      } catch (...) {
+      }
+      send_error(res, 500, "internal", what);
     } catch (...) {
+      res.status = 500;
+      res.body.clear();
     }
-    send_error(res, 500, "internal", what);
   });
   if (opt.log_requests)
     http.set_logger([](const Request& req, const Response& res) {
       double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_request_start).count();
-      std::fprintf(stderr, "http %s %s %d %zuB %.2fms %s\n", req.method.c_str(), req.path.c_str(), res.status,
-                   res.body.size(), ms, req.remote_addr.c_str());
+      // the path and method as printable text: a client's bytes never make a second log line
+      std::fprintf(stderr, "http %s %s %d %zuB %.2fms %s\n", printable(req.method, 20).c_str(),
+                   printable(req.path, 200).c_str(), res.status, res.body.size(), ms, req.remote_addr.c_str());
     });
   routes();
 }
+DataDirLock::DataDirLock(const std::string& data_dir) {
+  std::error_code ec;
+  fs::create_directories(data_dir, ec);
+  if (ec) throw Error(ErrorCode::kIo, "data_dir", "cannot create " + data_dir + ": " + ec.message());
+  const std::string path = (fs::path(data_dir) / "lock").string();
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw Error(ErrorCode::kIo, "data_dir", "cannot open " + path + ": " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char pid[32] = {0};
+    ssize_t n = ::pread(fd_, pid, sizeof pid - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    std::string holder = n > 0 ? std::string(pid, static_cast<std::size_t>(n)) : "?";
+    while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+    if (err == EWOULDBLOCK)
+      throw Error(ErrorCode::kIo, "data_dir",
+                  "the data directory " + data_dir + " is in use by another rcnav serve (process " + holder +
+                      "); stop it or give another --data-dir");
+    throw Error(ErrorCode::kIo, "data_dir", "cannot lock " + path + ": " + std::strerror(err));
+  }
+  const std::string me = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+    // the lock holds without the pid in it; only the second instance's message is poorer
+  }
+}
+
+DataDirLock::~DataDirLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the lock
+}
+
 Service::Service(ServiceOptions options) : opt_(std::move(options)) {
   opt_.validate();
   impl_ = std::make_unique<Impl>(opt_);
@@ -195,6 +291,7 @@ Service::Service(ServiceOptions options) : opt_(std::move(options)) {
 Service::~Service() { stop(); }
 
 JobManager& Service::jobs() { return impl_->jobs; }
+int Service::abandoned_jobs() const { return impl_ ? impl_->jobs.abandoned() : 0; }
 Store& Service::store() { return impl_->store; }
 
 int Service::start() {
@@ -204,7 +301,9 @@ int Service::start() {
     if (port_ <= 0) throw Error(ErrorCode::kIo, "port", "cannot bind " + opt_.host + " to a free port");
   } else {
     if (!http.bind_to_port(opt_.host, opt_.port))
-      throw Error(ErrorCode::kIo, "port", "cannot bind " + opt_.host + ":" + std::to_string(opt_.port));
+      throw Error(ErrorCode::kIo, "port",
+                  "cannot listen on " + opt_.host + ":" + std::to_string(opt_.port) +
+                      ": the port is in use (another rcnav serve?) or the address is not one of this machine's");
     port_ = opt_.port;
   }
   impl_->jobs.start();

@@ -8,6 +8,7 @@
 #include <functional>
 #include <initializer_list>
 #include <regex>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -38,20 +39,50 @@ const std::vector<std::pair<std::string, std::regex>>& route_patterns();
 // The Prometheus text exposition of the job counters.
 std::string metrics_text(const JobStats& s);
 
+// An answer with its own status (413, 400 on a body that cannot be read), from a route.
+struct HttpError : std::runtime_error {
+  HttpError(int s, std::string c, const std::string& m, std::string f = "")
+      : std::runtime_error(m), status(s), code(std::move(c)), field(std::move(f)) {}
+  int status;
+  std::string code, field;
+};
+
+class ElasticPool;
+
+// The data directory held by one process: an flock()ed file "lock" holding the holder's pid.
+// A second instance fails with Error(kIo, "data_dir", "... in use by process <pid> ...").
+class DataDirLock {
+ public:
+  explicit DataDirLock(const std::string& data_dir);
+  ~DataDirLock();
+  DataDirLock(const DataDirLock&) = delete;
+  DataDirLock& operator=(const DataDirLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 struct Service::Impl {
-  explicit Impl(const ServiceOptions& o) : opt(o), store(o.data_dir), jobs(o, store) {}
+  explicit Impl(const ServiceOptions& o) : opt(o), lock(o.data_dir), store(o.data_dir), jobs(o, store) {}
 
   const ServiceOptions& opt;
+  DataDirLock lock;  // before the store opens anything
   Store store;
   JobManager jobs;
   httplib::Server http;
 
   using Handler = std::function<void(const Request&, Response&)>;
 
+  ElasticPool* pool = nullptr;  // the HTTP task queue (owned by `http`)
+
   // Every handler runs inside this: all errors become the one JSON error shape (service.cc).
   Handler wrap(Handler fn);
+  // Host, Origin, CORS, body framing and type, token: Handled when refused (request_guard.cc)
+  httplib::Server::HandlerResponse guard(const Request& req, Response& res);
+  // a body read while it streams, at most limits.max_body_bytes (HttpError 413 above)
+  std::string read_body(const httplib::ContentReader& reader, Response& res);
   // the request body as a JSON object (depth-checked before parsing)
-  Json body_json(const Request& req);
+  Json body_json(const std::string& body);
   // timeouts, auth, error handlers, logging, then routes()
   void install();
   // the routes of service.h (routes.cc)

@@ -1,6 +1,7 @@
 #include "rcnav/server/store.h"
 
 #include <sqlite3.h>
+#include <sys/statvfs.h>
 
 #include <chrono>
 #include <cstdio>
@@ -49,6 +50,12 @@ double now_seconds() {
 
 namespace {
 
+Error sqlite_error(sqlite3* db, int rc, const std::string& what) {
+  if ((rc & 0xff) == SQLITE_FULL)
+    return Error(ErrorCode::kStorageFull, "store", what + "the device of the data directory is full (" + sqlite3_errmsg(db) + ")");
+  return Error(ErrorCode::kIo, "store", what + sqlite3_errmsg(db));
+}
+
 // RAII prepared statement with typed binds and column reads.
 class Stmt {
  public:
@@ -78,7 +85,7 @@ class Stmt {
     int rc = sqlite3_step(s_);
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
-    throw Error(ErrorCode::kIo, "store", std::string("sqlite step: ") + sqlite3_errmsg(db_));
+    throw sqlite_error(db_, rc, "sqlite step: ");
   }
   std::string col_text(int i) const {
     const unsigned char* p = sqlite3_column_text(s_, i);
@@ -114,6 +121,15 @@ JobRecord read_job(const Stmt& s) {
   j.attempts = static_cast<int>(s.col_int(11));
   j.estimate = json_or_null(s.col_text(12));
   return j;
+}
+
+// the columns a job's progress changes (update_job, finish_job): ?1 id, ?2..?9
+void bind_progress(Stmt& s, const JobRecord& j) {
+  s.text(1, j.id).text(2, job_state_name(j.state)).real(3, j.started_at).real(4, j.finished_at);
+  s.text(5, j.stage).real(6, j.fraction);
+  if (j.metrics.is_null()) s.null(7); else s.text(7, dump_json(j.metrics));
+  if (j.error.is_null()) s.null(8); else s.text(8, dump_json(j.error));
+  s.integer(9, j.attempts);
 }
 
 void check_table(const std::string& table) {
@@ -170,59 +186,84 @@ Store::~Store() {
 
 void Store::exec(const char* sql) {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-    std::string msg = err ? err : "?";
+  if (int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err); rc != SQLITE_OK) {
     sqlite3_free(err);
-    throw Error(ErrorCode::kIo, "store", "sqlite: " + msg);
+    throw sqlite_error(db_, rc, "sqlite: ");
   }
+}
+
+void Store::note_write(bool ok, const std::string& error) {
+  std::lock_guard<std::mutex> lock(error_mu_);
+  if (ok) storage_error_.clear();
+  else storage_error_ = error;
+}
+
+std::string Store::storage_error() {
+  std::lock_guard<std::mutex> lock(error_mu_);
+  return storage_error_;
+}
+
+std::uint64_t Store::free_bytes() const {
+  struct statvfs v {};
+  if (statvfs(dir_.c_str(), &v) != 0) return 0;
+  return static_cast<std::uint64_t>(v.f_bavail) * v.f_frsize;
+}
+
+template <class F>
+void Store::writing(F&& write) {
+  try {
+    write();
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kStorageFull) note_write(false, e.message());
+    throw;
+  }
+  note_write(true);
 }
 
 void Store::insert_job(const JobRecord& j) {
-  std::lock_guard<std::mutex> lock(mu_);
-  Stmt s(db_,
-         "INSERT INTO jobs (id, kind, state, request, created_at, started_at, finished_at, stage, fraction, "
-         "metrics, error, attempts, estimate) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
-  s.text(1, j.id).text(2, j.kind).text(3, job_state_name(j.state)).text(4, j.request.dump());
-  s.real(5, j.created_at).real(6, j.started_at).real(7, j.finished_at).text(8, j.stage).real(9, j.fraction);
-  if (j.metrics.is_null()) s.null(10); else s.text(10, j.metrics.dump());
-  if (j.error.is_null()) s.null(11); else s.text(11, j.error.dump());
-  s.integer(12, j.attempts);
-  if (j.estimate.is_null()) s.null(13); else s.text(13, j.estimate.dump());
-  s.step();
+  writing([&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    Stmt s(db_,
+           "INSERT INTO jobs (id, kind, state, request, created_at, started_at, finished_at, stage, fraction, "
+           "metrics, error, attempts, estimate) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
+    s.text(1, j.id).text(2, j.kind).text(3, job_state_name(j.state)).text(4, dump_json(j.request));
+    s.real(5, j.created_at).real(6, j.started_at).real(7, j.finished_at).text(8, j.stage).real(9, j.fraction);
+    if (j.metrics.is_null()) s.null(10); else s.text(10, dump_json(j.metrics));
+    if (j.error.is_null()) s.null(11); else s.text(11, dump_json(j.error));
+    s.integer(12, j.attempts);
+    if (j.estimate.is_null()) s.null(13); else s.text(13, dump_json(j.estimate));
+    s.step();
+  });
 }
 
 void Store::update_job(const JobRecord& j) {
-  std::lock_guard<std::mutex> lock(mu_);
-  Stmt s(db_,
-         "UPDATE jobs SET state=?2, started_at=?3, finished_at=?4, stage=?5, fraction=?6, metrics=?7, error=?8, "
-         "attempts=?9 WHERE id=?1");
-  s.text(1, j.id).text(2, job_state_name(j.state)).real(3, j.started_at).real(4, j.finished_at);
-  s.text(5, j.stage).real(6, j.fraction);
-  if (j.metrics.is_null()) s.null(7); else s.text(7, j.metrics.dump());
-  if (j.error.is_null()) s.null(8); else s.text(8, j.error.dump());
-  s.integer(9, j.attempts);
-  s.step();
+  writing([&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    Stmt s(db_,
+           "UPDATE jobs SET state=?2, started_at=?3, finished_at=?4, stage=?5, fraction=?6, metrics=?7, error=?8, "
+           "attempts=?9 WHERE id=?1");
+    bind_progress(s, j);
+    s.step();
+  });
 }
 
 void Store::finish_job(const JobRecord& j, const Json* result) {
-  std::lock_guard<std::mutex> lock(mu_);
-  exec("BEGIN");
-  try {
-    Stmt s(db_,
-           "UPDATE jobs SET state=?2, started_at=?3, finished_at=?4, stage=?5, fraction=?6, metrics=?7, error=?8, "
-           "attempts=?9, result=?10 WHERE id=?1");
-    s.text(1, j.id).text(2, job_state_name(j.state)).real(3, j.started_at).real(4, j.finished_at);
-    s.text(5, j.stage).real(6, j.fraction);
-    if (j.metrics.is_null()) s.null(7); else s.text(7, j.metrics.dump());
-    if (j.error.is_null()) s.null(8); else s.text(8, j.error.dump());
-    s.integer(9, j.attempts);
-    if (result) s.text(10, result->dump()); else s.null(10);
-    s.step();
-    exec("COMMIT");
-  } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-    throw;
-  }
+  writing([&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    exec("BEGIN");
+    try {
+      Stmt s(db_,
+             "UPDATE jobs SET state=?2, started_at=?3, finished_at=?4, stage=?5, fraction=?6, metrics=?7, error=?8, "
+             "attempts=?9, result=?10 WHERE id=?1");
+      bind_progress(s, j);
+      if (result) s.text(10, dump_json(*result)); else s.null(10);
+      s.step();
+      exec("COMMIT");
+    } catch (...) {
+      sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+  });
 }
 
 std::optional<JobRecord> Store::get_job(const std::string& id) {
@@ -275,12 +316,75 @@ std::string Store::dataset_path(const std::string& id) const {
 }
 std::string Store::model_path(const std::string& id) const { return (fs::path(dir_) / "models" / id).string(); }
 
+void Store::write_file(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
+  // the temporary keeps the final name's extension (the npz writer goes by it)
+  fs::path p(path);
+  const std::string tmp = (p.parent_path() / (p.stem().string() + ".tmp" + p.extension().string())).string();
+  writing([&] {
+    try {
+      write(tmp);
+      std::error_code ec;
+      fs::rename(tmp, path, ec);
+      if (ec) throw Error(ErrorCode::kIo, "store", "cannot rename " + tmp + ": " + ec.message());
+    } catch (...) {
+      std::error_code ec;
+      fs::remove_all(tmp, ec);
+      throw;
+    }
+  });
+}
+
 void Store::insert_artifact(const std::string& table, const ArtifactRecord& rec) {
   check_table(table);
-  std::lock_guard<std::mutex> lock(mu_);
-  Stmt s(db_, ("INSERT INTO " + table + " (id, job_id, created_at, meta) VALUES (?1, ?2, ?3, ?4)").c_str());
-  s.text(1, rec.id).text(2, rec.job_id).real(3, rec.created_at).text(4, rec.meta.dump());
-  s.step();
+  writing([&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    Stmt s(db_, ("INSERT INTO " + table + " (id, job_id, created_at, meta) VALUES (?1, ?2, ?3, ?4)").c_str());
+    s.text(1, rec.id).text(2, rec.job_id).real(3, rec.created_at).text(4, dump_json(rec.meta));
+    s.step();
+  });
+}
+
+int Store::delete_artifacts_of_job(const std::string& job_id) {
+  int n = 0;
+  for (const char* table : {"datasets", "models"}) {
+    std::vector<std::string> ids;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      Stmt s(db_, (std::string("SELECT id FROM ") + table + " WHERE job_id=?1").c_str());
+      s.text(1, job_id);
+      while (s.step()) ids.push_back(s.col_text(0));
+    }
+    for (const auto& id : ids) {
+      std::error_code ec;
+      fs::remove_all(std::string(table) == "datasets" ? dataset_path(id) : model_path(id), ec);
+      std::lock_guard<std::mutex> lock(mu_);
+      Stmt s(db_, (std::string("DELETE FROM ") + table + " WHERE id=?1").c_str());
+      s.text(1, id);
+      s.step();
+      ++n;
+    }
+  }
+  return n;
+}
+
+int Store::remove_orphan_files() {
+  int n = 0;
+  for (const char* table : {"datasets", "models"}) {
+    std::error_code ec;
+    std::vector<fs::path> entries;
+    for (const auto& e : fs::directory_iterator(fs::path(dir_) / table, ec)) entries.push_back(e.path());
+    for (const auto& p : entries) {
+      // datasets/<id>.npz, models/<id>; anything else (a .tmp, a file of a lost row) goes
+      std::string name = p.filename().string();
+      std::string id = std::string(table) == "datasets" && p.extension() == ".npz" ? p.stem().string() : name;
+      bool keep = name.find(".tmp") == std::string::npos && get_artifact(table, id).has_value();
+      if (!keep) {
+        fs::remove_all(p, ec);
+        ++n;
+      }
+    }
+  }
+  return n;
 }
 
 std::optional<ArtifactRecord> Store::get_artifact(const std::string& table, const std::string& id) {

@@ -156,14 +156,14 @@ TEST(JobManager, ShutdownRequeuesARunningJobAndTheNextStartRunsIt) {
     auto j = store.get_job(id);
     EXPECT_EQ(j->state, JobState::kQueued);
     EXPECT_EQ(j->stage, "requeued");
-    EXPECT_EQ(j->attempts, 1);
+    EXPECT_EQ(j->attempts, 0);  // an operator's stop does not count against --max-attempts
   }
-  // the next start runs it again (a second attempt), from its stored canonical request
+  // the next start runs it again (its first counted attempt), from its stored canonical request
   Store store(dir.str());
   JobManager m(o, store);
   m.start();
   JobRecord j = wait_for(m, id, "running");
-  EXPECT_EQ(j.attempts, 2);
+  EXPECT_EQ(j.attempts, 1);
   m.cancel(id);
   EXPECT_EQ(wait_for(m, id).state, JobState::kCancelled);
   m.shutdown(1);

@@ -226,12 +226,12 @@ TEST(Service, ShutdownRequeuesARunningJobAndTheNextStartRunsIt) {
     EXPECT_EQ(job_state_name(store.get_job(waiting)->state), std::string("queued"));
     // make the re-run quick: the stored request is what runs again
     JobRecord rec = *store.get_job(id);
-    EXPECT_EQ(rec.attempts, 1);
+    EXPECT_EQ(rec.attempts, 0);  // a graceful stop is not counted as an attempt
   }
   TestServer s(test_options(dir.str()));
   // the long job runs again first; cancel it, then the queued one completes
   s.wait_for(id, "running");
-  EXPECT_EQ(s.get_json("/v1/jobs/" + id)["attempts"], 2);
+  EXPECT_EQ(s.get_json("/v1/jobs/" + id)["attempts"], 1);
   s.client->Delete(("/v1/jobs/" + id).c_str());
   EXPECT_EQ(s.wait_for(waiting)["state"], "succeeded");
 }

@@ -1,5 +1,8 @@
 #include "rcnav/core/error.h"
 
+#include <cerrno>
+#include <cstring>
+
 #include <cstdio>
 #include <cstdlib>
 
@@ -13,6 +16,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::kNumerical: return "numerical_error";
     case ErrorCode::kLimit: return "limit_exceeded";
     case ErrorCode::kCancelled: return "cancelled";
+    case ErrorCode::kStorageFull: return "storage_full";
   }
   return "error";
 }
@@ -31,6 +35,12 @@ Error::Error(std::string field, const std::string& message)
 void assert_fail(const char* expr, const char* file, int line) {
   std::fprintf(stderr, "rcnav: internal invariant broken: %s at %s:%d\n", expr, file, line);
   std::abort();
+}
+
+void throw_write_error(const std::string& path, int err) {
+  if (err == ENOSPC || err == EDQUOT)
+    throw Error(ErrorCode::kStorageFull, path, "write failed: no space left on the device (" + std::string(std::strerror(err)) + ")");
+  throw Error(ErrorCode::kIo, path, std::string("write failed: ") + (err != 0 ? std::strerror(err) : "unknown error"));
 }
 
 }  // namespace rcnav

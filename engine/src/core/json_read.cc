@@ -5,15 +5,70 @@
 #include <limits>
 #include <sstream>
 
+#include "rcnav/core/text.h"
+
 namespace rcnav {
 
+namespace {
+
+// Where the parser is, for naming a duplicate key: one frame per open object or array.
+struct ParseFrame {
+  bool object;
+  std::set<std::string> keys;  // keys seen in this object
+  std::string key;             // the current key (objects)
+  std::size_t index = 0;       // the next element's index (arrays)
+};
+
+std::string frame_path(const std::vector<ParseFrame>& stack) {
+  std::string path;
+  for (std::size_t d = 0; d + 1 < stack.size(); ++d) {
+    const ParseFrame& f = stack[d];
+    path = f.object ? join_field(path, printable(f.key, 100)) : index_field(path, f.index);
+  }
+  return path;
+}
+
+}  // namespace
+
 Json parse_json(std::string_view text, const std::string& what) {
+  // duplicate keys are refused (a JSON parser would silently keep one of them)
+  std::vector<ParseFrame> stack;
+  auto track = [&](int, Json::parse_event_t event, Json& parsed) {
+    using E = Json::parse_event_t;
+    auto element_done = [&] {
+      if (!stack.empty() && !stack.back().object) ++stack.back().index;
+    };
+    switch (event) {
+      case E::object_start: stack.push_back({true, {}, {}, 0}); break;
+      case E::array_start: stack.push_back({false, {}, {}, 0}); break;
+      case E::object_end:
+      case E::array_end:
+        stack.pop_back();
+        element_done();
+        break;
+      case E::key: {
+        ParseFrame& f = stack.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) {
+          std::string field = join_field(frame_path(stack), printable(f.key, 100));
+          throw Error(field, "duplicate key '" + printable(f.key, 100) + "'" + (what.empty() ? "" : " in " + printable(what)));
+        }
+        break;
+      }
+      case E::value: element_done(); break;
+    }
+    return true;
+  };
   try {
-    return Json::parse(text.begin(), text.end());
-  } catch (const Json::parse_error& e) {
-    throw Error(what, std::string("invalid JSON: ") + e.what());
+    return Json::parse(text.begin(), text.end(), track);
+  } catch (const Json::exception& e) {
+    // syntax errors, invalid UTF-8, numbers out of range (1e400): the parser's message quotes the
+    // input it stopped at, which may itself be invalid UTF-8
+    throw Error(what, "invalid JSON: " + printable(e.what(), 300));
   }
 }
+
+std::string dump_json(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
 
 Json read_json_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -53,26 +108,33 @@ const char* type_name(const Json& v) {
 }
 
 template <class I>
+[[noreturn]] void integer_range_error(const std::string& field) {
+  throw Error(field, "is out of range: must be an integer in [" + std::to_string(std::numeric_limits<I>::min()) + ", " +
+                         std::to_string(std::numeric_limits<I>::max()) + "]");
+}
+
+template <class I>
 I as_integer(const Json& v, const std::string& field, const char* expected) {
   if (!v.is_number()) type_error(v, field, expected);
   if (v.is_number_float()) {
     double d = v.get<double>();
     if (!std::isfinite(d) || d != std::floor(d)) throw Error(field, std::string("expected ") + expected + ", got a fractional number");
+    // the largest I as a double rounds up to 2^digits, itself out of range
     if (d < static_cast<double>(std::numeric_limits<I>::min()) ||
-        d > static_cast<double>(std::numeric_limits<I>::max()))
-      throw Error(field, "integer out of range");
+        d >= std::ldexp(1.0, std::numeric_limits<I>::digits))
+      integer_range_error<I>(field);
     return static_cast<I>(d);
   }
   if (v.is_number_unsigned()) {
     auto u = v.get<std::uint64_t>();
-    if (u > static_cast<std::uint64_t>(std::numeric_limits<I>::max())) throw Error(field, "integer out of range");
+    if (u > static_cast<std::uint64_t>(std::numeric_limits<I>::max())) integer_range_error<I>(field);
     return static_cast<I>(u);
   }
   auto s = v.get<std::int64_t>();
   if (s < 0 && std::numeric_limits<I>::min() == 0) throw Error(field, "must be >= 0");
   if (s < static_cast<std::int64_t>(std::numeric_limits<I>::min()) ||
       (s > 0 && static_cast<std::uint64_t>(s) > static_cast<std::uint64_t>(std::numeric_limits<I>::max())))
-    throw Error(field, "integer out of range");
+    integer_range_error<I>(field);
   return static_cast<I>(s);
 }
 
@@ -128,6 +190,11 @@ JsonReader::JsonReader(const Json& j, std::string path) : j_(j), path_(std::move
 bool JsonReader::has(std::string_view key) const {
   auto it = j_.find(std::string(key));
   return it != j_.end() && !it->is_null();
+}
+
+bool JsonReader::is_null(std::string_view key) const {
+  auto it = j_.find(std::string(key));
+  return it != j_.end() && it->is_null();
 }
 
 const Json* JsonReader::find(std::string_view key) {

@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <cstring>
+#include <cerrno>
 #include <fstream>
 #include <sstream>
 
@@ -178,8 +179,10 @@ static std::string read_file(const std::string& path) {
 static void write_file(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw Error(ErrorCode::kIo, path, "cannot open file for writing");
+  errno = 0;
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw Error(ErrorCode::kIo, path, "write failed");
+  out.close();  // the last buffered bytes are written here: a full disk can show only now
+  if (!out) throw_write_error(path, errno);
 }
 
 void write_npy(const std::string& path, const NpyArray& a) { write_file(path, npy_bytes(a)); }

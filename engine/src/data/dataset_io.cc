@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <cerrno>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -111,8 +112,8 @@ void write_csv(const Dataset& ds, const std::string& path) {
     line += '\n';
     out.write(line.data(), static_cast<std::streamsize>(line.size()));
   }
-  out.flush();
-  if (!out) throw Error(ErrorCode::kIo, path, "write failed");
+  out.close();  // the last buffered bytes are written here: a full disk can show only now
+  if (!out) throw_write_error(path, errno);
 }
 
 // copies array `name` into out, checking dtype and shape
@@ -207,8 +208,8 @@ void write_dataset(const Dataset& ds, const std::string& path, DatasetFormat for
       std::ofstream out(meta_path, std::ios::binary | std::ios::trunc);
       if (!out) throw Error(ErrorCode::kIo, meta_path, "cannot open file for writing");
       out << meta_json(ds).dump(2) << "\n";
-      out.flush();
-      if (!out) throw Error(ErrorCode::kIo, meta_path, "write failed");
+      out.close();
+      if (!out) throw_write_error(meta_path, errno);
       return;
     }
   }

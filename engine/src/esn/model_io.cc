@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <cerrno>
 #include <fstream>
 #include <vector>
 
@@ -154,7 +155,8 @@ void save_model(const Model& model, const std::string& dir) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw Error(ErrorCode::kIo, path, "cannot open file for writing");
   out << meta.dump(2) << "\n";
-  if (!out) throw Error(ErrorCode::kIo, path, "write failed");
+  out.close();
+  if (!out) throw_write_error(path, errno);
 }
 
 Model load_model(const std::string& dir) {

@@ -21,6 +21,7 @@ enum class ErrorCode {
   kNumerical,        // a linear system or computation failed (HTTP 422)
   kLimit,            // a request exceeds a configured resource limit (HTTP 413/422)
   kCancelled,        // a job was cancelled while it ran
+  kStorageFull,      // a write failed for want of space (ENOSPC, EDQUOT, SQLITE_FULL) (HTTP 507)
 };
 
 const char* error_code_name(ErrorCode code);
@@ -41,6 +42,10 @@ class Error : public std::runtime_error {
   std::string field_;
   std::string message_;
 };
+
+// The Error of a failed write of `path` from the errno of the failing call: kStorageFull when
+// the device or quota is full, kIo otherwise; the message says which.
+[[noreturn]] void throw_write_error(const std::string& path, int err);
 
 [[noreturn]] void assert_fail(const char* expr, const char* file, int line);
 

@@ -26,8 +26,13 @@ namespace rcnav {
 
 using Json = nlohmann::json;
 
-// Parses text as JSON; a syntax error becomes Error(field = what, "invalid JSON: ...").
+// Parses text as JSON. A syntax error, invalid UTF-8 or a number out of range (1e400) becomes
+// Error(field = what, "invalid JSON: ..."); a key given twice in one object is
+// Error(field = its path, "duplicate key ...").
 Json parse_json(std::string_view text, const std::string& what = "");
+// Compact JSON text of j that cannot fail: a string that is not valid UTF-8 (from a client or a
+// file) is written with U+FFFD in place of its bad bytes (nlohmann's dump() would throw).
+std::string dump_json(const Json& j);
 // Reads and parses a file (kNotFound if it cannot be opened).
 Json read_json_file(const std::string& path);
 
@@ -63,15 +68,20 @@ class JsonReader {
   // throws Error(path, "expected an object") when j is not an object
   JsonReader(const Json& j, std::string path);
 
-  bool has(std::string_view key) const;
+  bool has(std::string_view key) const;   // present and not null
+  bool is_null(std::string_view key) const;  // present and null
   const std::string& path() const { return path_; }
   std::string field(std::string_view key) const { return join_field(path_, key); }
 
-  // optional key: leaves out unchanged when absent; a JSON null counts as absent
+  // optional key: leaves out unchanged when absent; a JSON null is refused (Error(field, "is
+  // null ...")): a client's null is a mistake more often than a wish for the default
   template <class T>
   bool get(std::string_view key, T& out) {
     const Json* v = find(key);
-    if (v == nullptr) return false;
+    if (v == nullptr) {
+      if (is_null(key)) throw Error(field(key), "is null; leave the field out to get its default");
+      return false;
+    }
     out = json_as<T>(*v, field(key));
     return true;
   }
@@ -85,7 +95,7 @@ class JsonReader {
   T required(std::string_view key) {
     return json_as<T>(require(key), field(key));
   }
-  // raw access (marks the key as read); nullptr when absent
+  // raw access (marks the key as read); nullptr when absent or null
   const Json* find(std::string_view key);
   const Json& require(std::string_view key);
   // a nested object reader; required

@@ -4,7 +4,11 @@
 // Every transition is written to the Store before it is visible, and logged as one line.
 // A job that is running when the manager stops (shutdown after the grace period) has its cancel
 // flag set and goes back to "queued" in the store, so the next start runs it again; a job found
-// "running" at start-up (the process died) is re-queued or failed per InterruptedPolicy.
+// "running" at start-up (the process died) loses what it stored and is re-queued or failed per
+// InterruptedPolicy, and fails for good once it was started max_attempts times. A job running
+// longer than limits.max_job_seconds is stopped and fails with code "time_limit". A failed or
+// cancelled job leaves no datasets or models. When the store refuses a job's final state (a full
+// device), the job fails with that error and its record is kept in memory, retried every second.
 // A submitted job keeps its typed request (job_kinds.h) in memory until it finishes; the stored
 // canonical request is parsed again only for the jobs start() recovers from the store (a stored
 // request that no longer parses fails its job with that error).
@@ -72,9 +76,23 @@ class JobManager {
   // state at the time of the call). Error(kNotFound) when unknown; AlreadyFinished when terminal.
   JobRecord cancel(const std::string& id);
   // Stops taking jobs, waits up to grace_s for the running ones, then cancels and re-queues them.
+  // A job still running one second after the grace period (in a stage that polls no cancel
+  // flag) is re-queued in the store and its worker detached: abandoned() > 0 then, and the
+  // caller must end the process without running destructors (rcnav serve calls _exit).
   void shutdown(double grace_s);
+  int abandoned() const { return abandoned_.load(); }
   bool accepting() const { return accepting_.load(); }
   JobStats stats();
+  // The store's state for /healthz: a write refused for want of space (until one succeeds),
+  // finished jobs whose final state waits for the store, the device's free bytes.
+  struct Health {
+    std::string storage_error;
+    int unsaved = 0;
+    std::uint64_t free_bytes = 0;
+    bool low_space = false;  // free_bytes < ServiceOptions::min_free_bytes: new jobs get 507
+    bool degraded() const { return !storage_error.empty() || unsaved > 0 || low_space; }
+  };
+  Health health();
 
  private:
   struct Active {
@@ -83,6 +101,8 @@ class JobManager {
     std::atomic<bool> cancel{false};
     bool running = false;
     bool user_cancel = false;  // cancel came from DELETE (not from shutdown)
+    std::atomic<bool> timed_out{false};  // cancel came from the monitor (--max-job-seconds)
+    bool abandoned = false;    // shutdown re-queued it in the store and stopped waiting
     double last_flush = 0;     // last progress write to the store
   };
   void worker_loop(int w);
@@ -93,11 +113,17 @@ class JobManager {
   // a finished run: the record's final state, stored; false when shutdown re-queued it
   bool finish_run(const std::shared_ptr<Active>& a, std::optional<JobOutput>& out, const Json& error, bool cancelled);
   void count_duration(double seconds, std::int64_t reservoir_steps);
+  void monitor_loop();
+  void flush_unsaved_locked();
+  void fail_unsaved_locked(const std::shared_ptr<Active>& a, const std::exception& e);
 
   ServiceOptions opt_;
   Store& store_;
   std::mutex mu_;
-  std::condition_variable cv_, idle_cv_;
+  std::condition_variable cv_, idle_cv_, monitor_cv_;
+  std::thread monitor_;
+  std::map<std::string, JobRecord> unsaved_;  // finished, not yet in the store (full device)
+  std::atomic<int> abandoned_{0};
   std::deque<std::string> queue_;
   std::map<std::string, std::shared_ptr<Active>> active_;  // queued or running
   std::vector<std::thread> workers_;

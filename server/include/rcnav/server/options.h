@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace rcnav::server {
 
@@ -31,6 +32,8 @@ struct Limits {
   int max_cv_folds = 20;                  // readout.cv.folds
   int max_channels = 32;                  // names in a train job's inputs / outputs
   int max_episodes = 10000;               // episodes of a simulate job
+  // a job running longer fails with code "time_limit" and frees its worker (0: no limit)
+  double max_job_seconds = 3600;
 };
 
 // What happens at start-up to a job that was running when the previous process died.
@@ -44,11 +47,20 @@ struct ServiceOptions {
   std::string token;               // bearer token required on every route but /healthz (empty: none)
   int workers = 1;                 // jobs running at once (the bounded worker pool)
   int job_threads = 0;             // threads of each job's ExecutionContext (0: cores / workers)
-  int http_threads = 8;            // HTTP handler threads
+  int http_threads = 128;          // connections served at once: one thread each, started on demand
+                                   // and ended after 30 s idle; more connections wait for one
+  int read_timeout_s = 5;          // a client silent this long while sending a request is dropped
+  int write_timeout_s = 5;         // a client not reading its answer this long is dropped
+  int keep_alive_timeout_s = 5;    // an idle keep-alive connection is closed after this long
+  int keep_alive_max_requests = 100;  // requests on one connection before it is closed
+  std::vector<std::string> allow_hosts;    // Host names served besides IP literals and localhost
+  std::vector<std::string> allow_origins;  // other origins whose pages may call the API (CORS)
   int queue_capacity = 64;         // queued (not yet running) jobs before 429
   int retry_after_s = 5;           // Retry-After of a 429 / 503
   double shutdown_grace_s = 10.0;  // on stop: how long running jobs may finish before being re-queued
   InterruptedPolicy interrupted = InterruptedPolicy::kRequeue;  // jobs found running at start-up
+  int max_attempts = 3;            // starts of one job (across restarts) before it fails for good
+  double min_free_bytes = 100e6;   // new jobs get 507 while the data directory's device has less free
   bool log_requests = true;        // one line per request on stderr
   bool log_jobs = true;            // one line per job transition on stderr
   Limits limits;

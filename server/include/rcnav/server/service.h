@@ -52,6 +52,9 @@ class Service {
   // them), stops the HTTP server. Idempotent; safe from any thread but an HTTP handler.
   void stop();
 
+  // jobs that stop() re-queued in the store without waiting for their workers (see
+  // JobManager::shutdown): the process must then end without destructors (_exit)
+  int abandoned_jobs() const;
   JobManager& jobs();
   Store& store();
   const ServiceOptions& options() const { return opt_; }

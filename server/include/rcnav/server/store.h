@@ -9,7 +9,10 @@
 //   datasets/<id>.npz     one dataset per file (data::write_dataset, npz)
 //   models/<id>/          one model directory per model (esn::save_model)
 // Files are written under a temporary name and renamed before their row is inserted, so a row
-// always points at a complete file. Clients only ever see ids, never paths.
+// always points at a complete file; temporaries and files without a row (a process killed
+// mid-write) are removed at start-up (remove_orphan_files). Clients only ever see ids, never paths.
+// A write refused for want of space (ENOSPC, SQLITE_FULL) is Error(kStorageFull) and is
+// remembered (storage_error()) until a later write succeeds; reads go on working.
 //
 // Times are seconds since the Unix epoch (double). JSON columns hold compact JSON text; "result"
 // holds the full result document of a finished job (it can be large) and is read only on demand.
@@ -19,6 +22,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -87,18 +91,39 @@ class Store {
   // ---- datasets and models (files under data_dir, rows here)
   std::string dataset_path(const std::string& id) const;  // datasets/<id>.npz
   std::string model_path(const std::string& id) const;    // models/<id>
+  // Writes an artifact's file or folder: `write(tmp)` makes it under a temporary name beside
+  // `path`, which is then renamed to `path`; on any failure the temporary is removed and the
+  // error rethrown (a full device: Error(kStorageFull)).
+  void write_file(const std::string& path, const std::function<void(const std::string& tmp)>& write);
   void insert_artifact(const std::string& table, const ArtifactRecord& rec);
   std::optional<ArtifactRecord> get_artifact(const std::string& table, const std::string& id);
   std::vector<ArtifactRecord> list_artifacts(const std::string& table, int limit, int offset);
   std::int64_t count_artifacts(const std::string& table);
+  // every dataset and model a job made: files and rows (a failed, cancelled or interrupted job
+  // leaves none); returns how many
+  int delete_artifacts_of_job(const std::string& job_id);
+  // start-up: temporary files, and files or folders without a row, under datasets/ and models/;
+  // returns how many entries were removed
+  int remove_orphan_files();
+
+  // ---- the device: free bytes (statvfs), and the last write that failed for want of space
+  // (empty once a later write succeeded)
+  std::uint64_t free_bytes() const;
+  std::string storage_error();
 
  private:
   void exec(const char* sql);
   void migrate();
+  // the outcome of a write to the database or a file: remembered for storage_error()
+  void note_write(bool ok, const std::string& error = "");
+  template <class F>
+  void writing(F&& write);  // runs a write, noting a kStorageFull failure or a success
 
   std::string dir_;
   sqlite3* db_ = nullptr;
   std::mutex mu_;
+  std::mutex error_mu_;
+  std::string storage_error_;
 };
 
 // A fresh id "<prefix>_<16 hex digits>" (random; ids are names, not experiment randomness).
