@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# The job service under connection load (loopback, wrk): issue 11's two figures, each beside its
-# control (the same server with the old fixed pool of 8 HTTP threads, --http-threads 8):
-#   1. 64 keep-alive clients polling GET /v1/jobs/{id}: p99 and timeouts (target p99 <= 50 ms, 0 timeouts);
-#   2. GET /healthz while 16 half-sent requests are held open by a slow client that sends one more
-#      header byte every 2 s (so the read timeout never fires): p99 (target <= 50 ms).
-# Each figure is measured for the new default and the control alternately, ROUNDS times, and the
-# medians are printed. Starts its own servers on free ports with temporary data folders.
+# The job service under connection load (loopback): issue 11's two figures, each beside its
+# control (the same server with the old fixed pool size, --http-threads 8):
+#   1. 64 keep-alive clients polling GET /v1/jobs/{id}, each every 50 ms (bench/paced_clients.py):
+#      p99 and timeouts (target p99 <= 50 ms, 0 timeouts);
+#   2. GET /healthz from 8 such clients while 16 half-sent requests are held open by a slow client
+#      that sends one more header byte every 2 s, so the read timeout never fires (target p99 <= 50 ms);
+# and, for context, the saturation throughput of GET /v1/jobs/{id} with wrk (64 connections that
+# send the next request as soon as an answer arrives; its p99 is the queueing of a 2-core machine
+# shared by the server and the load generator, not a client's experience).
+# The two servers are measured alternately, ROUNDS times; the medians are printed. Each server
+# is started on a free port with a temporary data folder.
 #
 #   bench/server_load.sh [path/to/rcnav] [seconds=10] [rounds=3]
 set -euo pipefail
@@ -59,38 +63,53 @@ PYEOF
 run_wrk() {  # CONNECTIONS URL -> the RESULT line
   wrk -t 2 -c "$1" -d "${SECS}s" --timeout 2s --latency -s "$ROOT/bench/server_load.lua" "$2" | grep '^RESULT' | sed 's/^RESULT //'
 }
+run_paced() {  # PORT PATH CLIENTS -> the RESULT line
+  "$PY" "$ROOT/bench/paced_clients.py" "$1" "$2" "$3" 0.05 "$SECS" 2 | grep '^RESULT' | sed 's/^RESULT //'
+}
 
 start new                       # the defaults (--http-threads 128, started on demand)
 start old --http-threads 8      # control: the old fixed pool size
 
 field() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+# "p99 X ms, T timeouts, R answers" of a RESULT line ("no answer" when nothing came back)
+declare -A P99 TIMEOUTS REQS
+note() {  # KEY LINE
+  P99[$1]+="$(field "$2" p99_ms) "; TIMEOUTS[$1]+="$(field "$2" timeouts) "; REQS[$1]+="$(field "$2" requests) "
+}
 
-declare -A P99 TIMEOUTS
 for r in $(seq 1 "$ROUNDS"); do
   for name in new old; do
     port="PORT_$name"; job="JOB_$name"
-    line="$(run_wrk 64 "http://127.0.0.1:${!port}/v1/jobs/${!job}")"
-    echo "round $r, $name, 64 keep-alive clients, GET /v1/jobs/{id}: $line"
-    P99[poll_$name]+="$(field "$line" p99_ms) "
-    TIMEOUTS[poll_$name]+="$(field "$line" timeouts) "
+    line="$(run_paced "${!port}" "/v1/jobs/${!job}" 64)"
+    echo "round $r, $name, 64 paced keep-alive clients, GET /v1/jobs/{id}: $line"
+    note "poll_$name" "$line"
     slow_client "${!port}" 16 $((SECS + 3)) &
     SLOW=$!
     sleep 1
-    line="$(run_wrk 4 "http://127.0.0.1:${!port}/healthz")"
+    line="$(run_paced "${!port}" /healthz 8)"
     kill "$SLOW" 2>/dev/null || true; wait "$SLOW" 2>/dev/null || true
-    echo "round $r, $name, /healthz with 16 half-sent requests open: $line"
-    P99[slow_$name]+="$(field "$line" p99_ms) "
-    TIMEOUTS[slow_$name]+="$(field "$line" timeouts) "
+    echo "round $r, $name, /healthz (8 paced clients) with 16 half-sent requests open: $line"
+    note "slow_$name" "$line"
+    line="$(run_wrk 64 "http://127.0.0.1:${!port}/v1/jobs/${!job}")"
+    echo "round $r, $name, wrk saturation, 64 connections, GET /v1/jobs/{id}: $line"
+    note "sat_$name" "$line"
   done
 done
 echo
-echo "medians over $ROUNDS rounds (p99 ms / timeouts per run):"
-for k in poll slow; do
+echo "medians over $ROUNDS rounds of ${SECS} s:"
+for k in poll slow sat; do
+  case $k in
+    poll) label="64 paced keep-alive clients, GET /v1/jobs/{id}" ;;
+    slow) label="/healthz while 16 half-sent requests are open" ;;
+    sat) label="wrk saturation, 64 connections, GET /v1/jobs/{id}" ;;
+  esac
   for name in new old; do
     p="$(echo ${P99[${k}_$name]} | tr ' ' '\n' | median)"
     t="$(echo ${TIMEOUTS[${k}_$name]} | tr ' ' '\n' | median)"
-    label="$([ "$k" = poll ] && echo '64 keep-alive clients, GET /v1/jobs/{id}' || echo '/healthz, 16 half-sent requests open')"
-    echo "  $label, $([ "$name" = new ] && echo 'default (--http-threads 128)' || echo 'control (--http-threads 8)'): p99 $p ms, timeouts $t"
+    n="$(echo ${REQS[${k}_$name]} | tr ' ' '\n' | median)"
+    cfg="$([ "$name" = new ] && echo 'default (--http-threads 128)' || echo 'control (--http-threads 8)')"
+    if [ "${n%.*}" = 0 ]; then echo "  $label, $cfg: no answer at all (starved), $t timeouts"
+    else echo "  $label, $cfg: p99 $p ms, $t timeouts, $n answers"; fi
   done
 done

@@ -53,7 +53,9 @@ Json openapi_document() {
   Json job_params = Json::array({path_param("id", "job id")});
   Json paths = Json::object();
 
-  paths["/healthz"]["get"] = op("Liveness; never needs the token", {{"200", json_response("alive", {{"type", "object"}})}});
+  paths["/healthz"]["get"] = op("Liveness; never needs the token. status is \"degraded\" (still 200) while the store cannot take "
+         "writes or the disk is below --min-free-disk; storage says why",
+         {{"200", json_response("alive", {{"type", "object"}})}});
   paths["/metrics"]["get"] =
       op("Prometheus metrics: jobs by state, queue length, job durations, reservoir steps per second",
          {{"200", {{"description", "text exposition format"}, {"content", {{"text/plain", {{"schema", {{"type", "string"}}}}}}}}},
@@ -64,13 +66,18 @@ Json openapi_document() {
   for (const auto& n : job_kind_names()) kinds += (kinds.empty() ? "" : ", ") + n;
   Json submit = op("Submit a job (" + kinds + ")",
                    {{"202", json_response("accepted; Location: /v1/jobs/{id}", ref("Job"))},
-                    {"400", error_response("malformed JSON, unknown field, wrong type or value")},
+                    {"400", error_response("malformed JSON, invalid UTF-8, a duplicate key, unknown field, wrong "
+                                           "type or value")},
+                    {"403", error_response("a foreign Host or Origin (see --allow-host, --allow-origin)")},
                     {"404", error_response("an id or name in the request does not exist")},
-                    {"413", error_response("body too large")},
+                    {"411", error_response("no Content-Length (and not chunked)")},
+                    {"413", error_response("body too large (while streaming, for a chunked body)")},
+                    {"415", error_response("the body is not sent as application/json")},
                     {"422", error_response("over a resource limit: a size field, or the estimated work or memory "
                                            "(the field that dominates)")},
                     {"429", error_response("queue full; see Retry-After")},
-                    {"503", error_response("shutting down; see Retry-After")}});
+                    {"503", error_response("shutting down; see Retry-After")},
+                    {"507", error_response("the data directory's device is (nearly) full; see Retry-After")}});
   submit["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", ref("JobRequest")}}}}}};
   paths["/v1/jobs"]["post"] = submit;
   Json list_params = paging;

@@ -6,6 +6,7 @@
 
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/environment.h"
+#include "http_pool.h"
 #include "rcnav/core/text.h"
 #include "service_impl.h"
 
@@ -131,7 +132,19 @@ void Service::Impl::routes() {
   }));
   http.Get("/metrics", wrap([this](const Request&, Response& res) {
     res.status = 200;
-    res.set_content(metrics_text(jobs.stats()), "text/plain; version=0.0.4");
+    std::string text = metrics_text(jobs.stats());
+    if (pool != nullptr) {  // the HTTP connections (the pool lives while the server listens)
+      ElasticPool::Counts c = pool->counts();
+      text += "# HELP rcnav_http_threads HTTP threads (one per open connection, started on demand).\n"
+              "# TYPE rcnav_http_threads gauge\nrcnav_http_threads " + std::to_string(c.threads) + "\n";
+      text += "# HELP rcnav_http_connections_busy Connections being served.\n"
+              "# TYPE rcnav_http_connections_busy gauge\nrcnav_http_connections_busy " + std::to_string(c.busy) + "\n";
+      text += "# HELP rcnav_http_connections_waiting Connections waiting for a thread (--http-threads reached).\n"
+              "# TYPE rcnav_http_connections_waiting gauge\nrcnav_http_connections_waiting " + std::to_string(c.waiting) + "\n";
+      text += "# HELP rcnav_http_threads_peak Most HTTP threads at once since the start.\n"
+              "# TYPE rcnav_http_threads_peak gauge\nrcnav_http_threads_peak " + std::to_string(c.peak_threads) + "\n";
+    }
+    res.set_content(text, "text/plain; version=0.0.4");
   }));
   http.Get("/v1/openapi.json", wrap([](const Request&, Response& res) { send_json(res, 200, openapi_document()); }));
 
