@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "rcnav/core/size_check.h"
 #include "rcnav/esn/estimate.h"
 
 #include "rcnav/exp/experiment.h"
@@ -18,8 +19,8 @@ SimulationConfig SimulationConfig::from_json(const Json& j, const std::string& p
   r.get("steps", s.steps);
   r.get("episodes", s.episodes);
   r.finish();
-  if (s.steps < 0 || s.steps > 50'000'000) throw Error(r.field("steps"), "must be in [0, 50000000]");
-  if (s.episodes < 0 || s.episodes > 10000) throw Error(r.field("episodes"), "must be in [0, 10000]");
+  check_size(r.field("steps"), static_cast<double>(s.steps), 0, kMaxSteps);
+  check_size(r.field("episodes"), s.episodes, 0, kMaxEpisodes);
   if ((s.steps > 0) == (s.episodes > 0)) throw Error(prefix, "give exactly one of \"steps\" and \"episodes\"");
   return s;
 }
@@ -73,8 +74,7 @@ PreprocessConfig PreprocessConfig::from_json(const Json& j, const std::string& p
     p.decimate_options.factor = dr.required<int>("factor");
     dr.get("phase", p.decimate_options.phase);
     dr.finish();
-    if (p.decimate_options.factor < 1 || p.decimate_options.factor > 100000)
-      throw Error(dr.field("factor"), "must be in [1, 100000]");
+    check_size(dr.field("factor"), p.decimate_options.factor, 1, kMaxDecimateFactor);
     if (p.decimate_options.phase < 0 || p.decimate_options.phase >= p.decimate_options.factor)
       throw Error(dr.field("phase"), "must be in [0, factor)");
   }
@@ -144,8 +144,8 @@ void read_step_split(const Json& j, const std::string& field, int* train, int* t
   s.get("test", *test);
   s.get("washout", *washout);
   s.finish();
-  if (*train < 10 || *train > 10'000'000) throw Error(s.field("train"), "must be in [10, 10000000]");
-  if (*test < 1 || *test > 10'000'000) throw Error(s.field("test"), "must be in [1, 10000000]");
+  check_size(s.field("train"), *train, 10, kMaxSplitSamples);
+  check_size(s.field("test"), *test, 1, kMaxSplitSamples);
   if (*washout < 0) throw Error(s.field("washout"), "must be >= 0");
 }
 
@@ -181,7 +181,8 @@ Cost data_cost(const sim::Environment& env, const SimulationConfig& s, const Pre
     // every real channel (3 x 17 + 4) through a polyphase filter of 2·n·max(p, q) + 1 taps
     const data::DatasetResampleOptions& r = pp.resample_options;
     const double taps = 2.0 * r.filter.half_length_factor * std::max(r.p, r.q) + 1.0;
-    c.add_work("preprocessing.resample.q", rows * (taps / r.p) * 2.0 * (3 * sim::kSensors + 4));
+    c.add_work("preprocessing.resample.q", rows * (taps / r.p) * 2.0 * (3 * sim::kSensors + 4) + taps * 50.0);
+    c.add_bytes("preprocessing.resample.q", taps * 8.0);  // the filter
   }
   if (pp.resample || pp.decimate) c.add_bytes(field, rows * data::kDatasetBytesPerRow);
   return c;

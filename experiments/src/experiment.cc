@@ -10,6 +10,7 @@
 
 #include "rcnav/core/data_dir.h"
 #include "rcnav/core/rng.h"
+#include "rcnav/core/size_check.h"
 #include "kinds.h"
 
 namespace rcnav::exp {
@@ -68,10 +69,10 @@ Experiment Experiment::parse(const Json& j) {
   e.kind = r.required<std::string>("kind");
   const ExperimentKind& kind = find_kind(e.kind);
   e.runs = r.get_or<int>("runs", 1);
-  if (e.runs < 1 || e.runs > 1000) throw Error("runs", "must be in [1, 1000]");
+  check_size("runs", e.runs, 1, kMaxRuns);
   e.seed = r.get_or<std::uint64_t>("seed", 1);
   e.threads = r.get_or<int>("threads", 0);
-  if (e.threads < 0 || e.threads > 256) throw Error("threads", "must be in [0, 256]");
+  check_size("threads", e.threads, 0, 256);
   e.description = r.get_or<std::string>("description", "");
   if (const Json* p = r.find("paper")) {
     if (!p->is_object()) throw Error("paper", "expected an object");

@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/run.h"
@@ -55,9 +56,9 @@ Protocol Protocol::from_json(const Json& j, const std::string& prefix) {
   }
   r.finish();
   if (!(p.feedback_noise >= 0.0 && p.feedback_noise <= 10.0)) throw Error(r.field("feedback_noise"), "must be in [0, 10]");
-  if (p.train_samples < 10 || p.train_samples > 10'000'000) throw Error(r.field("train_samples"), "must be in [10, 10000000]");
-  if (p.test_samples < 3 || p.test_samples > 10'000'000) throw Error(r.field("test_samples"), "must be in [3, 10000000]");
-  if (p.offset < 0) throw Error(r.field("offset"), "must be >= 0");
+  check_size(r.field("train_samples"), p.train_samples, 10, kMaxSplitSamples);
+  check_size(r.field("test_samples"), p.test_samples, 3, kMaxSplitSamples);
+  check_size(r.field("offset"), p.offset, 0, kMaxSplitSamples);
   if (p.washout < 0 || p.washout >= p.train_samples - 2) throw Error(r.field("washout"), "must be in [0, train_samples - 2)");
   if (p.warmup < 0 || p.warmup > p.test_samples - 3) throw Error(r.field("warmup"), "must be in [0, test_samples - 3]");
   return p;

@@ -23,6 +23,7 @@
 #include <set>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/common.h"
@@ -42,6 +43,7 @@ namespace {
 // An input list may name the registry's normalised channels (rcnav/data/channels.h).
 void check_channels(const std::vector<std::string>& ch, const std::string& field) {
   if (ch.empty()) throw Error(field, "give at least one input channel");
+  check_cap(field, static_cast<double>(ch.size()), 64);  // names (a name may repeat: each adds its columns)
   for (std::size_t i = 0; i < ch.size(); ++i) {
     const data::Channel* c = data::find_channel(ch[i]);
     if (!c || !c->normalised)

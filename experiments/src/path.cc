@@ -28,6 +28,7 @@
 #include <cmath>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
@@ -85,8 +86,9 @@ struct PathConfig {
       s.get("windows", c.windows);
       s.get("visit_radius", c.visit_radius);
       s.finish();
-      if (c.dream_steps < c.test || c.dream_steps > 1'000'000)
-        throw Error(s.field("steps"), "must be in [split.test, 1000000]");
+      if (c.dream_steps < c.test) throw Error(s.field("steps"), "must be in [split.test, 1000000]");
+      check_size(s.field("steps"), c.dream_steps, c.test, 1'000'000);
+      check_cap(s.field("windows"), static_cast<double>(c.windows.size()), 100);
       if (!(c.pose_threshold > 0)) throw Error(s.field("pose_threshold"), "must be > 0");
       if (!(c.visit_radius > 0)) throw Error(s.field("visit_radius"), "must be > 0");
       for (std::size_t i = 0; i < c.windows.size(); ++i)

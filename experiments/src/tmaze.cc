@@ -20,6 +20,7 @@
 #include <string>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/esn/estimate.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
@@ -48,9 +49,12 @@ struct ClosedLoopConfig {
   bool operator==(const ClosedLoopConfig&) const = default;
 };
 
+constexpr int kMaxVariants = 20;  // hard cap of sensitivity.environments (Error(kLimit) above)
+
 struct SensitivityConfig {
-  std::vector<std::string> environments;  // variants of the environment (e.g. stem ±30%)
+  std::vector<std::string> environments;  // variants of the environment (e.g. stem ±30%; <= kMaxVariants)
   int runs = 10;                          // reservoirs per variant: the first `runs` of the experiment
+                                          // ([1, Experiment::kMaxRuns], then at most the experiment's runs)
   bool operator==(const SensitivityConfig&) const = default;
 };
 
@@ -111,7 +115,7 @@ Config Config::parse(JsonReader& r, const Experiment& common) {
     if (c.folds < 2 || c.folds > c.simulation.episodes)
       throw Error("protocol.folds", "must be in [2, simulation.episodes]");
     check_nonnegative("protocol.arm_tolerance", c.arm.tolerance);
-    if (c.tracks < 0 || c.tracks > 100) throw Error("protocol.tracks", "must be in [0, 100]");
+    check_size("protocol.tracks", c.tracks, 0, 100);
   }
   if (!c.readout.cv.lambdas.empty()) {
     // every inner fold needs a training episode
@@ -127,9 +131,8 @@ Config Config::parse(JsonReader& r, const Experiment& common) {
     cr.get("paths", c.closed_loop.paths);
     cr.get("path_every", c.closed_loop.path_every);
     cr.finish();
-    if (c.closed_loop.episodes < 1 || c.closed_loop.episodes > 1000)
-      throw Error("closed_loop.episodes", "must be in [1, 1000]");
-    check_range("closed_loop.step_limit_factor", c.closed_loop.step_limit_factor, 0.1, 100.0);
+    check_size("closed_loop.episodes", c.closed_loop.episodes, 1, 1000);
+    check_size("closed_loop.step_limit_factor", c.closed_loop.step_limit_factor, 0.1, 100.0);
     if (c.closed_loop.paths < 0 || c.closed_loop.paths > c.closed_loop.episodes)
       throw Error("closed_loop.paths", "must be in [0, closed_loop.episodes]");
     if (c.closed_loop.path_every < 1) throw Error("closed_loop.path_every", "must be >= 1");
@@ -139,7 +142,9 @@ Config Config::parse(JsonReader& r, const Experiment& common) {
     c.sensitivity.environments = sr.required<std::vector<std::string>>("environments");
     sr.get("runs", c.sensitivity.runs);
     sr.finish();
-    if (c.sensitivity.runs < 1) throw Error("sensitivity.runs", "must be >= 1");
+    // each variant repeats the whole protocol: bounded before any environment is loaded
+    check_cap("sensitivity.environments", static_cast<double>(c.sensitivity.environments.size()), kMaxVariants);
+    check_size("sensitivity.runs", c.sensitivity.runs, 1, Experiment::kMaxRuns);
     c.sensitivity.runs = std::min(c.sensitivity.runs, c.runs);
   }
   // the environments must be two-sided T-mazes
@@ -171,17 +176,35 @@ Json Config::to_json() const {
 
 // One environment's recording and its outer-fold CV over `reservoirs` reservoirs (every fold
 // trains on the other folds' episodes and tests on its own), fold after fold.
-Cost protocol_cost(const Config& c, const sim::Environment& env, int reservoirs, int workers) {
+Cost protocol_cost(const Config& c, const sim::Environment& env, int reservoirs, int workers,
+                   const std::string& rows_field = "simulation.episodes") {
   const double raw = c.simulation.episodes * sim::estimate_episode_steps(env);
   Cost cost = data_cost(env, c.simulation, c.preprocessing, 1, raw);
   const double rows = raw / c.preprocessing.factor(), share = (c.folds - 1.0) / c.folds;
   const int train_eps = static_cast<int>(c.simulation.episodes * share);
   Cost fold = reservoir_cost(c.reservoir, reservoirs, workers, c.readout, rows * share, train_eps, rows / c.folds,
-                             "simulation.episodes");
+                             rows_field);
   Cost folds;
   for (int f = 0; f < c.folds; ++f) folds.then(fold);
   cost += folds;  // the recording is held while the folds train one after another
   return cost;
+}
+
+// A variant's shares (its reservoirs' rows already charged to "sensitivity.runs"): its recording
+// to "sensitivity.environments", its reservoirs' own to "sensitivity.runs" (the readout's fields
+// keep their names: they multiply every protocol).
+Cost charged_to_sensitivity(Cost c) {
+  auto field = [](const std::string& f) -> std::string {
+    if (f == "simulation.episodes" || f.rfind("preprocessing", 0) == 0) return "sensitivity.environments";
+    if (f == "runs" || f == "reservoir.size") return "sensitivity.runs";
+    return f;
+  };
+  std::map<std::string, double> work, bytes;
+  for (const auto& [f, v] : c.work_by_field) work[field(f)] += v;
+  for (const auto& [f, v] : c.bytes_by_field) bytes[field(f)] += v;
+  c.work_by_field = std::move(work);
+  c.bytes_by_field = std::move(bytes);
+  return c;
 }
 
 Cost Config::cost(const Experiment& e) const {
@@ -200,8 +223,9 @@ Cost Config::cost(const Experiment& e) const {
     c.then(cl);
   }
   for (const std::string& v : sensitivity.environments) {
-    Cost variant = protocol_cost(*this, load_env(v, "sensitivity.environments"), sensitivity.runs, workers);
-    c.then(variant);
+    Cost variant =
+        protocol_cost(*this, load_env(v, "sensitivity.environments"), sensitivity.runs, workers, "sensitivity.runs");
+    c.then(charged_to_sensitivity(variant));
   }
   return c;
 }

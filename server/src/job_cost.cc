@@ -18,11 +18,13 @@ namespace {
 // a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
 // heading (doubles) and location, target, episode (int32)
 using data::kDatasetBytesPerRow;
-// peak memory of a simulation: every robot's growing dataset vectors (with their growth slack),
-// and, for the robot being stored, its copy and the npz writer's buffer (measured: 1 robot x
-// 100,000 / 400,000 steps peaked at 205 / 774 MB, 4 robots x 100,000 at 372 MB)
-constexpr double kSimulateBytesPerRow = 800;
-constexpr double kStoreBytesPerStep = 1100;
+// peak memory of a simulation: every robot's growing dataset vectors (with their growth slack:
+// up to twice the 452 B of a row just after a doubling), and, for the robot being stored, its
+// copy and the npz writer's buffers (docs/server.md, "Limits": 1 robot x 400,000 / 524,300 /
+// 1,000,000 steps peaked at 774 / 982 / 1799 MB, 2 x 1,000,000 at 2328 MB, 4 x 250,000 at 875 MB,
+// 8 x 131,100 at 975 MB; these constants estimate 1.1 to 1.4 times those)
+constexpr double kSimulateBytesPerRow = 850;
+constexpr double kStoreBytesPerStep = 1500;
 // work of one robot step in flop-equivalents: 17 rays against the walls and objects, the
 // controller and the motion (measured: a robot step took as long as 2e4 flop of a train job)
 constexpr double kFlopsPerRobotStep = 2e4;
@@ -85,7 +87,10 @@ Cost TrainJob::cost() const {
     const double each = fr.validate_candidates ? std::max(1.0, L * k) : 1.0;
     const double work = fr.rounds * each * (rows * (step + F * F + 2 * F * O) + solve_flops(F, O));
     c.add_reservoir("readout.free_run_training.rounds", fr.rounds * each * rows * N, work);
-    // the free runs of a round are one batch (a state per anchor) and the rows they add
+    // the teacher-forced states of every training row are kept for the anchors (esn::train:
+    // rows x N doubles; 40 GB for 5000 units x 1,000,000 rows), then the free runs of a round
+    // are one batch (a state per anchor) and the rows they add
+    c.add_bytes("end", T * N * 8);
     c.add_bytes("readout.free_run_training.horizon", (T / fr.anchor_every) * (N + F) * 8);
     if (fr.validate_candidates)
       c.add_bytes("readout.free_run_training.validate_candidates", L * k * F * F * 8);

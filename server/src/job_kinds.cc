@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "rcnav/esn/trainer.h"
+#include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/job_configs.h"
 #include "rcnav/data/dataset_io.h"
@@ -206,6 +207,27 @@ void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const 
                 "steps)");
 }
 
+void check_experiment_limits(const exp::Experiment& e, const Limits& lim) {
+  // the experiment's own hard caps were checked by its parse; these are the server's, on the
+  // single options of the typed config (what multiplies them together is the cost's)
+  check_limit("config.runs", e.runs, lim.max_runs, "runs");
+  if (const exp::SimulationConfig* s = e.config->simulation()) {
+    check_limit("config.simulation.steps", static_cast<double>(s->steps), static_cast<double>(lim.max_steps), "steps");
+    check_limit("config.simulation.episodes", s->episodes, lim.max_episodes, "episodes");
+  }
+  if (const esn::ReservoirParams* p = e.config->reservoir())
+    check_limit("config.reservoir.size", p->size, lim.max_reservoir_size, "units");
+  if (const esn::ReadoutOptions* o = e.config->readout()) {
+    if (!o->cv.lambdas.empty()) {
+      check_limit("config.readout.cv.lambda_count", static_cast<double>(o->cv.lambdas.size()), lim.max_cv_lambdas,
+                  "λ candidates");
+      check_limit("config.readout.cv.folds", o->cv.folds, lim.max_cv_folds, "folds");
+    }
+    check_limit("config.readout.free_run_steps", o->free_run_steps, static_cast<double>(lim.max_steps), "steps");
+    check_free_run_training_limits(o->free_run_training, lim, "config.readout.free_run_training");
+  }
+}
+
 namespace {
 
 Json load_preset(const std::string& name) {
@@ -249,6 +271,7 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
   if (const Json* runs = r.find("runs")) {
     int n = json_as<int>(*runs, "runs");
     if (n < 1) throw Error("runs", "must be >= 1");
+    check_limit("runs", n, ctx.limits.max_runs, "runs");
     config["runs"] = n;
   }
   r.finish();
@@ -258,12 +281,7 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
   } catch (const Error& e) {
     throw Error(e.code(), join_field(field, e.field()), e.message());
   }
-  check_limit("runs", c.experiment.runs, ctx.limits.max_runs, "runs");
-  // the limits on single options, read from the typed config (the rest is the cost's)
-  if (const esn::ReservoirParams* p = c.experiment.config->reservoir())
-    check_limit("config.reservoir.size", p->size, ctx.limits.max_reservoir_size, "units");
-  if (const esn::ReadoutOptions* o = c.experiment.config->readout())
-    check_free_run_training_limits(o->free_run_training, ctx.limits, "config.readout.free_run_training");
+  check_experiment_limits(c.experiment, ctx.limits);
   return c;
 }
 

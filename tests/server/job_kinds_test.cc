@@ -179,9 +179,9 @@ TEST_F(Kinds, SimulateCost) {
   Cost k = c.cost();
   EXPECT_EQ(k.robot_steps, 4000);
   EXPECT_EQ(k.work, 4000 * 2e4);
-  EXPECT_EQ(k.peak_bytes, 4000 * 800.0 + 1000 * 1100.0);  // every robot's rows, one robot's copy while stored
+  EXPECT_EQ(k.peak_bytes, 4000 * 850.0 + 1000 * 1500.0);  // every robot's rows, one robot's copy while stored
   EXPECT_EQ(k.dominant_work_field(), "steps");
-  limits.max_job_memory = 1e9;  // 2,000,000 rows x 800 B + 1,000,000 x 1100 B = 2.7 GB
+  limits.max_job_memory = 1e9;  // 2,000,000 rows x 850 B + 1,000,000 x 1500 B = 3.2 GB
   expect_error({{"kind", "simulate"}, {"environment", "e1"}, {"steps", 1000000}, {"robots", 2}}, "steps",
                ErrorCode::kLimit, "--max-job-memory");
 }

@@ -8,6 +8,7 @@
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/data/channels.h"
 #include "rcnav/data/dataset_io.h"
@@ -143,6 +144,14 @@ DatasetResampleOptions resample_options_from_json(const Json& j, const std::stri
   check_factor(r.field("p"), o.p);
   check_factor(r.field("q"), o.q);
   check_factor(r.field("half_length_factor"), o.filter.half_length_factor);
+  check_cap(r.field("p"), o.p, DatasetResampleOptions::kMaxResampleFactor);
+  check_cap(r.field("q"), o.q, DatasetResampleOptions::kMaxResampleFactor);
+  check_cap(r.field("half_length_factor"), o.filter.half_length_factor, DatasetResampleOptions::kMaxHalfLengthFactor);
+  // the filter itself (resample.h: 2·n·max(p, q)/gcd + 1 taps), before anything designs it
+  const long long m = std::max(o.p, o.q) / std::gcd(o.p, o.q);
+  if (static_cast<long long>(o.filter.half_length_factor) * m > DatasetResampleOptions::kMaxResampleHalfTaps)
+    throw Error(ErrorCode::kLimit, r.field(o.q >= o.p ? "q" : "p"),
+                "the filter would have more than 2^25 taps (half_length_factor x max(p, q) / gcd(p, q) > 2^24)");
   check_finite(r.field("kaiser_beta"), o.filter.kaiser_beta);
   check_nonnegative(r.field("kaiser_beta"), o.filter.kaiser_beta);
   return o;

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/size_check.h"
 #include "rcnav/esn/metrics.h"
 
 namespace rcnav::esn {
@@ -24,12 +25,14 @@ std::vector<double> CvOptions::log_grid(double lo, double hi, int count) {
 }
 
 void CvOptions::validate(const std::string& prefix) const {
+  check_cap(join_field(prefix, "lambdas"), static_cast<double>(lambdas.size()), kMaxLambdas);
   for (std::size_t i = 0; i < lambdas.size(); ++i) {
     std::string f = index_field(join_field(prefix, "lambdas"), i);
     check_finite(f, lambdas[i]);
     check_nonnegative(f, lambdas[i]);
   }
   if (folds < 2) throw Error(join_field(prefix, "folds"), "must be >= 2, got " + std::to_string(folds));
+  check_cap(join_field(prefix, "folds"), folds, kMaxFolds);
 }
 
 static const char* validation_name(CvOptions::Validation v) {
@@ -39,6 +42,9 @@ static const char* validation_name(CvOptions::Validation v) {
 CvOptions CvOptions::from_json(const Json& j, const std::string& prefix) {
   CvOptions o;
   JsonReader r(j, prefix);
+  // the list's length is bounded before it is copied (the body's own size bounds the JSON)
+  if (const Json* l = j.is_object() && j.contains("lambdas") ? &j["lambdas"] : nullptr; l && l->is_array())
+    check_cap(r.field("lambdas"), static_cast<double>(l->size()), kMaxLambdas);
   bool explicit_list = r.get("lambdas", o.lambdas);
   double lo = 1e-8, hi = 10.0;
   int count = 10;
@@ -48,7 +54,7 @@ CvOptions CvOptions::from_json(const Json& j, const std::string& prefix) {
     check_positive(r.field("lambda_min"), lo);
     check_positive(r.field("lambda_max"), hi);
     if (hi < lo) throw Error(r.field("lambda_max"), "must be >= lambda_min");
-    if (count < 1) throw Error(r.field("lambda_count"), "must be >= 1");
+    check_size(r.field("lambda_count"), count, 1, kMaxLambdas);  // before the grid is built
     o.lambdas = log_grid(lo, hi, count);
   }
   r.get("folds", o.folds);

@@ -24,6 +24,7 @@
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
+#include "rcnav/core/size_check.h"
 
 namespace rcnav::esn {
 namespace {
@@ -106,9 +107,9 @@ double round_significant(double x) {
 
 void ReservoirParams::validate(const std::string& prefix) const {
   auto f = [&](const char* name) { return join_field(prefix, name); };
-  check_range(f("size"), size, 1, kMaxSize);
-  check_range(f("inputs"), inputs, 0, kMaxDim);
-  check_range(f("outputs"), outputs, 1, kMaxDim);
+  check_size(f("size"), size, 1, kMaxSize);
+  check_size(f("inputs"), inputs, 0, kMaxDim);
+  check_size(f("outputs"), outputs, 1, kMaxDim);
   check_finite(f("connectivity"), connectivity);
   if (!(connectivity > 0.0 && connectivity <= 1.0))
     throw Error(f("connectivity"), "must be in (0, 1]");

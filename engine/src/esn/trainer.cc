@@ -8,13 +8,14 @@
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
+#include "rcnav/core/size_check.h"
 
 namespace rcnav::esn {
 
 void FreeRunTrainingOptions::validate(const std::string& prefix) const {
-  if (rounds < 0 || rounds > 1000) throw Error(join_field(prefix, "rounds"), "must be in [0, 1000]");
+  check_size(join_field(prefix, "rounds"), rounds, 0, kMaxRounds);
   if (anchor_every < 1) throw Error(join_field(prefix, "anchor_every"), "must be >= 1");
-  if (horizon < 1) throw Error(join_field(prefix, "horizon"), "must be >= 1");
+  check_size(join_field(prefix, "horizon"), horizon, 1, kMaxHorizon);
 }
 
 FreeRunTrainingOptions FreeRunTrainingOptions::from_json(const Json& j, const std::string& prefix) {
@@ -41,7 +42,7 @@ void ReadoutOptions::validate(const std::string& prefix) const {
                 "needs rounds >= 1 and a λ grid validated by free run (cv.validation = \"free_run\")");
   ridge.validate(join_field(prefix, "ridge"));
   if (!cv.lambdas.empty()) cv.validate(join_field(prefix, "cv"));
-  if (free_run_steps < 0) throw Error(join_field(prefix, "free_run_steps"), "must be >= 0");
+  check_size(join_field(prefix, "free_run_steps"), free_run_steps, 0, kMaxFreeRunSteps);
 }
 
 ReadoutOptions ReadoutOptions::from_json(const Json& j, const std::string& prefix) {

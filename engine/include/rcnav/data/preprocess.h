@@ -78,15 +78,21 @@ void add_sensor_noise(Dataset& ds, const SensorNoiseOptions& options, ExecutionC
 // ---- resampling and decimation -----------------------------------------------------------------
 
 struct DatasetResampleOptions {
-  int p = 1;                    // upsampling factor (the paper: 1)
-  int q = 1;                    // downsampling factor (the paper: 100, 30, 50)
+  // hard caps of the reader (Error(kLimit) above them): p and q, half_length_factor, and the
+  // filter's half length half_length_factor x max(p, q) / gcd(p, q) (2^24: 2^25 taps, 256 MiB)
+  static constexpr int kMaxResampleFactor = 100000;
+  static constexpr int kMaxHalfLengthFactor = 1000;
+  static constexpr long long kMaxResampleHalfTaps = 1LL << 24;
+  int p = 1;                    // upsampling factor (the paper: 1; 1 ... kMaxResampleFactor)
+  int q = 1;                    // downsampling factor (the paper: 100, 30, 50; 1 ... kMaxResampleFactor)
   bool per_episode = false;     // resample each episode on its own (edge effects at both ends);
                                 // default: the whole recorded stream, episodes split afterwards
   bool unwrap_heading = true;   // filter the unwrapped heading and wrap the result to (-pi, pi]
   ResampleOptions filter;       // filter design (Matlab's n = 10, beta = 5)
   bool operator==(const DatasetResampleOptions&) const = default;
 };
-// {"p", "q", "per_episode", "unwrap_heading", "half_length_factor", "kaiser_beta"}
+// {"p", "q", "per_episode", "unwrap_heading", "half_length_factor", "kaiser_beta"}; the caps above
+// are checked here, before any filter is designed
 DatasetResampleOptions resample_options_from_json(const Json& j, const std::string& path);
 
 // Resamples every real channel (distance, colour, contact, actuator, x, y, heading) by p/q with

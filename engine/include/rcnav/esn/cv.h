@@ -30,16 +30,21 @@ namespace rcnav::esn {
 
 struct CvOptions {
   enum class Validation { kGram, kFreeRun };
-  // candidate λ values (each >= 0). Empty: no cross-validation, RidgeOptions::lambda is used.
+  // hard caps of the readers (Error(kLimit) above them, before any grid is built; a server applies
+  // its own, tighter limits on top)
+  static constexpr int kMaxLambdas = 1000;  // λ candidates: lambda_count or the lambdas list
+  static constexpr int kMaxFolds = 1000;    // folds
+  // candidate λ values (each >= 0; at most kMaxLambdas). Empty: no cross-validation, RidgeOptions::lambda is used.
   std::vector<double> lambdas = log_grid(1e-8, 10.0, 10);
-  int folds = 3;                            // k >= 2 (used by the trainer to group runs)
+  int folds = 3;                            // k in [2, kMaxFolds] (used by the trainer to group runs)
   Validation validation = Validation::kGram;  // how a candidate is scored
 
   // count values log-spaced from lo to hi inclusive (lo, hi > 0, count >= 1)
   static std::vector<double> log_grid(double lo, double hi, int count);
   void validate(const std::string& prefix = "cv") const;
   // JSON: {"lambdas": [...]} or {"lambda_min", "lambda_max", "lambda_count"}, "folds",
-  // "validation": "gram" | "free_run"
+  // "validation": "gram" | "free_run"; lambda_count and the list's length in [1, kMaxLambdas],
+  // checked before the grid is built or the list copied
   static CvOptions from_json(const Json& j, const std::string& prefix = "cv");
   Json to_json() const;
   bool operator==(const CvOptions&) const = default;

@@ -47,8 +47,8 @@ struct InputWeights {
 
 struct ReservoirParams {
   int size = 400;                  // N, number of units (1 ... 20000)
-  int inputs = 0;                  // dimension of u (0 allowed: no external input)
-  int outputs = 1;                 // dimension of y (readout outputs; fed back when feedback)
+  int inputs = 0;                  // dimension of u (0 allowed: no external input; <= 100000)
+  int outputs = 1;                 // dimension of y (readout outputs; fed back when feedback; <= 100000)
   double connectivity = 0.1;       // fraction of non-zero entries of Wres, (0, 1]
   enum class Distribution { kUniform, kNormal, kTernary };
   Distribution distribution = Distribution::kUniform;  // law of the non-zero Wres entries before scaling
@@ -65,7 +65,9 @@ struct ReservoirParams {
   Activation activation = Activation::kTanh;
   std::uint64_t seed = 1;
 
-  // throws rcnav::Error naming the field (prefix + "." + name) when a value is out of range
+  // throws rcnav::Error naming the field (prefix + "." + name) when a value is out of range;
+  // a size over its hard cap (size, inputs, outputs above; nnz(Wres) = size x round(connectivity x
+  // size) <= 5e7) is Error(kLimit) (core/size_check.h)
   void validate(const std::string& prefix = "reservoir") const;
   // strict JSON conversion (unknown keys are errors); field names as in this struct
   static ReservoirParams from_json(const Json& j, const std::string& prefix = "reservoir");

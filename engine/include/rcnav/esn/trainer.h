@@ -64,9 +64,12 @@ struct TrainingRun {
 inline constexpr std::uint64_t kStreamFreeRunTraining = 0x636c6f6f70;  // "cloop"
 
 struct FreeRunTrainingOptions {
-  int rounds = 0;          // free-run training rounds after the teacher-forced fit (0 ... 1000; 0 = none)
+  // hard caps (Error(kLimit) above them: core/size_check.h; a server applies tighter limits)
+  static constexpr int kMaxRounds = 1000;
+  static constexpr int kMaxHorizon = 1'000'000;
+  int rounds = 0;          // free-run training rounds after the teacher-forced fit (0 ... kMaxRounds; 0 = none)
   int anchor_every = 100;  // steps between the starts of the free runs in a training run (>= 1)
-  int horizon = 100;       // steps per free run (>= 1)
+  int horizon = 100;       // steps per free run (1 ... kMaxHorizon)
   bool validate_candidates = false;  // free-run CV: every (λ, fold) candidate gets the rounds on its
                            // training folds before it is validated (about folds x λ count times
                            // the cost); false: λ is validated on the teacher-forced fit
@@ -89,16 +92,19 @@ struct FreeRunTrainingOptions {
 //   "free_run_steps"     0: free steps scored per held-out run by free-run CV (0: to its end)
 //   "free_run_training"  FreeRunTrainingOptions (rounds 0 = teacher forcing only)
 struct ReadoutOptions {
+  static constexpr int kMaxFreeRunSteps = 100'000'000;  // hard cap of free_run_steps (Error(kLimit) above)
   Precision precision = Precision::kDouble;  // state precision of the runs
   FeatureSpec features;                      // what the readout reads
   RidgeOptions ridge;                        // λ (without grid), bias penalty, backend
   CvOptions cv;                              // λ grid and folds; lambdas empty = fixed λ
-  int free_run_steps = 0;   // kFreeRun: free steps scored per held-out run (0: to its end)
+  int free_run_steps = 0;   // kFreeRun: free steps scored per held-out run (0: to its end; <= kMaxFreeRunSteps)
   FreeRunTrainingOptions free_run_training;   // free-run training rounds after the fit (default none)
 
-  // throws Error naming prefix + "." + the field
+  // throws Error naming prefix + "." + the field; a size over its hard cap (cv's λ count and
+  // folds, free_run_steps, free_run_training's rounds and horizon) is Error(kLimit)
   void validate(const std::string& prefix = "readout") const;
-  // strict JSON, the keys above (all optional; unknown keys are errors naming the field)
+  // strict JSON, the keys above (all optional; unknown keys are errors naming the field); every
+  // size is checked against its hard cap before anything is built from it (the λ grid)
   static ReadoutOptions from_json(const Json& j, const std::string& prefix = "readout");
   // canonical JSON: every key, "cv": null without a grid; from_json(to_json()) == *this
   Json to_json() const;

@@ -44,10 +44,18 @@ enum SeedPurpose : std::uint64_t {
   kPurposeClosedLoop = 5, // index = run
 };
 
+// ---- hard caps -----------------------------------------------------------------------------------
+// The readers of these blocks refuse a size above its cap with Error(kLimit) (core/size_check.h),
+// before anything is allocated from it; a server applies its own, tighter limits on top.
+inline constexpr double kMaxSteps = 50'000'000;        // simulation.steps
+inline constexpr int kMaxEpisodes = 10000;              // simulation.episodes
+inline constexpr int kMaxDecimateFactor = 100000;       // preprocessing.decimate.factor
+inline constexpr int kMaxSplitSamples = 10'000'000;     // split.train, split.test (and the kinds' sample counts)
+
 // ---- simulation ----------------------------------------------------------------------------------
 struct SimulationConfig {
-  std::int64_t steps = 0;  // raw steps (used when episodes == 0)
-  int episodes = 0;        // T-maze episodes
+  std::int64_t steps = 0;  // raw steps (used when episodes == 0; <= kMaxSteps)
+  int episodes = 0;        // T-maze episodes (<= kMaxEpisodes)
   static SimulationConfig from_json(const Json& j, const std::string& prefix = "simulation");
   Json to_json() const;  // {"steps"} or {"episodes"}: the one given
   bool operator==(const SimulationConfig&) const = default;
@@ -90,7 +98,8 @@ Json reservoir_to_json(const esn::ReservoirParams& p);
 // defaults: docs/engine-readout.md).
 
 // Reads a "split" block {"train", "test", "washout"} (each optional, keeping the given values):
-// train in [10, 1e7], test in [1, 1e7], washout >= 0; errors name field + ".key".
+// train in [10, kMaxSplitSamples], test in [1, kMaxSplitSamples] (above: Error(kLimit)),
+// washout >= 0; errors name field + ".key".
 void read_step_split(const Json& j, const std::string& field, int* train, int* test, int* washout);
 
 // Checks that a step split fits: each of the readout's CV segments (1 without a λ grid) is longer

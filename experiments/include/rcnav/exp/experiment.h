@@ -48,6 +48,8 @@ struct ReservoirParams;  // rcnav/esn/reservoir.h
 
 namespace rcnav::exp {
 
+struct SimulationConfig;  // rcnav/exp/common.h
+
 // What a running experiment may use: the threads, a progress callback and a cancel flag.
 struct RunContext {
   ExecutionContext* ctx = nullptr;
@@ -80,26 +82,30 @@ class KindConfig {
   virtual Json to_json() const = 0;  // the kind's fields, canonical (every field, explicit)
   virtual bool equals(const KindConfig& other) const = 0;
   virtual Cost cost(const Experiment& e) const = 0;
-  // the kind's "readout" / "reservoir" block (nullptr when the kind has none): typed access for
-  // limits that look at one option (the server's free-run training rounds, the reservoir size)
+  // the kind's "readout" / "reservoir" / "simulation" block (nullptr when the kind has none): typed
+  // access for limits that look at one option (the server's free-run training rounds, λ count,
+  // reservoir size, simulated steps)
   virtual const esn::ReadoutOptions* readout() const = 0;
   virtual const esn::ReservoirParams* reservoir() const = 0;
+  virtual const SimulationConfig* simulation() const = 0;
 };
 
 // A validated experiment: the common fields and the kind's typed config. Parse once, at the
 // boundary; everything after works on this value.
 struct Experiment {
+  static constexpr int kMaxRuns = 1000;  // hard cap of runs (Error(kLimit) above; core/size_check.h)
   std::string name;
   std::string kind;
   std::string description;           // "" when absent
   std::uint64_t seed = 1;
-  int runs = 1;                      // [1, 1000]
-  int threads = 0;                   // [0, 256]; 0 = the caller's execution context
+  int runs = 1;                      // [1, kMaxRuns]
+  int threads = 0;                   // [0, 256] (above: Error(kLimit)); 0 = the caller's execution context
   Json paper = Json::object();       // the published figures ({} when absent)
   std::shared_ptr<const KindConfig> config;  // the kind's fields (never null after parse)
 
   // Parsing is validation: the common fields, then the kind's (unknown keys and wrong types are
-  // Errors naming the field, e.g. "readout.cv.folds").
+  // Errors naming the field, e.g. "readout.cv.folds"; every size field of every kind is bounded
+  // by a hard cap, Error(kLimit) above it, checked before anything is built from it).
   static Experiment parse(const Json& j);
   // Canonical JSON: the common fields ("description" and "paper" only when not empty) and every
   // field of the kind's config, defaults made explicit; parse(to_json()) == *this.
@@ -127,7 +133,8 @@ struct ExperimentKind {
   std::function<std::map<std::string, std::string>(const Json& result)> figures;
 };
 
-// The holder of a kind's config type C. C provides
+// The holder of a kind's config type C (its blocks are members readout / reservoir / simulation,
+// or those of a member `base`, a config it extends). C provides
 //   static C parse(JsonReader& r, const Experiment& common);   the kind's fields
 //   Json to_json() const;                                       the kind's fields, canonical
 //   Cost cost(const Experiment& e) const;
@@ -144,10 +151,17 @@ struct TypedConfig final : KindConfig {
   Cost cost(const Experiment& e) const override { return value.cost(e); }
   const esn::ReadoutOptions* readout() const override {
     if constexpr (requires { value.readout; }) return &value.readout;
+    else if constexpr (requires { value.base.readout; }) return &value.base.readout;
     else return nullptr;
   }
   const esn::ReservoirParams* reservoir() const override {
     if constexpr (requires { value.reservoir; }) return &value.reservoir;
+    else if constexpr (requires { value.base.reservoir; }) return &value.base.reservoir;
+    else return nullptr;
+  }
+  const SimulationConfig* simulation() const override {
+    if constexpr (requires { value.simulation; }) return &value.simulation;
+    else if constexpr (requires { value.base.simulation; }) return &value.base.simulation;
     else return nullptr;
   }
 };

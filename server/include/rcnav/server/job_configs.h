@@ -144,6 +144,13 @@ Json readout_to_json(const esn::TrainOptions& o);
 void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const Limits& limits,
                                     const std::string& field);
 
+// The server's limits on an experiment's single options, from its typed config: runs
+// (max_runs), simulation.steps / episodes (max_steps / max_episodes), reservoir.size
+// (max_reservoir_size), readout.cv λ count and folds (max_cv_lambdas / max_cv_folds),
+// readout.free_run_steps (max_steps), readout.free_run_training (check_free_run_training_limits).
+// Error(kLimit) naming "config.<field>".
+void check_experiment_limits(const exp::Experiment& e, const Limits& limits);
+
 // Columns of the channels (data::channel_columns with the environment's pose box and label
 // widths); Error naming "field[i]" on an unknown channel.
 std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,

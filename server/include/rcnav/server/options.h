@@ -17,7 +17,7 @@ struct Limits {
   std::size_t max_body_bytes = 4u << 20;  // largest request body (413 above)
   int max_reservoir_size = 5000;          // largest reservoir N in a train/experiment job
   std::int64_t max_steps = 1'000'000;     // largest number of raw simulator / reservoir steps per run
-  std::int64_t max_total_steps = 2'000'000;  // largest robots x steps of a simulate job (~450 B per row)
+  std::int64_t max_total_steps = 2'000'000;  // largest robots x steps of a simulate job (~0.9-1.8 KB per row)
   int max_runs = 100;                     // largest "runs" (reservoirs) of an experiment job
   int max_robots = 64;                    // largest number of robots in a simulate job
   int max_free_run_rounds = 50;           // largest readout free_run_training.rounds of a train/experiment job
