@@ -183,6 +183,9 @@ Cost data_cost(const sim::Environment& env, const SimulationConfig& s, const Pre
     const double taps = 2.0 * r.filter.half_length_factor * std::max(r.p, r.q) + 1.0;
     c.add_work("preprocessing.resample.q", rows * (taps / r.p) * 2.0 * (3 * sim::kSensors + 4) + taps * 50.0);
     c.add_bytes("preprocessing.resample.q", taps * 8.0);  // the filter
+    // the channel columns being filtered, in and out, on the threads (measured: a localisation
+    // run of 1,000,000 steps with noise and q = 30 peaked at 929 MB; estimated 952 MB)
+    c.add_bytes(field, 4.0 * robots * steps * 8.0);
   }
   if (pp.resample || pp.decimate) c.add_bytes(field, rows * data::kDatasetBytesPerRow);
   return c;

@@ -18,6 +18,11 @@ namespace {
 // a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
 // heading (doubles) and location, target, episode (int32)
 using data::kDatasetBytesPerRow;
+// a stored dataset being loaded: the npz file's buffer beside the decoded arrays (measured: an
+// evaluate of 50,000 rows peaked at 59 MB where the dataset counted once gave 41 MB)
+constexpr double kLoadedBytesPerRow = 2 * kDatasetBytesPerRow;
+// a number of a result array (predictions, desired values, paths) as JSON, then as text
+constexpr double kResultBytesPerValue = 24;
 // peak memory of a simulation: every robot's growing dataset vectors (with their growth slack:
 // up to twice the 452 B of a row just after a doubling), and, for the robot being stored, its
 // copy and the npz writer's buffers (docs/server.md, "Limits": 1 robot x 400,000 / 524,300 /
@@ -67,10 +72,12 @@ Cost TrainJob::cost() const {
   const bool cv = !readout.cv.lambdas.empty();
   const double L = cv ? static_cast<double>(readout.cv.lambdas.size()) : 0.0, k = cv ? readout.cv.folds : 1;
   Cost c;
-  c.add_bytes("dataset", static_cast<double>(dataset_rows) * kDatasetBytesPerRow);
+  c.add_bytes("dataset", static_cast<double>(dataset_rows) * kLoadedBytesPerRow);
   c.add_bytes("end", T * (I + O) * 8);
-  // the weights and the Gram statistics: a group per fold, the total and a working copy
-  c.add_bytes("reservoir.size", weight_bytes(p) + (k + 2) * F * F * 8);
+  // the weights and the Gram statistics: a group per fold, the total, a working copy and the
+  // solver's factor (measured: N = 2500 on 5,000 rows with a fixed λ peaked at 196 MB; without
+  // the factor the estimate was 166 MB)
+  c.add_bytes("reservoir.size", weight_bytes(p) + (k + 3) * F * F * 8);
   c.add_reservoir("end", N * T, T * (step + F * F + 2 * F * O));
   c.add_ridge("reservoir.size", 1, solve_flops(F, O));
   if (cv) {
@@ -88,10 +95,16 @@ Cost TrainJob::cost() const {
     const double work = fr.rounds * each * (rows * (step + F * F + 2 * F * O) + solve_flops(F, O));
     c.add_reservoir("readout.free_run_training.rounds", fr.rounds * each * rows * N, work);
     // the teacher-forced states of every training row are kept for the anchors (esn::train:
-    // rows x N doubles; 40 GB for 5000 units x 1,000,000 rows), then the free runs of a round
-    // are one batch (a state per anchor) and the rows they add
+    // rows x N doubles; 40 GB for 5000 units x 1,000,000 rows); the free runs of a round are one
+    // batch, a column per anchor, each with its state and a feature block of up to block_rows
+    // rows (min(horizon, block_rows) x (F + O) doubles); the rounds' Gram sums and solver
+    // (measured: N = 500 / 1000 on 20,000 / 50,000 rows with 2 rounds peaked at 160 / 895 MB,
+    // estimated 201 / 930 MB)
+    const double anchors = T / fr.anchor_every + 1;
     c.add_bytes("end", T * N * 8);
-    c.add_bytes("readout.free_run_training.horizon", (T / fr.anchor_every) * (N + F) * 8);
+    c.add_bytes("readout.free_run_training.horizon",
+                anchors * (N + std::min<double>(fr.horizon, readout.block_rows) * (F + O)) * 8);
+    c.add_bytes("readout.free_run_training.rounds", 5 * F * F * 8);
     if (fr.validate_candidates)
       c.add_bytes("readout.free_run_training.validate_candidates", L * k * F * F * 8);
   }
@@ -103,8 +116,9 @@ namespace {
 // what running a stored model over `rows` rows holds: the dataset, its matrices, the weights
 void add_model_bytes(Cost& c, const StoredModel& m, double rows, const std::string& rows_field) {
   const double I = m.reservoir.inputs, O = m.reservoir.outputs;
-  c.add_bytes("dataset", static_cast<double>(m.dataset_rows) * kDatasetBytesPerRow);
+  c.add_bytes("dataset", static_cast<double>(m.dataset_rows) * kLoadedBytesPerRow);
   c.add_bytes(rows_field, rows * (I + O) * 8 + 3 * rows * O * 8);  // inputs, targets, predictions
+  c.add_bytes(rows_field, 4 * rows * O * kResultBytesPerValue);  // the result: predicted, desired, paths
   c.add_bytes("model", weight_bytes(m.reservoir));
 }
 

@@ -332,7 +332,7 @@ TEST_F(Kinds, TrainCostClosedFormAndDominantFields) {
   EXPECT_DOUBLE_EQ(k.ridge_solves, 1);
   EXPECT_DOUBLE_EQ(k.work, T * (step + F * F + 2 * F * O) + solve);
   const double weights = 0.1 * N * N * 12 + N * 34 * 8 + 64 * N;
-  EXPECT_DOUBLE_EQ(k.peak_bytes, 5000 * 452.0 + T * 36 * 8 + weights + 3 * F * F * 8);
+  EXPECT_DOUBLE_EQ(k.peak_bytes, 5000 * 2 * 452.0 + T * 36 * 8 + weights + 4 * F * F * 8);
   EXPECT_EQ(k.dominant_work_field(), "end");
   EXPECT_EQ(k.dominant_memory_field(), "dataset");
 

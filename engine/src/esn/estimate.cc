@@ -95,8 +95,12 @@ Cost estimate_train(const RunShape& s, const TrainOptions& o, const std::string&
   const double gram = groups * (f * f + f * m + m * m) * 8.0;
   c.add_bytes(s.size_field, w * (gram + 3.0 * f * f * 8.0 + o.block_rows * f * (state_bytes(o.precision) + 8.0)));
   if (frt.rounds > 0) {
-    c.add_bytes(rounds_field, w * gram);         // the rounds' own accumulator
+    c.add_bytes(rounds_field, w * (gram + 4.0 * f * f * 8.0));  // the rounds' own accumulator, sums, solver
     c.add_bytes(s.rows_field, w * rows * n * 8.0);  // teacher-forced states: the anchors
+    // a round's batch: a column per anchor, its state and a feature block of up to block_rows rows
+    const double anchors = rows / frt.anchor_every + s.runs;
+    c.add_bytes(readout + ".free_run_training.horizon",
+                w * anchors * (n + std::min<double>(frt.horizon, o.block_rows) * (f + m)) * 8.0);
   }
   if (free_cv) c.add_bytes(lambda_field, w * lambdas * free_rows * m * 8.0);
   // per reservoir: the packed operator of the worker, the readouts, saved states

@@ -16,7 +16,9 @@
 // Model of the memory (bytes) held at the peak, for `workers` reservoirs trained at once:
 //   per worker  Gram groups (folds or 1) × (F² + F·M) × 8, CV / ridge buffers 3·F² × 8, a feature
 //               block block_rows × F × sizeof(state), the teacher-forced states of every step
-//               (rows × N × 8, only with free-run training), a second Gram accumulator (rounds),
+//               (rows × N × 8, only with free-run training), a second Gram accumulator and
+//               the rounds' sums and solver (rounds), a round's batch: per anchor a state and a
+//               feature block of min(horizon, block_rows) × (F + M) × 8 (the horizon field),
 //               free-run CV predictions (λ count × rows × M × 8)
 //   per reservoir  the packed operator and Wres in CSR: nnz × (8 + sizeof(state) + 8), readouts
 //               M × F × 8, saved states (runs × N × 8 for free-run CV or keep_final_states)

@@ -114,7 +114,8 @@ int cost_workers(const Experiment& e);
 // Simulating `robots` recordings of `steps` raw steps each (charged to "simulation.steps" or
 // "simulation.episodes"), then the preprocessing: noise, resampling ("preprocessing.resample.q")
 // or decimation. Memory: the raw recordings, the noisy copy and the preprocessed datasets held
-// together (per robot, robots at once).
+// together (per robot, robots at once), with resampling its filter and the channel columns it
+// works on.
 Cost data_cost(const sim::Environment& env, const SimulationConfig& sim, const PreprocessConfig& pp, double robots,
                double steps_per_robot);
 // The usual reservoir work of a kind: `reservoirs` reservoirs built from `p` (inputs, outputs and
