@@ -374,6 +374,10 @@ void read_map_options(const Json* m, const std::string& field, ProjectionOptions
   if (!(quality->tolerance > 0) || quality->tolerance > 1e4) throw Error(mr.field("tolerance"), "must be in (0, 10000]");
   if (!(quality->coverage_step > 0) || quality->coverage_step > 1e4)
     throw Error(mr.field("coverage_step"), "must be in (0, 10000]");
+  // the step sizes the wall samples (wall length / step of them): a resource bound, like a count
+  if (quality->coverage_step < kMinCoverageStep)
+    throw Error(ErrorCode::kLimit, mr.field("coverage_step"),
+                "must be at least 0.01 d.u. (the wall samples: outline length / coverage_step)");
   if (!(projection->max_reading > 0) || projection->max_reading > 1.5)
     throw Error(mr.field("max_reading"), "must be in (0, 1.5]");
 }

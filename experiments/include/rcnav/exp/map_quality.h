@@ -88,8 +88,11 @@ MapPoints project_readings(const double* readings, const double* px, const doubl
 struct MapQualityOptions {
   double tolerance = 10.0;     // d.u.: a point closer than this to a wall is "on the wall"
   double coverage_step = 10.0; // d.u.: spacing of the wall samples of the coverage figure
+                               // (the "map" reader: [kMinCoverageStep, 10000]; below: Error(kLimit))
   bool operator==(const MapQualityOptions&) const = default;
 };
+
+inline constexpr double kMinCoverageStep = 0.01;  // d.u.: bounds the number of wall samples
 
 // Reads an experiment's optional "map" block {"tolerance", "coverage_step", "max_reading"} into
 // the options (absent block: keeps them); errors name field + ".key".
