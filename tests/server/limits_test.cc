@@ -129,6 +129,21 @@ TEST_F(Limited, ResampleFactorsAndFilterAreBounded) {
             2 * 100 * 30 * 8.0);
 }
 
+TEST_F(Limited, MapAndPathSizesAreBounded) {
+  Json m = preset("map_e4");
+  m["map"] = {{"coverage_step", 1e-9}};  // 1e12 wall samples
+  expect_error(inline_job(m), "config.map.coverage_step");
+  m = preset("map_e4");
+  m["inputs"] = std::vector<std::string>(65, m["inputs"][0].get<std::string>());
+  expect_error(inline_job(m), "config.inputs");
+  Json p = preset("path_e4");
+  p["dream"]["windows"] = std::vector<int>(101, 200);
+  expect_error(inline_job(p), "config.dream.windows");
+  p = preset("path_e4");
+  p["dream"]["steps"] = 1'000'001;
+  expect_error(inline_job(p), "config.dream.steps");
+}
+
 // ---- the four sizes that answered 400 over their engine caps, now 422 like every limit
 
 TEST_F(Limited, SizesOverTheEngineCapsAreLimitsNotInvalidArguments) {
