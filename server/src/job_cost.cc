@@ -1,7 +1,7 @@
 // The cost of every job kind, from its typed config (rcnav::Cost: flops and peak bytes, each
 // share charged to the request field responsible). The constants per row and per step were
 // measured on the job service (docs/server.md, "Limits": the train, evaluate and simulate estimates
-// were 0.7 to 1.4 times the measured peaks); the formulas count the dominant terms:
+// are 1.0 to 1.4 times the measured peaks); the formulas count the dominant terms:
 //   reservoir step   2 nnz(Wres) + 2 N (inputs + fed-back outputs) + 10 N     (sparse step, tanh)
 //   Gram row         F² + 2 F O                                               (XᵀX, XᵀY)
 //   ridge solve      F³ / 3 + 2 F² O + 2 F²                                   (Cholesky, solve)
@@ -75,12 +75,15 @@ Cost TrainJob::cost() const {
   c.add_bytes("dataset", static_cast<double>(dataset_rows) * kLoadedBytesPerRow);
   c.add_bytes("end", T * (I + O) * 8);
   // the weights and the Gram statistics: a group per fold, the total, a working copy and the
-  // solver's factor (measured: N = 2500 on 5,000 rows with a fixed λ peaked at 196 MB; without
-  // the factor the estimate was 166 MB)
+  // solver's factor (measured: N = 2500 on 5,000 rows with a fixed λ peaked at 210 MB, estimated
+  // 220 MB; without the factor and the npz buffer 166 MB)
   c.add_bytes("reservoir.size", weight_bytes(p) + (k + 3) * F * F * 8);
   c.add_reservoir("end", N * T, T * (step + F * F + 2 * F * O));
   c.add_ridge("reservoir.size", 1, solve_flops(F, O));
   if (cv) {
+    // a fold's training sums and the solver's working copy (measured: N = 2000 on 10,000 rows with
+    // 5 λ x 3 folds peaked at 223 MB; without these the estimate was 217 MB)
+    c.add_bytes("reservoir.size", 2 * F * F * 8);
     c.add_ridge("readout.cv.lambda_count", L * k, L * k * (solve_flops(F, O) + (k + 1) * F * F));
     if (readout.cv.validation == esn::CvOptions::Validation::kFreeRun) {
       // every candidate runs free over its held-out fold: L x the rows in all
@@ -98,8 +101,8 @@ Cost TrainJob::cost() const {
     // rows x N doubles; 40 GB for 5000 units x 1,000,000 rows); the free runs of a round are one
     // batch, a column per anchor, each with its state and a feature block of up to block_rows
     // rows (min(horizon, block_rows) x (F + O) doubles); the rounds' Gram sums and solver
-    // (measured: N = 500 / 1000 on 20,000 / 50,000 rows with 2 rounds peaked at 160 / 895 MB,
-    // estimated 201 / 930 MB)
+    // (measured: N = 500 / 1000 on 20,000 / 50,000 rows with 2 rounds peaked at 203 / 932 MB,
+    // estimated 212 / 958 MB)
     const double anchors = T / fr.anchor_every + 1;
     c.add_bytes("end", T * N * 8);
     c.add_bytes("readout.free_run_training.horizon",

@@ -44,8 +44,11 @@ TEST(Estimate, CountsFollowTheOptions) {
   EXPECT_EQ(estimate_train(s, o).dominant_work_field(), "readout.cv.lambda_count");
   o = TrainOptions();
   o.free_run_training.rounds = 1;
+  o.free_run_training.horizon = 10;  // (at horizon = anchor_every a round's batch holds as much)
   s.rows = 1e6;
   EXPECT_EQ(estimate_train(s, o).dominant_memory_field(), "rows");
+  o.free_run_training.horizon = 100;
+  EXPECT_EQ(estimate_train(s, o).dominant_memory_field(), "readout.free_run_training.horizon");
   s.rows = 5000;
   s.size = 3000;
   TrainOptions fixed;

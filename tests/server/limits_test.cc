@@ -224,10 +224,16 @@ TEST_F(Limited, FreeRunTrainingCountsTheTeacherForcedStates) {
   const Json body = {{"kind", "train"},
                      {"dataset", "ds_big"},
                      {"reservoir", {{"size", 5000}, {"connectivity", 0.01}}},
-                     {"readout", {{"cv", nullptr}, {"free_run_training", {{"rounds", 1}}}}}};
+                     {"readout", {{"cv", nullptr}, {"free_run_training", {{"rounds", 1}, {"horizon", 10}}}}}};
   const Cost c = TrainJob::from_json(body, ctx).cost();
   EXPECT_GE(c.peak_bytes, 1e6 * 5000 * 8.0);
   EXPECT_EQ(c.dominant_memory_field(), "end");
+  // and a round's batch: a feature block of min(horizon, 256) rows per anchor
+  Json long_runs = body;
+  long_runs["readout"]["free_run_training"]["horizon"] = 1000;
+  long_runs["readout"]["free_run_training"]["anchor_every"] = 100;
+  const Cost b = TrainJob::from_json(long_runs, ctx).cost();
+  EXPECT_GE(b.bytes_by_field.at("readout.free_run_training.horizon"), 1e4 * 256 * 5000 * 8.0);
   limits.max_job_work = 1e30;
   expect_error(body, "end", ErrorCode::kLimit, "--max-job-memory");
 }
