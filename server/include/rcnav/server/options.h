@@ -17,6 +17,7 @@ struct Limits {
   std::size_t max_body_bytes = 4u << 20;  // largest request body (413 above)
   int max_reservoir_size = 5000;          // largest reservoir N in a train/experiment job
   std::int64_t max_steps = 1'000'000;     // largest number of raw simulator / reservoir steps per run
+                                          // (simulate, train/evaluate rows, dream, an experiment's simulation.steps)
   std::int64_t max_total_steps = 2'000'000;  // largest robots x steps of a simulate job (~0.9-1.8 KB per row)
   int max_runs = 100;                     // largest "runs" (reservoirs) of an experiment job
   int max_robots = 64;                    // largest number of robots in a simulate job
@@ -27,10 +28,10 @@ struct Limits {
                                           // 1-2.4e9 flop/s measured on 2 busy cores)
   double max_job_memory = 4e9;            // estimated peak bytes of the job's data
   // size fields without a flag of their own
-  int max_cv_lambdas = 100;               // λ candidates of readout.cv
+  int max_cv_lambdas = 100;               // λ candidates of readout.cv (train and experiment jobs)
   int max_cv_folds = 20;                  // readout.cv.folds
   int max_channels = 32;                  // names in a train job's inputs / outputs
-  int max_episodes = 10000;               // episodes of a simulate job
+  int max_episodes = 10000;               // episodes of a simulate job, an experiment's simulation.episodes
 };
 
 // What happens at start-up to a job that was running when the previous process died.
