@@ -1,0 +1,152 @@
+// Fuzz target: a request body through the job service's submission path, without HTTP.
+//
+// bytes -> the nesting check of the service (Service::Impl::body_json: deeper than 64 levels is
+// refused before parsing) -> rcnav::parse_json(text, "body") -> for an object,
+// server::prepare_job(body, Limits{}, store) against a store in a temporary data directory that
+// holds a dataset and a model row (so train / evaluate / dream requests get past the id lookup).
+// Every JSON the service would send or store is serialised both ways (fuzz_common.h): the error
+// document of an rcnav::Error, and for an accepted request its canonical request and estimate.
+// Invariant of an accepted request: the canonical JSON parses again to the same canonical JSON
+// (a stored job is recovered that way after a restart).
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include <unistd.h>
+
+#include "fuzz_common.h"
+#include "rcnav/core/error.h"
+#include "rcnav/core/json_read.h"
+#include "rcnav/esn/readout.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/server/job_kinds.h"
+#include "rcnav/server/options.h"
+#include "rcnav/server/store.h"
+
+namespace {
+
+using rcnav::Json;
+namespace fs = std::filesystem;
+namespace srv = rcnav::server;
+
+// A data directory for the whole process, removed at exit.
+struct FuzzStore {
+  fs::path dir;
+  std::unique_ptr<srv::Store> store;
+  FuzzStore() {
+    dir = fs::temp_directory_path() / ("rcnav_fuzz_store_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    store = std::make_unique<srv::Store>(dir.string());
+    // the rows that tests/server/job_kinds_test.cc uses: parsing reads their metadata only
+    store->insert_artifact("datasets", {"ds_e1", "job_1", 1, {{"steps", 5000}, {"environment", "e1"}}});
+    store->insert_artifact("datasets", {"ds_other", "job_2", 2, {{"steps", 5000}, {"environment", "tmaze"}}});
+    rcnav::esn::ReservoirParams p;
+    p.size = 50;
+    p.inputs = 34;
+    p.outputs = 2;
+    Json in_cols = Json::array();
+    for (const char* g : {"distance", "colour"})
+      for (int j = 0; j < 17; ++j) in_cols.push_back(std::string(g) + "_" + std::to_string(j));
+    store->insert_artifact("models", {"mdl_1", "job_3", 3,
+                                      {{"dataset", "ds_e1"},
+                                       {"environment", "e1"},
+                                       {"inputs", {"distance", "colour"}},
+                                       {"outputs", {"x_norm", "y_norm"}},
+                                       {"input_columns", in_cols},
+                                       {"output_columns", {"x_norm", "y_norm"}},
+                                       {"pose", {{"x_min", 0}, {"x_max", 10}, {"y_min", 0}, {"y_max", 5}}},
+                                       {"reservoir", p.to_json()},
+                                       {"features", rcnav::esn::FeatureSpec{}.to_json()}}});
+  }
+  ~FuzzStore() {
+    store.reset();
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+FuzzStore& fuzz_store() {
+  static FuzzStore s;
+  return s;
+}
+
+// Service::Impl::body_json's check (server/src/service.cc), which runs before parse_json
+bool too_deep(std::string_view text, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (char c : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) return true;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return false;
+}
+
+void send_error(const rcnav::Error& e) {
+  Json doc = {{"error", {{"code", rcnav::error_code_name(e.code())}, {"message", e.message()}, {"field", e.field()}}}};
+  rcnav::fuzz::dump_both(doc, "error document");
+}
+
+void submit(const Json& body) {
+  static const srv::Limits limits;
+  srv::Store& store = *fuzz_store().store;
+  srv::PreparedJob job;
+  try {
+    job = srv::prepare_job(body, limits, store);
+  } catch (const rcnav::Error& e) {
+    send_error(e);
+    return;
+  }
+  if (!job.request) rcnav::fuzz::finding("prepare_job returned no request");
+  Json canonical = job.request->to_json();
+  rcnav::fuzz::dump_both(canonical, "canonical request");
+  rcnav::fuzz::dump_both(job.estimate.to_json(), "estimate");
+  // recovery after a restart: the stored canonical request is parsed again
+  try {
+    srv::JobContext ctx{limits, store};
+    Json again = srv::parse_job(canonical, ctx)->to_json();
+    if (again != canonical)
+      rcnav::fuzz::finding("canonical request changes when parsed again: " + canonical.dump(-1, ' ', false, Json::error_handler_t::replace) +
+                           " -> " + again.dump(-1, ' ', false, Json::error_handler_t::replace));
+  } catch (const rcnav::Error& e) {
+    rcnav::fuzz::finding(std::string("canonical request of an accepted job is refused: ") + e.what() + ": " +
+                         canonical.dump(-1, ' ', false, Json::error_handler_t::replace));
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  std::string_view text(reinterpret_cast<const char*>(data), size);
+  if (text.empty() || too_deep(text, 64)) return 0;  // the service answers 400 without parsing
+  try {
+    Json body;
+    try {
+      body = rcnav::parse_json(text, "body");
+    } catch (const rcnav::Error& e) {
+      send_error(e);
+      return 0;
+    } catch (const nlohmann::json::out_of_range& e) {
+      if (e.id != 406) throw;
+      rcnav::fuzz::known("number", std::string("parse_json threw ") + e.what());
+      return 0;
+    }
+    if (!body.is_object()) return 0;  // 400 "expected a JSON object"
+    submit(body);
+  } catch (const std::exception& e) {
+    rcnav::fuzz::finding(std::string("uncaught exception: ") + e.what());
+  }
+  return 0;
+}
