@@ -11,6 +11,9 @@ PACKAGES=(
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
   chromium wrk nodejs
+  # the fuzz and sanitizer runs (scripts/fuzz.sh, scripts/test_sanitizers.sh): clang 14 with
+  # libFuzzer and the sanitizer runtimes, and ccache for their extra build directories
+  clang libclang-rt-14-dev ccache
 )
 
 missing=()
