@@ -88,6 +88,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       rcnav::fuzz::known("number", std::string("parse_json threw ") + e.what());
       return 0;
     }
+    rcnav::fuzz::check_duplicate_keys(text);
     experiment(j);
     round_trip<rcnav::esn::ReservoirParams>(j, "reservoir", "reservoir");
     round_trip<rcnav::esn::ReadoutOptions>(j, "readout", "readout");

@@ -143,6 +143,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       rcnav::fuzz::known("number", std::string("parse_json threw ") + e.what());
       return 0;
     }
+    rcnav::fuzz::check_duplicate_keys(text);
     if (!body.is_object()) return 0;  // 400 "expected a JSON object"
     submit(body);
   } catch (const std::exception& e) {
