@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Runs a representative subset of the test suite once under AddressSanitizer (with
+# LeakSanitizer) and UndefinedBehaviorSanitizer, in its own build directory.
+#
+#   scripts/test_sanitizers.sh
+#
+# Configures build-asan (gcc, RelWithDebInfo with -O1 -g1 and assertions on,
+# -DRCNAV_SANITIZE="address;undefined": every unit and link with -fsanitize=address,undefined
+# -fno-sanitize-recover=all, so UB ends the process and fails its test; $RCNAV_ASAN_BUILD_DIR to
+# change it), builds only the test programs of the subset and runs them with ctest.
+#
+# SUBSET (see docs/testing.md for the measured times):
+SUBSET_TARGETS=(core_tests data_tests simulator_tests experiments_tests server_tests rcnav
+                fuzz_job_request_replay fuzz_configs_replay)
+# ctest: every test of those programs, the curl smoke test of the real server and the corpus
+# replay of the fuzz entry points. Left out: engine_tests (the numerical kernels, ridge, CV and
+# the reference checks: most of the suite's run time, several times longer under ASan; the
+# engine's code is still run by the experiments and server tests above), web_browser (Chromium
+# driving the page: the server side is what smoke covers) and package_consumer (installs and
+# builds another project: no code of its own to sanitize).
+CTEST_EXCLUDE='(_NOT_BUILT|^web_browser|^package_consumer)$'
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR="${RCNAV_ASAN_BUILD_DIR:-build-asan}"
+if [ ! -f "$BUILD_DIR/build.ninja" ]; then
+  LAUNCHER=()
+  if command -v ccache >/dev/null; then
+    LAUNCHER=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  fi
+  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" "${LAUNCHER[@]}" \
+    -DRCNAV_SANITIZE="address;undefined" -DRCNAV_BUILD_BENCH=OFF
+fi
+start=$(date +%s)
+cmake --build "$BUILD_DIR" -j "${RCNAV_JOBS:-2}" --target "${SUBSET_TARGETS[@]}"
+built=$(date +%s)
+echo "sanitizers: build $((built - start)) s"
+
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+set +e
+ctest --test-dir "$BUILD_DIR" --output-on-failure -j "${RCNAV_JOBS:-2}" -E "$CTEST_EXCLUDE"
+rc=$?
+set -e
+echo "sanitizers: tests $(( $(date +%s) - built )) s, total $(( $(date +%s) - start )) s"
+exit "$rc"
