@@ -9,7 +9,8 @@
 # -fno-sanitize-recover=all, so UB ends the process and fails its test; $RCNAV_ASAN_BUILD_DIR to
 # change it), builds only the test programs of the subset and runs them with ctest.
 #
-# SUBSET (see docs/testing.md for the measured times):
+# SUBSET (docs/testing.md has the measured times: ~20 min build + ~5 min tests from scratch on
+# 2 idle cores, estimated from the CPU time; ~61 min wall on 2 cores shared with two other builds):
 SUBSET_TARGETS=(core_tests data_tests simulator_tests experiments_tests server_tests rcnav
                 fuzz_job_request_replay fuzz_configs_replay)
 # ctest: every test of those programs, the curl smoke test of the real server and the corpus
