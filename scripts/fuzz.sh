@@ -13,8 +13,6 @@
 # leak, timeout or out-of-memory leaves a reproducer in build-fuzz/fuzz-run/<target>/ whose path
 # is printed; replay one with  build-fuzz/tests/fuzz/<target> <file>  and, once fixed, copy it
 # into tests/fuzz/corpus/<target>/ as finding-<what>.json (ctest fuzz_corpus_replay replays it).
-# RCNAV_FUZZ_ALLOW_KNOWN (default 1 here) tolerates the two known findings of
-# tests/fuzz/fuzz_common.h; RCNAV_FUZZ_ALLOW_KNOWN=0 makes them findings too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS="${1:-60}"
@@ -35,7 +33,6 @@ start=$(date +%s)
 cmake --build "$BUILD_DIR" -j "${RCNAV_JOBS:-2}" --target "${TARGETS[@]}"
 echo "fuzz: build $(( $(date +%s) - start )) s"
 
-export RCNAV_FUZZ_ALLOW_KNOWN="${RCNAV_FUZZ_ALLOW_KNOWN:-1}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 RUN="$BUILD_DIR/fuzz-run"

@@ -214,7 +214,7 @@ def case_bad_input():
         expect_error(srv, 400, "invalid_argument", "kind", "POST", "/v1/jobs",
                      '{"kind": "simulate", "kind": "train", "environment": "e1"}', what="a duplicate key")
         # 3. silent clamps and defaults
-        expect_error(srv, 400, "invalid_argument", "seed", "POST", "/v1/jobs",
+        expect_error(srv, 422, "limit_exceeded", "seed", "POST", "/v1/jobs",
                      '{"kind": "simulate", "environment": "e1", "steps": 10, "seed": 18446744073709551616}',
                      what="seed 2^64")
         expect_error(srv, 400, "invalid_argument", "seed", "POST", "/v1/jobs",
@@ -300,7 +300,8 @@ def chunked_cap(srv):
           "a chunked body over --max-body -> 413 (%r)" % answer[:40])
     with open("/proc/%d/status" % srv.proc.pid) as f:
         hwm = [int(l.split()[1]) for l in f if l.startswith("VmHWM")][0]
-    check(hwm < 300 * 1024, "the server's peak memory stays small while refusing the chunked body (%d MB)" % (hwm >> 10))
+    # reading and parsing 200 MB took 881 MB before; 500 MB leaves room for a sanitizer build's shadow memory
+    check(hwm < 500 * 1024, "the server's peak memory stays small while refusing the chunked body (%d MB)" % (hwm >> 10))
     # a chunked body within the limit is read and parsed
     body = json.dumps({"kind": "simulate", "environment": "e1", "steps": 10}).encode()
     r = srv.raw(b"POST /v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Type: application/json\r\n"

@@ -22,8 +22,7 @@ foreach(t IN LISTS RCNAV_FUZZ_TARGETS)
 endforeach()
 
 # every corpus file through its entry point: the replay programs, or the libFuzzer programs with
-# -runs=0 (execute the inputs once, no fuzzing). The known findings of fuzz_common.h are
-# tolerated until the JSON boundary's fixes are in.
+# -runs=0 (execute the inputs once, no fuzzing); the finding-*.json inputs are the regressions.
 set(_replay_cmd "")
 foreach(t IN LISTS RCNAV_FUZZ_TARGETS)
   if(RCNAV_FUZZ)
@@ -34,4 +33,4 @@ foreach(t IN LISTS RCNAV_FUZZ_TARGETS)
 endforeach()
 list(JOIN _replay_cmd " && " _replay_cmd)
 add_test(NAME fuzz_corpus_replay COMMAND sh -c "${_replay_cmd}")
-set_tests_properties(fuzz_corpus_replay PROPERTIES TIMEOUT 300 ENVIRONMENT RCNAV_FUZZ_ALLOW_KNOWN=1)
+set_tests_properties(fuzz_corpus_replay PROPERTIES TIMEOUT 300)

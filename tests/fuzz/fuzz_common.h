@@ -1,20 +1,12 @@
-// Shared by the fuzz targets (tests/fuzz/*.cc): how a finding is reported, and the findings that
-// are known and being fixed elsewhere.
+// Shared by the fuzz targets (tests/fuzz/*.cc): how a finding is reported.
 //
 // A finding is a crash: a sanitizer report, an uncaught exception (libFuzzer reports it as a
 // deadly signal via std::terminate) or a broken invariant (finding() aborts with a message).
 // rcnav::Error is the expected outcome of a bad input and is never a finding.
 //
-// Known findings: the JSON boundary of rcnav/core/json_read.h has open fixes for
-//   - "utf8":   an error message quoting invalid UTF-8 makes the strict Json::dump() throw
-//               (nlohmann type_error 316);
-//   - "number": a number out of double range ("1e400") escapes parse_json as nlohmann
-//               out_of_range 406 instead of rcnav::Error;
-//   - "duplicate": parse_json accepts an object with a key twice (the last one wins) instead of
-//               refusing it (check_duplicate_keys()).
-// With RCNAV_FUZZ_ALLOW_KNOWN=1 (scripts/fuzz.sh and the corpus replay set it) these three are
-// counted and reported once on stderr but not treated as a crash, so fuzzing can look past them;
-// with it unset or 0 they are findings like any other. Once the fixes are in, drop the setting.
+// Regression inputs of the findings fixed so far are kept in corpus/<target>/finding-*.json
+// (invalid UTF-8 in an error message, 1e400, a duplicate key, a λ grid of 1e9 built while
+// parsing); fuzz_corpus_replay replays them in every build.
 #pragma once
 
 #include <cstdio>
@@ -34,23 +26,6 @@ namespace rcnav::fuzz {
   std::fprintf(stderr, "\nrcnav fuzz finding: %s\n", what.c_str());
   std::fflush(stderr);
   std::abort();
-}
-
-inline bool allow_known() {
-  static const bool allow = [] {
-    const char* v = std::getenv("RCNAV_FUZZ_ALLOW_KNOWN");
-    return v != nullptr && *v != '\0' && std::strcmp(v, "0") != 0;
-  }();
-  return allow;
-}
-
-// A known finding (tag "utf8", "number" or "duplicate"): tolerated when allowed (reported once
-// per tag), else a finding.
-inline void known(const char* tag, const std::string& what) {
-  if (!allow_known()) finding(std::string("[known: ") + tag + "] " + what);
-  static std::set<std::string> reported;
-  if (reported.insert(tag).second)
-    std::fprintf(stderr, "rcnav fuzz: known finding [%s] tolerated (RCNAV_FUZZ_ALLOW_KNOWN): %s\n", tag, what.c_str());
 }
 
 // Whether a JSON text that parsed has an object with the same key twice.
@@ -85,7 +60,7 @@ struct DuplicateKeySax : nlohmann::json_sax<nlohmann::json> {
 inline void check_duplicate_keys(std::string_view text) {
   DuplicateKeySax sax;
   nlohmann::json::sax_parse(text.begin(), text.end(), &sax);
-  if (sax.duplicate) known("duplicate", "parse_json accepted an object with a duplicate key");
+  if (sax.duplicate) finding("parse_json accepted an object with a duplicate key");
 }
 
 // Serialises j as the service does: the strict dump() of Json and the replacing dump of
@@ -99,8 +74,7 @@ inline void dump_both(const nlohmann::json& j, const char* what) {
   try {
     (void)j.dump();
   } catch (const nlohmann::json::type_error& e) {
-    if (e.id == 316) known("utf8", std::string(what) + ": dump() threw: " + e.what());
-    else finding(std::string(what) + ": dump() threw: " + e.what());
+    finding(std::string(what) + ": dump() threw (a message quotes invalid UTF-8): " + e.what());
   }
 }
 

@@ -85,7 +85,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       return 0;
     } catch (const nlohmann::json::out_of_range& e) {
       if (e.id != 406) throw;
-      rcnav::fuzz::known("number", std::string("parse_json threw ") + e.what());
+      rcnav::fuzz::finding(std::string("parse_json let a non-rcnav exception out: ") + e.what());
       return 0;
     }
     rcnav::fuzz::check_duplicate_keys(text);

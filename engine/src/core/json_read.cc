@@ -107,10 +107,14 @@ const char* type_name(const Json& v) {
   throw Error(field, std::string("expected ") + expected + ", got " + type_name(v));
 }
 
+// Above the type's maximum is too large (kLimit, like every size over a cap: 422 on the server),
+// below its minimum an invalid value (400).
 template <class I>
-[[noreturn]] void integer_range_error(const std::string& field) {
-  throw Error(field, "is out of range: must be an integer in [" + std::to_string(std::numeric_limits<I>::min()) + ", " +
-                         std::to_string(std::numeric_limits<I>::max()) + "]");
+[[noreturn]] void integer_range_error(const std::string& field, bool above) {
+  const std::string range =
+      "[" + std::to_string(std::numeric_limits<I>::min()) + ", " + std::to_string(std::numeric_limits<I>::max()) + "]";
+  if (above) throw Error(ErrorCode::kLimit, field, "is too large: must be an integer in " + range);
+  throw Error(field, "is out of range: must be an integer in " + range);
 }
 
 template <class I>
@@ -120,21 +124,20 @@ I as_integer(const Json& v, const std::string& field, const char* expected) {
     double d = v.get<double>();
     if (!std::isfinite(d) || d != std::floor(d)) throw Error(field, std::string("expected ") + expected + ", got a fractional number");
     // the largest I as a double rounds up to 2^digits, itself out of range
-    if (d < static_cast<double>(std::numeric_limits<I>::min()) ||
-        d >= std::ldexp(1.0, std::numeric_limits<I>::digits))
-      integer_range_error<I>(field);
+    if (d < static_cast<double>(std::numeric_limits<I>::min())) integer_range_error<I>(field, false);
+    if (d >= std::ldexp(1.0, std::numeric_limits<I>::digits)) integer_range_error<I>(field, true);
     return static_cast<I>(d);
   }
   if (v.is_number_unsigned()) {
     auto u = v.get<std::uint64_t>();
-    if (u > static_cast<std::uint64_t>(std::numeric_limits<I>::max())) integer_range_error<I>(field);
+    if (u > static_cast<std::uint64_t>(std::numeric_limits<I>::max())) integer_range_error<I>(field, true);
     return static_cast<I>(u);
   }
   auto s = v.get<std::int64_t>();
   if (s < 0 && std::numeric_limits<I>::min() == 0) throw Error(field, "must be >= 0");
-  if (s < static_cast<std::int64_t>(std::numeric_limits<I>::min()) ||
-      (s > 0 && static_cast<std::uint64_t>(s) > static_cast<std::uint64_t>(std::numeric_limits<I>::max())))
-    integer_range_error<I>(field);
+  if (s < static_cast<std::int64_t>(std::numeric_limits<I>::min())) integer_range_error<I>(field, false);
+  if (s > 0 && static_cast<std::uint64_t>(s) > static_cast<std::uint64_t>(std::numeric_limits<I>::max()))
+    integer_range_error<I>(field, true);
   return static_cast<I>(s);
 }
 
