@@ -213,6 +213,16 @@ def case_bad_input():
                      what="a duplicate nested key")
         expect_error(srv, 400, "invalid_argument", "kind", "POST", "/v1/jobs",
                      '{"kind": "simulate", "kind": "train", "environment": "e1"}', what="a duplicate key")
+        # an inline experiment cannot make the server read a file of its choice
+        for env in ("/etc/passwd", "../../etc/passwd", "e1.json"):
+            st, j, _ = srv.request("POST", "/v1/jobs", {"kind": "experiment", "config": {
+                "kind": "localisation", "environment": env}})
+            check(st == 400 and is_error(j, "invalid_argument", "config.environment") and "root" not in str(j),
+                  "an inline experiment's environment %r is refused as a path (%s %s)" % (env, st, str(j)[:120]))
+        st, j, _ = srv.request("POST", "/v1/jobs", {"kind": "experiment", "config": {
+            "kind": "tmaze", "environment": "e1", "sensitivity": {"environments": ["e1", "/etc/hosts"]}}})
+        check(st == 400 and is_error(j, "invalid_argument", "config.sensitivity.environments[1]"),
+              "a path among an inline experiment's environments is refused (%s %s)" % (st, str(j)[:120]))
         # 3. silent clamps and defaults
         expect_error(srv, 422, "limit_exceeded", "seed", "POST", "/v1/jobs",
                      '{"kind": "simulate", "environment": "e1", "steps": 10, "seed": 18446744073709551616}',

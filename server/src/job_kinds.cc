@@ -242,6 +242,25 @@ Json load_preset(const std::string& name) {
   }
 }
 
+// An inline experiment names its environments as bundled names only: the experiment readers
+// also take a file path (for the command line), which would let a client make the server read
+// any file and quote its first bytes in the parse error.
+void check_bundled_environments(const Json& j, const std::string& path) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string f = join_field(path, it.key());
+      if (it.key() == "environment" && it->is_string()) load_bundled_environment(f, it->get<std::string>());
+      else if (it.key() == "environments" && it->is_array())
+        for (std::size_t i = 0; i < it->size(); ++i) {
+          if ((*it)[i].is_string()) load_bundled_environment(index_field(f, i), (*it)[i].get<std::string>());
+        }
+      else check_bundled_environments(*it, f);
+    }
+  } else if (j.is_array()) {
+    for (std::size_t i = 0; i < j.size(); ++i) check_bundled_environments(j[i], index_field(path, i));
+  }
+}
+
 }  // namespace
 
 ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) {
@@ -260,6 +279,7 @@ ExperimentJob ExperimentJob::from_json(const Json& body, const JobContext& ctx) 
     field = "preset";
   } else {
     if (!inline_cfg->is_object()) throw Error("config", "expected an object");
+    check_bundled_environments(*inline_cfg, "config");
     config = *inline_cfg;
     c.source = "inline";
   }
