@@ -3,11 +3,13 @@
 // recorded in docs/engine-readout.md.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <vector>
 
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/metrics.h"
+#include "rcnav/esn/tasks.h"
 #include "rcnav/esn/trainer.h"
 
 namespace rcnav::esn {
@@ -115,6 +117,46 @@ TEST(Tasks, MemoryCapacity) {
   EXPECT_GT(mc, 0.3 * n);
   EXPECT_LE(mc, n);
   EXPECT_GT(mc10, 9.0);  // the first delays are recalled almost perfectly
+}
+
+// The library's generators against their definitions: every seed gives a bounded NARMA-10
+// series that follows the recursion from its own input (seed 25 diverged to inf before), and
+// the memory-capacity target of row t+1 is u(t-k) for delay k.
+TEST(Tasks, GeneratorsFollowTheirDefinitions) {
+  int redrawn = 0;
+  for (std::uint64_t seed = 0; seed < 200; ++seed) {
+    TaskData d = esn::narma10(4000, seed);
+    redrawn += d.redraws > 0;
+    for (int t = 0; t < 4000; ++t) {
+      ASSERT_TRUE(d.u[t] >= 0 && d.u[t] < 0.5);
+      ASSERT_TRUE(d.y[t] >= 0 && d.y[t] <= kNarmaBound) << "seed " << seed << " t " << t;
+    }
+    for (int t = 9; t + 1 < 4000; ++t) {
+      double s = 0;
+      for (int i = 0; i < 10; ++i) s += d.y[t - i];
+      ASSERT_DOUBLE_EQ(d.y[t + 1], 0.3 * d.y[t] + 0.05 * d.y[t] * s + 1.5 * d.u[t - 9] * d.u[t] + 0.1);
+    }
+  }
+  EXPECT_GT(redrawn, 0);   // the divergent seeds exist (5 of these 200) and were redrawn
+  EXPECT_LT(redrawn, 20);
+  EXPECT_GT(esn::narma10(4000, 25).redraws, 0);
+  EXPECT_EQ(esn::narma10(4000, 0).redraws, 0);
+
+  const int T = 500, K = 7;
+  TaskData m = memory_capacity_task(T, K, 3);
+  double lo = 1, hi = -1;
+  for (int t = 0; t < T; ++t) {
+    lo = std::min(lo, m.u[t]);
+    hi = std::max(hi, m.u[t]);
+    for (int k = 1; k <= K; ++k) {
+      const double want = t - 1 - k >= 0 ? m.u[t - 1 - k] : 0.0;  // row t = t'+1 holds u(t'-k)
+      ASSERT_EQ(m.y[static_cast<std::size_t>(t) * K + (k - 1)], want) << "t " << t << " k " << k;
+    }
+  }
+  EXPECT_GE(lo, -0.5);
+  EXPECT_LT(hi, 0.5);
+  EXPECT_LT(lo, -0.45);  // the whole range is drawn
+  EXPECT_GT(hi, 0.45);
 }
 
 }  // namespace
