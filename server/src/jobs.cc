@@ -33,6 +33,21 @@ Json job_json(const JobRecord& j, bool with_request) {
   return o;
 }
 
+namespace {
+
+// A running job that a shutdown stops: queued again for the next start, its work discarded; an
+// operator's stop is not a failed attempt (--max-attempts counts crashes and kills).
+JobRecord stopped_by_shutdown(JobRecord rec) {
+  rec.state = JobState::kQueued;
+  rec.stage = "requeued";
+  rec.fraction = 0;
+  rec.started_at = rec.finished_at = 0;
+  rec.attempts = std::max(0, rec.attempts - 1);
+  return rec;
+}
+
+}  // namespace
+
 JobManager::JobManager(const ServiceOptions& options, Store& store) : opt_(options), store_(store) {
   buckets_ = {0.1, 0.5, 1, 5, 10, 30, 60, 300, 1800};
   bucket_counts_.assign(buckets_.size() + 1, 0);
@@ -368,12 +383,7 @@ bool JobManager::finish_run(const std::shared_ptr<Active>& a, std::optional<JobO
   const char* what;
   if (cancelled && !a->user_cancel) {
     // shutdown: back to the queue for the next start (its work so far is discarded)
-    rec.state = JobState::kQueued;
-    rec.stage = "requeued";
-    rec.fraction = 0;
-    rec.finished_at = 0;
-    rec.started_at = 0;
-    rec.attempts = std::max(0, rec.attempts - 1);  // an operator's stop is not a failed attempt
+    rec = stopped_by_shutdown(rec);
     store_.update_job(rec);
     a->rec = rec;
     log(rec, "requeued", "(server shutdown)");
@@ -438,12 +448,7 @@ void JobManager::shutdown(double grace_s) {
       if (a->running && !a->abandoned) {
         a->abandoned = true;
         ++abandoned_;
-        JobRecord rec = a->rec;
-        rec.state = JobState::kQueued;
-        rec.stage = "requeued";
-        rec.fraction = 0;
-        rec.started_at = rec.finished_at = 0;
-        rec.attempts = std::max(0, rec.attempts - 1);
+        JobRecord rec = stopped_by_shutdown(a->rec);
         try {
           store_.update_job(rec);
           log(rec, "requeued", "(server shutdown; the grace period is over)");

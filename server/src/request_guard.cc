@@ -57,12 +57,6 @@ bool origin_allowed(const ServiceOptions& opt, const std::string& origin) {
   return std::find(opt.allow_origins.begin(), opt.allow_origins.end(), origin) != opt.allow_origins.end();
 }
 
-bool has_body(const Request& req) {
-  if (lower(req.get_header_value("Transfer-Encoding")).find("chunked") != std::string::npos) return true;
-  std::string len = req.get_header_value("Content-Length");
-  return !len.empty() && len.find_first_not_of('0') != std::string::npos;
-}
-
 httplib::Server::HandlerResponse refuse(Response& res, int status, const std::string& code, const std::string& message,
                                         const std::string& field = "") {
   send_error(res, status, code, message, field);
@@ -125,7 +119,8 @@ httplib::Server::HandlerResponse Service::Impl::guard(const Request& req, Respon
     return refuse(res, 411, "length_required", "a body needs a Content-Length header (or chunked transfer encoding)",
                   "Content-Length");
   }
-  if (has_body(req)) {
+  const bool has_body = chunked || length.find_first_not_of('0') != std::string::npos;
+  if (has_body) {
     std::string type = lower(req.get_header_value("Content-Type"));
     type = type.substr(0, type.find(';'));
     type.erase(std::remove(type.begin(), type.end(), ' '), type.end());

@@ -34,21 +34,14 @@ struct Query {
   int integer(const char* k, int fallback, int lo, int hi) const {
     if (!req_.has_param(k)) return fallback;
     std::string s = req_.get_param_value(k);
-    // digits only (std::stoll would take " 5" and "+5")
+    // an optional '-' and at most 18 digits (std::stoll would take " 5" and "+5"; 18 digits
+    // always fit, so the conversion below cannot fail)
     const std::size_t digits = s.size() - (!s.empty() && s[0] == '-');
     if (digits == 0 || digits > 18 || s.find_first_not_of("0123456789", s.size() - digits) != std::string::npos)
       throw Error(k, "expected an integer, got '" + printable(s, 40) + "'");
-    try {
-      std::size_t pos = 0;
-      long long v = std::stoll(s, &pos);
-      if (pos != s.size()) throw std::invalid_argument(s);
-      if (v < lo || v > hi) throw Error(k, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      return static_cast<int>(v);
-    } catch (const Error&) {
-      throw;
-    } catch (const std::exception&) {
-      throw Error(k, "expected an integer, got '" + printable(s, 40) + "'");
-    }
+    const long long v = std::stoll(s);
+    if (v < lo || v > hi) throw Error(k, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<int>(v);
   }
   const Request& req_;
 };

@@ -86,28 +86,6 @@ namespace {
 
 thread_local std::chrono::steady_clock::time_point t_request_start;
 
-// Deeper bodies are refused before parsing: copying or walking a JSON value recurses per level,
-// so a body of a million '[' must not reach the parser's consumers.
-constexpr int kMaxJsonDepth = 64;
-
-void check_nesting(const std::string& text, int max_depth) {
-  int depth = 0;
-  bool in_string = false, escaped = false;
-  for (char c : text) {
-    if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > max_depth) throw Error("body", "JSON nested deeper than " + std::to_string(max_depth) + " levels");
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
-}
-
 }  // namespace
 
 Service::Impl::Handler Service::Impl::wrap(Handler fn) {
@@ -143,7 +121,6 @@ Service::Impl::Handler Service::Impl::wrap(Handler fn) {
 
 Json Service::Impl::body_json(const std::string& body) {
   if (body.empty()) throw Error("body", "a JSON object is required");
-  check_nesting(body, kMaxJsonDepth);
   Json j = parse_json(body, "body");
   if (!j.is_object()) throw Error("body", "expected a JSON object");
   return j;

@@ -81,7 +81,7 @@ struct Service::Impl {
   httplib::Server::HandlerResponse guard(const Request& req, Response& res);
   // a body read while it streams, at most limits.max_body_bytes (HttpError 413 above)
   std::string read_body(const httplib::ContentReader& reader, Response& res);
-  // the request body as a JSON object (depth-checked before parsing)
+  // the request body as a JSON object (parse_json refuses deep nesting while it parses)
   Json body_json(const std::string& body);
   // timeouts, auth, error handlers, logging, then routes()
   void install();

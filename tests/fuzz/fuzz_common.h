@@ -13,12 +13,15 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <optional>
 #include <set>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "rcnav/core/json_read.h"
 
 namespace rcnav::fuzz {
 
@@ -61,6 +64,21 @@ inline void check_duplicate_keys(std::string_view text) {
   DuplicateKeySax sax;
   nlohmann::json::sax_parse(text.begin(), text.end(), &sax);
   if (sax.duplicate) finding("parse_json accepted an object with a duplicate key");
+}
+
+// parse_json as the service calls it: nullopt after reporting an rcnav::Error to `on_error`
+// (the expected outcome of a bad text); an accepted text is checked for duplicate keys. Any
+// other exception escapes to the target's catch-all, where it is a finding.
+template <class OnError>
+std::optional<nlohmann::json> parse(std::string_view text, const std::string& what, OnError&& on_error) {
+  try {
+    nlohmann::json j = rcnav::parse_json(text, what);
+    check_duplicate_keys(text);
+    return j;
+  } catch (const rcnav::Error& e) {
+    on_error(e);
+    return std::nullopt;
+  }
 }
 
 // Serialises j as the service does: the strict dump() of Json and the replacing dump of

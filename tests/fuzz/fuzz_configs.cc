@@ -77,18 +77,9 @@ void experiment(const Json& j) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::string_view text(reinterpret_cast<const char*>(data), size);
   try {
-    Json j;
-    try {
-      j = rcnav::parse_json(text, "config");
-    } catch (const rcnav::Error& e) {
-      on_error(e);
-      return 0;
-    } catch (const nlohmann::json::out_of_range& e) {
-      if (e.id != 406) throw;
-      rcnav::fuzz::finding(std::string("parse_json let a non-rcnav exception out: ") + e.what());
-      return 0;
-    }
-    rcnav::fuzz::check_duplicate_keys(text);
+    std::optional<Json> parsed = rcnav::fuzz::parse(text, "config", on_error);
+    if (!parsed) return 0;
+    const Json& j = *parsed;
     experiment(j);
     round_trip<rcnav::esn::ReservoirParams>(j, "reservoir", "reservoir");
     round_trip<rcnav::esn::ReadoutOptions>(j, "readout", "readout");

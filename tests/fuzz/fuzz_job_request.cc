@@ -1,7 +1,7 @@
 // Fuzz target: a request body through the job service's submission path, without HTTP.
 //
-// bytes -> the nesting check of the service (Service::Impl::body_json: deeper than 64 levels is
-// refused before parsing) -> rcnav::parse_json(text, "body") -> for an object,
+// bytes -> rcnav::parse_json(text, "body") (as Service::Impl::body_json: it also refuses
+// nesting deeper than 64 levels) -> for an object,
 // server::prepare_job(body, Limits{}, store) against a store in a temporary data directory that
 // holds a dataset and a model row (so train / evaluate / dream requests get past the id lookup).
 // Every JSON the service would send or store is serialised both ways (fuzz_common.h): the error
@@ -74,26 +74,6 @@ FuzzStore& fuzz_store() {
   return s;
 }
 
-// Service::Impl::body_json's check (server/src/service.cc), which runs before parse_json
-bool too_deep(std::string_view text, int max_depth) {
-  int depth = 0;
-  bool in_string = false, escaped = false;
-  for (char c : text) {
-    if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > max_depth) return true;
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
-  return false;
-}
-
 void send_error(const rcnav::Error& e) {
   Json doc = {{"error", {{"code", rcnav::error_code_name(e.code())}, {"message", e.message()}, {"field", e.field()}}}};
   rcnav::fuzz::dump_both(doc, "error document");
@@ -118,11 +98,11 @@ void submit(const Json& body) {
     srv::JobContext ctx{limits, store};
     Json again = srv::parse_job(canonical, ctx)->to_json();
     if (again != canonical)
-      rcnav::fuzz::finding("canonical request changes when parsed again: " + canonical.dump(-1, ' ', false, Json::error_handler_t::replace) +
-                           " -> " + again.dump(-1, ' ', false, Json::error_handler_t::replace));
+      rcnav::fuzz::finding("canonical request changes when parsed again: " + rcnav::dump_json(canonical) + " -> " +
+                           rcnav::dump_json(again));
   } catch (const rcnav::Error& e) {
     rcnav::fuzz::finding(std::string("canonical request of an accepted job is refused: ") + e.what() + ": " +
-                         canonical.dump(-1, ' ', false, Json::error_handler_t::replace));
+                         rcnav::dump_json(canonical));
   }
 }
 
@@ -130,22 +110,11 @@ void submit(const Json& body) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::string_view text(reinterpret_cast<const char*>(data), size);
-  if (text.empty() || too_deep(text, 64)) return 0;  // the service answers 400 without parsing
+  if (text.empty()) return 0;  // the service answers 400 without parsing
   try {
-    Json body;
-    try {
-      body = rcnav::parse_json(text, "body");
-    } catch (const rcnav::Error& e) {
-      send_error(e);
-      return 0;
-    } catch (const nlohmann::json::out_of_range& e) {
-      if (e.id != 406) throw;
-      rcnav::fuzz::finding(std::string("parse_json let a non-rcnav exception out: ") + e.what());
-      return 0;
-    }
-    rcnav::fuzz::check_duplicate_keys(text);
-    if (!body.is_object()) return 0;  // 400 "expected a JSON object"
-    submit(body);
+    std::optional<Json> body = rcnav::fuzz::parse(text, "body", send_error);
+    if (!body || !body->is_object()) return 0;  // 400 "expected a JSON object"
+    submit(*body);
   } catch (const std::exception& e) {
     rcnav::fuzz::finding(std::string("uncaught exception: ") + e.what());
   }

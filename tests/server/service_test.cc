@@ -108,7 +108,7 @@ TEST(Service, BadInputsGetTheRightStatusAndField) {
   expect_error(s.post("/v1/jobs", R"({"kind": "nope"})"), 400, "invalid_argument", "kind");
   expect_error(s.post("/v1/jobs", R"({"kind": 3})"), 400, "invalid_argument", "kind");
   expect_error(s.post("/v1/jobs", R"({})"), 400, "invalid_argument", "kind");
-  // deep nesting is refused before parsing (copies of deep values would recurse per level)
+  // deep nesting is refused while parsing, before the deep value is built (copies recurse per level)
   expect_error(s.post("/v1/jobs", "{\"kind\": \"experiment\", \"config\": {\"x\": " + std::string(1000, '[') +
                                        std::string(1000, ']') + "}}"),
                400, "invalid_argument", "body");

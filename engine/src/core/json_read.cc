@@ -31,7 +31,8 @@ std::string frame_path(const std::vector<ParseFrame>& stack) {
 }  // namespace
 
 Json parse_json(std::string_view text, const std::string& what) {
-  // duplicate keys are refused (a JSON parser would silently keep one of them)
+  // duplicate keys are refused (a JSON parser would silently keep one of them), and so is
+  // nesting deeper than kMaxJsonDepth before the deep value is built
   std::vector<ParseFrame> stack;
   auto track = [&](int, Json::parse_event_t event, Json& parsed) {
     using E = Json::parse_event_t;
@@ -39,8 +40,12 @@ Json parse_json(std::string_view text, const std::string& what) {
       if (!stack.empty() && !stack.back().object) ++stack.back().index;
     };
     switch (event) {
-      case E::object_start: stack.push_back({true, {}, {}, 0}); break;
-      case E::array_start: stack.push_back({false, {}, {}, 0}); break;
+      case E::object_start:
+      case E::array_start:
+        if (static_cast<int>(stack.size()) >= kMaxJsonDepth)
+          throw Error(what, "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+        stack.push_back({event == E::object_start, {}, {}, 0});
+        break;
       case E::object_end:
       case E::array_end:
         stack.pop_back();

@@ -28,7 +28,11 @@ using Json = nlohmann::json;
 
 // Parses text as JSON. A syntax error, invalid UTF-8 or a number out of range (1e400) becomes
 // Error(field = what, "invalid JSON: ..."); a key given twice in one object is
-// Error(field = its path, "duplicate key ...").
+// Error(field = its path, "duplicate key ..."); arrays and objects nested deeper than
+// kMaxJsonDepth are Error(field = what, "JSON nested deeper than ...") as soon as the parser
+// reaches that depth (copying or walking a JSON value recurses per level, so a million '[' must
+// not reach the consumers).
+inline constexpr int kMaxJsonDepth = 64;
 Json parse_json(std::string_view text, const std::string& what = "");
 // Compact JSON text of j that cannot fail: a string that is not valid UTF-8 (from a client or a
 // file) is written with U+FFFD in place of its bad bytes (nlohmann's dump() would throw).
