@@ -1,6 +1,7 @@
 #include "rcnav/server/jobs.h"
 
 #include <chrono>
+#include <exception>
 #include <cstdio>
 #include <thread>
 
@@ -245,6 +246,7 @@ void JobManager::worker_loop(int w) {
   ExecutionContext ctx(threads);
   for (;;) {
     std::shared_ptr<Active> a;
+    JobRecord start;
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
@@ -253,25 +255,38 @@ void JobManager::worker_loop(int w) {
       queue_.pop_front();
       a = active_.at(id);
       a->running = true;
-      a->rec.state = JobState::kRunning;
-      a->rec.started_at = now_seconds();
-      a->rec.finished_at = 0;
-      a->rec.attempts += 1;
-      a->rec.stage = "start";
-      a->rec.fraction = 0;
-      a->rec.error = Json();
-      a->rec.metrics = Json();
+      start = a->rec;
       ++running_;
     }
-    // a store that cannot be written must not end the worker thread (and with it the process),
-    // nor leave the job "running": the job fails, and its record waits in memory for the store
-    bool started = false;
+    start.state = JobState::kRunning;
+    start.started_at = now_seconds();
+    start.finished_at = 0;
+    start.attempts += 1;
+    start.stage = "start";
+    start.fraction = 0;
+    start.error = Json();
+    start.metrics = Json();
+    // stored before it is visible (GET shows "queued" until then: a kill -9 in between leaves the
+    // attempt uncounted, as the store says); a store that cannot be written must not end the
+    // worker thread (and with it the process), nor leave the job "running": the job fails, and
+    // its record waits in memory for the store
+    std::exception_ptr store_error;
     try {
-      store_.update_job(a->rec);
-      started = true;
-    } catch (const std::exception& e) {
+      store_.update_job(start);
+    } catch (...) {
+      store_error = std::current_exception();
+    }
+    const bool started = !store_error;
+    {
       std::lock_guard<std::mutex> lock(mu_);
-      fail_unsaved_locked(a, e);
+      a->rec = start;
+      if (store_error) {
+        try {
+          std::rethrow_exception(store_error);
+        } catch (const std::exception& e) {
+          fail_unsaved_locked(a, e);
+        }
+      }
     }
     if (started) {
       log(a->rec, "running", "worker=" + std::to_string(w) + " threads=" + std::to_string(ctx.threads()));
