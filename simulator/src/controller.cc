@@ -66,4 +66,12 @@ double controller_turn(const ControllerGains& g, double max_turn_deg, const Sens
   return std::clamp(u, -max_turn_deg, max_turn_deg);
 }
 
+bool target_perceived(const ControllerGains& g, const World& world, const Pose& pose, Vec2 c,
+                      double bearing_deg) {
+  if (std::abs(bearing_deg) > 0.5 * g.target_fov_deg) return false;
+  const Vec2 p{pose.x, pose.y};
+  if (norm(c - p) > g.target_range) return false;
+  return !g.target_line_of_sight || world.segment_clear(p, c);
+}
+
 }  // namespace rcnav::sim

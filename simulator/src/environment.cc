@@ -87,6 +87,9 @@ ControllerGains read_controller(JsonReader r) {
   r.get("epsilon", g.epsilon);
   r.get("side_width", g.side_width);
   r.get("escape_turn_deg", g.escape_turn_deg);
+  r.get("target_range", g.target_range);
+  r.get("target_fov_deg", g.target_fov_deg);
+  r.get("target_line_of_sight", g.target_line_of_sight);
   r.finish();
   const std::pair<const char*, double> nonneg[] = {
       {"k_obstacle", g.k_obstacle}, {"k_front", g.k_front}, {"k_centre", g.k_centre},
@@ -97,6 +100,8 @@ ControllerGains read_controller(JsonReader r) {
   check_range(r.field("centre_min_angle_deg"), g.centre_min_angle_deg, 0.0, 90.0);
   check_finite(r.field("epsilon"), g.epsilon);
   check_positive(r.field("side_width"), g.side_width);
+  if (!(g.target_range > 0.0)) throw Error(r.field("target_range"), "must be > 0 (leave it out for unlimited range)");
+  check_range(r.field("target_fov_deg"), g.target_fov_deg, 0.0, 360.0);
   return g;
 }
 

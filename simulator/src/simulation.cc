@@ -193,11 +193,13 @@ void Simulation::step_robot(int r, std::int64_t n) {
       u = std::clamp(command_[r], -rp.max_turn_deg, rp.max_turn_deg);
     } else {
       double bearing = 0.0;
+      bool perceived = false;
       if (tgt >= 0) {
         Vec2 c = objects[tgt].centre;
         bearing = rad2deg(wrap_angle(std::atan2(c.y - pose.y, c.x - pose.x) - pose.heading));
+        perceived = target_perceived(env.controller, world, pose, c, bearing);
       }
-      u = controller_turn(env.controller, rp.max_turn_deg, f, tgt >= 0, bearing);
+      u = controller_turn(env.controller, rp.max_turn_deg, f, perceived, perceived ? bearing : 0.0);
     }
     if (rp.motor_noise_deg > 0.0) {
       RngStream rng(make_key(spec.seed, kStreamMotorNoise, spec.robot_id, key_step));

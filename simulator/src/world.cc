@@ -135,6 +135,15 @@ void World::cast_objects(std::uint64_t visible, RayBatch* rays) const {
   }
 }
 
+bool World::segment_clear(Vec2 a, Vec2 b) const {
+  const Vec2 d = b - a;
+  for (const Wall& w : walls_) {
+    // ray_segment measures t in units of |d| when d is not a unit vector: t <= 1 is a crossing
+    if (ray_segment(a, d, w.a, w.b) <= 1.0) return false;
+  }
+  return true;
+}
+
 double World::clearance(std::uint64_t visible, Vec2 p) const {
   const int n = padded_walls();  // a multiple of kWallPad
   const float px = static_cast<float>(p.x), py = static_cast<float>(p.y);

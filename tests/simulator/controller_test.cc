@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cstdio>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -90,6 +92,26 @@ TEST(Controller, ClipsAndEscapesContact) {
   EXPECT_GT(controller_turn(g, 15, w, false, 0), 0.0);
 }
 
+// target_perceived against the geometry written out: range, field of view, line of sight
+TEST(Controller, PerceivesTargetsWithinRangeFieldOfViewAndSight) {
+  World world({Wall{{100, -50}, {100, 50}, 30}}, {}, {}, {-500, -500}, {500, 500});
+  ControllerGains g;  // defaults: unlimited range, full circle, no occlusion
+  const Pose at_origin{0, 0, 0};
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {1e6, 0}, 0));
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {-50, 0}, 180));
+  g.target_range = 300;
+  g.target_fov_deg = 180;
+  g.target_line_of_sight = true;
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {0, 299}, 90));    // edge of the arc, in range
+  EXPECT_FALSE(target_perceived(g, world, at_origin, {0, 301}, 90));   // out of range
+  EXPECT_FALSE(target_perceived(g, world, at_origin, {-1, 10}, 95.7)); // behind the arc
+  EXPECT_FALSE(target_perceived(g, world, at_origin, {150, 0}, 0));    // behind the wall at x = 100
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {150, 100}, 33.7)); // past the wall's end
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {90, 0}, 0));      // in front of the wall
+  g.target_line_of_sight = false;
+  EXPECT_TRUE(target_perceived(g, world, at_origin, {150, 0}, 0));
+}
+
 // last row of every episode must lie in the capture zone of the goal of that episode's side
 void check_tmaze(const char* name, double calibration) {
   Environment env = load_environment(name);
@@ -125,6 +147,107 @@ void check_tmaze(const char* name, double calibration) {
   // no contact: the controller keeps off the walls
   EXPECT_EQ(*std::max_element(d.contact.begin(), d.contact.end()), 0.0) << name;
 }
+
+// Stem statistics of the T-maze episodes of one robot: per episode, the mean lateral offset
+// from the stem's centre line and the mean heading, over the stem from past the sign to 150 d.u.
+// before the T-bar (the robot cannot see into the bar from there); grouped by sign side.
+struct StemStats {
+  std::vector<double> offset[2], heading[2];
+  int correct_first_arm = 0, episodes = 0;
+};
+
+StemStats stem_stats(const Environment& env) {
+  ExecutionContext ctx(2);
+  RobotSpec spec;
+  spec.seed = 77;
+  spec.robot_id = 1;
+  spec.max_episodes = 60;
+  Simulation sim({env}, {spec});
+  sim.run(ctx, 2'000'000);
+  EXPECT_TRUE(sim.done(0));
+  const Dataset& d = sim.dataset(0);
+  const auto& obj = env.world.objects();
+  const double centre_x = env.protocol.start.x;
+  const double sign_end = obj[env.protocol.sides[0].sign].hi.y;
+  const double bar_y = obj[env.protocol.sides[0].cross].centre.y - 75.0;  // the T-bar's floor
+  const double lo = sign_end + 50.0, hi = bar_y - 150.0;
+  StemStats s;
+  std::map<int, std::array<double, 3>> acc;  // episode -> (sum offset, sum heading, n)
+  std::map<int, int> first_arm;              // episode -> side of the first arm entered
+  for (std::size_t t = 0; t < d.steps(); ++t) {
+    const int e = d.episode[t];
+    if (d.y[t] >= lo && d.y[t] <= hi) {
+      auto& a = acc[e];
+      a[0] += d.x[t] - centre_x;
+      a[1] += rad2deg(d.heading[t]);
+      a[2] += 1;
+    }
+    if (d.y[t] > bar_y && std::abs(d.x[t] - centre_x) > 100.0 && !first_arm.count(e))
+      first_arm[e] = d.x[t] < centre_x ? 0 : 1;
+  }
+  for (const auto& [e, a] : acc) {
+    const int side = sim.sign_side(0, e);
+    s.offset[side].push_back(a[0] / a[2]);
+    s.heading[side].push_back(a[1] / a[2]);
+    ++s.episodes;
+    s.correct_first_arm += first_arm.count(e) && first_arm[e] == side;
+  }
+  return s;
+}
+
+double mean_of(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x / v.size();
+  return m;
+}
+// difference of two means and its standard error (Welch)
+struct Difference {
+  double d, se;
+};
+Difference difference(const std::vector<double>& a, const std::vector<double>& b) {
+  auto var = [](const std::vector<double>& v, double m) {
+    double s = 0;
+    for (double x : v) s += (x - m) * (x - m);
+    return s / (v.size() - 1);
+  };
+  const double ma = mean_of(a), mb = mean_of(b);
+  return {ma - mb, std::sqrt(var(a, ma) / a.size() + var(b, mb) / b.size())};
+}
+
+// Item 1 of the T-maze's memory test: along the stem nothing in the robot's motion depends on
+// the sign. Per-episode mean lateral offset and heading, sign-left vs sign-right (30 episodes
+// each), by an equivalence test: the difference's 3-sigma interval (two-sided ~99.7 %) lies
+// within +-0.5 d.u. and +-0.5 degrees. 0.5 d.u. is 0.0017 of the distance sensors' range, under
+// 1 % of their noise (sigma 0.2 of the range), so a reservoir cannot read the sign side from
+// it. (The episodes do differ by a few hundredths of a d.u.: the sign is a 4-thick box that the
+// distance sensors see for 100 d.u., so the robot is pushed by it deterministically and a plain
+// t-test on the tiny episode-to-episode spread would call that significant.) The control, the
+// same maze with the cross perceived at unlimited range through walls (the controller before
+// the fix), must fail the same test: its interval lies wholly beyond 2 d.u.
+void check_stem_independent_of_sign(const char* name) {
+  Environment env = load_environment(name);
+  StemStats s = stem_stats(env);
+  ASSERT_EQ(s.episodes, 60) << name;
+  EXPECT_EQ(s.correct_first_arm, 60) << name << ": the first arm entered is the sign's";
+  const Difference off = difference(s.offset[0], s.offset[1]);
+  const Difference head = difference(s.heading[0], s.heading[1]);
+  EXPECT_LT(std::abs(off.d) + 3.0 * off.se, 0.5) << name << " offset " << off.d << " +- " << off.se;
+  EXPECT_LT(std::abs(head.d) + 3.0 * head.se, 0.5) << name << " heading " << head.d << " +- " << head.se;
+  Environment leak = env;
+  leak.controller.target_range = kInf;
+  leak.controller.target_fov_deg = 360.0;
+  leak.controller.target_line_of_sight = false;
+  StemStats c = stem_stats(leak);
+  const Difference c_off = difference(c.offset[0], c.offset[1]);
+  EXPECT_GT(std::abs(c_off.d) - 3.0 * c_off.se, 2.0) << name << " control " << c_off.d << " +- " << c_off.se;
+  std::printf("%s: sign-left minus sign-right along the stem: offset %.3f +- %.3f d.u., heading %.3f +- %.3f "
+              "deg; control with the cross sensed from the start: offset %.2f +- %.2f d.u.\n",
+              name, off.d, off.se, head.d, head.se, c_off.d, c_off.se);
+}
+
+TEST(ControllerBehaviour, TMazeE1StemIndependentOfSign) { check_stem_independent_of_sign("e1"); }
+TEST(ControllerBehaviour, TMazeE2StemIndependentOfSign) { check_stem_independent_of_sign("e2"); }
+TEST(ControllerBehaviour, TMazeE3StemIndependentOfSign) { check_stem_independent_of_sign("e3"); }
 
 TEST(ControllerBehaviour, TMazeE1EveryEpisodeReachesItsGoal) { check_tmaze("e1", 1300); }
 TEST(ControllerBehaviour, TMazeE2EveryEpisodeReachesItsGoal) { check_tmaze("e2", 1900); }

@@ -90,6 +90,8 @@ class World {
   // visible objects that the sensors see: circles exactly (t = 0 from inside), boxes as their
   // four edges (a ray starting inside a box hits its far side; robots never start inside one)
   void cast_objects(std::uint64_t visible, RayBatch* rays) const;
+  // true when no wall crosses the segment [a, b] (objects do not occlude)
+  bool segment_clear(Vec2 a, Vec2 b) const;
   // distance from p to the nearest wall or visible blocking object (0 inside an object)
   double clearance(std::uint64_t visible, Vec2 p) const;
 
