@@ -51,7 +51,8 @@ Json PreprocessConfig::to_json() const {
                      {"per_episode", r.per_episode},
                      {"unwrap_heading", r.unwrap_heading},
                      {"half_length_factor", r.filter.half_length_factor},
-                     {"kaiser_beta", r.filter.kaiser_beta}};
+                     {"kaiser_beta", r.filter.kaiser_beta},
+                     {"filter", r.causal ? "causal" : "matlab"}};
   }
   if (decimate) j["decimate"] = {{"factor", decimate_options.factor}, {"phase", decimate_options.phase}};
   return j;

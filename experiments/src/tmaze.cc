@@ -49,12 +49,26 @@ struct ClosedLoopConfig {
   bool operator==(const ClosedLoopConfig&) const = default;
 };
 
-constexpr int kMaxVariants = 20;  // hard cap of sensitivity.environments (Error(kLimit) above)
+constexpr int kMaxVariants = 20;  // hard cap of the sensitivity variants, all axes together (Error(kLimit) above)
+
+// The controls: the whole protocol again with the mechanism removed, on the first `runs` reservoirs.
+struct ControlsConfig {
+  bool sign_removed = false;       // the sign sensed by no sensor: what the maze gives without the cue
+  bool causal_resampling = false;  // the causal moving-average filter instead of Matlab's (no future samples)
+  int runs = 10;                   // [1, Experiment::kMaxRuns], then at most the experiment's runs
+  bool any() const { return sign_removed || causal_resampling; }
+  bool operator==(const ControlsConfig&) const = default;
+};
 
 struct SensitivityConfig {
-  std::vector<std::string> environments;  // variants of the environment (e.g. stem ±30%; <= kMaxVariants)
+  std::vector<std::string> environments;  // bundled variants of the environment (e.g. stem ±30%)
+  std::vector<double> stem_lengths;       // the environment with its stem this long (with_stem_length)
+  std::vector<double> sign_lengths;       // ... with signs this long (with_sign_length)
+  std::vector<int> q;                     // ... resampled by these factors (robot speed in samples)
+  bool sign_removed = false;              // every variant also without the sign (the memory control)
   int runs = 10;                          // reservoirs per variant: the first `runs` of the experiment
                                           // ([1, Experiment::kMaxRuns], then at most the experiment's runs)
+  std::size_t variants() const { return environments.size() + stem_lengths.size() + sign_lengths.size() + q.size(); }
   bool operator==(const SensitivityConfig&) const = default;
 };
 
@@ -81,6 +95,7 @@ struct Config {
   int tracks = 4;           // test tracks (reservoir 0, fold 0) kept for the figure
   bool baseline = false;    // also fit a memoryless readout (inputs and bias only, no reservoir state)
   ClosedLoopConfig closed_loop;
+  ControlsConfig controls;
   SensitivityConfig sensitivity;
 
   static Config parse(JsonReader& r, const Experiment& common);
@@ -137,20 +152,48 @@ Config Config::parse(JsonReader& r, const Experiment& common) {
       throw Error("closed_loop.paths", "must be in [0, closed_loop.episodes]");
     if (c.closed_loop.path_every < 1) throw Error("closed_loop.path_every", "must be >= 1");
   }
+  if (const Json* p = r.find("controls")) {
+    JsonReader cr(*p, "controls");
+    cr.get("sign_removed", c.controls.sign_removed);
+    cr.get("causal_resampling", c.controls.causal_resampling);
+    cr.get("runs", c.controls.runs);
+    cr.finish();
+    check_size("controls.runs", c.controls.runs, 1, Experiment::kMaxRuns);
+    c.controls.runs = std::min(c.controls.runs, c.runs);
+    if (c.controls.causal_resampling && !c.preprocessing.resample)
+      throw Error("controls.causal_resampling", "needs preprocessing.resample (the filter it replaces)");
+    if (c.controls.causal_resampling && c.preprocessing.resample_options.p != 1)
+      throw Error("controls.causal_resampling", "the causal filter only downsamples (preprocessing.resample.p = 1)");
+  }
   if (const Json* p = r.find("sensitivity")) {
     JsonReader sr(*p, "sensitivity");
-    c.sensitivity.environments = sr.required<std::vector<std::string>>("environments");
-    sr.get("runs", c.sensitivity.runs);
+    SensitivityConfig& sc = c.sensitivity;
+    sr.get("environments", sc.environments);
+    sr.get("stem_lengths", sc.stem_lengths);
+    sr.get("sign_lengths", sc.sign_lengths);
+    sr.get("q", sc.q);
+    sr.get("sign_removed", sc.sign_removed);
+    sr.get("runs", sc.runs);
     sr.finish();
     // each variant repeats the whole protocol: bounded before any environment is loaded
-    check_cap("sensitivity.environments", static_cast<double>(c.sensitivity.environments.size()), kMaxVariants);
-    check_size("sensitivity.runs", c.sensitivity.runs, 1, Experiment::kMaxRuns);
-    c.sensitivity.runs = std::min(c.sensitivity.runs, c.runs);
+    check_cap("sensitivity", static_cast<double>(sc.variants()), kMaxVariants);
+    if (sc.variants() == 0) throw Error("sensitivity", "give environments, stem_lengths, sign_lengths or q");
+    check_size("sensitivity.runs", sc.runs, 1, Experiment::kMaxRuns);
+    sc.runs = std::min(sc.runs, c.runs);
+    for (std::size_t i = 0; i < sc.q.size(); ++i) {
+      if (!c.preprocessing.resample) throw Error("sensitivity.q", "needs preprocessing.resample (the factor it varies)");
+      check_size(index_field("sensitivity.q", i), sc.q[i], 1, data::DatasetResampleOptions::kMaxResampleFactor);
+    }
   }
-  // the environments must be two-sided T-mazes
-  maze_frame(load_env(c.environment, "environment"));
+  // the environments must be two-sided T-mazes; the geometry variants must fit
+  const sim::Environment env = load_env(c.environment, "environment");
+  maze_frame(env);
   for (std::size_t i = 0; i < c.sensitivity.environments.size(); ++i)
     maze_frame(load_env(c.sensitivity.environments[i], index_field("sensitivity.environments", i)));
+  for (std::size_t i = 0; i < c.sensitivity.stem_lengths.size(); ++i)
+    with_stem_length(env, c.sensitivity.stem_lengths[i], index_field("sensitivity.stem_lengths", i));
+  for (std::size_t i = 0; i < c.sensitivity.sign_lengths.size(); ++i)
+    with_sign_length(env, c.sensitivity.sign_lengths[i], index_field("sensitivity.sign_lengths", i));
   return c;
 }
 
@@ -169,18 +212,24 @@ Json Config::to_json() const {
            {"step_limit_factor", closed_loop.step_limit_factor},
            {"paths", closed_loop.paths},
            {"path_every", closed_loop.path_every}}}};
-  if (!sensitivity.environments.empty())
-    j["sensitivity"] = {{"environments", sensitivity.environments}, {"runs", sensitivity.runs}};
+  if (controls.any())
+    j["controls"] = {{"sign_removed", controls.sign_removed},
+                     {"causal_resampling", controls.causal_resampling},
+                     {"runs", controls.runs}};
+  if (sensitivity.variants() > 0)
+    j["sensitivity"] = {{"environments", sensitivity.environments}, {"stem_lengths", sensitivity.stem_lengths},
+                        {"sign_lengths", sensitivity.sign_lengths}, {"q", sensitivity.q},
+                        {"sign_removed", sensitivity.sign_removed}, {"runs", sensitivity.runs}};
   return j;
 }
 
 // One environment's recording and its outer-fold CV over `reservoirs` reservoirs (every fold
 // trains on the other folds' episodes and tests on its own), fold after fold.
-Cost protocol_cost(const Config& c, const sim::Environment& env, int reservoirs, int workers,
-                   const std::string& rows_field = "simulation.episodes") {
+Cost protocol_cost(const Config& c, const PreprocessConfig& pp, const sim::Environment& env, int reservoirs,
+                   int workers, const std::string& rows_field = "simulation.episodes") {
   const double raw = c.simulation.episodes * sim::estimate_episode_steps(env);
-  Cost cost = data_cost(env, c.simulation, c.preprocessing, 1, raw);
-  const double rows = raw / c.preprocessing.factor(), share = (c.folds - 1.0) / c.folds;
+  Cost cost = data_cost(env, c.simulation, pp, 1, raw);
+  const double rows = raw / pp.factor(), share = (c.folds - 1.0) / c.folds;
   const int train_eps = static_cast<int>(c.simulation.episodes * share);
   Cost fold = reservoir_cost(c.reservoir, reservoirs, workers, c.readout, rows * share, train_eps, rows / c.folds,
                              rows_field);
@@ -207,10 +256,54 @@ Cost charged_to_sensitivity(Cost c) {
   return c;
 }
 
+// One variant of the protocol: the controls and the sensitivity points.
+struct Variant {
+  std::string axis;       // "control", "environment", "stem_length", "sign_length", "q"
+  double value = 0;       // the axis' value (environments: filled in with the stem length)
+  std::string label;      // "sign removed", an environment name, ...
+  sim::Environment env;
+  PreprocessConfig pp;
+};
+
+PreprocessConfig with_causal_filter(PreprocessConfig pp) {
+  pp.resample_options.causal = true;
+  return pp;
+}
+
+std::vector<Variant> control_variants(const Config& c, const sim::Environment& env) {
+  std::vector<Variant> v;
+  if (c.controls.sign_removed) v.push_back({"control", 0, "sign removed", without_sign(env), c.preprocessing});
+  if (c.controls.causal_resampling)
+    v.push_back({"control", 0, "causal resampling", env, with_causal_filter(c.preprocessing)});
+  return v;
+}
+
+std::vector<Variant> sensitivity_variants(const Config& c, const sim::Environment& env) {
+  const SensitivityConfig& sc = c.sensitivity;
+  std::vector<Variant> v;
+  for (std::size_t i = 0; i < sc.environments.size(); ++i)
+    v.push_back({"environment", 0, sc.environments[i],
+                 load_env(sc.environments[i], index_field("sensitivity.environments", i)), c.preprocessing});
+  for (std::size_t i = 0; i < sc.stem_lengths.size(); ++i)
+    v.push_back({"stem_length", sc.stem_lengths[i], "", with_stem_length(env, sc.stem_lengths[i], "sensitivity"),
+                 c.preprocessing});
+  for (std::size_t i = 0; i < sc.sign_lengths.size(); ++i)
+    v.push_back({"sign_length", sc.sign_lengths[i], "", with_sign_length(env, sc.sign_lengths[i], "sensitivity"),
+                 c.preprocessing});
+  for (int q : sc.q) {
+    PreprocessConfig pp = c.preprocessing;
+    pp.resample_options.q = q;
+    v.push_back({"q", static_cast<double>(q), "", env, pp});
+  }
+  for (Variant& x : v)
+    if (x.label.empty()) x.label = x.env.name + (x.axis == "q" ? " ÷" + std::to_string(static_cast<int>(x.value)) : "");
+  return v;
+}
+
 Cost Config::cost(const Experiment& e) const {
   const int workers = cost_workers(e);
   const sim::Environment env = load_env(environment, "environment");
-  Cost c = protocol_cost(*this, env, runs, workers);
+  Cost c = protocol_cost(*this, preprocessing, env, runs, workers);
   if (closed_loop.enabled) {
     // every reservoir drives the robot for up to step_limit_factor x the mean episode length
     const double raw = runs * closed_loop.episodes * closed_loop.step_limit_factor * sim::estimate_episode_steps(env);
@@ -222,18 +315,25 @@ Cost Config::cost(const Experiment& e) const {
     cl.then(esn::estimate_run(shape, readout.features, readout.precision));
     c.then(cl);
   }
-  for (const std::string& v : sensitivity.environments) {
-    Cost variant =
-        protocol_cost(*this, load_env(v, "sensitivity.environments"), sensitivity.runs, workers, "sensitivity.runs");
+  for (const Variant& v : control_variants(*this, env))
+    c.then(protocol_cost(*this, v.pp, v.env, controls.runs, workers, "controls.runs"));
+  for (const Variant& v : sensitivity_variants(*this, env)) {
+    Cost variant = protocol_cost(*this, v.pp, v.env, sensitivity.runs, workers, "sensitivity.runs");
     c.then(charged_to_sensitivity(variant));
+    if (sensitivity.sign_removed)
+      c.then(charged_to_sensitivity(
+          protocol_cost(*this, v.pp, without_sign(v.env), sensitivity.runs, workers, "sensitivity.runs")));
   }
+  if (sensitivity.variants() > 0 && sensitivity.sign_removed)  // the base environment's own control
+    c.then(charged_to_sensitivity(
+        protocol_cost(*this, preprocessing, without_sign(env), sensitivity.runs, workers, "sensitivity.runs")));
   return c;
 }
 
 // ---- the stages, from the config (tmaze_data.cc, tmaze_cv.cc, tmaze_closed_loop.cc) --------------
 
-Data prepare(sim::Environment env, const Config& c, ExecutionContext& ctx) {
-  return prepare_episodes(std::move(env), c.simulation, c.preprocessing, c.seed, c.folds, ctx);
+Data prepare(sim::Environment env, const PreprocessConfig& pp, const Config& c, ExecutionContext& ctx) {
+  return prepare_episodes(std::move(env), c.simulation, pp, c.seed, c.folds, ctx);
 }
 
 Outcome cross_validate_env(const Data& d, const Config& c, const std::vector<const esn::Reservoir*>& res,
@@ -286,6 +386,39 @@ Json env_entry(const std::string& name, const Data& d, const Outcome& o, std::si
               {"desired_effective_test", o.desired_eff_test}};
 }
 
+// A memory finding's test: the with-sign result against its sign-removed control, reservoir by
+// reservoir (the first n of both). The sign "clearly beats" its removal when the mean paired
+// difference of effective test tracks is at least 10 % of the test episodes and more than 3
+// standard errors of the paired differences above 0.
+constexpr double kClearShare = 0.1, kClearSe = 3.0;
+
+Json memory_test(const std::vector<double>& with_sign, const std::vector<double>& removed, std::size_t n,
+                 int test_episodes) {
+  n = std::min({n, with_sign.size(), removed.size()});
+  std::vector<double> diff(n);
+  for (std::size_t k = 0; k < n; ++k) diff[k] = with_sign[k] - removed[k];
+  double mean = 0, var = 0;
+  for (double d : diff) mean += d / static_cast<double>(n);
+  for (double d : diff) var += (d - mean) * (d - mean) / std::max<double>(1.0, static_cast<double>(n) - 1.0);
+  const double se = n > 0 ? std::sqrt(var / static_cast<double>(n)) : 0.0;
+  const bool clear = n > 1 && mean >= kClearShare * test_episodes && mean - kClearSe * se > 0.0;
+  return Json{{"runs", n},
+              {"with_sign", summary(head(with_sign, n))},
+              {"sign_removed", summary(head(removed, n))},
+              {"difference", mean},
+              {"difference_se", se},
+              {"clearly_beats", clear},
+              {"rule", "with sign - sign removed >= " + fmt_num(kClearShare * test_episodes, 3) +
+                           " effective test tracks and > " + fmt_num(kClearSe, 2) + " standard errors above 0"}};
+}
+
+Json baseline_json(const Outcome& o) {
+  return Json{{"train_nmse", o.base_train_nmse},
+              {"test_nmse", o.base_test_nmse},
+              {"effective_train", o.base_eff_train},
+              {"effective_test", o.base_eff_test}};
+}
+
 // One piece: the stages in order (data, reservoirs, CV, closed loop, sensitivity; each its own
 // function) with their progress fractions and timings, then the result document's fields.
 
@@ -293,12 +426,13 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
   ExecutionContext& ctx = *rc.ctx;
   KindOutput out;
   auto t = std::chrono::steady_clock::now();
-  const bool sens = !c.sensitivity.environments.empty();
+  const bool sens = c.sensitivity.variants() > 0;
   const double f_cv = c.closed_loop.enabled ? (sens ? 0.5 : 0.7) : (sens ? 0.7 : 0.95);
   const double f_cl = sens ? 0.75 : 0.95;
 
   rc.report("simulate", 0.0);
-  Data d = prepare(load_env(c.environment, "environment"), c, ctx);
+  const sim::Environment env = load_env(c.environment, "environment");
+  Data d = prepare(env, c.preprocessing, c, ctx);
   out.timings["simulate_s"] = seconds_since(t);
   rc.check_cancel();
 
@@ -319,30 +453,67 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
     out.timings["closed_loop_s"] = seconds_since(t);
   }
 
+  // the controls: the whole protocol on data with the mechanism removed
+  Json controls = Json::object();
+  if (c.controls.any()) {
+    t = std::chrono::steady_clock::now();
+    const auto sub = std::vector<const esn::Reservoir*>(ptrs.begin(), ptrs.begin() + c.controls.runs);
+    const std::vector<Variant> cv = control_variants(c, env);
+    std::vector<Data> data(cv.size());
+    ctx.parallel_for(cv.size(), [&](std::size_t v) { data[v] = prepare(cv[v].env, cv[v].pp, c, ctx); });
+    for (std::size_t v = 0; v < cv.size(); ++v) {
+      rc.report("control: " + cv[v].label, f_cl);
+      Config cc = c;
+      cc.baseline = true;  // the inputs-only readout on the control's data too
+      const Outcome oc = cross_validate_env(data[v], cc, sub, rc, f_cl, f_cl, false);
+      Json e = env_entry(cv[v].label, data[v], oc, sub.size());
+      e["inputs_only_baseline"] = baseline_json(oc);
+      if (cv[v].label == "sign removed") e["memory"] = memory_test(o.eff_test, oc.eff_test, sub.size(), o.test_episodes);
+      controls[cv[v].label == "sign removed" ? "sign_removed" : "causal_resampling"] = std::move(e);
+    }
+    out.timings["controls_s"] = seconds_since(t);
+  }
+
   Json sensitivity = Json::array();
   if (sens) {
     t = std::chrono::steady_clock::now();
+    const std::size_t n = static_cast<std::size_t>(c.sensitivity.runs);
     const auto sub = std::vector<const esn::Reservoir*>(ptrs.begin(), ptrs.begin() + c.sensitivity.runs);
-    sensitivity.push_back(env_entry(c.environment, d, o, static_cast<std::size_t>(c.sensitivity.runs)));
-    const std::size_t nvar = c.sensitivity.environments.size();
-    const double nv = static_cast<double>(nvar);
+    std::vector<Variant> vs = sensitivity_variants(c, env);
+    vs.insert(vs.begin(), Variant{"base", 0, c.environment, env, c.preprocessing});
+    const bool removed = c.sensitivity.sign_removed;
+    // every variant's recordings (and its sign-removed twin's) are independent: one work item each
+    std::vector<Data> data(vs.size() * (removed ? 2 : 1));
     rc.report("sensitivity: simulate", f_cl);
-    // the variants' recordings are independent: one work item each (each simulates serially)
-    std::vector<Data> variants(nvar);
-    ctx.parallel_for(nvar, [&](std::size_t v) {
-      variants[v] = prepare(load_env(c.sensitivity.environments[v], index_field("sensitivity.environments", v)), c, ctx);
+    ctx.parallel_for(data.size(), [&](std::size_t i) {
+      const Variant& v = vs[i % vs.size()];
+      if (i == 0) return;  // the base recording is the experiment's own
+      data[i] = prepare(i < vs.size() ? v.env : without_sign(v.env), v.pp, c, ctx);
     });
-    for (std::size_t v = 0; v < nvar; ++v) {
-      const std::string& name = c.sensitivity.environments[v];
-      rc.report("sensitivity " + name, f_cl + (1.0 - f_cl) * static_cast<double>(v) / nv);
-      const Data& dv = variants[v];
-      Outcome ov = cross_validate_env(dv, c, sub, rc, f_cl + (1.0 - f_cl) * v / nv, f_cl + (1.0 - f_cl) * (v + 1) / nv,
-                                      false);
-      sensitivity.push_back(env_entry(name, dv, ov, sub.size()));
+    const double nv = static_cast<double>(data.size());
+    std::vector<Outcome> outcome(data.size());
+    for (std::size_t i = 0; i < data.size(); ++i) {
+      const double f0 = f_cl + (1.0 - f_cl) * static_cast<double>(i) / nv, f1 = f_cl + (1.0 - f_cl) * (i + 1) / nv;
+      rc.report("sensitivity " + vs[i % vs.size()].label + (i < vs.size() ? "" : " (sign removed)"), f0);
+      if (i > 0) outcome[i] = cross_validate_env(data[i], c, sub, rc, f0, f1, false);
     }
-    std::sort(sensitivity.begin(), sensitivity.end(), [](const Json& a, const Json& b) {
-      return a["stem_length"].get<double>() < b["stem_length"].get<double>();
-    });
+    for (std::size_t v = 0; v < vs.size(); ++v) {
+      const Data& dv = v == 0 ? d : data[v];
+      const Outcome& ov = v == 0 ? o : outcome[v];
+      Json e = env_entry(vs[v].label, dv, ov, n);
+      e["axis"] = vs[v].axis;
+      e["value"] = vs[v].axis == "base" || vs[v].axis == "environment" ? dv.stem_length : vs[v].value;
+      e["samples_per_episode"] = dv.mean_rows;
+      e["sign_length"] = sign_length(vs[v].env);
+      e["q"] = vs[v].pp.resample ? vs[v].pp.resample_options.q : 1;
+      if (removed) {
+        const Outcome& orm = outcome[vs.size() + v];
+        e["sign_removed"] = Json{{"test_nmse", summary(head(orm.test_nmse, n))},
+                                 {"effective_test", summary(head(orm.eff_test, n))}};
+        e["memory"] = memory_test(ov.eff_test, orm.eff_test, n, ov.test_episodes);
+      }
+      sensitivity.push_back(std::move(e));
+    }
     out.timings["sensitivity_s"] = seconds_since(t);
   }
 
@@ -365,11 +536,8 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
   std::vector<double> lambdas;
   for (const auto& l : o.lambda) lambdas.insert(lambdas.end(), l.begin(), l.end());
   m["lambda"] = summary(lambdas);
-  if (c.baseline)
-    m["inputs_only_baseline"] = Json{{"train_nmse", o.base_train_nmse},
-                                     {"test_nmse", o.base_test_nmse},
-                                     {"effective_train", o.base_eff_train},
-                                     {"effective_test", o.base_eff_test}};
+  if (c.baseline) m["inputs_only_baseline"] = baseline_json(o);
+  if (c.controls.any()) m["controls"] = controls;
   if (c.closed_loop.enabled) {
     std::vector<double> correct, any, arm;
     for (int k = 0; k < c.runs; ++k) {

@@ -51,6 +51,18 @@ std::string report(const Json& res) {
     md += "| memoryless baseline (inputs only, no reservoir) | " + num(bl, "train_nmse") + " | " + num(bl, "test_nmse") +
           " | " + num(bl, "effective_train", 3) + " | " + num(bl, "effective_test", 3) + " |\n";
   }
+  const Json& ctl = m.contains("controls") ? m["controls"] : Json::object();
+  for (const auto& [key, label] : {std::pair<const char*, const char*>{"sign_removed", "sign removed: sensed by no sensor"},
+                                   {"causal_resampling", "causal resampling: no future samples"}}) {
+    if (!ctl.contains(key)) continue;
+    const Json& c = ctl[key];
+    const std::string n = std::to_string(c.value("runs", 0));
+    md += std::string("| control, ") + label + " (first " + n + " reservoirs) | " + ms(c, "train_nmse") + " | " +
+          ms(c, "test_nmse") + " | " + ms(c, "effective_train", 1) + " | " + ms(c, "effective_test", 1) + " |\n";
+    const Json& bl = c["inputs_only_baseline"];
+    md += std::string("| control, ") + label + ", inputs only | " + num(bl, "train_nmse") + " | " +
+          num(bl, "test_nmse") + " | " + num(bl, "effective_train", 3) + " | " + num(bl, "effective_test", 3) + " |\n";
+  }
   md += "| desired tracks (sanity) | | | " + num(m, "desired_effective_train", 3) + " | " +
         num(m, "desired_effective_test", 3) + " |\n\n";
   md += "Effective = the dead-reckoned predicted track ends in the correct arm (beyond the stem wall on the sign's "
@@ -59,6 +71,36 @@ std::string report(const Json& res) {
         "ridge readout of the current inputs only (no reservoir state): what can be done without remembering the "
         "sign. Ridge λ chosen by CV within the training episodes of each fold: " + ms(m, "lambda", 6) +
         " (mean ± std over reservoirs and folds).\n\n";
+  if (ctl.contains("sign_removed") && ctl["sign_removed"].contains("memory")) {
+    const Json& mt = ctl["sign_removed"]["memory"];
+    const bool clear = mt.value("clearly_beats", false);
+    std::snprintf(b, sizeof b,
+                  "**Memory, against the sign-removed control.** The same reservoirs on the same maze with the sign "
+                  "sensed by no sensor (neither the readout's inputs nor the controller's sensors see it; with the "
+                  "sign, the controller's motion along the stem does not depend on it either: test "
+                  "ControllerBehaviour.TMaze*StemIndependentOfSign) score %s effective test tracks, "
+                  "against %s with the sign (first %d reservoirs, paired difference %s ± %s). Rule: %s. Verdict: "
+                  "%s.\n\n",
+                  fmt_mean_std(mt["sign_removed"], 3).c_str(), fmt_mean_std(mt["with_sign"], 3).c_str(),
+                  mt.value("runs", 0), fmt_num(mt.value("difference", 0.0), 3).c_str(),
+                  fmt_num(mt.value("difference_se", 0.0), 2).c_str(), mt.value("rule", std::string()).c_str(),
+                  clear ? "the sign clearly beats its removal, the result needs memory of the sign"
+                        : "the sign does not clearly beat its removal, so this maze's effective tracks are no evidence "
+                          "of memory (the readout can follow the turn once the sensors show it)");
+    md += b;
+  }
+  if (ctl.contains("causal_resampling")) {
+    const Json& c = ctl["causal_resampling"];
+    std::snprintf(b, sizeof b,
+                  "**Causal resampling.** Matlab's filter is centred on each sample and reaches ~10 samples into the "
+                  "future; with a causal moving average over the last period instead (no future sample), the "
+                  "reservoir scores %s effective test tracks and test NMSE %s, and the inputs-only readout %s: the "
+                  "non-causal filter is worth %s tracks to the reservoir here.\n\n",
+                  fmt_mean_std(c["effective_test"], 3).c_str(), fmt_mean_std(c["test_nmse"], 3).c_str(),
+                  num(c["inputs_only_baseline"], "effective_test", 3).c_str(),
+                  fmt_num(m["effective_test"].value("mean", 0.0) - c["effective_test"].value("mean", 0.0), 2).c_str());
+    md += b;
+  }
   if (m.contains("closed_loop")) {
     const Json& cl = m["closed_loop"];
     std::snprintf(b, sizeof b,
@@ -74,24 +116,45 @@ std::string report(const Json& res) {
     md += b;
   }
   if (m.contains("sensitivity")) {
-    md += "**Sensitivity to the inferred stem length** (first " +
-          std::to_string(m["sensitivity"][0].value("runs", 0)) + " reservoirs, same protocol):\n\n";
-    md += "| environment | stem (d.u.) | raw steps / episode | train NMSE | test NMSE | effective test (/" +
-          std::to_string(nte) + ") |\n|---|---|---|---|---|---|\n";
-    for (const Json& s : m["sensitivity"])
-      md += "| " + s.value("environment", std::string("?")) + " | " + num(s, "stem_length", 4) + " | " +
-            num(s, "raw_steps_per_episode", 4) + " | " + ms(s, "train_nmse") + " | " + ms(s, "test_nmse") + " | " +
-            ms(s, "effective_test", 1) + " |\n";
-    md += "\n";
+    const Json& sv = m["sensitivity"];
+    const bool removed = !sv.empty() && sv[0].contains("sign_removed");
+    md += "**Sensitivity to the inferred geometry** (first " + std::to_string(sv[0].value("runs", 0)) +
+          " reservoirs, same protocol; one quantity varied at a time from this maze, the others at its values; "
+          "docs/experiments-tmaze.md says how each was inferred).\n\n";
+    for (const auto& [axis, title] : {std::pair<std::string, std::string>{"stem_length", "stem length (d.u.)"},
+                                      {"sign_length", "sign length (d.u.)"},
+                                      {"q", "resampling factor (raw steps per sample)"},
+                                      {"environment", "environment"}}) {
+      std::vector<const Json*> rows;
+      for (const Json& e : sv)
+        if (e.value("axis", std::string()) == axis) rows.push_back(&e);
+      if (rows.empty()) continue;
+      rows.push_back(&sv[0]);  // the maze itself, at its own value of the axis
+      const std::string key = axis == "environment" ? "stem_length" : axis;
+      std::stable_sort(rows.begin(), rows.end(), [&](const Json* a, const Json* b) {
+        return (*a)[key].get<double>() < (*b)[key].get<double>();
+      });
+      md += "| " + title + " | samples / episode | test NMSE | effective test (/" + std::to_string(nte) + ")" +
+            (removed ? " | sign removed | sign clearly beats it" : "") + " |\n|---|---|---|---|" +
+            (removed ? "---|---|" : "") + "\n";
+      for (const Json* e : rows)
+        md += "| " + (axis == "environment" ? e->value("environment", std::string("?")) + " (" + num(*e, "stem_length", 4) + ")"
+                                            : num(*e, key.c_str(), 4)) +
+              (e == &sv[0] ? " (this maze)" : "") + " | " + num(*e, "samples_per_episode", 3) + " | " +
+              ms(*e, "test_nmse") + " | " + ms(*e, "effective_test", 1) +
+              (removed ? " | " + ms((*e)["sign_removed"], "effective_test", 1) + " | " +
+                             ((*e)["memory"].value("clearly_beats", false) ? "yes" : "no")
+                       : "") +
+              " |\n";
+      md += "\n";
+    }
   }
   if (p.contains("test_nmse") && m.contains("test_nmse") && m["test_nmse"].contains("mean")) {
     const double ours = m["test_nmse"]["mean"].get<double>(), theirs = p["test_nmse"]["mean"].get<double>();
     std::snprintf(b, sizeof b,
                   "Our test NMSE is %.2f× the paper's (%s). Our mazes, controller and robot are inferred "
                   "(docs/experiments-tmaze.md), so the turning profiles and the actuator's variance (the NMSE's "
-                  "denominator) differ from the paper's. The reactive controller is attracted by the cross of the "
-                  "correct arm from the start, so the recorded robot drifts a few d.u. towards that side along the "
-                  "stem: a cue that needs no memory of the sign; the memoryless baseline measures how far it gets. ",
+                  "denominator) differ from the paper's. ",
                   ours / theirs, ours < theirs ? "lower" : "higher");
     md += b;
     if (m.contains("closed_loop"))
@@ -123,6 +186,19 @@ Series walls_series(const Json& walls) {
     s.y.insert(s.y.end(), {w[1].get<double>(), w[3].get<double>(), NAN});
   }
   return s;
+}
+
+// the sensitivity entries on the stem-length axis (the maze itself, bundled variants, stem lengths)
+std::vector<Json> stem_entries(const Json& sv) {
+  std::vector<Json> out;
+  for (const Json& e : sv) {
+    const std::string a = e.value("axis", std::string());
+    if (a == "base" || a == "environment" || a == "stem_length") out.push_back(e);
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Json& a, const Json& b) {
+    return a["stem_length"].get<double>() < b["stem_length"].get<double>();
+  });
+  return out;
 }
 
 std::vector<double> nums(const Json& a) {
@@ -190,7 +266,7 @@ std::map<std::string, std::string> figures(const Json& res) {
     Series te = series("test NMSE (ours)", {}, {}), tr = series("train NMSE (ours)", {}, {});
     te.markers = tr.markers = true;
     if (m.contains("sensitivity")) {
-      for (const Json& s : m["sensitivity"]) {
+      for (const Json& s : stem_entries(m["sensitivity"])) {
         te.x.push_back(s["stem_length"].get<double>());
         te.y.push_back(s["test_nmse"]["mean"].get<double>());
         te.err.push_back(s["test_nmse"]["std"].get<double>());
@@ -227,6 +303,45 @@ std::map<std::string, std::string> figures(const Json& res) {
     po.xlabel = "stem length (d.u.)";
     po.ylabel = "NMSE";
     out["nmse"] = svg_plot(ss, po);
+  }
+  if (m.contains("sensitivity") && stem_entries(m["sensitivity"]).size() > 1) {
+    const std::vector<Json> st = stem_entries(m["sensitivity"]);
+    Series with = series("with the sign (ours)", {}, {}), without = series("sign removed (control)", {}, {});
+    with.markers = without.markers = true;
+    without.color = "#7f7f7f";
+    for (const Json& s : st) {
+      with.x.push_back(s["stem_length"].get<double>());
+      with.y.push_back(s["effective_test"]["mean"].get<double>());
+      with.err.push_back(s["effective_test"]["std"].get<double>());
+      if (!s.contains("sign_removed")) continue;
+      without.x.push_back(s["stem_length"].get<double>());
+      without.y.push_back(s["sign_removed"]["effective_test"]["mean"].get<double>());
+      without.err.push_back(s["sign_removed"]["effective_test"]["std"].get<double>());
+    }
+    std::vector<Series> ss{with};
+    if (!without.x.empty()) ss.push_back(without);
+    const Json& p = res["paper"];
+    if (p.contains("effective_test_by_stem")) {
+      Series pt = series("paper, Table I (E1, E2, E3 at our inferred stems)", {}, {});
+      for (const Json& xy : p["effective_test_by_stem"]) {
+        pt.x.push_back(xy[0].get<double>());
+        pt.y.push_back(xy[1].get<double>());
+      }
+      pt.line = false;
+      pt.markers = true;
+      pt.marker_radius = 6;
+      pt.color = "#d62728";
+      ss.push_back(pt);
+    }
+    PlotOptions po;
+    po.title = env + ": effective test tracks (of " + std::to_string(m.value("test_episodes", 20)) +
+               ") vs stem length, with the sign and without";
+    po.xlabel = "stem length (d.u.)";
+    po.ylabel = "effective test tracks";
+    po.has_yrange = true;
+    po.ymin = 0;
+    po.ymax = m.value("test_episodes", 20);
+    out["stem"] = svg_plot(ss, po);
   }
   return out;
 }

@@ -267,6 +267,47 @@ TEST(ResampleDataset, Validation) {
   EXPECT_TRUE(j.per_episode);
 }
 
+// The causal filter: output j is the plain mean of the q inputs ending at q*j, and no output
+// changes when later inputs do (the control for the non-causal Matlab filter's look-ahead).
+TEST(ResampleDataset, CausalFilterIsTheMeanOfThePastPeriod) {
+  Dataset d = make_dataset({1000, 437});
+  DatasetResampleOptions o;
+  o.q = 30;
+  o.causal = true;
+  const Dataset r = resample_dataset(d, o);
+  ASSERT_EQ(r.steps(), (d.steps() + 29) / 30);
+  EXPECT_EQ(r.sample_period, 30.0);
+  for (std::size_t j = 0; j < r.steps(); ++j) {
+    const std::size_t end = 30 * j + 1, begin = end >= 30 ? end - 30 : 0;
+    double x = 0, a = 0, dist = 0;
+    for (std::size_t t = begin; t < end; ++t) {
+      x += d.x[t] / (end - begin);
+      a += d.actuator[t] / (end - begin);
+      dist += d.distance[t * kSensors + 4] / (end - begin);
+    }
+    EXPECT_NEAR(r.x[j], x, 1e-9) << j;
+    EXPECT_NEAR(r.actuator[j], a, 1e-12) << j;
+    EXPECT_NEAR(r.distance[j * kSensors + 4], dist, 1e-12) << j;
+    EXPECT_EQ(r.episode[j], d.episode[30 * j]);
+  }
+  // the future does not reach back: change every input after row 600; outputs 0..20 stay
+  Dataset later = d;
+  for (std::size_t t = 601; t < later.steps(); ++t) later.actuator[t] += 100.0, later.x[t] -= 50.0;
+  const Dataset rl = resample_dataset(later, o);
+  for (std::size_t j = 0; j <= 20; ++j) EXPECT_EQ(rl.actuator[j], r.actuator[j]) << j;
+  // ... while Matlab's filter, centred on 30 j, does reach back ~10 samples
+  o.causal = false;
+  const Dataset m = resample_dataset(d, o), ml = resample_dataset(later, o);
+  EXPECT_NE(ml.actuator[15], m.actuator[15]);
+  // JSON: "filter": "causal" | "matlab"; the causal filter only downsamples
+  EXPECT_TRUE(resample_options_from_json(Json{{"q", 100}, {"filter", "causal"}}, "resample").causal);
+  EXPECT_FALSE(resample_options_from_json(Json{{"q", 100}, {"filter", "matlab"}}, "resample").causal);
+  expect_field([&] { resample_options_from_json(Json{{"q", 100}, {"filter", "boxcar"}}, "resample"); },
+               "resample.filter");
+  expect_field([&] { resample_options_from_json(Json{{"p", 2}, {"q", 3}, {"filter", "causal"}}, "resample"); },
+               "resample.p");
+}
+
 // ---- decimation --------------------------------------------------------------------------------
 
 TEST(Decimate, KeepsEveryNthRow) {

@@ -133,13 +133,24 @@ std::string row_of(const std::string& md, const std::string& finding) {
   return at == std::string::npos ? std::string() : md.substr(at, md.find('\n', at) - at);
 }
 
+// metrics.controls of a T-maze result whose sign-removed control gives `removed` tracks
+Json controls(double with_sign, double removed, bool clear) {
+  return Json{{"sign_removed",
+               {{"effective_test", s(removed)},
+                {"memory",
+                 {{"with_sign", s(with_sign)}, {"sign_removed", s(removed)}, {"clearly_beats", clear}, {"rule", "R"}}}}}};
+}
+
 TEST(ReportFindings, VerdictsFollowTheNumbers) {
   std::vector<Json> rs;
-  rs.push_back(result("tmaze_e1", "tmaze", {{"test_nmse", s(0.01)}, {"effective_test", s(20.0)}},
+  rs.push_back(result("tmaze_e1", "tmaze",
+                      {{"test_nmse", s(0.01)}, {"effective_test", s(20.0)}, {"controls", controls(20, 11, true)}},
                       {{"test_nmse", s(0.022)}, {"effective_test", 20}}));
-  rs.push_back(result("tmaze_e2", "tmaze", {{"test_nmse", s(0.02)}, {"effective_test", s(19.0)}},
+  rs.push_back(result("tmaze_e2", "tmaze",
+                      {{"test_nmse", s(0.02)}, {"effective_test", s(19.0)}, {"controls", controls(19, 18.5, false)}},
                       {{"test_nmse", s(0.064)}}));
-  rs.push_back(result("tmaze_e3", "tmaze", {{"test_nmse", s(0.05)}, {"effective_test", s(9.0)}},
+  rs.push_back(result("tmaze_e3", "tmaze",
+                      {{"test_nmse", s(0.05)}, {"effective_test", s(9.0)}, {"controls", controls(9, 9.5, false)}},
                       {{"test_nmse", s(0.312)}, {"effective_test", 8}}));
   // E4 worse than E5: the localisation finding must fail
   rs.push_back(result("localisation_e4", "localisation", {{"nmse", s(1.5)}}, {{"nmse", s(0.025)}}));
@@ -150,9 +161,22 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
     return row_of(md, finding);
   };
   const std::string grows = row("T-maze test error grows from E1 to E3");
-  EXPECT_NE(grows.find("| holds |"), std::string::npos) << grows;  // 5x from E1 to E3
+  // 5x from E1 to E3, under half of the paper's 14.2x
+  EXPECT_NE(grows.find("| holds, weaker |"), std::string::npos) << grows;
   EXPECT_NE(grows.find("E3/E1 = 5x"), std::string::npos) << grows;
-  EXPECT_NE(row("E3 loses effective trajectories").find("| holds |"), std::string::npos);
+  const std::string loses = row("E3 loses effective trajectories");
+  EXPECT_NE(loses.find("| holds |"), std::string::npos) << loses;
+  EXPECT_NE(loses.find("E3 sign removed 9.5"), std::string::npos) << loses;
+  // memory: only E1's sign clearly beats its removal
+  const std::string mem = row("The reservoir remembers the sign");
+  EXPECT_NE(mem.find("E1 20 vs 11 (yes); E2 19 vs 18.5 (no); E3 9 vs 9.5 (no)"), std::string::npos) << mem;
+  EXPECT_NE(mem.find("| holds only in E1 |"), std::string::npos) << mem;
+  rs[1]["metrics"]["controls"] = controls(19, 11, true);  // E2 remembers too: the paper's pattern
+  EXPECT_NE(row_of(findings_markdown(rs), "The reservoir remembers the sign").find("| holds |"), std::string::npos);
+  rs[1]["metrics"]["controls"] = controls(19, 18.5, false);
+  rs[0]["metrics"]["controls"] = controls(20, 19, false);  // not even E1
+  EXPECT_NE(row_of(findings_markdown(rs), "The reservoir remembers the sign").find("| does not hold |"),
+            std::string::npos);
   const std::string loc = row("E4 localisation error");
   EXPECT_NE(loc.find("| does not hold |"), std::string::npos) << loc;
   EXPECT_NE(md.find("E4 60x and E5 3.18x the paper's error"), std::string::npos);

@@ -3,6 +3,8 @@
 // reached mid-period), a reduced run of the presets, determinism over thread counts, validation.
 #include "rcnav/exp/tmaze.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -277,27 +279,102 @@ TEST(TmazeExperiment, ReducedE1LearnsTheRoadSignTask) {
   EXPECT_TRUE(figs.count("tracks") && figs.count("closed_loop") && figs.count("nmse"));
 }
 
-TEST(TmazeExperiment, ReducedE3IsHarderThanE1AndNeedsMemory) {
-  // the paper's finding: error grows with the stem and E3 loses effective trajectories
+TEST(TmazeExperiment, ReducedE3IsHarderThanE1AndOnlyE1NeedsTheSign) {
+  // the paper's finding: error grows with the stem and E3 loses effective trajectories; the
+  // sign-removed control says where the result is memory
   Json c1 = reduced("tmaze_e1", 30, 3), c3 = reduced("tmaze_e3", 30, 3);
-  c1["closed_loop"]["enabled"] = false;
-  c3["closed_loop"]["enabled"] = false;
+  for (Json* c : {&c1, &c3}) {
+    (*c)["closed_loop"]["enabled"] = false;
+    (*c)["controls"] = Json{{"sign_removed", true}, {"causal_resampling", false}, {"runs", 3}};
+  }
   const Json m1 = run(c1, 2)["metrics"], m3 = run(c3, 2)["metrics"];
   EXPECT_GT(m3["test_nmse"]["mean"].get<double>(), m1["test_nmse"]["mean"].get<double>());
   EXPECT_LT(m3["effective_test"]["mean"].get<double>(), m1["effective_test"]["mean"].get<double>());
   EXPECT_FALSE(m3.contains("closed_loop"));
-  // in the long maze a readout without reservoir memory is much worse than the reservoir
-  const Json& b3 = m3["inputs_only_baseline"];
-  EXPECT_GT(b3["test_nmse"].get<double>(), 3.0 * m3["test_nmse"]["mean"].get<double>());
-  EXPECT_GT(m3["effective_test"]["mean"].get<double>(), b3["effective_test"].get<double>() + 2.0);
+  EXPECT_FALSE(m1["controls"].contains("causal_resampling"));
+  const Json& k1 = m1["controls"]["sign_removed"]["memory"];
+  const Json& k3 = m3["controls"]["sign_removed"]["memory"];
+  // the memory test's numbers follow from its parts (closed form of a paired mean)
+  for (const Json* k : {&k1, &k3}) {
+    EXPECT_NEAR((*k)["difference"].get<double>(),
+                (*k)["with_sign"]["mean"].get<double>() - (*k)["sign_removed"]["mean"].get<double>(), 1e-12);
+    EXPECT_EQ((*k)["runs"].get<int>(), 3);
+  }
+  EXPECT_NEAR(k1["with_sign"]["mean"].get<double>(), m1["effective_test"]["mean"].get<double>(), 1e-12);
+  EXPECT_NEAR(k1["sign_removed"]["mean"].get<double>(),
+              m1["controls"]["sign_removed"]["effective_test"]["mean"].get<double>(), 1e-12);
+  // in E1 the sign is worth several tracks of 10; in E3 it is not
+  EXPECT_TRUE(k1["clearly_beats"].get<bool>()) << k1.dump();
+  EXPECT_GT(k1["difference"].get<double>(), 3.0);
+  EXPECT_FALSE(k3["clearly_beats"].get<bool>()) << k3.dump();
+}
+
+// the geometry variants against the bundled mazes they must reproduce: E1 with a 1500 stem is E2
+TEST(TmazeVariants, StemSignAndRemovalChangeOnlyTheirPart) {
+  const sim::Environment e1 = sim::load_environment("e1"), e2 = sim::load_environment("e2");
+  const sim::Environment v = with_stem_length(e1, 1500, "f");
+  auto key = [](const sim::Wall& w) {
+    return std::array<double, 4>{std::min(w.a.x, w.b.x), std::min(w.a.y, w.b.y), std::max(w.a.x, w.b.x),
+                                 std::max(w.a.y, w.b.y)};
+  };
+  std::vector<std::array<double, 4>> a, b;
+  for (const auto& w : v.world.walls()) a.push_back(key(w));
+  for (const auto& w : e2.world.walls()) b.push_back(key(w));
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b);
+  ASSERT_EQ(v.world.objects().size(), e2.world.objects().size());
+  for (std::size_t k = 0; k < e2.world.objects().size(); ++k) {
+    EXPECT_NEAR(v.world.objects()[k].centre.x, e2.world.objects()[k].centre.x, 1e-9) << k;
+    EXPECT_NEAR(v.world.objects()[k].centre.y, e2.world.objects()[k].centre.y, 1e-9) << k;
+  }
+  EXPECT_EQ(v.world.hi().y, e2.world.hi().y);
+  EXPECT_EQ(sign_length(e1), 100.0);
+  const sim::Environment s = with_sign_length(e1, 250, "f");
+  EXPECT_EQ(sign_length(s), 250.0);
+  const sim::Object& sign = s.world.objects()[s.protocol.sides[1].sign];
+  EXPECT_EQ(sign.lo.y, 150.0);
+  EXPECT_EQ(sign.hi.y, 400.0);
+  const sim::Environment r = without_sign(e1);
+  for (const auto& t : r.protocol.sides) EXPECT_FALSE(r.world.objects()[t.sign].sensed);
+  EXPECT_TRUE(e1.world.objects()[e1.protocol.sides[0].sign].sensed);
+  // bad geometry names the field
+  EXPECT_THROW(with_stem_length(e1, 300, "sensitivity.stem_lengths[0]"), Error);
+  EXPECT_THROW(with_sign_length(e1, 900, "sensitivity.sign_lengths[0]"), Error);
+  auto field_of = [](Json c) -> std::string {
+    try {
+      validate_experiment(c);
+    } catch (const Error& e) {
+      return e.field();
+    }
+    return "<no error>";
+  };
+  Json c = load_experiment("tmaze_e1");
+  c["sensitivity"] = Json{{"stem_lengths", {300}}};
+  EXPECT_EQ(field_of(c), "sensitivity.stem_lengths[0]");
+  c["sensitivity"] = Json{{"sign_lengths", {100, 0}}};
+  EXPECT_EQ(field_of(c), "sensitivity.sign_lengths[1]");
+  c["sensitivity"] = Json{{"runs", 2}};
+  EXPECT_EQ(field_of(c), "sensitivity");
+  c["sensitivity"] = Json{{"q", {100}}};
+  c["preprocessing"].erase("resample");
+  const Json controls = c["controls"];
+  c.erase("controls");
+  EXPECT_EQ(field_of(c), "sensitivity.q");
+  c.erase("sensitivity");
+  c["controls"] = controls;
+  EXPECT_EQ(field_of(c), "controls.causal_resampling");
 }
 
 TEST(TmazeExperiment, SameNumbersWithOneAndTwoThreads) {
   Json c = reduced("tmaze_e1", 12, 2);
   c["protocol"]["folds"] = 3;
   c["readout"]["cv"]["folds"] = 2;
-  c["sensitivity"] = Json{{"environments", {"e1_short"}}, {"runs", 1}};
+  c["sensitivity"] = Json{{"environments", {"e1_short"}}, {"stem_lengths", {600}}, {"sign_removed", true}, {"runs", 1}};
+  c["controls"] = Json{{"sign_removed", true}, {"causal_resampling", true}, {"runs", 1}};
   const Json a = run(c, 1), b = run(c, 2);
+  ASSERT_TRUE(a["metrics"]["controls"].contains("causal_resampling"));
+  ASSERT_EQ(a["metrics"]["sensitivity"].size(), 3u);
   EXPECT_EQ(a["metrics"].dump(), b["metrics"].dump());
   EXPECT_EQ(a["per_run"].dump(), b["per_run"].dump());
   EXPECT_EQ(a["arrays"].dump(), b["arrays"].dump());

@@ -9,6 +9,7 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/size_check.h"
+#include "rcnav/core/text.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/data/channels.h"
 #include "rcnav/data/dataset_io.h"
@@ -140,7 +141,12 @@ DatasetResampleOptions resample_options_from_json(const Json& j, const std::stri
   r.get("unwrap_heading", o.unwrap_heading);
   r.get("half_length_factor", o.filter.half_length_factor);
   r.get("kaiser_beta", o.filter.kaiser_beta);
+  std::string filter = "matlab";
+  r.get("filter", filter);
   r.finish();
+  if (filter == "causal") o.causal = true;
+  else if (filter != "matlab") throw Error(r.field("filter"), "must be \"matlab\" or \"causal\", got \"" + printable(filter) + "\"");
+  if (o.causal && o.p != 1) throw Error(r.field("p"), "the causal filter only downsamples (p = 1)");
   check_factor(r.field("p"), o.p);
   check_factor(r.field("q"), o.q);
   check_factor(r.field("half_length_factor"), o.filter.half_length_factor);
@@ -157,11 +163,31 @@ DatasetResampleOptions resample_options_from_json(const Json& j, const std::stri
   return o;
 }
 
+namespace {
+// out[j] = mean of the q rows of x ending at row q·j (fewer at the start), column by column
+void causal_mean(const double* x, std::size_t rows, std::size_t cols, std::size_t q, double* out) {
+  for (std::size_t j = 0, m = resample_length(rows, 1, static_cast<int>(q)); j < m; ++j) {
+    const std::size_t end = j * q + 1, begin = end >= q ? end - q : 0;
+    for (std::size_t c = 0; c < cols; ++c) {
+      double s = 0.0;
+      for (std::size_t t = begin; t < end; ++t) s += x[t * cols + c];
+      out[j * cols + c] = s / static_cast<double>(end - begin);
+    }
+  }
+}
+}  // namespace
+
 Dataset resample_dataset(const Dataset& ds, const DatasetResampleOptions& o, ExecutionContext* ctx) {
   validate_dataset(ds);
   check_factor("p", o.p);
   check_factor("q", o.q);
-  const Resampler rs(o.p, o.q, o.filter);
+  if (o.causal && o.p != 1) throw Error("p", "the causal filter only downsamples (p = 1)");
+  const Resampler rs(o.p, o.q, o.causal ? ResampleOptions{1, 0.0} : o.filter);
+  // one channel block through the chosen filter
+  auto filter = [&](const double* x, std::size_t rows, std::size_t cols, double* y) {
+    if (o.causal) causal_mean(x, rows, cols, static_cast<std::size_t>(rs.q()), y);
+    else rs.apply(x, rows, cols, y, ctx);
+  };
 
   std::vector<RowRange> ranges;
   if (o.per_episode) {
@@ -185,21 +211,21 @@ Dataset resample_dataset(const Dataset& ds, const DatasetResampleOptions& o, Exe
   std::size_t o0 = 0;  // first output row of the current range
   for (const RowRange& r : ranges) {
     const std::size_t len = r.end - r.begin, m = rs.output_length(len);
-    rs.apply(ds.distance.data() + r.begin * kSensors, len, kSensors, out.distance.data() + o0 * kSensors, ctx);
-    rs.apply(ds.colour.data() + r.begin * kSensors, len, kSensors, out.colour.data() + o0 * kSensors, ctx);
-    rs.apply(ds.contact.data() + r.begin * kSensors, len, kSensors, out.contact.data() + o0 * kSensors, ctx);
-    rs.apply(ds.actuator.data() + r.begin, len, 1, out.actuator.data() + o0, ctx);
-    rs.apply(ds.x.data() + r.begin, len, 1, out.x.data() + o0, ctx);
-    rs.apply(ds.y.data() + r.begin, len, 1, out.y.data() + o0, ctx);
+    filter(ds.distance.data() + r.begin * kSensors, len, kSensors, out.distance.data() + o0 * kSensors);
+    filter(ds.colour.data() + r.begin * kSensors, len, kSensors, out.colour.data() + o0 * kSensors);
+    filter(ds.contact.data() + r.begin * kSensors, len, kSensors, out.contact.data() + o0 * kSensors);
+    filter(ds.actuator.data() + r.begin, len, 1, out.actuator.data() + o0);
+    filter(ds.x.data() + r.begin, len, 1, out.x.data() + o0);
+    filter(ds.y.data() + r.begin, len, 1, out.y.data() + o0);
     if (o.unwrap_heading) {
       unwrapped.resize(len);
       if (len) unwrapped[0] = ds.heading[r.begin];
       for (std::size_t t = 1; t < len; ++t)
         unwrapped[t] = unwrapped[t - 1] + wrap_angle(ds.heading[r.begin + t] - ds.heading[r.begin + t - 1]);
-      rs.apply(unwrapped.data(), len, 1, out.heading.data() + o0, ctx);
+      filter(unwrapped.data(), len, 1, out.heading.data() + o0);
       for (std::size_t j = 0; j < m; ++j) out.heading[o0 + j] = wrap_angle(out.heading[o0 + j]);
     } else {
-      rs.apply(ds.heading.data() + r.begin, len, 1, out.heading.data() + o0, ctx);
+      filter(ds.heading.data() + r.begin, len, 1, out.heading.data() + o0);
     }
     for (std::size_t j = 0; j < m; ++j) {
       const std::size_t i = r.begin + rs.centre_index(j);

@@ -89,14 +89,20 @@ struct DatasetResampleOptions {
                                 // default: the whole recorded stream, episodes split afterwards
   bool unwrap_heading = true;   // filter the unwrapped heading and wrap the result to (-pi, pi]
   ResampleOptions filter;       // filter design (Matlab's n = 10, beta = 5)
+  // causal: instead of Matlab's filter, which is centred on input q·j and so reaches ~10 output
+  // samples into the future, output j is the mean of the q inputs ending at q·j (a moving
+  // average over the last period, the anti-aliasing of a robot that averages its sensors; it
+  // uses no future input). p must be 1; the filter fields are then unused.
+  bool causal = false;
   bool operator==(const DatasetResampleOptions&) const = default;
 };
-// {"p", "q", "per_episode", "unwrap_heading", "half_length_factor", "kaiser_beta"}; the caps above
-// are checked here, before any filter is designed
+// {"p", "q", "per_episode", "unwrap_heading", "half_length_factor", "kaiser_beta", "filter"}
+// ("filter": "matlab", the default, or "causal"); the caps above are checked here, before any
+// filter is designed
 DatasetResampleOptions resample_options_from_json(const Json& j, const std::string& path);
 
 // Resamples every real channel (distance, colour, contact, actuator, x, y, heading) by p/q with
-// the Matlab filter; the integer channels (location, target, episode) take the value at the
+// the Matlab filter (or the causal mean, options.causal); the integer channels (location, target, episode) take the value at the
 // centre input index of each output row. sample_period becomes sample_period * q / p.
 Dataset resample_dataset(const Dataset& ds, const DatasetResampleOptions& options,
                          ExecutionContext* ctx = nullptr);

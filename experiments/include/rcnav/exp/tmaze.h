@@ -57,6 +57,22 @@ struct Data {
 Data prepare_episodes(sim::Environment env, const SimulationConfig& simulation, const PreprocessConfig& pp,
                       std::uint64_t seed, int min_episodes, ExecutionContext& ctx);
 
+// ---- variants of a T-maze (tmaze_data.cc): the controls and the inferred-geometry sweep ------------
+// Each returns a copy of env (a two-sided T-maze, maze_frame) with one thing changed; the name
+// gains a suffix ("e3 sign removed", "e3 stem 1800").
+
+// length of side 0's sign along the start heading
+double sign_length(const sim::Environment& env);
+// the sign objects of both sides made invisible to every sensor (the controller never sees them)
+sim::Environment without_sign(const sim::Environment& env);
+// the stem made `stem_length` long (as Data::stem_length measures it): everything at or beyond the
+// arms' floor moves along the start heading; Error(field) unless the new stem keeps the sign and
+// 150 d.u. past it
+sim::Environment with_stem_length(const sim::Environment& env, double stem_length, const std::string& field);
+// both signs `length` long along the start heading, from where they start; Error(field) unless
+// 0 < length and the sign ends 150 d.u. before the arms' floor
+sim::Environment with_sign_length(const sim::Environment& env, double length, const std::string& field);
+
 // ---- cross-validated training and evaluation (tmaze_cv.cc) ---------------------------------------
 
 struct CvSetup {
