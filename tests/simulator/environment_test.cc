@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 
@@ -53,9 +54,6 @@ TEST(Environment, PaperDimensionsAndProtocols) {
   EXPECT_EQ(e4.protocol.kind, ProtocolKind::kTargets);
   EXPECT_GE(e4.world.locations().size(), 12u);
   EXPECT_LE(e4.world.locations().size(), 16u);
-  std::set<double> hues;
-  for (const Wall& w : e4.world.walls()) hues.insert(w.hue);
-  EXPECT_EQ(hues.size(), e4.world.walls().size());  // a distinct hue per wall segment
   // e4_arms (sensitivity variant): e4's walls and locations, targets only at the two arm corners
   Environment e4a = load_environment("e4_arms");
   EXPECT_EQ(e4a.world.walls().size(), e4.world.walls().size());
@@ -93,6 +91,35 @@ TEST(Environment, PaperDimensionsAndProtocols) {
       EXPECT_TRUE(loc == 8 || loc == 30) << o.name << " at location " << loc;
     }
   EXPECT_EQ(blinking, 2);
+}
+
+// The paper: "each object has a particular color, denoting its respective class". In every bundled
+// environment the obstacles (walls and obstacle objects) share one hue, 240; the T-maze road sign
+// (the cue, an obstacle-class patch on the wall named by protocol.sides[].sign) has its own, 60;
+// each class of target shares one hue of its own: T-maze crosses 120 and goals 300, the targets of
+// the targets protocol 120. No hue codes a position.
+TEST(Environment, ColoursDenoteTheClass) {
+  constexpr double kObstacle = 240, kSign = 60, kCross = 120, kGoal = 300, kTarget = 120;
+  for (const std::string& n : bundled_environments()) {
+    Environment env = load_environment(n);
+    const auto& obj = env.world.objects();
+    std::set<int> signs, crosses, goals;
+    for (const TMazeSide& t : env.protocol.sides) signs.insert(t.sign), crosses.insert(t.cross), goals.insert(t.goal);
+    for (const Wall& w : env.world.walls()) EXPECT_EQ(w.hue, kObstacle) << n;
+    for (int k = 0; k < static_cast<int>(obj.size()); ++k) {
+      const Object& o = obj[k];
+      if (signs.count(k)) EXPECT_EQ(o.hue, kSign) << n << " " << o.name;
+      else if (crosses.count(k)) EXPECT_EQ(o.hue, kCross) << n << " " << o.name;
+      else if (goals.count(k)) EXPECT_EQ(o.hue, kGoal) << n << " " << o.name;
+      else if (o.cls == ObjectClass::kObstacle) EXPECT_EQ(o.hue, kObstacle) << n << " " << o.name;
+      else EXPECT_EQ(o.hue, kTarget) << n << " " << o.name;
+      // every target object has a role in the protocol
+      if (o.cls == ObjectClass::kTarget && env.protocol.kind == ProtocolKind::kTargets)
+        EXPECT_NE(std::find(env.protocol.targets.begin(), env.protocol.targets.end(), k), env.protocol.targets.end())
+            << n << " " << o.name;
+    }
+    if (env.protocol.kind == ProtocolKind::kTMaze) EXPECT_EQ(signs.size(), 2u) << n;
+  }
 }
 
 TEST(Environment, ErrorsNameTheField) {

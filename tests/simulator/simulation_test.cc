@@ -178,8 +178,11 @@ TEST(Simulation, TMazeSidesBalancedPerBlockAndEpisodesContinuous) {
 }
 
 TEST(Simulation, HidingAnObjectAtRunTime) {
-  // E5 robot 0 with both blocks hidden from the start never sees the block hue (30 / 360)
-  Environment env = load_environment("e5");
+  // E5 robot 0 with both blocks hidden from the start never sees the blocks, given a marker hue
+  // here (30 / 360; in the file they share the walls' obstacle hue)
+  Json file = read_json_file(std::string(RCNAV_ENV_DIR) + "/e5.json");
+  for (Json& o : file["objects"]) o["hue"] = 30;
+  Environment env = parse_environment(file, "e5");
   ExecutionContext ctx(1);
   env.protocol.blink_min_steps = env.protocol.blink_max_steps = 1e9;  // no blinking
   Simulation a({env}, {RobotSpec{}}), b({env}, {RobotSpec{}});
@@ -195,6 +198,22 @@ TEST(Simulation, HidingAnObjectAtRunTime) {
   EXPECT_TRUE(sees_block(a.dataset(0)));
   EXPECT_FALSE(sees_block(b.dataset(0)));
   EXPECT_THROW(b.set_object_visible(0, 5, true), Error);
+}
+
+// Colour by class: in E4 (its targets are controller-only) and E5 (walls and blocks are obstacles)
+// a colour sensor reads only "nothing in range" (0) or the obstacle hue (240 / 360), never a
+// code of which wall it sees; in E1 the sign's hue (60 / 360) appears too.
+TEST(Simulation, ColourSensorsSeeTheClassOnly) {
+  ExecutionContext ctx(1);
+  for (const char* name : {"e4", "e5", "e1"}) {
+    Environment env = load_environment(name);
+    Simulation sim({env}, {RobotSpec{}});
+    sim.step(ctx, 20000);
+    std::set<double> seen(sim.dataset(0).colour.begin(), sim.dataset(0).colour.end());
+    std::set<double> want = {0.0, 240.0 / 360.0};
+    if (std::string(name) == "e1") want.insert(60.0 / 360.0);
+    EXPECT_EQ(seen, want) << name;
+  }
 }
 
 // the active target of every row, consecutive repeats merged, and the rows where it changes
