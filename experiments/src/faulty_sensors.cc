@@ -9,7 +9,9 @@
 // through the engine's mixed mode in one batched call: working sensors teacher-forced to their
 // readings, broken ones taken from the readout (0 for Setup 2, the prediction for Setup 4).
 // Broken sets: data::choose_broken_sensors(k, run_seed(seed, kPurposeBroken, r), k), the same set
-// for both setups (a paired comparison). The paper's finding it checks: faulty_sensors_findings.cc.
+// for both setups (a paired comparison). Every (k, setup) is tested in both modes from the same
+// readouts: free run (pose fed back from the readout) and one step (pose teacher-forced). The
+// paper's finding it checks: faulty_sensors_findings.cc.
 #include <algorithm>
 #include <cmath>
 
@@ -83,8 +85,8 @@ struct MaskBuffers {
 };
 
 // Takes one masked run of a reservoir of n units; gives its buffers: pose and working sensors
-// forced in the warm-up, working sensors only afterwards, y(t_begin) with the broken sensors at 0
-// (nothing is known of a broken sensor at the start).
+// forced in the warm-up, working sensors only afterwards (and the pose too in a one-step run),
+// y(t_begin) with the broken sensors at 0 (nothing is known of a broken sensor at the start).
 MaskBuffers mask_buffers(const MaskedRun& run, int n, const double* yd, int t_begin, int mp) {
   const int ns = sim::kSensors, m = mp + ns;
   std::vector<std::uint8_t> broken(ns, 0);
@@ -92,6 +94,7 @@ MaskBuffers mask_buffers(const MaskedRun& run, int n, const double* yd, int t_be
   MaskBuffers B;
   B.forced_warm.assign(m, 1);
   B.forced_free.assign(m, 0);
+  for (int o = 0; o < mp; ++o) B.forced_free[o] = run.one_step ? 1 : 0;
   B.y0_warm.assign(yd + static_cast<std::size_t>(t_begin) * m, yd + static_cast<std::size_t>(t_begin + 1) * m);
   for (int s = 0; s < ns; ++s) {
     B.forced_warm[mp + s] = broken[s] ? 0 : 1;
@@ -131,8 +134,9 @@ esn::RunSpec warmup_spec(const MaskedRun& run, MaskBuffers& B, const double* yd,
 }
 
 // Takes a masked run and its buffers after the warm-up (warm: there was one); gives the spec of its
-// scored run (t_free .. t_end, predictions into run.predictions): the pose free from y_d(t_free),
-// as after a teacher-forced warm-up, a broken sensor from the warm-up's last prediction.
+// scored run (t_free .. t_end, predictions into run.predictions): the pose free (teacher-forced in
+// a one-step run) from y_d(t_free), as after a teacher-forced warm-up, a broken sensor from the
+// warm-up's last prediction.
 esn::RunSpec scored_spec(MaskedRun& run, MaskBuffers& B, const double* yd, int length, int t_free, int t_end,
                          int mp, bool warm) {
   const int m = mp + sim::kSensors;
@@ -246,9 +250,10 @@ Cost FaultyConfig::cost(const Experiment& e) const {
   Cost c = base.cost(e);
   const int pose = base.protocol.heading == HeadingEncoding::kSinCos ? 4 : base.protocol.heading == HeadingEncoding::kNone ? 2 : 3;
   const int segments = base.readout.cv.lambdas.empty() ? 1 : base.readout.cv.folds;
+  // the test: 2 setups x 2 modes (free run, one step) per k
   c.then(reservoir_cost(reservoir_params(base, pose + sim::kSensors), e.runs, cost_workers(e), base.readout,
                         base.protocol.train_samples, segments,
-                        2.0 * static_cast<double>(k.size()) * base.protocol.test_samples, "broken.k"));
+                        4.0 * static_cast<double>(k.size()) * base.protocol.test_samples, "broken.k"));
   return c;
 }
 
@@ -298,8 +303,13 @@ SetupReadouts train_setups(const Config& cfg, const Data& data, const std::vecto
   return t;
 }
 
+// Index of the masked test run of broken.k[i], mode (0 free run, 1 one step) and setup (0: Setup 2,
+// 1: Setup 4) among a reservoir's runs.
+constexpr int masked_index(int i, int one_step, int setup) { return 4 * i + 2 * one_step + setup; }
+
 // Takes the Setup 2 reservoirs (freed once substituted) and both readouts; gives, per reservoir, the
-// masked test runs of every k, Setup 2 then Setup 4 on the same broken set, predictions filled.
+// masked test runs of every k (masked_index): free run and one step, Setup 2 and Setup 4, all on
+// the same broken set, predictions filled. Both modes come from the same readouts.
 std::vector<std::vector<MaskedRun>> test_setups(const FaultyConfig& fc, const Data& data, const std::vector<double>& y4,
                                                 std::vector<esn::Reservoir> r2, const SetupReadouts& t,
                                                 const RunContext& rc) {
@@ -315,13 +325,15 @@ std::vector<std::vector<MaskedRun>> test_setups(const FaultyConfig& fc, const Da
     const std::uint64_t bseed = run_seed(cfg.seed, kPurposeBroken, static_cast<std::uint64_t>(r));
     for (int i = 0; i < nk; ++i) {
       std::vector<int> broken = data::choose_broken_sensors(fc.k[i], bseed, static_cast<std::uint64_t>(fc.k[i]));
-      for (int setup = 0; setup < 2; ++setup) {
-        MaskedRun mr;
-        mr.readout = setup == 0 ? &ro2[r] : &ro4[r];
-        mr.broken = broken;
-        mr.run_id = 1000;
-        runs[r].push_back(std::move(mr));
-      }
+      for (int one_step = 0; one_step < 2; ++one_step)
+        for (int setup = 0; setup < 2; ++setup) {
+          MaskedRun mr;
+          mr.readout = setup == 0 ? &ro2[r] : &ro4[r];
+          mr.broken = broken;
+          mr.run_id = 1000;
+          mr.one_step = one_step == 1;
+          runs[r].push_back(std::move(mr));
+        }
     }
   }
   r2.clear();
@@ -332,10 +344,15 @@ std::vector<std::vector<MaskedRun>> test_setups(const FaultyConfig& fc, const Da
   return runs;
 }
 
-// The errors per k (index into broken.k) and run: the pose NMSE of both setups (the paper's
-// localisation NMSE) and Setup 4's NMSE on the broken sensors it replaces (k > 0).
-struct FaultyErrors {
+// The errors of one test mode per k (index into broken.k) and run: the pose NMSE of both setups
+// (the paper's localisation NMSE) and Setup 4's NMSE on the broken sensors it replaces (k > 0).
+struct ModeErrors {
   std::vector<std::vector<double>> e2, e4, sens;
+};
+
+// Both modes' errors (index 0 free run, 1 one step, as masked_index).
+struct FaultyErrors {
+  ModeErrors mode[2];
   int scored = 0;  // scored test steps
 };
 
@@ -344,53 +361,66 @@ FaultyErrors faulty_errors(const FaultyConfig& fc, const Data& data, const std::
                            const std::vector<std::vector<MaskedRun>>& runs, const SetupReadouts& t, Json* per_run) {
   const int mp = data.outputs, m = mp + sim::kSensors, nk = static_cast<int>(fc.k.size());
   const int t_begin = data.test_begin + fc.base.protocol.warmup;
-  FaultyErrors e{std::vector<std::vector<double>>(nk), std::vector<std::vector<double>>(nk),
-                 std::vector<std::vector<double>>(nk), data.test_end - 1 - t_begin};
+  FaultyErrors e;
+  e.scored = data.test_end - 1 - t_begin;
+  for (ModeErrors& me : e.mode) me.e2 = me.e4 = me.sens = std::vector<std::vector<double>>(nk);
   const double* desired = y4.data() + static_cast<std::size_t>(t_begin + 1) * m;
   for (int r = 0; r < static_cast<int>(runs.size()); ++r) {
     Json pr = Json::object();
     pr["run"] = r;
     pr["lambda_setup2"] = t.t2[r].readout.lambda;
     pr["lambda_setup4"] = t.t4[r].readout.lambda;
-    Json n2 = Json::array(), n4 = Json::array(), bl = Json::array();
+    Json n[2][2] = {{Json::array(), Json::array()}, {Json::array(), Json::array()}}, bl = Json::array();
     for (int i = 0; i < nk; ++i) {
-      const MaskedRun& a = runs[r][2 * i];
-      const MaskedRun& b = runs[r][2 * i + 1];
-      const double ea = pose_errors(data, a.predictions.data(), desired, e.scored, m).nmse;
-      const double eb = pose_errors(data, b.predictions.data(), desired, e.scored, m).nmse;
-      e.e2[i].push_back(ea);
-      e.e4[i].push_back(eb);
-      n2.push_back(ea);
-      n4.push_back(eb);
-      bl.push_back(a.broken);
-      if (!b.broken.empty())
-        e.sens[i].push_back(broken_sensor_nmse(b.predictions.data(), desired, e.scored, m, mp, b.broken));
+      for (int mode = 0; mode < 2; ++mode) {
+        const MaskedRun& a = runs[r][masked_index(i, mode, 0)];
+        const MaskedRun& b = runs[r][masked_index(i, mode, 1)];
+        const double ea = pose_errors(data, a.predictions.data(), desired, e.scored, m).nmse;
+        const double eb = pose_errors(data, b.predictions.data(), desired, e.scored, m).nmse;
+        e.mode[mode].e2[i].push_back(ea);
+        e.mode[mode].e4[i].push_back(eb);
+        n[mode][0].push_back(ea);
+        n[mode][1].push_back(eb);
+        if (!b.broken.empty())
+          e.mode[mode].sens[i].push_back(broken_sensor_nmse(b.predictions.data(), desired, e.scored, m, mp, b.broken));
+      }
+      bl.push_back(runs[r][masked_index(i, 0, 0)].broken);
     }
-    pr["nmse_setup2"] = n2;
-    pr["nmse_setup4"] = n4;
+    pr["nmse_setup2"] = n[0][0];
+    pr["nmse_setup4"] = n[0][1];
+    pr["nmse_setup2_one_step"] = n[1][0];
+    pr["nmse_setup4_one_step"] = n[1][1];
     pr["broken"] = bl;
     per_run->push_back(pr);
   }
   return e;
 }
 
-// Takes the errors; gives the result's metrics (the curve over k, the λs) and arrays (the curve).
+// Takes the errors; gives the result's metrics (the curve over k in both modes — "setup2",
+// "setup4" free run, "*_one_step" one step — and the λs) and arrays (the curves).
 void faulty_summary(const FaultyConfig& fc, const Data& data, const SetupReadouts& t, const FaultyErrors& e,
                     KindOutput* out) {
   Json curve = Json::array();
-  std::vector<double> ks, m2, s2, m4, s4;
+  std::vector<double> ks;
+  std::vector<double> mean[2][2], sd[2][2];  // [mode][setup]
+  const char* suffix[2] = {"", "_one_step"};
   for (std::size_t i = 0; i < fc.k.size(); ++i) {
     Json c = Json::object();
     c["k"] = fc.k[i];
-    c["setup2"] = summary(e.e2[i]);
-    c["setup4"] = summary(e.e4[i]);
-    if (!e.sens[i].empty()) c["setup4_broken_sensor_nmse"] = summary(e.sens[i]);
+    for (int mode = 0; mode < 2; ++mode) {
+      const ModeErrors& me = e.mode[mode];
+      const std::string sfx = suffix[mode];
+      c["setup2" + sfx] = summary(me.e2[i]);
+      c["setup4" + sfx] = summary(me.e4[i]);
+      if (!me.sens[i].empty()) c["setup4_broken_sensor_nmse" + sfx] = summary(me.sens[i]);
+      for (int setup = 0; setup < 2; ++setup) {
+        const Json& sm = c[(setup == 0 ? "setup2" : "setup4") + sfx];
+        mean[mode][setup].push_back(sm["mean"].get<double>());
+        sd[mode][setup].push_back(sm["std"].get<double>());
+      }
+    }
     curve.push_back(c);
     ks.push_back(fc.k[i]);
-    m2.push_back(c["setup2"]["mean"].get<double>());
-    s2.push_back(c["setup2"]["std"].get<double>());
-    m4.push_back(c["setup4"]["mean"].get<double>());
-    s4.push_back(c["setup4"]["std"].get<double>());
   }
   out->metrics["curve"] = curve;
   out->metrics["outputs"] = data.output_names;
@@ -400,10 +430,12 @@ void faulty_summary(const FaultyConfig& fc, const Data& data, const SetupReadout
   out->metrics["lambda_setup2"] = summary(l2);
   out->metrics["lambda_setup4"] = summary(l4);
   out->arrays["k"] = compact(ks);
-  out->arrays["setup2_mean"] = compact(m2);
-  out->arrays["setup2_std"] = compact(s2);
-  out->arrays["setup4_mean"] = compact(m4);
-  out->arrays["setup4_std"] = compact(s4);
+  for (int mode = 0; mode < 2; ++mode)
+    for (int setup = 0; setup < 2; ++setup) {
+      const std::string name = std::string(setup == 0 ? "setup2" : "setup4") + suffix[mode];
+      out->arrays[name + "_mean"] = compact(mean[mode][setup]);
+      out->arrays[name + "_std"] = compact(sd[mode][setup]);
+    }
 }
 
 KindOutput run_faulty(const Experiment&, const FaultyConfig& fc, const RunContext& rc) {
@@ -431,21 +463,36 @@ std::string markdown(const Json& res) {
   const std::string name = res.at("name").get<std::string>();
   const Json& cfg = res.at("config");
   const Json& paper = res.at("paper");
+  const int warmup = cfg.value("protocol", Json::object()).value("warmup", 50);
   std::string md = "### Faulty sensors, Fig. 7, " + cfg.at("environment").get<std::string>() + " (`" + name + "`)\n\n";
-  md += "Test NMSE of the pose (free run) with k distance sensors reading 0, mean ± std over " +
-        std::to_string(cfg.value("runs", 1)) + " runs (a new reservoir and a new random set of broken sensors each).\n\n";
-  md += "| k | Setup 2 (sensors read 0) | Setup 4 (broken sensors predicted) | Setup 4: NMSE of its predictions of the broken sensors |\n|---|---|---|---|\n";
+  md += "Test NMSE of the pose with k distance sensors reading 0, one step (teacher-forced: the desired pose fed "
+        "back) and free run (the readout's own pose fed back), mean ± std over " +
+        std::to_string(cfg.value("runs", 1)) +
+        " runs (a new reservoir and a new random set of broken sensors each; both modes from the same readouts).\n\n";
+  auto cell = [](const Json& c, const std::string& key) {
+    return c.contains(key) ? fmt_mean_std(c[key]) : std::string("–");
+  };
+  md += "| k | Setup 2, one step | Setup 2, free run | Setup 4, one step | Setup 4, free run | Setup 4: NMSE of its "
+        "predictions of the broken sensors, one step / free run |\n|---|---|---|---|---|---|\n";
   for (const Json& c : m.at("curve")) {
-    md += "| " + std::to_string(c.at("k").get<int>()) + " | " + fmt_mean_std(c.at("setup2")) + " | " +
-          fmt_mean_std(c.at("setup4")) + " | " +
-          (c.contains("setup4_broken_sensor_nmse") ? fmt_mean_std(c["setup4_broken_sensor_nmse"]) : std::string("–")) +
-          " |\n";
+    md += "| " + std::to_string(c.at("k").get<int>()) + " | " + cell(c, "setup2_one_step") + " | " + cell(c, "setup2") +
+          " | " + cell(c, "setup4_one_step") + " | " + cell(c, "setup4") + " | " +
+          cell(c, "setup4_broken_sensor_nmse_one_step") + " / " + cell(c, "setup4_broken_sensor_nmse") + " |\n";
   }
   md += "\n";
   if (paper.contains("finding")) md += "Paper (Fig. 7, no numbers in the text): " + paper["finding"].get<std::string>() + "\n\n";
   md += "Setup 4 here is the Setup 2 reservoir with 17 extra trained outputs (the sensors at the next step); at test "
         "time a broken sensor's input is replaced by the readout's own prediction of it (engine mixed mode: working "
-        "sensors teacher-forced, broken ones free), both setups share the reservoir, the data and the broken sets.\n";
+        "sensors teacher-forced, broken ones free), both setups share the reservoir, the data and the broken sets. "
+        "How the test starts (both modes alike, the same " +
+        std::to_string(m.value("scored_steps", 0)) + " scored rows): from the zero state at the first test row, " +
+        std::to_string(warmup) +
+        " warm-up steps with the pose and the working sensors teacher-forced and the broken sensors already broken "
+        "(not scored); then the free run feeds back its own pose, its first step from the warm-up's last state with "
+        "the desired pose of test row " +
+        std::to_string(warmup) +
+        ", while the one-step run keeps the desired pose; broken sensors take the readout's prediction (Setup 4) or "
+        "0 (Setup 2) throughout.\n";
   return md;
 }
 
@@ -453,37 +500,42 @@ std::map<std::string, std::string> figures(const Json& res) {
   std::map<std::string, std::string> f;
   const Json& a = res.at("arrays");
   if (!a.contains("k")) return f;
-  auto vec = [](const Json& j) {
+  auto vec = [&](const std::string& key) {
     std::vector<double> v;
-    for (const Json& x : j) v.push_back(x.is_null() ? NAN : x.get<double>());
+    if (a.contains(key))
+      for (const Json& x : a[key]) v.push_back(x.is_null() ? NAN : x.get<double>());
     return v;
   };
-  Series s2, s4;
-  s2.label = "Setup 2 (broken sensors read 0)";
-  s2.x = vec(a["k"]);
-  s2.y = vec(a["setup2_mean"]);
-  s2.err = vec(a["setup2_std"]);
-  s2.color = "#d62728";
-  s2.markers = true;
-  s4.label = "Setup 4 (broken sensors predicted)";
-  s4.x = vec(a["k"]);
-  s4.y = vec(a["setup4_mean"]);
-  s4.err = vec(a["setup4_std"]);
-  s4.color = "#1f77b4";
-  s4.markers = true;
+  // Setup 2 red, Setup 4 blue; free run solid, one step dashed
+  std::vector<Series> s;
+  for (int one_step = 0; one_step < 2; ++one_step)
+    for (int setup = 0; setup < 2; ++setup) {
+      const std::string key = std::string(setup == 0 ? "setup2" : "setup4") + (one_step ? "_one_step" : "");
+      if (!a.contains(key + "_mean")) continue;
+      Series c;
+      c.label = std::string(setup == 0 ? "Setup 2 (broken sensors read 0)" : "Setup 4 (broken sensors predicted)") +
+                (one_step ? ", one step" : ", free run");
+      c.x = vec("k");
+      c.y = vec(key + "_mean");
+      c.err = vec(key + "_std");
+      c.color = setup == 0 ? "#d62728" : "#1f77b4";
+      c.dashed = one_step == 1;
+      c.markers = true;
+      s.push_back(c);
+    }
   PlotOptions o;
   o.title = "Faulty sensors (Fig. 7): localisation NMSE vs broken sensors";
   o.xlabel = "number of broken distance sensors k";
-  o.ylabel = "test NMSE (free run)";
-  f["curves"] = svg_plot({s2, s4}, o);
+  o.ylabel = "test NMSE (solid: free run, dashed: one step)";
+  f["curves"] = svg_plot(s, o);
   // the same on a log scale: Setup 2's errors grow by orders of magnitude
-  for (Series* s : {&s2, &s4}) {
-    for (double& v : s->y) v = v > 0 ? std::log10(v) : NAN;
-    s->err.clear();
+  for (Series& c : s) {
+    for (double& v : c.y) v = v > 0 ? std::log10(v) : NAN;
+    c.err.clear();
   }
   o.title = "Faulty sensors (Fig. 7), log scale";
-  o.ylabel = "log10 test NMSE (free run)";
-  f["curves_log"] = svg_plot({s2, s4}, o);
+  o.ylabel = "log10 test NMSE (solid: free run, dashed: one step)";
+  f["curves_log"] = svg_plot(s, o);
   return f;
 }
 
@@ -491,7 +543,8 @@ std::map<std::string, std::string> figures(const Json& res) {
 
 ExperimentKind faulty_sensors_kind() {
   return typed_kind<FaultyConfig>(
-      "faulty_sensors", "Fig. 7: localisation with k broken distance sensors, Setup 2 vs Setup 4 (predicted sensors)",
+      "faulty_sensors", "Fig. 7: localisation with k broken distance sensors, Setup 2 vs Setup 4 (predicted sensors), one step "
+      "and free run",
       run_faulty, markdown, figures);
 }
 

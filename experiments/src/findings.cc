@@ -42,6 +42,10 @@ bool all_finite(std::initializer_list<double> v) {
   return true;
 }
 
+std::string mode_verdict(const std::string& free_run, const std::string& one_step) {
+  return one_step.empty() ? free_run : free_run + " (free run); one step: " + one_step;
+}
+
 const std::vector<FindingsFn>& kind_findings() {
   static const std::vector<FindingsFn> k = {tmaze_findings, localisation_findings, faulty_sensors_findings,
                                             map_findings, path_findings};

@@ -22,6 +22,8 @@ namespace rcnav::exp::loc {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
+// the two test runs of every reservoir (test_localisation), in evaluate()'s run order
+constexpr int kFreeRunTest = 0, kOneStepTest = 1;
 }  // namespace
 
 // ---- configuration -----------------------------------------------------------------------------
@@ -117,9 +119,10 @@ Json Config::to_json() const {
 
 Cost Config::cost(const Experiment& e, int outputs) const {
   if (outputs == 0) outputs = protocol.heading == HeadingEncoding::kSinCos ? 4 : protocol.heading == HeadingEncoding::kNone ? 2 : 3;
+  // the test runs twice per reservoir: one step and free run
   return recorded_run_cost(e, sim::load_environment(environment), simulation, preprocessing,
-                           reservoir_params(*this, outputs), readout, protocol.train_samples, protocol.test_samples,
-                           "protocol.train_samples");
+                           reservoir_params(*this, outputs), readout, protocol.train_samples,
+                           2.0 * protocol.test_samples, "protocol.train_samples");
 }
 
 esn::ReservoirParams reservoir_params(const Config& cfg, int outputs) {
@@ -292,9 +295,12 @@ std::vector<esn::TrainedReadout> train_localisation(const Config& cfg, const Dat
   return esn::train(*rc.ctx, pointers(res), training_runs(cfg, data, y_fit, data.outputs), topt);
 }
 
-// Takes the reservoirs and their readouts; gives the test of every reservoir (free run or
-// teacher-forced, after the warm-up; from the zero state or the last training state). The state
-// noise is a training regulariser only: it is switched off here (also for the warm-up).
+// Takes the reservoirs and their readouts; gives the test of every reservoir in both modes, from
+// the same trained readouts and one batched evaluate() call: run kFreeRunTest (own pose fed back
+// after the warm-up) and run kOneStepTest (teacher-forced throughout: the one-step-ahead error).
+// Both start alike (the zero state or the last training state at the same row, the same
+// teacher-forced warm-up) and score the same rows. The state noise is a training regulariser
+// only: it is switched off here (also for the warm-up).
 std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, std::vector<esn::Reservoir>& res,
                                                const std::vector<esn::TrainedReadout>& trained, ExecutionContext& ctx) {
   for (auto& r : res) r.params.state_noise = 0.0;
@@ -312,27 +318,66 @@ std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& da
     for (const auto& t : trained) er.x0.push_back(t.final_states.back().data());
   }
   er.warmup = cfg.protocol.warmup;
-  er.mode = cfg.protocol.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
   er.run_id = 1000;
-  return esn::evaluate(ctx, pointers(res), ro, {er}, cfg.readout.precision);
+  std::vector<esn::EvalRun> runs(2, er);
+  runs[kFreeRunTest].mode = esn::RunMode::kFree;
+  runs[kOneStepTest].mode = esn::RunMode::kTeacherForced;
+  return esn::evaluate(ctx, pointers(res), ro, runs, cfg.readout.precision);
 }
 
-// Takes the tests and readouts; gives the result's per_run entries and metrics, and returns every
-// run's pose NMSE.
-std::vector<double> localisation_metrics(const Config& cfg, const Data& data, const std::vector<esn::EvalResult>& ev,
-                                         const std::vector<esn::TrainedReadout>& trained, KindOutput* out) {
-  const int m = data.outputs;
-  std::vector<double> nmse, pos, head, lambdas, train_nmse;
-  std::vector<std::vector<double>> per_out(m);
-  for (int k = 0; k < cfg.runs; ++k) {
-    // evaluate() returns column-major Eigen matrices; make them row-major for pose_errors
-    const Eigen::MatrixXd& p = ev[k].predictions[0];
-    const Eigen::MatrixXd& d = ev[k].desired[0];
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> pr = p, dr = d;
-    PoseErrors e = pose_errors(data, pr.data(), dr.data(), static_cast<int>(p.rows()), m);
+// Takes the test of one reservoir; gives the pose errors of test run `mode` (kFreeRunTest or
+// kOneStepTest).
+PoseErrors mode_errors(const Data& data, const esn::EvalResult& ev, int mode) {
+  // evaluate() returns column-major Eigen matrices; make them row-major for pose_errors
+  const Eigen::MatrixXd& p = ev.predictions[mode];
+  const Eigen::MatrixXd& d = ev.desired[mode];
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> pr = p, dr = d;
+  return pose_errors(data, pr.data(), dr.data(), static_cast<int>(p.rows()), data.outputs);
+}
+
+// The per-run values of one test mode, gathered over the reservoirs.
+struct ModeColumns {
+  std::vector<double> nmse, pos, head;
+  std::vector<std::vector<double>> per_out;
+
+  void add(const PoseErrors& e) {
     nmse.push_back(e.nmse);
     pos.push_back(e.position_error);
     head.push_back(e.heading_error_deg);
+    per_out.resize(e.nmse_per_output.size());
+    for (std::size_t o = 0; o < e.nmse_per_output.size(); ++o) per_out[o].push_back(e.nmse_per_output[o]);
+  }
+  // {"nmse", "nmse_per_output", "position_error", "heading_error_deg"} summaries, written into `into`
+  void write(const Data& data, Json& into) const {
+    into["nmse"] = summary(nmse);
+    Json po = Json::object();
+    for (int o = 0; o < data.outputs; ++o) po[data.output_names[o]] = summary(per_out[o]);
+    into["nmse_per_output"] = po;
+    into["position_error"] = summary(pos);
+    if (data.heading != HeadingEncoding::kNone) into["heading_error_deg"] = summary(head);
+  }
+};
+
+// {"nmse", "position_error", "heading_error_deg"} of one run in one mode, for its per_run entry
+Json run_mode_json(const Data& data, const PoseErrors& e) {
+  Json j = {{"nmse", e.nmse}, {"position_error", e.position_error}};
+  if (data.heading != HeadingEncoding::kNone) j["heading_error_deg"] = e.heading_error_deg;
+  return j;
+}
+
+// Takes the tests and readouts; gives the result's per_run entries and metrics (the headline
+// measures of the protocol's test_mode at the top level, both modes under "one_step" and
+// "free_run"), and returns every run's headline pose NMSE.
+std::vector<double> localisation_metrics(const Config& cfg, const Data& data, const std::vector<esn::EvalResult>& ev,
+                                         const std::vector<esn::TrainedReadout>& trained, KindOutput* out) {
+  const int headline = cfg.protocol.free_run ? kFreeRunTest : kOneStepTest;
+  ModeColumns cols[2];
+  std::vector<double> lambdas, train_nmse;
+  for (int k = 0; k < cfg.runs; ++k) {
+    const PoseErrors fr = mode_errors(data, ev[k], kFreeRunTest), os = mode_errors(data, ev[k], kOneStepTest);
+    cols[kFreeRunTest].add(fr);
+    cols[kOneStepTest].add(os);
+    const PoseErrors& e = headline == kFreeRunTest ? fr : os;
     lambdas.push_back(trained[k].readout.lambda);
     train_nmse.push_back(trained[k].train_nmse);
     Json pr_json = Json::object();
@@ -341,34 +386,34 @@ std::vector<double> localisation_metrics(const Config& cfg, const Data& data, co
     pr_json["nmse_per_output"] = e.nmse_per_output;
     pr_json["position_error"] = e.position_error;
     if (data.heading != HeadingEncoding::kNone) pr_json["heading_error_deg"] = e.heading_error_deg;
+    pr_json["one_step"] = run_mode_json(data, os);
+    pr_json["free_run"] = run_mode_json(data, fr);
     pr_json["train_nmse"] = trained[k].train_nmse;
     pr_json["lambda"] = trained[k].readout.lambda;
     pr_json["jitter"] = trained[k].jitter;
     out->per_run.push_back(pr_json);
-    for (int o = 0; o < m; ++o) per_out[o].push_back(e.nmse_per_output[o]);
   }
   Json& mt = out->metrics;
-  mt["nmse"] = summary(nmse);
-  Json po = Json::object();
-  for (int o = 0; o < m; ++o) po[data.output_names[o]] = summary(per_out[o]);
-  mt["nmse_per_output"] = po;
-  mt["position_error"] = summary(pos);
-  if (data.heading != HeadingEncoding::kNone) mt["heading_error_deg"] = summary(head);
+  cols[headline].write(data, mt);
+  mt["test_mode"] = cfg.protocol.free_run ? "free" : "teacher_forced";
+  cols[kOneStepTest].write(data, mt["one_step"]);
+  cols[kFreeRunTest].write(data, mt["free_run"]);
   mt["train_nmse"] = summary(train_nmse);
   mt["lambda"] = summary(lambdas);
   mt["outputs"] = data.output_names;
   mt["scored_steps"] = ev[0].predictions[0].rows();
   mt["sample_period"] = data.sample_period;
   mt["raw_steps"] = data.raw_steps;
-  return nmse;
+  return cols[headline].nmse;
 }
 
 // Takes the test of the figure run `med`; gives the result's arrays: its test track in world units
 // next to the true one, and its normalised outputs over the test steps.
 Json localisation_arrays(const Config& cfg, const Data& data, const esn::EvalResult& ev, std::size_t med) {
   const int m = data.outputs;
-  const Eigen::MatrixXd& p = ev.predictions[0];
-  const Eigen::MatrixXd& d = ev.desired[0];
+  const int headline = cfg.protocol.free_run ? kFreeRunTest : kOneStepTest;
+  const Eigen::MatrixXd& p = ev.predictions[headline];
+  const Eigen::MatrixXd& d = ev.desired[headline];
   Json tr = Json::object(), pd = Json::object(), outs_p = Json::object(), outs_d = Json::object();
   std::vector<double> tx, ty, th, px, py, ph, step;
   for (Eigen::Index i = 0; i < p.rows(); ++i) {
@@ -417,6 +462,30 @@ KindOutput run_localisation(const Experiment&, const Config& cfg, const RunConte
   return out;
 }
 
+// The report's sentence on how a test run starts and which rows it scores (both modes start alike).
+std::string test_start_text(const Json& cfg, const Json& m) {
+  const Json& pr = cfg.value("protocol", Json::object());
+  const int warmup = pr.value("warmup", 50), scored = m.value("scored_steps", 0);
+  const bool from_training = pr.value("test_start", std::string("zero")) == "training_state";
+  std::string md = "How the test starts (both modes alike, the same " + std::to_string(scored) + " scored rows): from ";
+  md += from_training ? "the last training state (the state that predicted training row " +
+                            std::to_string(pr.value("train_samples", 0) - 1) + "; the test rows follow the training rows)"
+                      : "the zero state at the first test row (the paper does not say how its free run starts)";
+  md += ", " + std::to_string(warmup) + " teacher-forced warm-up steps (the desired pose fed back, not scored); then ";
+  // the row whose desired pose the first free step feeds back: the step after the warm-up (continuing
+  // from the training state the runs begin one row earlier, at the last training row)
+  const int first_free = from_training ? warmup - 1 : warmup;
+  const std::string row = first_free >= 0 ? "test row " + std::to_string(first_free)
+                                          : "training row " + std::to_string(pr.value("train_samples", 0) - 1);
+  md += "the one-step (teacher-forced) test keeps feeding back the desired pose, while the free run's first step "
+        "starts from the warm-up's last state with the desired pose of " + row +
+        " and every later step feeds back its own prediction. ";
+  md += "The headline mode (`protocol.test_mode`) is " +
+        std::string(m.value("test_mode", std::string("free")) == "free" ? "the free run" : "the one step") +
+        "; the paper's numbers are free-run. ";
+  return md;
+}
+
 std::string markdown(const Json& res) {
   const Json& m = res.at("metrics");
   const Json& paper = res.at("paper");
@@ -427,35 +496,31 @@ std::string markdown(const Json& res) {
   std::string paper_nmse = "–";
   if (paper.contains("nmse") && paper["nmse"].is_object())
     paper_nmse = fmt_num(paper["nmse"].value("mean", 0.0), 3) + " ± " + fmt_num(paper["nmse"].value("std", 0.0), 3);
-  md += "| measure | rcnav (" + std::to_string(m.at("nmse").value("n", 0)) + " reservoirs) | paper |\n|---|---|---|\n";
-  md += "| test NMSE, free run (mean over " + std::to_string(m.at("outputs").size()) + " outputs) | " +
-        fmt_mean_std(m.at("nmse")) + " | " + paper_nmse + " |\n";
-  for (const auto& [k, v] : m.at("nmse_per_output").items())
-    md += "| NMSE " + k + " | " + fmt_mean_std(v) + " | – |\n";
-  md += "| position error (d.u.) | " + fmt_mean_std(m.at("position_error"), 1) + " | – |\n";
-  if (m.contains("heading_error_deg"))
-    md += "| heading error (degrees) | " + fmt_mean_std(m.at("heading_error_deg"), 1) + " | – |\n";
-  md += "| training NMSE (teacher-forced, one step) | " + fmt_mean_std(m.at("train_nmse")) + " | – |\n";
+  const Json& os = m.at("one_step");
+  const Json& fr = m.at("free_run");
+  md += "| measure (" + std::to_string(m.at("nmse").value("n", 0)) +
+        " reservoirs) | one step (teacher-forced) | free run | paper (free run) |\n|---|---|---|---|\n";
+  md += "| test NMSE (mean over " + std::to_string(m.at("outputs").size()) + " outputs) | " + fmt_mean_std(os.at("nmse")) +
+        " | " + fmt_mean_std(fr.at("nmse")) + " | " + paper_nmse + " |\n";
+  for (const auto& [k, v] : fr.at("nmse_per_output").items())
+    md += "| NMSE " + k + " | " + fmt_mean_std(os.at("nmse_per_output").at(k)) + " | " + fmt_mean_std(v) + " | – |\n";
+  md += "| position error (d.u.) | " + fmt_mean_std(os.at("position_error"), 1) + " | " +
+        fmt_mean_std(fr.at("position_error"), 1) + " | – |\n";
+  if (fr.contains("heading_error_deg"))
+    md += "| heading error (degrees) | " + fmt_mean_std(os.at("heading_error_deg"), 1) + " | " +
+          fmt_mean_std(fr.at("heading_error_deg"), 1) + " | – |\n";
+  md += "| training NMSE (teacher-forced, one step) | " + fmt_mean_std(m.at("train_nmse")) + " | – | – |\n";
   md += "| ridge λ chosen by validation | " + fmt_num(m.at("lambda").value("mean", 0.0), 3) +
         " (mean; range " + fmt_num(m.at("lambda").value("min", 0.0), 2) + " … " +
-        fmt_num(m.at("lambda").value("max", 0.0), 2) + ") | not given |\n\n";
-  const Json& pr = cfg.value("protocol", Json::object());
-  if (pr.value("test_start", std::string("zero")) == "training_state")
-    md += "Test: " + std::to_string(m.value("scored_steps", 0)) +
-          " scored free-run steps, continuing from the last training state (the state that predicted training row " +
-          std::to_string(pr.value("train_samples", 0) - 1) + "), with a teacher-forced warm-up of " +
-          std::to_string(pr.value("warmup", 50)) + " samples. ";
-  else
-    md += "Test: " + std::to_string(m.value("scored_steps", 0)) + " scored free-run steps after a teacher-forced warm-up of " +
-          std::to_string(pr.value("warmup", 50)) +
-          " samples from the zero state (the paper does not say how its free run starts). ";
+        fmt_num(m.at("lambda").value("max", 0.0), 2) + ") | the same readout | not given |\n\n";
+  md += test_start_text(cfg, m);
   if (cfg.value("protocol", Json::object()).value("heading", std::string("normalised")) == "normalised")
     md += "The normalised heading (h + π)/2π jumps between 0 and 1 whenever the robot's heading crosses ±180°; "
           "a smooth free-running readout cannot follow the jump, so the heading output dominates the mean NMSE "
           "(compare its column with x and y); `\"protocol\": {\"heading\": \"sincos\"}` trains on (sin h, cos h) "
           "instead. ";
-  md += "Figures: the median reservoir's test track on the map (the true track is drawn first, the prediction "
-        "second) and its outputs over time (like the paper's Fig. 8).\n";
+  md += "Figures: the median reservoir's test track (headline mode) on the map (the true track is drawn first, the "
+        "prediction second) and its outputs over time (like the paper's Fig. 8).\n";
   return md;
 }
 
@@ -501,7 +566,8 @@ std::map<std::string, std::string> figures(const Json& res) {
 ExperimentKind localisation_kind() {
   return typed_kind<Config>(
       "localisation",
-      "Position detection, Setup (b): distance sensors in, normalised pose out and fed back; free-run test NMSE",
+      "Position detection, Setup (b): distance sensors in, normalised pose out and fed back; one-step and free-run "
+      "test NMSE",
       run_localisation, markdown, figures);
 }
 

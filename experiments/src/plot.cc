@@ -25,6 +25,8 @@ std::string xml_escape(const std::string& s) {
 
 namespace {
 
+// the stroke pattern of dashed series and their legend swatches
+constexpr const char* kDash = " stroke-dasharray=\"6,3\"";
 const char* kPalette[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
                           "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
 
@@ -131,13 +133,14 @@ std::string series_svg(const Frame& f, const Series& s, std::size_t si) {
   std::string out;
   std::string color = s.color.empty() ? kPalette[si % 10] : s.color;
   std::string op = s.opacity < 1 ? " opacity=\"" + num(s.opacity) + "\"" : "";
+  const std::string dash = s.dashed ? std::string(kDash) : std::string();
   std::size_t n = std::min(s.x.size(), s.y.size());
   if (s.line) {
     std::string pts;
     auto flush = [&] {
       if (!pts.empty())
-        out += "<polyline fill=\"none\" stroke=\"" + color + "\" stroke-width=\"1.5\"" + op + " points=\"" + pts +
-               "\"/>\n";
+        out += "<polyline fill=\"none\" stroke=\"" + color + "\" stroke-width=\"1.5\"" + dash + op + " points=\"" +
+               pts + "\"/>\n";
       pts.clear();
     };
     for (std::size_t i = 0; i < n; ++i) {
@@ -169,9 +172,14 @@ std::string legend_svg(const Frame& f, const std::vector<Series>& series) {
     if (series[si].label.empty()) continue;
     std::string color = series[si].color.empty() ? kPalette[si % 10] : series[si].color;
     double ly = f.top + 12 + 15 * row++;
-    out += "<rect x=\"" + num(f.left + 8) + "\" y=\"" + num(ly - 8) + "\" width=\"12\" height=\"8\" fill=\"" + color +
-           "\"/>\n<text x=\"" + num(f.left + 24) + "\" y=\"" + num(ly) + "\">" + xml_escape(series[si].label) +
-           "</text>\n";
+    // a filled box, or a dashed line for a dashed series
+    if (series[si].dashed)
+      out += "<line x1=\"" + num(f.left + 8) + "\" y1=\"" + num(ly - 4) + "\" x2=\"" + num(f.left + 20) + "\" y2=\"" +
+             num(ly - 4) + "\" stroke=\"" + color + "\" stroke-width=\"2\"" + kDash + "/>\n";
+    else
+      out += "<rect x=\"" + num(f.left + 8) + "\" y=\"" + num(ly - 8) + "\" width=\"12\" height=\"8\" fill=\"" +
+             color + "\"/>\n";
+    out += "<text x=\"" + num(f.left + 24) + "\" y=\"" + num(ly) + "\">" + xml_escape(series[si].label) + "</text>\n";
   }
   return out;
 }

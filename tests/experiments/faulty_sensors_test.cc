@@ -85,5 +85,46 @@ TEST(FaultySensorsReduced, Setup4CopesWhereSetup2Degrades) {
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(std::isfinite(mean(i, "setup4")));
 }
 
+// Both modes come from the same readouts: with no broken sensor, Setup 2's one-step and free-run
+// errors (the substituted model in the engine's mixed mode) equal the localisation kind's (the
+// engine's evaluate()) on the same data, reservoirs and readouts, run by run; Fig. 7 draws both
+// setups in both modes against k.
+TEST(FaultySensorsReduced, BothModesAtKZeroEqualTheLocalisationKind) {
+  Json c = reduced();
+  c["runs"] = 2;
+  c["readout"]["precision"] = "double";
+  c["broken"]["k"] = Json::array({0, 6});
+  const Json a = run(c, 2);
+  Json l = c;
+  l.erase("broken");
+  l["kind"] = "localisation";
+  const Json b = run(l, 2);
+  for (int r = 0; r < 2; ++r) {
+    const Json& fr = a["per_run"][r];
+    const Json& lr = b["per_run"][r];
+    const double os = lr["one_step"]["nmse"].get<double>(), fe = lr["free_run"]["nmse"].get<double>();
+    EXPECT_NEAR(fr["nmse_setup2_one_step"][0].get<double>(), os, 1e-9 * os) << r;
+    EXPECT_NEAR(fr["nmse_setup2"][0].get<double>(), fe, 1e-7 * fe) << r;
+    EXPECT_EQ(fr["nmse_setup4_one_step"].size(), 2u);
+  }
+  const Json& curve = a["metrics"]["curve"];
+  for (const char* key : {"setup2", "setup4", "setup2_one_step", "setup4_one_step"}) {
+    EXPECT_TRUE(curve[0].contains(key)) << key;
+    EXPECT_EQ(a["arrays"][std::string(key) + "_mean"].size(), 2u) << key;
+  }
+  EXPECT_TRUE(curve[1].contains("setup4_broken_sensor_nmse_one_step"));
+  EXPECT_FALSE(curve[0].contains("setup4_broken_sensor_nmse_one_step"));  // nothing broken at k = 0
+  const auto figs = find_kind("faulty_sensors").figures(a);
+  const std::string& svg = figs.at("curves");
+  for (const char* label : {"Setup 2 (broken sensors read 0), free run", "Setup 2 (broken sensors read 0), one step",
+                            "Setup 4 (broken sensors predicted), free run", "Setup 4 (broken sensors predicted), one step"})
+    EXPECT_NE(svg.find(label), std::string::npos) << label;
+  const std::string md = find_kind("faulty_sensors").report_markdown(a);
+  EXPECT_NE(md.find("| k | Setup 2, one step | Setup 2, free run | Setup 4, one step | Setup 4, free run |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("from the zero state at the first test row, 30 warm-up steps"), std::string::npos) << md;
+}
+
 }  // namespace
 }  // namespace rcnav::exp

@@ -10,6 +10,8 @@
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/exp/common.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/exp/faulty_sensors.h"
 #include "rcnav/exp/localisation.h"
@@ -123,8 +125,9 @@ esn::Readout random_readout(int n, int outputs, std::uint64_t seed) {
 // broken sensor is the readout's last prediction of it (0 without sensor outputs, and 0 before
 // the first prediction); the fed-back pose is y_d during the warm-up, then the readout's own;
 // readout features [x(t+1); u~(t); y(t); 1] with y(t) = [pose ; u~(t)] when it has sensor outputs.
+// one_step: the pose stays y_d after the warm-up too (the one-step-ahead test).
 std::vector<double> reference(const Toy& t, const esn::Readout& ro, int mt, const std::vector<int>& broken,
-                              int t_begin, int t_end, int warmup) {
+                              int t_begin, int t_end, int warmup, bool one_step = false) {
   const int n = t.r.size(), m = t.mp + t.ns;
   Eigen::MatrixXd wres = Eigen::MatrixXd(t.r.w_res);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
@@ -154,7 +157,7 @@ std::vector<double> reference(const Toy& t, const esn::Readout& ro, int mt, cons
     if (s >= t_begin + warmup) {
       for (int o = 0; o < m; ++o) out.push_back(o < mt ? yh(o) : 0.0);
     }
-    for (int o = 0; o < t.mp; ++o) pose[o] = s + 1 < t_begin + warmup ? t.yd[(s + 1) * m + o] : yh(o);
+    for (int o = 0; o < t.mp; ++o) pose[o] = one_step || s + 1 < t_begin + warmup ? t.yd[(s + 1) * m + o] : yh(o);
     for (int j = 0; j < t.ns; ++j) shat[j] = mt > t.mp ? yh(t.mp + j) : 0.0;
   }
   return out;
@@ -170,28 +173,35 @@ TEST(LocalisationSubstituted, MaskedRunsMatchAPlainLoop) {
   const std::vector<std::vector<int>> sets = {{}, {3}, {0, 5, 8, 16}, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}};
   std::vector<std::vector<MaskedRun>> runs(1);
   for (const auto& b : sets)
-    for (int setup = 0; setup < 2; ++setup) {
-      MaskedRun mr;
-      mr.readout = setup == 0 ? &s2 : &s4;
-      mr.broken = b;
-      mr.run_id = 3;
-      runs[0].push_back(mr);
-    }
+    for (int one_step = 0; one_step < 2; ++one_step)
+      for (int setup = 0; setup < 2; ++setup) {
+        MaskedRun mr;
+        mr.readout = setup == 0 ? &s2 : &s4;
+        mr.broken = b;
+        mr.run_id = 3;
+        mr.one_step = one_step == 1;
+        runs[0].push_back(mr);
+      }
   ExecutionContext ctx(2);
   run_masked(ctx, {&sub}, runs, t.yd.data(), t.T, t_begin, t_end, warmup, t.mp, esn::Precision::kDouble, nullptr);
   for (std::size_t i = 0; i < runs[0].size(); ++i) {
     const bool s4run = i % 2 == 1;
-    std::vector<double> ref = reference(t, s4run ? ro4 : ro2, s4run ? m : t.mp, runs[0][i].broken, t_begin, t_end, warmup);
+    std::vector<double> ref =
+        reference(t, s4run ? ro4 : ro2, s4run ? m : t.mp, runs[0][i].broken, t_begin, t_end, warmup, runs[0][i].one_step);
     ASSERT_EQ(ref.size(), runs[0][i].predictions.size()) << i;
     double worst = 0;
     for (std::size_t j = 0; j < ref.size(); ++j) worst = std::max(worst, std::abs(ref[j] - runs[0][i].predictions[j]));
     EXPECT_LT(worst, 1e-10) << "run " << i;
   }
-  // broken sensors change Setup 2's pose predictions (the test is not vacuous)
-  double diff = 0;
-  for (std::size_t j = 0; j < runs[0][0].predictions.size(); ++j)
-    diff = std::max(diff, std::abs(runs[0][0].predictions[j] - runs[0][4].predictions[j]));
+  // broken sensors change Setup 2's pose predictions, and the one step differs from the free run
+  // (the test is not vacuous); runs are ordered (set, mode, setup)
+  double diff = 0, modes = 0;
+  for (std::size_t j = 0; j < runs[0][0].predictions.size(); ++j) {
+    diff = std::max(diff, std::abs(runs[0][0].predictions[j] - runs[0][8].predictions[j]));
+    modes = std::max(modes, std::abs(runs[0][0].predictions[j] - runs[0][2].predictions[j]));
+  }
   EXPECT_GT(diff, 1e-4);
+  EXPECT_GT(modes, 1e-4);
 }
 
 TEST(LocalisationSubstituted, NoBrokenSensorEqualsTheEnginesFreeRun) {
@@ -329,12 +339,90 @@ TEST(LocalisationReduced, E4IsDeterministicOverThreadsAndLearnsThePoseOneStepAhe
   // Teacher-forced (one step ahead) the readout localises the robot well: the pipeline (data,
   // normalisation, feedback, readout) is right. The free run is much harder on our simulator
   // (see docs/experiments-localisation.md), so no free-run threshold is asserted here.
+  const Json& t = m["one_step"];
+  EXPECT_LT(t["nmse_per_output"]["x_norm"]["mean"].get<double>(), 0.05);
+  EXPECT_LT(t["nmse_per_output"]["y_norm"]["mean"].get<double>(), 0.05);
+  EXPECT_LT(t["position_error"]["mean"].get<double>(), m["free_run"]["position_error"]["mean"].get<double>());
+}
+
+// A plain loop over the test rows of one reservoir with its trained readout (dense, double): from
+// the zero state at the first test row, teacher-forced for `warmup` steps, then the pose fed back
+// is y_d (one_step) or the readout's own; gives the predictions of the scored rows, row-major.
+std::vector<double> naive_test(const esn::Reservoir& r, const esn::Readout& ro, const Data& d, int warmup, bool one_step) {
+  const int n = r.size(), ni = sim::kSensors, m = d.outputs;
+  const Eigen::MatrixXd wres = Eigen::MatrixXd(r.w_res);
+  const double a = r.params.leak_rate;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXd>(d.y.data() + static_cast<std::size_t>(d.test_begin) * m, m);
+  std::vector<double> out;
+  for (int t = d.test_begin; t < d.test_end - 1; ++t) {
+    const Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(d.u.data() + static_cast<std::size_t>(t) * ni, ni);
+    x = (1 - a) * x + a * (wres * x + r.w_in * u + r.w_fb * y + r.bias).array().tanh().matrix();
+    Eigen::VectorXd z(ro.w_out.cols());
+    z << x, u, y, 1.0;
+    const Eigen::VectorXd yh = ro.w_out * z;
+    if (t >= d.test_begin + warmup) out.insert(out.end(), yh.data(), yh.data() + m);
+    const Eigen::VectorXd yd = Eigen::Map<const Eigen::VectorXd>(d.y.data() + static_cast<std::size_t>(t + 1) * m, m);
+    y = one_step || t + 1 <= d.test_begin + warmup ? yd : yh;
+  }
+  return out;
+}
+
+// Both test modes come from the same trained readouts: each run's one-step and free-run pose NMSE
+// equal a plain loop's over the kind's own data, reservoirs and readouts (rebuilt here through the
+// public steps: prepare_data, build_reservoirs, esn::train); the headline follows test_mode.
+TEST(LocalisationReduced, BothModesEqualAPlainLoopOverTheSameReadouts) {
+  Json c = reduced("localisation_e4", 400, 150, 30);
+  c["runs"] = 2;
+  c["protocol"]["warmup"] = 20;
+  c["readout"]["precision"] = "double";
+  const Json res = run(c, 2);
+  const Experiment e = Experiment::parse(c);
+  const Config& cfg = e.typed<Config>();
+  ExecutionContext ctx(2);
+  const Data d = prepare_data(cfg, ctx);
+  const std::vector<esn::Reservoir> rs = build_reservoirs(reservoir_params(cfg, d.outputs), cfg.runs, cfg.seed, ctx);
+  const std::vector<esn::TrainedReadout> tr =
+      esn::train(ctx, pointers(rs), training_runs(cfg, d, d.y.data(), d.outputs), esn::TrainOptions(cfg.readout));
+  const int rows = d.test_end - 1 - d.test_begin - 20;
+  ASSERT_EQ(res["metrics"]["scored_steps"].get<int>(), rows);
+  const double* desired = d.y.data() + static_cast<std::size_t>(d.test_begin + 21) * d.outputs;
+  double one_mean = 0, free_mean = 0;
+  for (int k = 0; k < cfg.runs; ++k) {
+    const Json& pr = res["per_run"][k];
+    const std::vector<double> os = naive_test(rs[k], tr[k].readout, d, 20, true);
+    const std::vector<double> fr = naive_test(rs[k], tr[k].readout, d, 20, false);
+    const PoseErrors eo = pose_errors(d, os.data(), desired, rows, d.outputs);
+    const PoseErrors ef = pose_errors(d, fr.data(), desired, rows, d.outputs);
+    EXPECT_NEAR(pr["one_step"]["nmse"].get<double>(), eo.nmse, 1e-9 * eo.nmse) << k;
+    EXPECT_NEAR(pr["one_step"]["position_error"].get<double>(), eo.position_error, 1e-9 * eo.position_error) << k;
+    EXPECT_NEAR(pr["free_run"]["nmse"].get<double>(), ef.nmse, 1e-7 * ef.nmse) << k;
+    EXPECT_NEAR(pr["nmse"].get<double>(), ef.nmse, 1e-7 * ef.nmse) << k;  // the headline: free run
+    EXPECT_GT(ef.nmse, 2 * eo.nmse) << k;  // the two modes really differ here
+    one_mean += eo.nmse / cfg.runs;
+    free_mean += ef.nmse / cfg.runs;
+  }
+  const Json& m = res["metrics"];
+  EXPECT_NEAR(m["one_step"]["nmse"]["mean"].get<double>(), one_mean, 1e-9 * one_mean);
+  EXPECT_NEAR(m["free_run"]["nmse"]["mean"].get<double>(), free_mean, 1e-7 * free_mean);
+  EXPECT_EQ(m["nmse"], m["free_run"]["nmse"]);
+  EXPECT_EQ(m["test_mode"], "free");
+  for (const char* mode : {"one_step", "free_run"})
+    for (const char* key : {"nmse_per_output", "position_error", "heading_error_deg"})
+      EXPECT_TRUE(m[mode].contains(key)) << mode << " " << key;
+  // the one-step headline: the same two modes, only the headline and figures change
   c["protocol"]["test_mode"] = "teacher_forced";
-  Json t = run(c, 2);
-  EXPECT_LT(t["metrics"]["nmse_per_output"]["x_norm"]["mean"].get<double>(), 0.05);
-  EXPECT_LT(t["metrics"]["nmse_per_output"]["y_norm"]["mean"].get<double>(), 0.05);
-  EXPECT_LT(t["metrics"]["position_error"]["mean"].get<double>(),
-            a["metrics"]["position_error"]["mean"].get<double>());
+  const Json t = run(c, 2);
+  EXPECT_EQ(t["metrics"]["one_step"], m["one_step"]);
+  EXPECT_EQ(t["metrics"]["free_run"], m["free_run"]);
+  EXPECT_EQ(t["metrics"]["nmse"], m["one_step"]["nmse"]);
+  EXPECT_EQ(t["metrics"]["test_mode"], "teacher_forced");
+  // the report shows both modes side by side and says how the free run starts
+  const std::string md = find_kind("localisation").report_markdown(res);
+  EXPECT_NE(md.find("| one step (teacher-forced) | free run | paper (free run) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("from the zero state at the first test row"), std::string::npos) << md;
+  EXPECT_NE(md.find("20 teacher-forced warm-up steps"), std::string::npos) << md;
+  EXPECT_NE(md.find("with the desired pose of test row 20 and"), std::string::npos) << md;
 }
 
 TEST(LocalisationReduced, HeadingNoneHasTwoOutputsAndFeedbackNoiseOnlyChangesTraining) {

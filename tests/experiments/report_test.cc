@@ -117,6 +117,16 @@ TEST(SvgPlot, MapsDataToTheAxesAndEscapesText) {
   EXPECT_NE(svg.find("points=\"64.00,100.00 148.00,16.00 \""), std::string::npos) << svg;
   EXPECT_NE(svg.find("a&lt;b"), std::string::npos);
   EXPECT_EQ(svg.find("a<b"), std::string::npos);
+  EXPECT_EQ(svg.find("stroke-dasharray"), std::string::npos);
+  // a dashed series: its polyline and its legend swatch (a line, not a box) are dashed
+  s.dashed = true;
+  s.color = "#123456";
+  svg = svg_plot({s}, o);
+  EXPECT_NE(svg.find("stroke=\"#123456\" stroke-width=\"1.5\" stroke-dasharray=\"6,3\" points=\"64.00,100.00 148.00,16.00 \""),
+            std::string::npos)
+      << svg;
+  EXPECT_NE(svg.find("stroke=\"#123456\" stroke-width=\"2\" stroke-dasharray=\"6,3\"/>"), std::string::npos) << svg;
+  EXPECT_EQ(svg.find("fill=\"#123456\"/>"), std::string::npos) << svg;
 }
 
 
@@ -155,6 +165,7 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   EXPECT_NE(row("E3 loses effective trajectories").find("| holds |"), std::string::npos);
   const std::string loc = row("E4 localisation error");
   EXPECT_NE(loc.find("| does not hold |"), std::string::npos) << loc;
+  EXPECT_NE(loc.find("| free run: E4 1.5 vs E5 0.9 |"), std::string::npos) << loc;  // no one-step numbers given
   EXPECT_NE(md.find("E4 60x and E5 3.18x the paper's error"), std::string::npos);
   // without the free-run training presets there is no beyond-the-paper row; with them, its own verdict
   EXPECT_EQ(md.find("Beyond the paper"), std::string::npos);
@@ -164,7 +175,9 @@ TEST(ReportFindings, VerdictsFollowTheNumbers) {
   const auto at = md2.find("| Beyond the paper: E4 localisation far below E5's with free-run training");
   ASSERT_NE(at, std::string::npos);
   const std::string cl = md2.substr(at, md2.find('\n', at) - at);
-  EXPECT_NE(cl.find("E4 0.2 vs E5 0.8 (4x lower); teacher-forced: E4 1.5, E5 0.9"), std::string::npos) << cl;
+  EXPECT_NE(cl.find("free run: E4 0.2 vs E5 0.8 (4x lower); with teacher-forced training only: E4 1.5, E5 0.9"),
+            std::string::npos)
+      << cl;
   EXPECT_NE(cl.find("| holds |"), std::string::npos) << cl;
   EXPECT_NE(md2.find("lowers E4's free-run error 7.5x and gives the paper's ordering, but E4 stays 8x the paper's error"),
             std::string::npos);
@@ -207,7 +220,7 @@ TEST(ReportFindings, EachKindChecksItsOwnPresetsInKindOrder) {
   rs.push_back(result("localisation_e5", "localisation", {{"nmse", s(0.3)}}, {{"nmse", s(0.283)}}));
   std::string md = findings_markdown(rs);
   const std::string fs = row_of(md, "Fig. 7: Setup 4 stays nearly flat");
-  EXPECT_NE(fs.find("| k = 0 → 17: Setup 2 0.1 → 2, Setup 4 0.1 → 0.2 | holds |"), std::string::npos) << fs;
+  EXPECT_NE(fs.find("| free run k = 0 → 17: Setup 2 0.1 → 2, Setup 4 0.1 → 0.2 | holds |"), std::string::npos) << fs;
   const std::string mp = row_of(md, "Fig. 11: colour inputs remove the shifted walls");
   EXPECT_NE(mp.find("mean distance to the walls 5 (colour) vs 20 d.u. (none); share within tolerance 0.9 vs 0.4 | holds |"),
             std::string::npos)
@@ -219,6 +232,19 @@ TEST(ReportFindings, EachKindChecksItsOwnPresetsInKindOrder) {
       << pe;
   EXPECT_NE(md.find("- **The dream follows a cyclic path through the targets** (partly): The same gap"), std::string::npos);
   EXPECT_NE(row_of(md, "E4 localisation error").find("| holds |"), std::string::npos);  // 0.02 x 3 <= 0.3
+  // documents with both modes: the free run decides (the paper's mode), the one step is shown beside it
+  rs[4]["metrics"] = Json{{"nmse", s(0.02)}, {"free_run", {{"nmse", s(0.02)}}}, {"one_step", {{"nmse", s(0.004)}}}};
+  rs[5]["metrics"] = Json{{"nmse", s(0.3)}, {"free_run", {{"nmse", s(0.3)}}}, {"one_step", {{"nmse", s(0.05)}}}};
+  EXPECT_NE(findings_markdown(rs).find("| free run: E4 0.02 vs E5 0.3; one step (teacher-forced): E4 0.004 vs E5 0.05 | "
+                                       "holds (free run); one step: holds |"),
+            std::string::npos)
+      << row_of(findings_markdown(rs), "E4 localisation error");
+  // each mode its own verdict: one step E4 0.2 vs E5 0.1 reverses the ordering
+  rs[4]["metrics"]["one_step"]["nmse"] = s(0.2);
+  rs[5]["metrics"]["one_step"]["nmse"] = s(0.1);
+  EXPECT_NE(row_of(findings_markdown(rs), "E4 localisation error").find("| holds (free run); one step: does not hold |"),
+            std::string::npos)
+      << row_of(findings_markdown(rs), "E4 localisation error");
   // rows by kind, whatever the order of the results: localisation, faulty sensors, map, path
   const auto loc = md.find("| E4 localisation error"), fsr = md.find("| Fig. 7"), map = md.find("| Fig. 11"),
              path = md.find("| The dream follows");
@@ -229,6 +255,16 @@ TEST(ReportFindings, EachKindChecksItsOwnPresetsInKindOrder) {
   rs[3]["metrics"]["curve"][1]["setup4"] = s(2.0);
   md = findings_markdown(rs);
   EXPECT_NE(row_of(md, "Fig. 7").find("| does not hold |"), std::string::npos);
+  // with the one-step curve beside it, each mode gets its verdict (one step: 10 x 0.05 < 1.0)
+  rs[3]["metrics"]["curve"][0]["setup2_one_step"] = s(0.05);
+  rs[3]["metrics"]["curve"][0]["setup4_one_step"] = s(0.05);
+  rs[3]["metrics"]["curve"][1]["setup2_one_step"] = s(1.05);
+  rs[3]["metrics"]["curve"][1]["setup4_one_step"] = s(0.1);
+  md = findings_markdown(rs);
+  EXPECT_NE(row_of(md, "Fig. 7").find("; one step k = 0 → 17: Setup 2 0.05 → 1.05, Setup 4 0.05 → 0.1 | does not hold "
+                                      "(free run); one step: holds |"),
+            std::string::npos)
+      << row_of(md, "Fig. 7");
   EXPECT_EQ(kind_findings().size(), 5u);
 }
 

@@ -31,13 +31,15 @@ esn::Reservoir substituted_reservoir(const esn::Reservoir& r);
 esn::Readout substituted_readout(const esn::Readout& trained, int n, int pose_outputs, int trained_outputs);
 
 // A test run of R' with the given broken sensors: teacher-forced pose and working sensors for
-// `warmup` steps, then free pose, working sensors forced, broken sensors free throughout.
+// `warmup` steps, then free pose (one_step: the pose stays teacher-forced, the one-step error),
+// working sensors forced, broken sensors free throughout.
 // yd: T x (P + 17) row-major desired [pose ; sensors]. Predictions of the scored steps
 // (t = t_begin + warmup .. t_end - 1), (steps x (P + 17)) row-major, are written to `predictions`.
 struct MaskedRun {
   const esn::Readout* readout = nullptr;
   std::vector<int> broken;  // sensor indices 0..16
   std::uint64_t run_id = 0;
+  bool one_step = false;  // the pose teacher-forced in the scored steps too (else free)
   std::vector<double> predictions;  // output
 };
 // Runs, for each substituted reservoir k, all its masked runs in two batched runner calls.

@@ -33,6 +33,9 @@ double metric(const Json* r, std::initializer_list<const char*> path);
 // r.config.paper[path...], the same way
 double paper_number(const Json* r, std::initializer_list<const char*> path);
 bool all_finite(std::initializer_list<double> v);
+// The verdict of a finding checked in both test modes: `free_run` alone when the results give no
+// one-step number (one_step empty), else "<free_run> (free run); one step: <one_step>".
+std::string mode_verdict(const std::string& free_run, const std::string& one_step);
 
 // ---- each kind's findings (in report order) ----------------------------------------------------
 std::vector<Finding> tmaze_findings(const std::vector<Json>& results);

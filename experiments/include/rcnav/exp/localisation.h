@@ -4,8 +4,9 @@
 // The task (section 4): the 17 distance sensors are the inputs u(t); the outputs y(t) are the
 // normalised pose (x_norm, y_norm, heading_norm) — or (x_norm, y_norm, sin h, cos h) with
 // "heading": "sincos", or (x_norm, y_norm) only with "heading": "none" — fed back through Wfb. Training is teacher-forced with state noise and
-// ridge (λ by validation); the test runs free (own outputs fed back) after a short
-// teacher-forced warm-up.
+// ridge (λ by validation); every trained readout is tested in both modes, one step ahead
+// (teacher-forced: the desired pose fed back) and in free run (its own pose fed back), after the
+// same short teacher-forced warm-up and on the same scored rows.
 //
 // Data: one recorded run of the environment, noisy sensors, resampled; rows
 //   [offset, offset + train_samples)                    training
@@ -13,8 +14,11 @@
 // of the matrices U (T x 17) and Y (T x outputs), row-major. With a CV grid the training rows are
 // cut into cv.folds contiguous segments (one TrainingRun per fold, each starting from the zero
 // state and discarding its first `washout` samples); without one the training rows are a single
-// run. The test run starts from the zero state at its first row, is teacher-forced for `warmup`
-// steps (not scored) and then runs free to its last row.
+// run. The test runs start from the zero state at the first test row (or, with "test_start":
+// "training_state", from the last training state), are teacher-forced for `warmup` steps (not
+// scored), and then the free run feeds back its own outputs — its first step from the warm-up's
+// last state and the desired pose of that row — while the one-step run stays teacher-forced, to
+// the last test row.
 //
 // The experiment JSON (common fields in experiment.h, blocks in common.h):
 //   "environment": "e4", "simulation": {"steps": N}, "preprocessing": {...},
@@ -52,7 +56,8 @@ struct Protocol {
   int washout = 50;          // leading samples of every training segment whose states are not used
   int warmup = 50;           // leading teacher-forced test steps, not scored (the paper does not say)
   HeadingEncoding heading = HeadingEncoding::kNormalised;  // the paper: normalised heading
-  bool free_run = true;      // test in free run (the paper); false: teacher-forced one-step (diagnostic)
+  bool free_run = true;      // "test_mode": the headline mode (metrics.nmse, the figures): free run
+                             // (the paper); false: the one step. Both modes are always reported.
   double feedback_noise = 0.0;  // std of N(0, σ²) added to the training targets y_d, hence to the
                                 // teacher-forced feedback (not in the paper; kind "localisation" only)
   bool continue_from_training = false;  // "test_start": "training_state": the test continues from
@@ -80,7 +85,7 @@ struct Config {
   // the caller reads its own extra keys and calls r.finish()).
   static Config parse(JsonReader& r, const Experiment& common);
   Json to_json() const;  // the blocks above, canonical
-  // simulation, preprocessing, training and the free-run test of every reservoir; `outputs`
+  // simulation, preprocessing, training and both tests (one step, free run) of every reservoir; `outputs`
   // trained outputs (the pose, or the pose and the sensors)
   Cost cost(const Experiment& e, int outputs = 0) const;
   bool operator==(const Config&) const = default;

@@ -16,6 +16,7 @@ struct Series {
   std::vector<double> err;      // optional symmetric error bars (same length as y)
   std::string color;            // CSS colour; empty = from the palette
   bool line = true;             // polyline through the points (NaN breaks the line)
+  bool dashed = false;          // the polyline (and its legend swatch) dashed
   bool markers = false;         // a dot at each point
   double marker_radius = 2.5;
   double opacity = 1.0;
