@@ -86,6 +86,7 @@ std::unique_ptr<Batch> make_batch(const Reservoir& res, int nb, Modes modes) {
     r.t_end = b % 5 == 3 ? length - 6 : -1;
     r.washout = b % 3;
     r.readout = &bt.readouts.back();
+    r.noise = b % 4 != 2;  // noisy and noise-free columns side by side
     if (r.mode == RunMode::kMixed) r.forced = kForced;
     if (b % 3 != 0) {
       RngStream rng(make_key(23, b));
@@ -145,7 +146,6 @@ ReservoirParams shape_params(const Shape& s, std::uint64_t seed) {
   p.bias = 0.05;
   p.bias_scale = 0.1;
   p.state_noise = 0.01;
-  p.noise_in_free_run = true;
   p.seed = seed;
   return p;
 }

@@ -54,7 +54,7 @@ inline ReferenceResult reference_run(const Reservoir& res, const RunSpec& r,
   const int n = p.size, ni = p.inputs, no = p.outputs;
   const Eigen::MatrixXd wres = Eigen::MatrixXd(res.w_res);
   const int t_end = r.t_end == -1 ? r.seq.length - 1 : r.t_end;
-  const bool noise = p.state_noise > 0.0 && (r.mode == RunMode::kTeacherForced || p.noise_in_free_run);
+  const bool noise = r.noise && p.state_noise > 0.0;  // only the runs that ask, in any mode
 
   auto data_u = [&](int t) {
     std::vector<double> u(ni);

@@ -24,6 +24,7 @@ TEST(Run, DreamFromSavedTeacherForcedState) {
   RunSpec tf;
   tf.seq = seq.view();
   tf.t_end = t1;
+  tf.noise = true;
   Outputs o1;
   attach_outputs(tf, p, o1);
   run_reservoir(res, {tf}, {}, ExecutionContext::default_context());
@@ -56,6 +57,7 @@ TEST(Run, WashoutStateIsTheStateWhereTheFeaturesStart) {
     whole.t_begin = 4;
     whole.washout = 17;
     whole.run_id = 9;
+    whole.noise = true;
     std::vector<double> ws(p.size, -1.0), fs(p.size, -2.0);
     whole.washout_state = ws.data();
     RunSpec head = whole;
@@ -77,8 +79,7 @@ TEST(Run, WashoutStateIsTheStateWhereTheFeaturesStart) {
 
 TEST(Run, SplitFreeRunEqualsUnsplitBitForBit) {
   for (Precision prec : {Precision::kDouble, Precision::kFloat}) {
-    ReservoirParams p = base_params(4);
-    p.noise_in_free_run = true;
+    const ReservoirParams p = base_params(4);
     const Reservoir res = build_reservoir(p);
     const Seq seq = make_seq(make_key(3), 70, p.inputs, p.outputs);
     const Readout ro = make_readout(make_key(4), FeatureSpec{true, true, true, true}, p);
@@ -87,6 +88,7 @@ TEST(Run, SplitFreeRunEqualsUnsplitBitForBit) {
     RunSpec whole;
     whole.seq = seq.view();
     whole.mode = RunMode::kFree;
+    whole.noise = true;
     whole.readout = &ro;
     whole.run_id = 77;
     Outputs ow;

@@ -158,9 +158,7 @@ inline BatchResult run_fixed_batch(int nk, int nb, Precision prec, ExecutionCont
   static std::vector<Reservoir> res;
   if (res.empty())
     for (int k = 0; k < 3; ++k) {
-      ReservoirParams p = base_params(40 + k);
-      p.noise_in_free_run = true;
-      res.push_back(build_reservoir(p));
+      res.push_back(build_reservoir(base_params(40 + k)));
     }
   static std::vector<Seq> seqs;
   static std::vector<Readout> ro;
@@ -181,6 +179,7 @@ inline BatchResult run_fixed_batch(int nk, int nb, Precision prec, ExecutionCont
       r.seq = seqs[k * kMaxRuns + b].view();
       r.run_id = b;
       r.mode = static_cast<RunMode>(b % 3);
+      r.noise = true;
       r.readout = &ro[k * kMaxRuns + b];
       if (r.mode == RunMode::kMixed) r.forced = forced;
       attach_outputs(r, res[k].params, br.outs[k * nb + b]);

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <functional>
 #include <string>
 #include <tuple>
@@ -25,9 +27,7 @@ TEST_P(RunVsReference, AllModesMatch) {
   const int length = 50;
   std::vector<Reservoir> res;
   for (int k = 0; k < nk; ++k) {
-    ReservoirParams p = base_params(100 + k);
-    p.noise_in_free_run = k == 1;
-    res.push_back(build_reservoir(p));
+    res.push_back(build_reservoir(base_params(100 + k)));
   }
   FeatureSpec emit_spec;
   emit_spec.output = true;
@@ -55,6 +55,7 @@ TEST_P(RunVsReference, AllModesMatch) {
       r.seq = seqs.back().view();
       r.run_id = 1000 + id;
       r.mode = static_cast<RunMode>(b % 3);
+      r.noise = (b + k) % 2 == 0;  // noisy and noise-free runs of every mode in one batch
       r.t_begin = b % 3;
       r.t_end = b % 2 == 0 ? -1 : length - 1 - 4;
       r.washout = (b % 4) * 3;
@@ -129,7 +130,6 @@ TEST(Run, VariantsMatchReference) {
   for (Precision prec : {Precision::kDouble, Precision::kFloat}) {
     for (const Variant& v : variants) {
       ReservoirParams p = base_params(7);
-      p.noise_in_free_run = true;
       v.params(p);
       const Reservoir res = build_reservoir(p);
       const std::uint8_t forced[2] = {0, 1};
@@ -146,6 +146,7 @@ TEST(Run, VariantsMatchReference) {
         runs[b].seq = seqs[b].view();
         runs[b].run_id = b;
         runs[b].mode = static_cast<RunMode>(b);
+        runs[b].noise = true;
         runs[b].readout = &ro[b];
         runs[b].washout = 2;
         if (b == 2) runs[b].forced = forced;
@@ -160,6 +161,67 @@ TEST(Run, VariantsMatchReference) {
       for (int b = 0; b < 3; ++b)
         expect_matches_reference(res, runs[b], outs[b], v.emit, true, tolerance(prec), v.name + " b=" + std::to_string(b));
     }
+  }
+}
+
+// ---- the state noise: only in the runs that ask for it -------------------------------------
+
+// In every mode a run has the state noise exactly when it asks (RunSpec::noise; the reservoir's
+// noise_in_free_run means nothing to the runner): a run that does not ask is bit for bit the run
+// of the same weights with state_noise 0, and one that asks differs at its first step by sigma nu(0),
+// nu the keyed normal draws (reference_normal of (seed, run_id, t)), whose mean and standard
+// deviation over 400 units are those of N(0, 1); the same run in another column draws the same.
+TEST(Run, StateNoiseOnlyInRunsThatAskForIt) {
+  ReservoirParams p = base_params(12);
+  p.size = 400;
+  p.connectivity = 0.05;
+  p.state_noise = 0.03;
+  p.noise_in_free_run = true;
+  const Reservoir noisy = build_reservoir(p);
+  Reservoir clean = noisy;
+  clean.params.state_noise = 0.0;
+  const Seq seq = make_seq(make_key(12), 30, p.inputs, p.outputs);
+  const Readout ro = make_readout(make_key(13), FeatureSpec{true, true, true, true}, p);
+  const std::uint8_t forced[2] = {1, 0};
+  ExecutionContext& ctx = ExecutionContext::default_context();
+  for (RunMode mode : {RunMode::kTeacherForced, RunMode::kFree, RunMode::kMixed}) {
+    const std::string what = "mode " + std::to_string(static_cast<int>(mode));
+    RunSpec r;
+    r.seq = seq.view();
+    r.run_id = 5;
+    r.mode = mode;
+    r.readout = &ro;
+    if (mode == RunMode::kMixed) r.forced = forced;
+    RunSpec on = r, off = r, zero = r, on_second = r;
+    on.noise = on_second.noise = zero.noise = true;
+    Outputs o_on, o_off, o_zero, o_second, o_other;
+    attach_outputs(on, p, o_on);
+    attach_outputs(off, p, o_off);
+    attach_outputs(zero, p, o_zero);
+    attach_outputs(on_second, p, o_second);
+    run_reservoir(noisy, {on, off}, {}, ctx);
+    run_reservoir(clean, {zero}, {}, ctx);  // asks, but sigma = 0
+    expect_identical(o_off, o_zero, what + " without noise");
+    run_reservoir(noisy, {off, on_second}, {}, ctx);  // the noisy run in the other column
+    expect_identical(o_second, o_on, what + " in another column");
+    RunSpec other = on;
+    other.run_id = 6;
+    attach_outputs(other, p, o_other);
+    run_reservoir(noisy, {other}, {}, ctx);
+    // step 0 starts from the same x(0), u(0), y(0): the states differ by the noise alone
+    const std::uint64_t key = make_key(p.seed, kStreamStateNoise, 5, 0);
+    double sum = 0, sq = 0, other_diff = 0;
+    for (int j = 0; j < p.size; ++j) {
+      const double d = o_on.states[j] - o_off.states[j];
+      ASSERT_NEAR(d, p.state_noise * reference_normal(key, j), 1e-12) << what << " unit " << j;
+      sum += d / p.state_noise;
+      sq += d * d / (p.state_noise * p.state_noise);
+      other_diff = std::max(other_diff, std::abs(o_other.states[j] - o_on.states[j]));
+    }
+    const double mean = sum / p.size, sd = std::sqrt(sq / p.size - mean * mean);
+    EXPECT_LT(std::abs(mean), 0.25) << what;  // 5 standard errors (1/sqrt(400) = 0.05)
+    EXPECT_NEAR(sd, 1.0, 0.18) << what;       // 5 standard errors (1/sqrt(800) = 0.035)
+    EXPECT_GT(other_diff, p.state_noise) << what;  // run_id 6 draws other noise
   }
 }
 

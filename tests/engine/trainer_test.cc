@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
 
 #include "rcnav/core/error.h"
@@ -80,6 +81,7 @@ Fixture make_fixture() {
   return f;
 }
 
+// the reference of a training run's harvest: teacher-forced, with the state noise
 RunSpec ref_spec(const TrainingRun& r) {
   RunSpec s;
   s.seq = r.seq;
@@ -87,6 +89,7 @@ RunSpec ref_spec(const TrainingRun& r) {
   s.t_begin = r.t_begin;
   s.t_end = r.t_end;
   s.washout = r.washout;
+  s.noise = true;
   return s;
 }
 
@@ -223,7 +226,8 @@ TEST(Trainer, FreeRunTrainingRoundsMatchNaivePipeline) {
 
 // validate_candidates: the free-run validation error of every (λ, fold) candidate equals that of a
 // readout trained on the other folds' runs alone (fixed λ, the same rounds) and run free on the
-// held-out run through evaluate() — an independent path through the public API
+// held-out run through evaluate() (noise-free, as the validation) — an independent path through
+// the public API
 TEST(Trainer, FreeRunTrainingValidatesTheTrainedCandidates) {
   Fixture f = make_fixture();
   ExecutionContext ctx(2);
@@ -339,10 +343,13 @@ TEST(Trainer, FreeRunCvMatchesNaivePipeline) {
         int n = 0;
         for (const TrainingRun& r : f.runs) {
           if (r.fold != fold) continue;
+          // a validation is a test: the washout and the free run are noise-free
           RunSpec warm = ref_spec(r);
           warm.t_end = r.t_begin + r.washout;
+          warm.noise = false;
           std::vector<double> x0 = reference_run(f.res[k], warm, o.features, false).states.back();
           RunSpec fr = ref_spec(r);
+          fr.noise = false;
           fr.t_begin = r.t_begin + r.washout;
           fr.t_end = fr.t_begin + 20;
           fr.washout = 0;
@@ -450,6 +457,116 @@ TEST(Trainer, EvaluateMatchesReferenceRuns) {
     p << ev[k].predictions[0], ev[k].predictions[1];
     d << ev[k].desired[0], ev[k].desired[1];
     EXPECT_DOUBLE_EQ(ev[k].metrics.nmse_mean, compute_errors(p, d).nmse_mean);
+  }
+}
+
+// ---- the state noise: training only ------------------------------------------------------------
+
+// r with state noise sigma (the weights do not depend on it)
+Reservoir with_noise(const Reservoir& r, double sigma, bool in_free_run) {
+  Reservoir c = r;
+  c.params.state_noise = sigma;
+  c.params.noise_in_free_run = in_free_run;
+  return c;
+}
+
+// Training gets the noise: the readout is the naive pipeline's on noisy reference harvests, not the
+// noise-free model's; the noise is keyed (a second training gives the same bits, other run_ids
+// other noise). The final training states a test continues from are the noise-free model's.
+TEST(Trainer, HarvestGetsTheKeyedNoise) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-4;
+  o.keep_final_states = true;
+  const Reservoir& noisy = f.res[0];
+  ASSERT_GT(noisy.params.state_noise, 0.0);
+  const Reservoir clean = with_noise(noisy, 0.0, false);
+  const TrainedReadout a = train(ctx, {&noisy}, f.runs, o).at(0), again = train(ctx, {&noisy}, f.runs, o).at(0);
+  const TrainedReadout c = train(ctx, {&clean}, f.runs, o).at(0);
+  std::vector<TrainingRun> other_ids = f.runs;
+  for (TrainingRun& r : other_ids) r.run_id += 17;
+  const TrainedReadout b = train(ctx, {&noisy}, other_ids, o).at(0);
+  Eigen::MatrixXd x, y;
+  reference_matrices(noisy, f, o.features, -1, false, x, y);  // ref_spec: noisy harvests
+  const int bias = static_cast<int>(x.cols()) - 1;
+  EXPECT_LT(rel(a.readout.w_out, direct_ridge(x, y, o.ridge.lambda, bias)), 1e-9);
+  EXPECT_EQ(a.readout.w_out, again.readout.w_out);
+  EXPECT_GT(rel(a.readout.w_out, c.readout.w_out), 1e-3);  // the noise changes the fit
+  EXPECT_GT(rel(a.readout.w_out, b.readout.w_out), 1e-3);  // keyed by run_id
+  EXPECT_GT(a.train_nmse, c.train_nmse);                   // noisy rows are harder to fit
+  ASSERT_EQ(a.final_states.size(), f.runs.size());
+  for (std::size_t r = 0; r < f.runs.size(); ++r) EXPECT_EQ(a.final_states[r], c.final_states[r]) << r;
+}
+
+// Evaluating a noisy model (teacher-forced with a warm-up, free after one) gives bit for bit the
+// predictions of the noise-free model; asked for (EvalRun::noise) the noise is the training's:
+// in the teacher-forced steps, in the free steps only with noise_in_free_run (reference runs).
+TEST(Trainer, EvaluationIsNoiseFreeUnlessAsked) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(2);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  o.ridge.lambda = 1e-3;
+  const TrainedReadout tr = train(ctx, {&f.res[0]}, f.runs, o).at(0);
+  const Readout* ro = &tr.readout;
+  const Seq test = make_seq(50, 4242);
+  const double sigma = f.res[0].params.state_noise;
+  const Reservoir clean = with_noise(f.res[0], 0.0, false);
+  const Reservoir tf_noise = with_noise(f.res[0], sigma, false), all_noise = with_noise(f.res[0], sigma, true);
+  auto eval = [&](const Reservoir& r, bool noise) {
+    EvalRun forced{test.view(), 0, -1, 5, RunMode::kTeacherForced, 77, {}};
+    EvalRun free_run{test.view(), 0, 40, 10, RunMode::kFree, 78, {}};
+    forced.noise = free_run.noise = noise;
+    return evaluate(ctx, {&r}, {ro}, {forced, free_run}).at(0);
+  };
+  const EvalResult want = eval(clean, false);
+  for (const Reservoir* r : {&tf_noise, &all_noise}) {
+    const EvalResult got = eval(*r, false);
+    for (int i = 0; i < 2; ++i) EXPECT_EQ(got.predictions[i], want.predictions[i]) << i;
+    EXPECT_EQ(got.metrics.nmse_mean, want.metrics.nmse_mean);
+    EXPECT_EQ(eval(*r, true).metrics.nmse_mean, eval(*r, true).metrics.nmse_mean);  // keyed, not random
+  }
+  // asked for: the reference runs with the noise where training has it
+  for (const Reservoir* r : {&tf_noise, &all_noise}) {
+    const EvalResult got = eval(*r, true);
+    RunSpec s;  // teacher-forced: noisy
+    s.seq = test.view();
+    s.run_id = 77;
+    s.readout = ro;
+    s.noise = true;
+    const testing::ReferenceResult rt = reference_run(*r, s, o.features, false);
+    RunSpec w;  // the free run's warm-up: teacher-forced, noisy
+    w.seq = test.view();
+    w.run_id = 78;
+    w.t_end = 10;
+    w.noise = true;
+    const std::vector<double> x0 = reference_run(*r, w, o.features, false).states.back();
+    RunSpec fr;  // the free steps: noisy only with noise_in_free_run
+    fr.seq = test.view();
+    fr.run_id = 78;
+    fr.t_begin = 10;
+    fr.t_end = 40;
+    fr.mode = RunMode::kFree;
+    fr.x0 = x0.data();
+    fr.readout = ro;
+    fr.noise = r->params.noise_in_free_run;
+    const testing::ReferenceResult rf = reference_run(*r, fr, o.features, false);
+    double tf_diff = 0, free_diff = 0;
+    for (int out = 0; out < 2; ++out) {
+      for (int i = 0; i < 44; ++i) {
+        EXPECT_NEAR(got.predictions[0](i, out), rt.predictions[5 + i][out], 1e-10);
+        tf_diff = std::max(tf_diff, std::abs(got.predictions[0](i, out) - want.predictions[0](i, out)));
+      }
+      for (int i = 0; i < 30; ++i) {
+        EXPECT_NEAR(got.predictions[1](i, out), rf.predictions[i][out], 1e-9);
+        free_diff = std::max(free_diff, std::abs(got.predictions[1](i, out) - want.predictions[1](i, out)));
+      }
+    }
+    // the noise is visible: a one-step prediction moves by about |w_out| sigma
+    EXPECT_GT(tf_diff, 0.1 * sigma);
+    EXPECT_GT(free_diff, 0.1 * sigma);
   }
 }
 

@@ -40,7 +40,7 @@ std::vector<RunState> run_states(const ReservoirParams& p, const std::vector<Run
   for (std::size_t b = 0; b < runs.size(); ++b) {
     const RunSpec& r = runs[b];
     rs[b].steps = resolved_end(r) - r.t_begin;
-    rs[b].noise = p.state_noise > 0.0 && (r.mode == RunMode::kTeacherForced || p.noise_in_free_run);
+    rs[b].noise = r.noise && p.state_noise > 0.0;
     rs[b].emit = opt.sink && r.emit_features && r.washout < rs[b].steps;
   }
   return rs;

@@ -197,6 +197,7 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
         s.t_begin = anchor;
         s.t_end = std::min(end, anchor + frt.horizon);
         s.mode = RunMode::kFree;  // y(anchor) = y_d(anchor), then the readout's own outputs
+        s.noise = training_noise(res.params, s.mode);
         s.x0 = anchor == runs[r].t_begin
                    ? nullptr
                    : tf_states[r].data() + static_cast<std::size_t>(anchor - runs[r].t_begin - 1) * n;
@@ -268,13 +269,17 @@ struct ReservoirTraining {
   }
 };
 
-// Stage 1, harvest: the teacher-forced runs, main columns first (so FeatureBlock::run indexes
-// runs), their feature rows into t.acc grouped by fold.
+// Stage 1, harvest: the teacher-forced runs with the state noise, main columns first (so
+// FeatureBlock::run indexes runs), their feature rows into t.acc grouped by fold. The states a
+// test or a validation continues from are noise-free: the final states (keep_final_states) and,
+// for free-run CV, the state where a held-out run's features start (zeros without washout). With
+// state noise they come from a noise-free teacher-forced column of each run after the main ones
+// (to t_end, or only through the washout); without, from the main run itself (the same numbers).
 void harvest(ReservoirTraining& t, TrainedReadout& out) {
   const TrainOptions& options = t.options;
   const int nr = static_cast<int>(t.runs.size());
   const bool rounds = options.free_run_training.rounds > 0;
-  std::vector<RunSpec> harvest;
+  std::vector<RunSpec> harvest, clean;
   t.tf_states.assign(rounds ? nr : 0, {});  // x(t+1) of every step: the anchors
   for (int r = 0; r < nr; ++r) {
     const TrainingRun& run = t.runs[r];
@@ -285,15 +290,26 @@ void harvest(ReservoirTraining& t, TrainedReadout& out) {
     s.t_end = run.t_end;
     s.washout = run.washout;
     s.mode = RunMode::kTeacherForced;
-    if (options.keep_final_states) s.final_state = out.final_states[r].data();
-    // free-run CV starts each held-out run where its features start (zeros without washout)
-    if (t.free_run_cv && run.washout > 0) s.washout_state = t.warm[r].data();
+    s.noise = training_noise(t.res.params, s.mode) && t.res.params.state_noise > 0.0;
+    RunSpec c = s;  // what a test or a validation starts from
+    c.noise = false;
+    c.emit_features = false;
+    if (options.keep_final_states) c.final_state = out.final_states[r].data();
+    if (t.free_run_cv && run.washout > 0) c.washout_state = t.warm[r].data();
     if (rounds) {
       t.tf_states[r].resize(static_cast<std::size_t>(resolved_end(run.seq, run.t_end) - run.t_begin) * t.res.params.size);
       s.states = t.tf_states[r].data();
     }
+    if (!s.noise) {
+      s.final_state = c.final_state;
+      s.washout_state = c.washout_state;
+    } else if (c.final_state != nullptr || c.washout_state != nullptr) {
+      if (c.final_state == nullptr) c.t_end = run.t_begin + run.washout;  // the washout is enough
+      clean.push_back(c);
+    }
     harvest.push_back(s);
   }
+  harvest.insert(harvest.end(), clean.begin(), clean.end());
   const bool use_cv = t.use_cv;
   const std::vector<TrainingRun>& runs = t.runs;
   const RunOptions ro = gram_sink_options(options, t.acc, [&](int b) { return use_cv ? runs[b].fold : 0; });
@@ -527,6 +543,7 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
       s.t_begin = runs[r].t_begin;
       s.t_end = runs[r].t_begin + runs[r].warmup;
       s.mode = RunMode::kTeacherForced;
+      s.noise = runs[r].noise && training_noise(reservoirs[k]->params, s.mode);
       s.x0 = runs[r].x0.empty() ? nullptr : runs[r].x0[k];
       s.emit_features = false;
       s.final_state = warm[k][r].data();
@@ -552,6 +569,7 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
       s.t_begin = e.t_begin + e.warmup;
       s.t_end = resolved_end(e.seq, e.t_end);
       s.mode = e.mode;
+      s.noise = e.noise && training_noise(reservoirs[k]->params, s.mode);
       s.x0 = e.warmup > 0 ? warm[k][r].data() : (e.x0.empty() ? nullptr : e.x0[k]);
       s.readout = readouts[k];
       s.emit_features = false;

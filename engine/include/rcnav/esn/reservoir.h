@@ -2,7 +2,7 @@
 //
 // The model (Antonelo et al. 2008, eq. 1–2), with leak rate a (a = 1: the paper's plain tanh units):
 //
-//   x(t+1) = (1 - a) x(t) + a f( Wres x(t) + Win u(t) + Wfb y(t) + b ) [+ state noise ν(t)]
+//   x(t+1) = (1 - a) x(t) + a f( Wres x(t) + Win u(t) + Wfb y(t) + b ) [+ state noise ν(t), training only]
 //   (or, with state_noise_at = kActivation, the noise inside the nonlinearity:
 //    x(t+1) = (1 - a) x(t) + a f( Wres x(t) + Win u(t) + Wfb y(t) + b + ν(t) ))
 //   y(t+1) = Wout z(t),   z(t) = [ x(t+1) ; u(t) ; y(t) ; 1 ]
@@ -59,8 +59,9 @@ struct ReservoirParams {
   double bias = 0.0;               // b: constant bias on every unit (0 = none)
   double bias_scale = 0.0;         // plus per-unit bias drawn from U(-bias_scale, bias_scale)
   double leak_rate = 1.0;          // a in (0, 1]
-  double state_noise = 0.0;        // standard deviation of ν during teacher-forced runs
-  bool noise_in_free_run = false;  // also add state noise in free/mixed runs (default: training only)
+  double state_noise = 0.0;        // standard deviation of ν in training: the teacher-forced harvests
+                                   // (evaluations, warm-ups and dreams are noise-free unless asked, run.h)
+  bool noise_in_free_run = false;  // also add it in the free runs of training (free-run training rounds)
   NoiseAt state_noise_at = NoiseAt::kState;  // JSON "state" (x(t+1) += ν) or "activation" (f(· + ν))
   Activation activation = Activation::kTanh;
   std::uint64_t seed = 1;

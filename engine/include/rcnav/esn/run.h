@@ -34,9 +34,12 @@
 // x0 = final_state and y0 = final_output of the first reproduces the unsplit run exactly (without
 // state noise; with it too, since the noise is keyed by (run_id, step)).
 //
-// State noise nu(t) ~ N(0, state_noise^2) per unit is added to x(t+1) in teacher-forced runs when
-// params.state_noise > 0 (and in free/mixed runs too when params.noise_in_free_run). It is keyed
-// by (reservoir seed, run_id, step t), never by the column position.
+// State noise nu(t) ~ N(0, state_noise^2) per unit is added to x(t+1) (or inside f, state_noise_at)
+// in the runs that ask for it (RunSpec::noise) when params.state_noise > 0; every other run is
+// noise-free, whatever its mode. The noise is a training regulariser: the trainer asks for it in
+// the runs that harvest training rows (training_noise() below), evaluations, warm-ups and dreams
+// leave it off unless their caller asks. It is keyed by (reservoir seed, run_id, step t), never by
+// the column position, so a run's noise does not depend on what else is in its batch.
 //
 // Features for training (RunOptions::sink): for each run with emit_features, the rows
 // z(t) (laid out by RunOptions::features) for t = t_begin + washout .. t_end-1, with targets
@@ -62,6 +65,13 @@ inline constexpr std::uint64_t kStreamStateNoise = 0x6e6f697365;  // "noise"
 enum class RunMode { kTeacherForced, kFree, kMixed };
 enum class Precision { kDouble, kFloat };
 
+// Whether a training run in `mode` gets the state noise (RunSpec::noise): teacher-forced runs
+// always, free and mixed runs (free-run training rounds) when params.noise_in_free_run. There is
+// noise only when params.state_noise > 0 as well.
+inline bool training_noise(const ReservoirParams& p, RunMode mode) {
+  return mode == RunMode::kTeacherForced || p.noise_in_free_run;
+}
+
 // A read-only view of one sequence.
 struct SequenceView {
   const double* u = nullptr;  // T x inputs, row-major (null allowed when inputs == 0)
@@ -83,6 +93,7 @@ struct RunSpec {
   const Readout* readout = nullptr;  // required for free/mixed runs and for predictions
   const std::uint8_t* forced = nullptr;  // mixed: outputs flags, non-zero = channel teacher-forced
   bool emit_features = true;        // deliver this run's feature rows to RunOptions::sink
+  bool noise = false;               // add the reservoir's state noise (params.state_noise; none when 0)
 
   // outputs (caller-owned; null = not wanted). Row s is step t_begin + s.
   double* predictions = nullptr;   // (t_end - t_begin) x outputs: yhat(t+1); needs readout

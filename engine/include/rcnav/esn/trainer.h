@@ -1,7 +1,9 @@
 // rcnav/esn/trainer.h — training readouts for a batch of reservoirs, and evaluating them.
 //
 // train(): K reservoirs (same inputs/outputs, any sizes) x R training runs. One teacher-forced
-// harvest through the batched runner (run.h) streams the feature rows z(t) with targets
+// harvest through the batched runner (run.h), with the reservoir's state noise (the noise is a
+// training regulariser: only the harvest and the free-run training rounds below get it), streams
+// the feature rows z(t) with targets
 // y_d(t+1) of every run into one GramAccumulator per reservoir, grouped by the run's CV fold; the
 // state matrix is never materialised. Then, per reservoir (work items of the ExecutionContext):
 //   * no λ grid (options.cv.lambdas empty): ridge with options.ridge.lambda on all samples;
@@ -9,9 +11,12 @@
 //   * CvOptions::Validation::kFreeRun: every (λ, fold) candidate readout runs free on the
 //     held-out runs of its fold, all candidates of a reservoir in ONE batched runner call (one
 //     column per candidate and held-out run). A held-out run is teacher-forced for its washout
-//     steps (the state x(t_begin + washout) is taken from the harvest, RunSpec::washout_state),
-//     then runs free for free_run_steps steps (0: to the run's end); the errors of those free-run
-//     predictions, normalised by the variance of their targets, score the candidate.
+//     steps, noise-free like every validation (the state x(t_begin + washout) comes from a
+//     noise-free column of the harvest call; without state noise it is the harvest's own,
+//     RunSpec::washout_state), then runs free for free_run_steps steps (0: to the run's end),
+//     noise-free; the errors of those free-run predictions, normalised by the variance of their
+//     targets, score the candidate.
+// The states a test continues from (TrainedReadout::final_states) are noise-free in the same way.
 // With folds, run r belongs to fold TrainingRun::fold in [0, cv.folds); every fold needs a run.
 //
 // Free-run training rounds (FreeRunTrainingOptions; not in Antonelo et al., whose readouts are teacher-forced
@@ -24,11 +29,13 @@
 // rounds), with the λ the first fit chose (by CV or fixed; with validate_candidates and free-run CV, every
 // (λ, fold) candidate is given the rounds on the runs and Gram groups of its training folds before
 // its free-run validation, so λ is chosen for the free-run-trained readout). The free runs of a round are one
-// batched runner call per reservoir; state noise follows ReservoirParams::noise_in_free_run,
-// keyed by run_id = make_key(kStreamFreeRunTraining, run_id of the training run, round, anchor index).
+// batched runner call per reservoir; they get the state noise when ReservoirParams::noise_in_free_run
+// (training_noise(), run.h), keyed by run_id = make_key(kStreamFreeRunTraining, run_id of the
+// training run, round, anchor index).
 //
 // evaluate(): teacher-forced or free-run predictions of trained readouts on test runs, with the
-// metrics (metrics.h) over the scored steps of all runs of a reservoir.
+// metrics (metrics.h) over the scored steps of all runs of a reservoir. Noise-free (warm-up and
+// scored steps) unless a run asks for the training noise (EvalRun::noise).
 //
 // Determinism: every number depends only on the inputs, never on the thread count (the runner
 // and the Gram accumulation are ordered by reservoir, run and step).
@@ -114,7 +121,7 @@ struct ReadoutOptions {
 // ReadoutOptions plus what only a running training needs (never in a config).
 struct TrainOptions : ReadoutOptions {
   int block_rows = 256;     // rows per feature block of the harvest
-  bool keep_final_states = false;  // return x(t_end) of every training run (to continue from)
+  bool keep_final_states = false;  // return x(t_end) of every training run, noise-free (to continue from)
   const std::atomic<bool>* cancel = nullptr;  // polled by the runner
 
   TrainOptions() = default;
@@ -135,7 +142,8 @@ struct TrainedReadout {
   Eigen::VectorXd train_mse;   // per output
   std::int64_t samples = 0;    // teacher-forced training rows used
   std::int64_t free_run_training_samples = 0;  // rows the free-run training rounds added (0 without them)
-  std::vector<Eigen::VectorXd> final_states;  // per training run, when keep_final_states
+  std::vector<Eigen::VectorXd> final_states;  // per training run, when keep_final_states: x(t_end) of
+                                              // the run teacher-forced without state noise
 };
 
 // Trains one readout per reservoir. Errors (rcnav::Error) name "runs[r].field" or the option.
@@ -149,9 +157,11 @@ struct EvalRun {
   int t_end = -1;          // -1: T-1
   int warmup = 0;          // leading teacher-forced steps that are not scored
   RunMode mode = RunMode::kFree;  // after the warm-up: kFree (own outputs fed back) or kTeacherForced
-  std::uint64_t run_id = 0;
+  std::uint64_t run_id = 0;       // keys the state noise when `noise`
   // optional x(t_begin) per reservoir (empty, or one pointer of N values per reservoir)
   std::vector<const double*> x0;
+  bool noise = false;  // the state noise as in training (training_noise(), run.h): in the warm-up and
+                       // teacher-forced steps, in free steps when params.noise_in_free_run; false: none
 };
 
 struct EvalResult {
