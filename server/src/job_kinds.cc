@@ -73,6 +73,11 @@ JobKind kind_entry(std::string summary, std::function<Json()> schema, std::vecto
 // OpenAPI property schemas
 Json type(const char* t) { return {{"type", t}}; }
 Json strings() { return {{"type", "array"}, {"items", type("string")}}; }
+Json state_noise_schema() {
+  return {{"type", "boolean"},
+          {"default", false},
+          {"description", "run with the model's state noise as in its training (default: noise-free)"}};
+}
 
 }  // namespace
 
@@ -103,14 +108,15 @@ const std::vector<JobKind>& job_kinds() {
                         {"begin", type("integer")},
                         {"end", type("integer")},
                         {"broken_sensors",
-                         {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}}};
+                         {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}},
+                        {"state_noise", state_noise_schema()}};
           },
           {"model", "dataset"}),
       kind_entry<DreamJob>(
           "a stored model teacher-forced through a prefix of a dataset, then free-running",
           [] {
             return Json{{"model", type("string")}, {"dataset", type("string")}, {"prefix", type("integer")},
-                        {"steps", type("integer")}};
+                        {"steps", type("integer")}, {"state_noise", state_noise_schema()}};
           },
           {"model", "dataset"}),
       kind_entry<ExperimentJob>(

@@ -40,6 +40,17 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
   return m;
 }
 
+// The optional "state_noise" of an evaluate or dream request: true runs the model with its state
+// noise as in training (run.h, training_noise()); absent or false: noise-free.
+bool read_state_noise(JsonReader& r) {
+  const Json* v = r.find("state_noise");
+  if (v == nullptr && !r.is_null("state_noise")) return false;
+  if (v == nullptr || !v->is_boolean())
+    throw Error("state_noise", "must be true (the model's own state noise, as in its training) or false (the "
+                               "default: noise-free)");
+  return v->get<bool>();
+}
+
 }  // namespace
 
 // ---- evaluate -----------------------------------------------------------------------------------
@@ -54,6 +65,7 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   c.free_run = mode == "free";
   r.get("warmup", c.warmup);
   r.get("broken_sensors", c.broken_sensors);
+  c.state_noise = read_state_noise(r);
   read_row_range(r, c.stored.dataset_rows, c.begin, c.end);
   r.finish();
   if (c.warmup < 0 || c.warmup >= c.end - c.begin - 1) throw Error("warmup", "must be in [0, rows - 1)");
@@ -68,7 +80,8 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
 
 Json EvaluateJob::to_json() const {
   return {{"kind", kName},   {"model", model}, {"dataset", dataset}, {"mode", free_run ? "free" : "teacher_forced"},
-          {"warmup", warmup}, {"begin", begin}, {"end", end},         {"broken_sensors", broken_sensors}};
+          {"warmup", warmup}, {"begin", begin}, {"end", end},         {"broken_sensors", broken_sensors},
+          {"state_noise", state_noise}};
 }
 
 JobOutput run(const EvaluateJob& c, const JobEnv& env) {
@@ -82,6 +95,7 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   run.warmup = c.warmup;
   run.mode = c.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
   run.run_id = 1;
+  run.noise = c.state_noise;
   esn::EvalResult er = esn::evaluate(*env.ctx, {&model.reservoir}, {&model.readout}, {run}).at(0);
   if (env.reservoir_steps) env.reservoir_steps->fetch_add(static_cast<std::int64_t>(l.y.rows) - 1);
   const auto& names = c.stored.output_columns;
@@ -89,6 +103,7 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   out.metrics = metrics_json(er.metrics, names);
   out.metrics["mode"] = c.free_run ? "free" : "teacher_forced";
   out.metrics["broken_sensors"] = c.broken_sensors;
+  out.metrics["state_noise"] = c.state_noise;
   Json arrays = {{"predicted", columns_json(er.predictions.at(0), names)},
                  {"desired", columns_json(er.desired.at(0), names)}};
   Json pp = path_json(er.predictions.at(0), names, c.stored.pose);
@@ -107,6 +122,7 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
   c.stored = read_model_and_dataset(r, ctx.store, c.model, c.dataset);
   r.get("prefix", c.prefix);
   r.get("steps", c.steps);
+  c.state_noise = read_state_noise(r);
   r.finish();
   if (c.prefix < 1) throw Error("prefix", "must be >= 1");
   if (c.steps < 1) throw Error("steps", "must be >= 1");
@@ -119,13 +135,15 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
 }
 
 Json DreamJob::to_json() const {
-  return {{"kind", kName}, {"model", model}, {"dataset", dataset}, {"prefix", prefix}, {"steps", steps}};
+  return {{"kind", kName}, {"model", model}, {"dataset", dataset}, {"prefix", prefix}, {"steps", steps},
+          {"state_noise", state_noise}};
 }
 
 namespace {
 
 // teacher-forced through the prefix (keeping x(prefix) and yhat(prefix)), then free for `steps`
-// rows with the readout's own outputs fed back; returns the free-run predictions
+// rows with the readout's own outputs fed back; returns the free-run predictions. Noise-free
+// unless the request asked for the model's state noise (then as in training: run.h).
 Eigen::MatrixXd dream_outputs(const DreamJob& c, const esn::Model& model, const esn::SequenceView& seq, int O,
                               const JobEnv& env) {
   const int N = model.reservoir.size();
@@ -137,6 +155,7 @@ Eigen::MatrixXd dream_outputs(const DreamJob& c, const esn::Model& model, const 
   warm.t_begin = 0;
   warm.t_end = static_cast<int>(c.prefix);
   warm.mode = esn::RunMode::kTeacherForced;
+  warm.noise = c.state_noise && esn::training_noise(model.reservoir.params, warm.mode);
   warm.readout = &model.readout;
   warm.emit_features = false;
   warm.final_state = x.data();
@@ -150,6 +169,7 @@ Eigen::MatrixXd dream_outputs(const DreamJob& c, const esn::Model& model, const 
   dream.t_begin = static_cast<int>(c.prefix);
   dream.t_end = static_cast<int>(c.prefix + c.steps);
   dream.mode = esn::RunMode::kFree;
+  dream.noise = c.state_noise && esn::training_noise(model.reservoir.params, dream.mode);
   dream.x0 = x.data();
   dream.y0 = y0.data();
   dream.readout = &model.readout;
@@ -180,6 +200,7 @@ JobOutput run(const DreamJob& c, const JobEnv& env) {
   out.metrics = metrics_json(m, names);
   out.metrics["prefix"] = c.prefix;
   out.metrics["steps"] = c.steps;
+  out.metrics["state_noise"] = c.state_noise;
   Json arrays = {{"generated", columns_json(generated, names)}, {"real", columns_json(real, names)}};
   Json gp = path_json(generated, names, c.stored.pose);
   if (!gp.is_null()) arrays["path"] = {{"generated", gp}, {"real", path_json(real, names, c.stored.pose)}};

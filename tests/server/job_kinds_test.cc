@@ -373,6 +373,7 @@ TEST_F(Kinds, EvaluateDefaultsErrorsRoundTripCost) {
   EXPECT_EQ(c.begin, 0);
   EXPECT_EQ(c.end, 5000);
   EXPECT_TRUE(c.broken_sensors.empty());
+  EXPECT_FALSE(c.state_noise);  // noise-free unless asked
   EXPECT_EQ(c.stored.reservoir.size, 50);
   EXPECT_EQ(c.stored.output_columns, (std::vector<std::string>{"x_norm", "y_norm"}));
 
@@ -394,10 +395,14 @@ TEST_F(Kinds, EvaluateDefaultsErrorsRoundTripCost) {
   expect_error(with("begin", 5000), "begin");
   expect_error(with("end", 5001), "end");
   expect_error(with("extra", 1), "extra");
+  expect_error(with("state_noise", "model"), "state_noise");
+  expect_error(with("state_noise", 0.01), "state_noise");
 
   expect_round_trip<EvaluateJob>(base);
   expect_round_trip<EvaluateJob>({{"kind", "evaluate"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}, {"mode", "free"},
-                                  {"warmup", 7}, {"begin", 10}, {"end", 900}, {"broken_sensors", {1, 16}}});
+                                  {"warmup", 7}, {"begin", 10}, {"end", 900}, {"broken_sensors", {1, 16}},
+                                  {"state_noise", true}});
+  EXPECT_TRUE(EvaluateJob::from_json(with("state_noise", true), ctx).state_noise);
 
   Cost k = EvaluateJob::from_json(with("end", 1000), ctx).cost();
   EXPECT_DOUBLE_EQ(k.reservoir_unit_steps, 50.0 * 1000);
@@ -410,6 +415,7 @@ TEST_F(Kinds, DreamDefaultsErrorsRoundTripCost) {
   DreamJob c = DreamJob::from_json({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}}, ctx);
   EXPECT_EQ(c.prefix, 500);
   EXPECT_EQ(c.steps, 1000);
+  EXPECT_FALSE(c.state_noise);
   const Json base = {{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}};
   auto with = [&](const char* k, Json v) {
     Json b = base;
@@ -422,8 +428,10 @@ TEST_F(Kinds, DreamDefaultsErrorsRoundTripCost) {
   expect_error(with("steps", 4600), "steps");  // prefix 500 + steps > 4999 rows after the first
   expect_error(with("steps", 2000000), "steps", ErrorCode::kLimit);
   expect_error(with("prefix", "long"), "prefix");
+  expect_error(with("state_noise", "yes"), "state_noise");
   expect_round_trip<DreamJob>(base);
-  expect_round_trip<DreamJob>({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}, {"prefix", 10}, {"steps", 20}});
+  expect_round_trip<DreamJob>({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}, {"prefix", 10}, {"steps", 20},
+                               {"state_noise", true}});
   Cost k = DreamJob::from_json(with("steps", 4000), ctx).cost();
   EXPECT_DOUBLE_EQ(k.reservoir_unit_steps, 50.0 * 4500);
   EXPECT_EQ(k.dominant_work_field(), "steps");

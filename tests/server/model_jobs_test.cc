@@ -1,5 +1,7 @@
 // The simulate / train / evaluate / dream jobs through the service, checked against direct calls
 // of the simulator and engine, and their request validation.
+#include <optional>
+
 #include "rcnav/esn/model_io.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/store.h"
@@ -181,6 +183,84 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   EXPECT_NEAR(dr["arrays"]["path"]["real"]["x"][0].get<double>(), d.x[501], 1e-9);
   EXPECT_EQ(s.get_json("/v1/models")["total"], 2);  // with and without free-run training
   EXPECT_EQ(s.get_json("/v1/datasets")["total"], 1);
+}
+
+// A model's state noise is a training regulariser: evaluate (teacher-forced with its warm-up,
+// free) and dream (its prefix and free run) of a noisy model give exactly the numbers of the same
+// model stored with state_noise 0, unless the request asks for the noise ("state_noise": true).
+TEST(ModelJobs, EvaluateAndDreamOfANoisyModelAreNoiseFree) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  Json sim_job = s.wait_for(s.submit({{"kind", "simulate"}, {"environment", "e1"}, {"seed", 6}, {"steps", 2500}}));
+  ASSERT_EQ(sim_job["state"], "succeeded") << sim_job.dump();
+  const std::string ds = s.get_json("/v1/jobs/" + sim_job["id"].get<std::string>() + "/result")["datasets"][0];
+  Json tj = s.wait_for(s.submit({{"kind", "train"},
+                                 {"dataset", ds},
+                                 {"reservoir",
+                                  {{"size", 60}, {"seed", 5}, {"feedback", true}, {"state_noise", 0.05},
+                                   {"noise_in_free_run", true}}},
+                                 {"readout", {{"cv", nullptr}}},
+                                 {"washout", 50},
+                                 {"end", 1500}}));
+  ASSERT_EQ(tj["state"], "succeeded") << tj.dump();
+  const std::string noisy = tj["metrics"]["model"];
+
+  // the same weights and readout stored as a second model without state noise
+  Store& store = s.service->store();
+  esn::Model m = esn::load_model(store.model_path(noisy));
+  ASSERT_EQ(m.reservoir.params.state_noise, 0.05);
+  m.reservoir.params.state_noise = 0.0;
+  m.reservoir.params.noise_in_free_run = false;
+  const std::string clean = new_id("mdl");
+  store.write_file(store.model_path(clean), [&](const std::string& tmp) { esn::save_model(m, tmp); });
+  ArtifactRecord rec = *store.get_artifact("models", noisy);
+  rec.id = clean;
+  rec.meta["reservoir"]["state_noise"] = 0.0;
+  rec.meta["reservoir"]["noise_in_free_run"] = false;
+  store.insert_artifact("models", rec);
+
+  const std::vector<Json> requests = {
+      {{"kind", "evaluate"}, {"dataset", ds}, {"begin", 1500}, {"warmup", 50}},
+      {{"kind", "evaluate"}, {"dataset", ds}, {"begin", 1500}, {"warmup", 50}, {"mode", "free"}},
+      {{"kind", "dream"}, {"dataset", ds}, {"prefix", 1500}, {"steps", 300}}};
+  auto result = [&](Json req, const std::string& model, std::optional<bool> noise) {
+    req["model"] = model;
+    if (noise) req["state_noise"] = *noise;
+    const Json job = s.wait_for(s.submit(req));
+    EXPECT_EQ(job["state"], "succeeded") << job.dump();
+    EXPECT_EQ(job["request"]["state_noise"], noise.value_or(false));
+    return s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result");
+  };
+  for (const Json& req : requests) {
+    const std::string what = req.dump();
+    const Json want = result(req, clean, std::nullopt);
+    const Json by_default = result(req, noisy, std::nullopt), off = result(req, noisy, false);
+    const Json asked = result(req, noisy, true);
+    EXPECT_EQ(by_default["arrays"], want["arrays"]) << what;  // bit for bit: the same doubles
+    EXPECT_EQ(by_default["metrics"]["nmse"], want["metrics"]["nmse"]) << what;
+    EXPECT_EQ(off["arrays"], want["arrays"]) << what;
+    EXPECT_EQ(by_default["metrics"]["state_noise"], false) << what;
+    // asked for: the model's noise, in every step here (noise_in_free_run)
+    EXPECT_EQ(asked["metrics"]["state_noise"], true) << what;
+    EXPECT_NE(asked["metrics"]["nmse"], want["metrics"]["nmse"]) << what;
+    // the noise is keyed: the same request gives the same numbers
+    EXPECT_EQ(result(req, noisy, true)["arrays"], asked["arrays"]) << what;
+  }
+
+  // anything but a boolean is refused, naming the field
+  for (const Json& req : requests)
+    for (const Json& bad : {Json("model"), Json(0.05), Json(nullptr)}) {
+      Json r = req;
+      r["model"] = noisy;
+      r["state_noise"] = bad;
+      expect_field(s.post("/v1/jobs", r.dump()), 400, "state_noise");
+    }
+  // the OpenAPI document the server serves lists it for both kinds
+  const Json schemas = s.get_json("/v1/openapi.json")["components"]["schemas"];
+  for (const char* kind : {"EvaluateRequest", "DreamRequest"}) {
+    EXPECT_EQ(schemas[kind]["properties"]["state_noise"]["type"], "boolean") << kind;
+    EXPECT_EQ(schemas[kind]["properties"]["state_noise"]["default"], false) << kind;
+  }
 }
 
 }  // namespace

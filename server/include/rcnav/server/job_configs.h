@@ -89,6 +89,7 @@ struct EvaluateJob {
   int warmup = 100;                    // leading teacher-forced rows that are not scored
   std::int64_t begin = 0, end = 0;     // rows [all]
   std::vector<int> broken_sensors;     // distance sensors set to 0, each in [0, 16]
+  bool state_noise = false;            // the model's state noise as in training [false: noise-free]
   StoredModel stored;                  // from the store
 
   static EvaluateJob from_json(const Json& body, const JobContext& ctx);
@@ -104,6 +105,7 @@ struct DreamJob {
   std::string model, dataset;    // ids (required)
   std::int64_t prefix = 500;     // teacher-forced rows
   std::int64_t steps = 1000;     // free-run rows after them
+  bool state_noise = false;      // the model's state noise as in training [false: noise-free]
   StoredModel stored;            // from the store
 
   static DreamJob from_json(const Json& body, const JobContext& ctx);
