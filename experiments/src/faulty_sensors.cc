@@ -34,8 +34,6 @@ esn::Reservoir substituted_reservoir(const esn::Reservoir& r) {
   s.params.inputs = 0;
   s.params.outputs = p + sim::kSensors;
   s.params.feedback = true;
-  s.params.state_noise = 0.0;
-  s.params.noise_in_free_run = false;
   s.w_res = r.w_res;
   s.w_in = Eigen::MatrixXd(n, 0);
   s.w_fb.resize(n, p + sim::kSensors);

@@ -293,11 +293,10 @@ std::vector<esn::TrainedReadout> train_localisation(const Config& cfg, const Dat
 }
 
 // Takes the reservoirs and their readouts; gives the test of every reservoir (free run or
-// teacher-forced, after the warm-up; from the zero state or the last training state). The state
-// noise is a training regulariser only: it is switched off here (also for the warm-up).
-std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, std::vector<esn::Reservoir>& res,
+// teacher-forced, after the warm-up; from the zero state or the last training state), noise-free
+// like every evaluation (the state noise is a training regulariser).
+std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, const std::vector<esn::Reservoir>& res,
                                                const std::vector<esn::TrainedReadout>& trained, ExecutionContext& ctx) {
-  for (auto& r : res) r.params.state_noise = 0.0;
   std::vector<const esn::Readout*> ro;
   for (const auto& t : trained) ro.push_back(&t.readout);
   esn::EvalRun er;

@@ -93,6 +93,9 @@ Toy make_toy() {
   p.input = {esn::InputWeights::Kind::kTernary, 0.3, 0.2, 0.2};
   p.feedback_weights = {esn::InputWeights::Kind::kTernary, 0.3, 0.2, 0.2};
   p.bias_scale = 0.1;
+  // state noise (also for free runs) that the tests below must not see: tests are noise-free
+  p.state_noise = 0.05;
+  p.noise_in_free_run = true;
   p.seed = 11;
   t.r = esn::build_reservoir(p);
   const int m = t.mp + t.ns;

@@ -22,7 +22,7 @@
 namespace rcnav::exp::loc {
 
 // R' of a localisation reservoir R (inputs 17, outputs P = pose outputs): no inputs, outputs
-// P + 17, feedback [Wfb | Win], no state noise.
+// P + 17, feedback [Wfb | Win] (its masked runs are tests: noise-free, run.h).
 esn::Reservoir substituted_reservoir(const esn::Reservoir& r);
 
 // The readout of R' equivalent to `trained` (trained on R with `trained_outputs` outputs:
