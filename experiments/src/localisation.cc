@@ -299,11 +299,10 @@ std::vector<esn::TrainedReadout> train_localisation(const Config& cfg, const Dat
 // the same trained readouts and one batched evaluate() call: run kFreeRunTest (own pose fed back
 // after the warm-up) and run kOneStepTest (teacher-forced throughout: the one-step-ahead error).
 // Both start alike (the zero state or the last training state at the same row, the same
-// teacher-forced warm-up) and score the same rows. The state noise is a training regulariser
-// only: it is switched off here (also for the warm-up).
-std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, std::vector<esn::Reservoir>& res,
+// teacher-forced warm-up) and score the same rows, noise-free like every evaluation (the state
+// noise is a training regulariser).
+std::vector<esn::EvalResult> test_localisation(const Config& cfg, const Data& data, const std::vector<esn::Reservoir>& res,
                                                const std::vector<esn::TrainedReadout>& trained, ExecutionContext& ctx) {
-  for (auto& r : res) r.params.state_noise = 0.0;
   std::vector<const esn::Readout*> ro;
   for (const auto& t : trained) ro.push_back(&t.readout);
   esn::EvalRun er;

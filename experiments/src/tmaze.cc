@@ -176,7 +176,12 @@ Config Config::parse(JsonReader& r, const Experiment& common) {
     sr.get("runs", sc.runs);
     sr.finish();
     // each variant repeats the whole protocol: bounded before any environment is loaded
-    check_cap("sensitivity", static_cast<double>(sc.variants()), kMaxVariants);
+    for (const auto& [key, n] : {std::pair<const char*, std::size_t>{"environments", sc.environments.size()},
+                                 {"stem_lengths", sc.stem_lengths.size()},
+                                 {"sign_lengths", sc.sign_lengths.size()},
+                                 {"q", sc.q.size()}})
+      check_cap(sr.field(key), static_cast<double>(n), kMaxVariants);
+    check_cap("sensitivity", static_cast<double>(sc.variants()), kMaxVariants);  // all axes together
     if (sc.variants() == 0) throw Error("sensitivity", "give environments, stem_lengths, sign_lengths or q");
     check_size("sensitivity.runs", sc.runs, 1, Experiment::kMaxRuns);
     sc.runs = std::min(sc.runs, c.runs);

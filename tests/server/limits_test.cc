@@ -59,12 +59,14 @@ TEST_F(Limited, TmazeSensitivityRunsAndVariantsAreBounded) {
   c = preset("tmaze_e1");
   c["sensitivity"]["environments"] = std::vector<std::string>(21, "e1_short");
   expect_error(inline_job(c), "config.sensitivity.environments");
+  c = preset("tmaze_e1");  // 17 stem lengths + the preset's 4 other points: over 20 together
+  c["sensitivity"]["stem_lengths"] = std::vector<double>(17, 1000.0);
+  expect_error(inline_job(c), "config.sensitivity");
   // within the caps the variants are part of the estimate, charged to the sensitivity fields
   c = preset("tmaze_e1", 20);
   c["closed_loop"]["enabled"] = false;
   c["readout"]["cv"] = nullptr;  // (with a grid its candidates, in every protocol, dominate)
-  c["sensitivity"]["runs"] = 20;
-  c["sensitivity"]["environments"] = std::vector<std::string>(20, "e1_short");
+  c["sensitivity"] = Json{{"runs", 20}, {"environments", std::vector<std::string>(20, "e1_short")}};
   const Cost k = prepare_job(inline_job(c), Limits{.max_job_work = 1e30, .max_job_memory = 1e30}, store).estimate;
   EXPECT_EQ(k.dominant_work_field(), "config.sensitivity.runs");
   limits.max_job_work = k.work / 2;
