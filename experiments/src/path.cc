@@ -6,12 +6,14 @@
 // y(train), it runs free ("dreams") for dream.steps samples — longer than the recorded data if
 // asked. Besides the dream, the two teacher-forced variants the paper names run from the same state
 // over the `test` recorded samples (the runner's mixed mode): force the pose -> predict the sensors,
-// and force the sensors -> estimate the pose.
+// and force the sensors -> estimate the pose; and the one-step (teacher-forced) prediction of all
+// outputs, the reference of what the readout does with its outputs fed back correctly.
 //
 // Outputs: the dreamed path and the map generated from it (predicted sensors projected from the
 // predicted pose, map_quality.h), how long the dream stays close to the real run (the first dream
 // step whose position error exceeds dream.pose_threshold; NMSE over the first dream.windows steps),
-// and the visits of the dreamed path to the protocol's targets (a visit = within dream.visit_radius
+// the same errors of the one-step prediction over the test rows (metrics "one_step"; the dream's
+// are at the top and under "free_run"), and the visits of the dreamed path to the protocol's targets (a visit = within dream.visit_radius
 // of a target; consecutive visits to the same target merged): count, distinct targets and whether
 // the visit sequence is periodic (period p = 2 .. number of targets, every visit equal to the one
 // p visits later, at least two full periods).
@@ -118,14 +120,15 @@ struct PathConfig {
                 {"map", map_options_to_json(projection, quality)}};
   }
 
-  // the recording, then training on sensors and pose and the dream (free run) of every reservoir
+  // the recording, then training on sensors and pose, and the runs of every reservoir: the dream
+  // (free run), the two mixed runs and the one-step run over the test rows
   Cost cost(const Experiment& e) const {
     esn::ReservoirParams p = reservoir;
     p.inputs = 0;
     p.outputs = sim::kSensors + (sincos ? 4 : 3);
     p.feedback = true;
     return recorded_run_cost(e, sim::load_environment(environment), simulation, preprocessing, p, readout, train,
-                             dream_steps, "dream.steps");
+                             dream_steps + 3.0 * test, "dream.steps");
   }
   bool operator==(const PathConfig&) const = default;
 };
@@ -202,15 +205,18 @@ std::vector<esn::Reservoir> path_reservoirs(const PathConfig& c, int outputs, Ex
   return build_reservoirs(base, c.runs, c.seed, ctx);
 }
 
-// The free and mixed runs of every reservoir from x(train): predictions (steps x O) row-major.
+// The free, mixed and teacher-forced runs of every reservoir from x(train): predictions (steps x O)
+// row-major.
 struct Dreams {
-  std::vector<std::vector<double>> dream;  // all outputs free, dream.steps rows
-  std::vector<std::vector<double>> fpose;  // pose forced, sensors free: split.test rows
-  std::vector<std::vector<double>> fsens;  // sensors forced, pose free: split.test rows
+  std::vector<std::vector<double>> dream;     // all outputs free, dream.steps rows
+  std::vector<std::vector<double>> fpose;     // pose forced, sensors free: split.test rows
+  std::vector<std::vector<double>> fsens;     // sensors forced, pose free: split.test rows
+  std::vector<std::vector<double>> one_step;  // all outputs forced (one step ahead): split.test rows
 };
 
-// Takes the trained readouts and their final training states; gives the dream and the two mixed
-// variants of every reservoir, in one runner call.
+// Takes the trained readouts and their final training states; gives the dream, the two mixed
+// variants and the one-step run of every reservoir, in one runner call. All four start alike: x(train)
+// and y(train) = the recorded outputs of row train, no warm-up, noise-free.
 Dreams dream_path(const PathConfig& c, const PathData& d, const std::vector<esn::Reservoir>& res,
                   const std::vector<esn::TrainedReadout>& trained, const RunContext& rc) {
   const std::size_t K = res.size(), O = static_cast<std::size_t>(d.O);
@@ -221,11 +227,13 @@ Dreams dream_path(const PathConfig& c, const PathData& d, const std::vector<esn:
   dr.dream.resize(K);
   dr.fpose.resize(K);
   dr.fsens.resize(K);
+  dr.one_step.resize(K);
   std::vector<esn::ReservoirRuns> batch(K);
   for (std::size_t k = 0; k < K; ++k) {
     dr.dream[k].assign(D * O, 0.0);
     dr.fpose[k].assign(R * O, 0.0);
     dr.fsens[k].assign(R * O, 0.0);
+    dr.one_step[k].assign(R * O, 0.0);
     batch[k].reservoir = &res[k];
     esn::RunSpec s;
     s.run_id = 1000;
@@ -249,7 +257,12 @@ Dreams dream_path(const PathConfig& c, const PathData& d, const std::vector<esn:
     ms.forced = force_sensors.data();
     ms.predictions = dr.fsens[k].data();
     ms.run_id = 1002;
-    batch[k].runs = {free, mp, ms};
+    esn::RunSpec tf = mp;
+    tf.mode = esn::RunMode::kTeacherForced;
+    tf.forced = nullptr;
+    tf.predictions = dr.one_step[k].data();
+    tf.run_id = 1003;
+    batch[k].runs = {free, mp, ms, tf};
   }
   esn::RunOptions ro;
   ro.precision = c.readout.precision;
@@ -300,12 +313,38 @@ PathScene path_scene(const PathConfig& c, const PathData& d) {
   return s;
 }
 
+// The errors of one run's predictions of the split.test recorded rows against them.
+struct TrackErrors {
+  std::vector<double> nmse_all, nmse_sensors, nmse_pose;  // per window: NMSE over its first w rows
+  double test_all = 0, test_sensors = 0, test_pose = 0;   // NMSE over all split.test rows
+  std::vector<double> err;                                // position error of every row (R)
+  std::size_t close = 0;                                  // first row whose error exceeds pose_threshold
+  double mean_err = 0;                                    // mean of err
+
+  // {"nmse": {window: {"all", "sensors", "pose"}}, "test_nmse": {...}, "steps_close", "mean_pose_error"}
+  // of one run, or (summaries over runs) of all with value(k, field) giving run k's
+  template <class V>
+  static Json to_json(const std::vector<int>& windows, V value) {
+    Json wn = Json::object();
+    for (std::size_t i = 0; i < windows.size(); ++i)
+      wn[std::to_string(windows[i])] = Json{{"all", value([&](const TrackErrors& t) { return t.nmse_all[i]; })},
+                                            {"sensors", value([&](const TrackErrors& t) { return t.nmse_sensors[i]; })},
+                                            {"pose", value([&](const TrackErrors& t) { return t.nmse_pose[i]; })}};
+    return Json{{"nmse", wn},
+                {"test_nmse",
+                 {{"all", value([](const TrackErrors& t) { return t.test_all; })},
+                  {"sensors", value([](const TrackErrors& t) { return t.test_sensors; })},
+                  {"pose", value([](const TrackErrors& t) { return t.test_pose; })}}},
+                {"steps_close", value([](const TrackErrors& t) { return static_cast<double>(t.close); })},
+                {"mean_pose_error", value([](const TrackErrors& t) { return t.mean_err; })}};
+  }
+};
+
 // The measures of one run.
 struct RunMetrics {
-  std::vector<double> nmse_all, nmse_sensors, nmse_pose;  // per window
-  std::vector<double> px, py, ph, err;                    // dream pose (D) and position error (R)
-  std::size_t close = 0;
-  double mean_err = 0;
+  TrackErrors dream_err;                // the dream's first split.test rows
+  TrackErrors one_step;                 // the one-step (teacher-forced) run
+  std::vector<double> px, py, ph;       // dream pose (D)
   VisitStats visits;
   MapQuality dream_map, fpose_map;
   double fpose_sensor_nmse = 0, fsens_pose_nmse = 0, fsens_mean_err = 0;
@@ -321,31 +360,48 @@ std::vector<double> sensor_columns(const std::vector<double>& rows, std::size_t 
   return s;
 }
 
-// Takes one run's dream; gives its window NMSEs, decoded pose, position error, steps close,
-// target visits and generated map (the predicted sensors projected from the predicted pose).
+// Takes predictions of (at least) the split.test recorded rows, row-major, and their decoded
+// positions px, py; gives their errors against the recorded rows.
+TrackErrors track_errors(const PathConfig& c, const PathData& d, const PathScene& sc, const double* pred,
+                         const double* px, const double* py) {
+  const std::size_t R = static_cast<std::size_t>(c.test);
+  TrackErrors e;
+  auto nmse = [&](int w, double* all, double* sensors, double* pose) {
+    RowMat p = Eigen::Map<const RowMat>(pred, w, d.O);
+    RowMat des = sc.Yd.topRows(w);
+    *all = esn::compute_errors(p, des).nmse_mean;
+    *sensors = esn::compute_errors(p.leftCols(sim::kSensors), des.leftCols(sim::kSensors)).nmse_mean;
+    *pose = esn::compute_errors(p.rightCols(d.P), des.rightCols(d.P)).nmse_mean;
+  };
+  for (int w : c.windows) {
+    double a, s, p;
+    nmse(w, &a, &s, &p);
+    e.nmse_all.push_back(a);
+    e.nmse_sensors.push_back(s);
+    e.nmse_pose.push_back(p);
+  }
+  nmse(c.test, &e.test_all, &e.test_sensors, &e.test_pose);
+  e.err.resize(R);
+  double se = 0;
+  for (std::size_t s = 0; s < R; ++s) {
+    e.err[s] = std::hypot(px[s] - d.ds.x[sc.r0 + s], py[s] - d.ds.y[sc.r0 + s]);
+    se += e.err[s];
+  }
+  e.mean_err = se / static_cast<double>(R);
+  e.close = first_exceed(e.err.data(), R, c.pose_threshold);
+  return e;
+}
+
+// Takes one run's dream; gives its errors over the test rows (track_errors), decoded pose, target
+// visits and generated map (the predicted sensors projected from the predicted pose).
 void measure_dream(const PathConfig& c, const PathData& d, const PathScene& sc, const std::vector<double>& dream,
                    RunMetrics* m) {
-  const std::size_t D = static_cast<std::size_t>(c.dream_steps), R = static_cast<std::size_t>(c.test);
-  for (int w : c.windows) {
-    RowMat pred = Eigen::Map<const RowMat>(dream.data(), w, d.O);
-    RowMat des = sc.Yd.topRows(w);
-    m->nmse_all.push_back(esn::compute_errors(pred, des).nmse_mean);
-    m->nmse_sensors.push_back(
-        esn::compute_errors(pred.leftCols(sim::kSensors), des.leftCols(sim::kSensors)).nmse_mean);
-    m->nmse_pose.push_back(esn::compute_errors(pred.rightCols(d.P), des.rightCols(d.P)).nmse_mean);
-  }
+  const std::size_t D = static_cast<std::size_t>(c.dream_steps);
   m->px.resize(D);
   m->py.resize(D);
   m->ph.resize(D);
   for (std::size_t s = 0; s < D; ++s) d.dec.decode(&dream[s * d.O], &m->px[s], &m->py[s], &m->ph[s]);
-  m->err.resize(R);
-  double se = 0;
-  for (std::size_t s = 0; s < R; ++s) {
-    m->err[s] = std::hypot(m->px[s] - d.ds.x[sc.r0 + s], m->py[s] - d.ds.y[sc.r0 + s]);
-    se += m->err[s];
-  }
-  m->mean_err = se / static_cast<double>(R);
-  m->close = first_exceed(m->err.data(), R, c.pose_threshold);
+  m->dream_err = track_errors(c, d, sc, dream.data(), m->px.data(), m->py.data());
   m->visits = target_visits(m->px.data(), m->py.data(), D, sc.targets, c.visit_radius, sc.max_period);
   const std::vector<double> sens = sensor_columns(dream, D, d.O);
   m->dream_points = project_readings(sens.data(), m->px.data(), m->py.data(), m->ph.data(), D, sc.proj);
@@ -375,13 +431,26 @@ void measure_mixed(const PathConfig& c, const PathData& d, const PathScene& sc, 
   m->fsens_mean_err = e / static_cast<double>(R);
 }
 
-// Takes every run's dream and mixed runs; gives their metrics.
+// Takes one run's one-step run; gives its errors over the test rows (track_errors).
+TrackErrors measure_one_step(const PathConfig& c, const PathData& d, const PathScene& sc,
+                             const std::vector<double>& one_step) {
+  const std::size_t R = static_cast<std::size_t>(c.test);
+  std::vector<double> px(R), py(R);
+  for (std::size_t s = 0; s < R; ++s) {
+    double h;
+    d.dec.decode(&one_step[s * d.O], &px[s], &py[s], &h);
+  }
+  return track_errors(c, d, sc, one_step.data(), px.data(), py.data());
+}
+
+// Takes every run's dream, mixed and one-step runs; gives their metrics.
 std::vector<RunMetrics> measure_runs(const PathConfig& c, const PathData& d, const PathScene& sc, const Dreams& dr,
                                      ExecutionContext& ctx) {
   std::vector<RunMetrics> rm(dr.dream.size());
   ctx.parallel_for(rm.size(), [&](std::size_t k) {
     measure_dream(c, d, sc, dr.dream[k], &rm[k]);
     measure_mixed(c, d, sc, dr.fpose[k], dr.fsens[k], &rm[k]);
+    rm[k].one_step = measure_one_step(c, d, sc, dr.one_step[k]);
   });
   return rm;
 }
@@ -395,14 +464,20 @@ Json per_run_json(const PathConfig& c, std::size_t k, const esn::Reservoir& res,
   pr["lambda"] = tr.readout.lambda;
   pr["train_nmse"] = tr.train_nmse;
   if (tr.cross_validated) pr["cv_nmse"] = compact(tr.cv.mean_nmse, 4);
-  pr["steps_close"] = m.close;
-  pr["mean_pose_error"] = m.mean_err;
+  const TrackErrors& de = m.dream_err;
+  pr["steps_close"] = de.close;
+  pr["mean_pose_error"] = de.mean_err;
   Json wn = Json::object();
   for (std::size_t i = 0; i < c.windows.size(); ++i)
-    wn[std::to_string(c.windows[i])] = Json{{"all", finite_or_null(m.nmse_all[i])},
-                                            {"sensors", finite_or_null(m.nmse_sensors[i])},
-                                            {"pose", finite_or_null(m.nmse_pose[i])}};
+    wn[std::to_string(c.windows[i])] = Json{{"all", finite_or_null(de.nmse_all[i])},
+                                            {"sensors", finite_or_null(de.nmse_sensors[i])},
+                                            {"pose", finite_or_null(de.nmse_pose[i])}};
   pr["dream_nmse"] = wn;
+  auto run_json = [&](const TrackErrors& t) {
+    return TrackErrors::to_json(c.windows, [&](auto field) { return finite_or_null(field(t)); });
+  };
+  pr["one_step"] = run_json(m.one_step);
+  pr["free_run"] = run_json(de);
   pr["visits"] = m.visits.sequence;
   pr["distinct_targets"] = m.visits.distinct;
   pr["period"] = m.visits.period;
@@ -421,17 +496,25 @@ Json summary_json(const PathConfig& c, const std::vector<esn::TrainedReadout>& t
   const std::size_t K = rm.size();
   auto over_runs = [&](auto value) { return summary_finite(per_run_values(K, value)); };
   Json mt = Json::object();
-  mt["steps_close"] = over_runs([&](std::size_t k) { return static_cast<double>(rm[k].close); });
+  mt["steps_close"] = over_runs([&](std::size_t k) { return static_cast<double>(rm[k].dream_err.close); });
   mt["pose_threshold"] = c.pose_threshold;
   mt["test_steps"] = c.test;
   mt["dream_steps"] = c.dream_steps;
-  mt["mean_pose_error"] = over_runs([&](std::size_t k) { return rm[k].mean_err; });
+  mt["mean_pose_error"] = over_runs([&](std::size_t k) { return rm[k].dream_err.mean_err; });
   mt["dream_nmse"] = Json::object();
   for (std::size_t i = 0; i < c.windows.size(); ++i)
     mt["dream_nmse"][std::to_string(c.windows[i])] =
-        Json{{"all", over_runs([&](std::size_t k) { return rm[k].nmse_all[i]; })},
-             {"sensors", over_runs([&](std::size_t k) { return rm[k].nmse_sensors[i]; })},
-             {"pose", over_runs([&](std::size_t k) { return rm[k].nmse_pose[i]; })}};
+        Json{{"all", over_runs([&](std::size_t k) { return rm[k].dream_err.nmse_all[i]; })},
+             {"sensors", over_runs([&](std::size_t k) { return rm[k].dream_err.nmse_sensors[i]; })},
+             {"pose", over_runs([&](std::size_t k) { return rm[k].dream_err.nmse_pose[i]; })}};
+  // both modes over the same test rows: the one step (teacher-forced) and the dream (free run)
+  auto mode_json = [&](TrackErrors RunMetrics::*mode) {
+    return TrackErrors::to_json(c.windows, [&](auto field) {
+      return over_runs([&](std::size_t k) { return field(rm[k].*mode); });
+    });
+  };
+  mt["one_step"] = mode_json(&RunMetrics::one_step);
+  mt["free_run"] = mode_json(&RunMetrics::dream_err);
   mt["visits"] = over_runs([&](std::size_t k) { return static_cast<double>(rm[k].visits.sequence.size()); });
   mt["distinct_targets"] = over_runs([&](std::size_t k) { return rm[k].visits.distinct; });
   mt["periodic_share"] = over_runs([&](std::size_t k) { return rm[k].visits.period > 0 ? 1.0 : 0.0; })["mean"];
@@ -465,11 +548,11 @@ Json path_arrays(const PathConfig& c, const PathData& d, const PathScene& sc, co
   a["force_sensors_path"] = Json{{"x", compact(rm[fig].fsx, 5)}, {"y", compact(rm[fig].fsy, 5)}};
   a["dream_map"] = points_json(rm[fig].dream_points);
   a["real_map"] = points_json(sc.real_points);
-  a["pose_error"] = compact(rm[fig].err, 4);
+  a["pose_error"] = compact(rm[fig].dream_err.err, 4);
   std::vector<double> mean_curve(R, 0.0);
   for (std::size_t s = 0; s < R; ++s) {
     double sum = 0;
-    for (std::size_t k = 0; k < K; ++k) sum += std::min(rm[k].err[s], 1e5);
+    for (std::size_t k = 0; k < K; ++k) sum += std::min(rm[k].dream_err.err[s], 1e5);
     mean_curve[s] = sum / static_cast<double>(K);
   }
   a["mean_pose_error"] = compact(mean_curve, 4);
@@ -500,7 +583,7 @@ KindOutput run_path(const Experiment&, const PathConfig& c, const RunContext& rc
   out.metrics = summary_json(c, trained, rm, scene);
   // the figure: the median run by steps close
   const std::size_t fig =
-      median_index(per_run_values(rm.size(), [&](std::size_t k) { return static_cast<double>(rm[k].close); }));
+      median_index(per_run_values(rm.size(), [&](std::size_t k) { return static_cast<double>(rm[k].dream_err.close); }));
   out.metrics["figure_run"] = fig;
   out.arrays = path_arrays(c, d, scene, rm, fig);
   return out;
@@ -511,8 +594,10 @@ KindOutput run_path(const Experiment&, const PathConfig& c, const RunContext& rc
 
 ExperimentKind path_kind() {
   return typed_kind<PathConfig>(
-      "path", "Setup (d): path generation — dream sensors and pose in free run; dreamed path, generated map", run_path,
-      report_path, figures_path);
+      "path",
+      "Setup (d): path generation — dream sensors and pose in free run, beside their one-step prediction; dreamed "
+      "path, generated map",
+      run_path, report_path, figures_path);
 }
 
 }  // namespace rcnav::exp

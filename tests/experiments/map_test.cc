@@ -4,8 +4,11 @@
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
+#include "rcnav/esn/metrics.h"
 #include "rcnav/exp/experiment.h"
+#include "rcnav/exp/map_quality.h"
 #include "experiments/experiment_test_util.h"
+#include "experiments/plain_loop.h"
 
 namespace rcnav::exp {
 namespace {
@@ -65,6 +68,75 @@ TEST(MapKind, SameNumbersWithOneAndTwoThreads) {
   Json a = run(c, 1), b = run(c, 2);
   EXPECT_EQ(a["per_run"].dump(), b["per_run"].dump());
   EXPECT_EQ(a["arrays"]["generated_map"].dump(), b["arrays"]["generated_map"].dump());
+}
+
+// Both test modes come from the same trained readouts: each run's one-step and free-run sensor NMSE
+// (against the recorded and the noise-free readings) and generated-map quality equal those of a
+// plain dense loop continuing the kind's own reservoirs and readouts from x(train) over the same
+// rows (the data rebuilt through the public steps: simulate, preprocess, channel_matrix,
+// build_reservoirs, train_from_start).
+TEST(MapKind, BothModesEqualAPlainLoopOverTheSameReadouts) {
+  Json c = reduced("map_e4");
+  c["split"] = {{"train", 600}, {"test", 150}, {"washout", 30}};
+  c["reservoir"]["size"] = 80;
+  c["readout"]["precision"] = "double";
+  const Json res = run(c, 2);
+  ExecutionContext ctx(2);
+  const test_util::RecordedRun rr = test_util::recorded_run(c, ctx), clean = test_util::recorded_run(c, ctx, false);
+  data::ChannelMatrix u = data::channel_matrix(rr.ds, {"x_norm", "y_norm", "heading_norm"}, rr.cmo);
+  std::copy(u.data.begin() + 3, u.data.end(), u.data.begin());  // "input_timing": "lead": u(t) = pose of row t + 1
+  const data::ChannelMatrix y = data::channel_matrix(rr.ds, {"distance"}, rr.cmo);
+  const test_util::TrainedReservoirs t = test_util::train_like_the_kind(
+      c, 3, sim::kSensors, {u.data.data(), y.data.data(), static_cast<int>(y.rows)}, ctx);
+  const std::vector<esn::Reservoir>& rs = t.res;
+  const std::vector<esn::TrainedReadout>& tr = t.trained;
+  ProjectionOptions proj;
+  MapQualityOptions qo;
+  read_map_options(&c["map"], "map", &proj, &qo);
+  proj.radius = rr.env.robot.radius;
+  proj.range = rr.env.robot.range;
+  const MapGeometry geo = MapGeometry::from_world(rr.env.world);
+  const std::size_t r0 = 601, rows = 150;
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const Eigen::Map<const RowMat> desired(y.data.data() + r0 * sim::kSensors, rows, sim::kSensors);
+  const Eigen::Map<const RowMat> desired_clean(clean.ds.distance.data() + r0 * sim::kSensors, rows, sim::kSensors);
+  double mean_os = 0;
+  for (int k = 0; k < 2; ++k) {
+    const Json& pr = res["per_run"][k];
+    for (const bool one_step : {true, false}) {
+      const std::vector<double> pred = test_util::plain_continuation(rs[k], tr[k].readout, u.data.data(), y.data.data(),
+                                                                     600, 750, tr[k].final_states.back(), one_step);
+      const Eigen::Map<const RowMat> P(pred.data(), rows, sim::kSensors);
+      const double nmse = esn::compute_errors(P, desired).nmse_mean;
+      const double nmse_clean = esn::compute_errors(P, desired_clean).nmse_mean;
+      const MapQuality q = map_quality(
+          geo, project_readings(pred.data(), rr.ds.x.data() + r0, rr.ds.y.data() + r0, rr.ds.heading.data() + r0, rows, proj),
+          qo);
+      const Json& m = pr[one_step ? "one_step" : "free_run"];
+      const double tol = one_step ? 1e-9 : 1e-7;
+      EXPECT_NEAR(m["test_nmse"].get<double>(), nmse, tol * nmse) << k << one_step;
+      EXPECT_NEAR(m["test_nmse_clean"].get<double>(), nmse_clean, tol * nmse_clean) << k << one_step;
+      EXPECT_EQ(m["map"]["points"].get<std::size_t>(), q.points) << k << one_step;
+      EXPECT_NEAR(m["map"]["mean"].get<double>(), q.mean, 1e-6 * q.mean) << k << one_step;
+      EXPECT_NEAR(m["map"]["within"].get<double>(), q.within, 1e-12) << k << one_step;
+      if (one_step) mean_os += q.mean / 2;
+    }
+    // the top level of a per-run entry is the free run's; the modes really differ (here, at N = 80
+    // on 600 training samples, one step 0.65-0.68 against free run 0.97-1.05)
+    EXPECT_EQ(pr["test_nmse"], pr["free_run"]["test_nmse"]) << k;
+    EXPECT_EQ(pr["map"], pr["free_run"]["map"]) << k;
+    EXPECT_LT(pr["one_step"]["test_nmse"].get<double>(), 0.8 * pr["free_run"]["test_nmse"].get<double>()) << k;
+  }
+  const Json& m = res["metrics"];
+  EXPECT_NEAR(m["one_step"]["generated_map"]["mean"]["mean"].get<double>(), mean_os, 1e-6 * mean_os);
+  EXPECT_EQ(m["generated_map"], m["free_run"]["generated_map"]);
+  EXPECT_EQ(m["test_nmse"], m["free_run"]["test_nmse"]);
+  // the report shows both modes side by side and says how they start
+  const std::string md = find_kind("map").report_markdown(res);
+  EXPECT_NE(md.find("| measure | one step (teacher-forced) | free run (the generated map) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| generated, one step (teacher-forced; mean ± std over runs) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("from the training state x(600)"), std::string::npos) << md;
+  EXPECT_NE(md.find("feeds back the recorded distances of row 600"), std::string::npos) << md;
 }
 
 TEST(MapKind, LocationInputsRun) {

@@ -292,5 +292,59 @@ TEST(ReportFindings, EachKindChecksItsOwnPresetsInKindOrder) {
   EXPECT_EQ(kind_findings().size(), 5u);
 }
 
+// Documents with both test modes: Fig. 11 gets a verdict per mode (each from its own numbers), the
+// dream rows keep the dream's verdict, say why, and show the one-step error beside it.
+TEST(ReportFindings, MapAndDreamRowsShowBothModes) {
+  auto map_doc = [](const std::string& name, double free_mean, double free_within, double os_mean, double os_within) {
+    const Json g = {{"mean", s(free_mean)}, {"within", s(free_within)}};
+    return result(name, "map",
+                  {{"generated_map", g},
+                   {"free_run", {{"generated_map", g}}},
+                   {"one_step", {{"generated_map", {{"mean", s(os_mean)}, {"within", s(os_within)}}}}}},
+                  Json::object());
+  };
+  std::vector<Json> rs = {map_doc("map_e4_targets_colour", 12.4, 0.61, 4.0, 0.9),
+                          map_doc("map_e4_targets_nocolour", 18.9, 0.43, 6.0, 0.8)};
+  std::string mp = row_of(findings_markdown(rs), "Fig. 11: colour inputs remove the shifted walls");
+  EXPECT_NE(mp.find("| free run: mean distance to the walls 12.4 (colour) vs 18.9 d.u. (none); share within tolerance "
+                    "0.61 vs 0.43; one step (teacher-forced): mean distance 4 vs 6 d.u., share within 0.9 vs 0.8 | "
+                    "holds (free run); one step: holds |"),
+            std::string::npos)
+      << mp;
+  // each mode decides its own verdict: the one step reversed, then the free run reversed
+  rs[0]["metrics"]["one_step"]["generated_map"]["mean"] = s(7.0);
+  mp = row_of(findings_markdown(rs), "Fig. 11");
+  EXPECT_NE(mp.find("| holds (free run); one step: does not hold |"), std::string::npos) << mp;
+  rs[0]["metrics"]["one_step"]["generated_map"]["mean"] = s(4.0);
+  rs[0]["metrics"]["generated_map"]["mean"] = s(20.0);
+  mp = row_of(findings_markdown(rs), "Fig. 11");
+  EXPECT_NE(mp.find("| does not hold (free run); one step: holds |"), std::string::npos) << mp;
+
+  auto path_doc = [](const std::string& name, double share, double visits) {
+    return result(name, "path",
+                  {{"periodic_share", share},
+                   {"visits", s(visits)},
+                   {"steps_close", s(12.0)},
+                   {"distinct_targets", s(2.0)},
+                   {"free_run", {{"test_nmse", {{"pose", s(1.1)}}}, {"mean_pose_error", s(733.0)}}},
+                   {"one_step", {{"test_nmse", {{"pose", s(0.002)}}}, {"mean_pose_error", s(9.5)}}}},
+                  Json::object());
+  };
+  rs = {path_doc("path_e4", 0.0, 0.0), path_doc("path_e4_free_run_training", 0.9, 20.4)};
+  const std::string md = findings_markdown(rs);
+  const std::string pe = row_of(md, "The dream follows a cyclic path");
+  EXPECT_NE(pe.find("dream within 100 d.u. of the real path for 12 samples; a cycle exists only in free run, so the "
+                    "verdict is the dream's; pose NMSE over the test rows 1.1 (dream) vs 0.002 one step "
+                    "(teacher-forced, the reference), mean position error 733 vs 9.5 d.u. | does not hold |"),
+            std::string::npos)
+      << pe;
+  const std::string pf = row_of(md, "Beyond the paper: the dream cycles");
+  EXPECT_NE(pf.find("distinct targets 2; a cycle exists only in free run, so the verdict is the dream's; pose NMSE over "
+                    "the test rows 1.1 (dream) vs 0.002 one step (teacher-forced, the reference), mean position error "
+                    "733 vs 9.5 d.u. | holds |"),
+            std::string::npos)
+      << pf;
+}
+
 }  // namespace
 }  // namespace rcnav::exp
