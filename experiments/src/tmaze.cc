@@ -280,6 +280,8 @@ std::vector<Variant> control_variants(const Config& c, const sim::Environment& e
   if (c.controls.sign_removed) v.push_back({"control", 0, "sign removed", without_sign(env), c.preprocessing});
   if (c.controls.causal_resampling)
     v.push_back({"control", 0, "causal resampling", env, with_causal_filter(c.preprocessing)});
+  if (c.controls.sign_removed && c.controls.causal_resampling)  // both leaks removed at once
+    v.push_back({"control", 0, "causal resampling, sign removed", without_sign(env), with_causal_filter(c.preprocessing)});
   return v;
 }
 
@@ -466,15 +468,24 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
     const std::vector<Variant> cv = control_variants(c, env);
     std::vector<Data> data(cv.size());
     ctx.parallel_for(cv.size(), [&](std::size_t v) { data[v] = prepare(cv[v].env, cv[v].pp, c, ctx); });
+    std::map<std::string, Outcome> done;
     for (std::size_t v = 0; v < cv.size(); ++v) {
-      rc.report("control: " + cv[v].label, f_cl);
+      const std::string& label = cv[v].label;
+      rc.report("control: " + label, f_cl);
       Config cc = c;
       cc.baseline = true;  // the inputs-only readout on the control's data too
       const Outcome oc = cross_validate_env(data[v], cc, sub, rc, f_cl, f_cl, false);
-      Json e = env_entry(cv[v].label, data[v], oc, sub.size());
+      Json e = env_entry(label, data[v], oc, sub.size());
       e["inputs_only_baseline"] = baseline_json(oc);
-      if (cv[v].label == "sign removed") e["memory"] = memory_test(o.eff_test, oc.eff_test, sub.size(), o.test_episodes);
-      controls[cv[v].label == "sign removed" ? "sign_removed" : "causal_resampling"] = std::move(e);
+      // the memory tests: with the sign against the sign removed, with each filter
+      if (label == "sign removed") e["memory"] = memory_test(o.eff_test, oc.eff_test, sub.size(), o.test_episodes);
+      if (label == "causal resampling, sign removed")
+        e["memory"] = memory_test(done.at("causal resampling").eff_test, oc.eff_test, sub.size(), o.test_episodes);
+      std::string key = label;
+      std::replace(key.begin(), key.end(), ' ', '_');
+      key.erase(std::remove(key.begin(), key.end(), ','), key.end());
+      controls[key] = std::move(e);
+      done[label] = oc;
     }
     out.timings["controls_s"] = seconds_since(t);
   }

@@ -15,18 +15,25 @@ namespace rcnav::exp {
 
 namespace {
 
-// metrics.controls.sign_removed.memory of a result, or null
-const Json* memory_of(const Json* r) {
+// metrics.controls.<control>.memory of a result, or null
+const Json* memory_of(const Json* r, const char* control = "sign_removed") {
   if (!r || !r->contains("metrics")) return nullptr;
   const Json& m = (*r)["metrics"];
-  if (!m.contains("controls") || !m["controls"].contains("sign_removed")) return nullptr;
-  const Json& s = m["controls"]["sign_removed"];
+  if (!m.contains("controls") || !m["controls"].contains(control)) return nullptr;
+  const Json& s = m["controls"][control];
   return s.contains("memory") ? &s["memory"] : nullptr;
 }
 
-std::string memory_text(const char* maze, const Json& mt) {
-  return std::string(maze) + " " + fmt_num(mt["with_sign"].value("mean", NAN), 3) + " vs " +
-         fmt_num(mt["sign_removed"].value("mean", NAN), 3) + (mt.value("clearly_beats", false) ? " (yes)" : " (no)");
+std::string pair_text(const Json& mt) {
+  return fmt_num(mt["with_sign"].value("mean", NAN), 3) + " vs " + fmt_num(mt["sign_removed"].value("mean", NAN), 3) +
+         (mt.value("clearly_beats", false) ? " (yes)" : " (no)");
+}
+
+// "E1 18.6 vs 11.2 (yes)", and the causal pair when the result has it
+std::string memory_text(const char* maze, const Json* r) {
+  std::string t = std::string(maze) + " " + pair_text(*memory_of(r));
+  if (const Json* c = memory_of(r, "causal_resampling_sign_removed")) t += ", causal " + pair_text(*c);
+  return t;
 }
 
 }  // namespace
@@ -59,15 +66,17 @@ std::vector<Finding> tmaze_findings(const std::vector<Json>& results) {
       Finding f;
       f.finding = "The reservoir remembers the sign: effective test tracks with the sign vs the sign removed (of 20)";
       f.paper = "E1 20, E2 19, E3 8 with the sign (no control published)";
-      f.ours = memory_text("E1", *m1) + "; " + memory_text("E2", *m2) + "; " + memory_text("E3", *m3);
+      f.ours = memory_text("E1", e1) + "; " + memory_text("E2", e2) + "; " + memory_text("E3", e3);
       const bool c1 = m1->value("clearly_beats", false), c2 = m2->value("clearly_beats", false),
                  c3 = m3->value("clearly_beats", false);
       // the paper's pattern: memory in E1 and E2 (20 and 19 of 20), lost in E3 (8 of 20)
       f.verdict = c1 && c2 && !c3 ? "holds" : c1 ? "holds only in E1" : "does not hold";
       f.why = "\"yes\" when the sign clearly beats its removal: " + m1->value("rule", std::string()) +
-              " (same reservoirs, paired; the controller's motion along the stem does not depend on the sign). "
-              "Without the sign the readout can still follow the turn once the sensors show it, which is what the "
-              "sign-removed score counts; the tmaze_e1 section's stem sweep shows where the sign stops helping.";
+              " (same reservoirs, paired; the controller's motion along the stem does not depend on the sign); "
+              "\"causal\": the same pair with causal resampling, no future samples. The verdict is the Matlab-filter "
+              "pair's, as in the paper. Without the sign the readout can still follow the turn once the recorded "
+              "sensors show it (the test is open loop), which is what the sign-removed score counts; the tmaze_e1 "
+              "section's stem sweep shows where the sign stops helping.";
       out.push_back(f);
     }
   }

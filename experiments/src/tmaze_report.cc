@@ -53,7 +53,8 @@ std::string report(const Json& res) {
   }
   const Json& ctl = m.contains("controls") ? m["controls"] : Json::object();
   for (const auto& [key, label] : {std::pair<const char*, const char*>{"sign_removed", "sign removed: sensed by no sensor"},
-                                   {"causal_resampling", "causal resampling: no future samples"}}) {
+                                   {"causal_resampling", "causal resampling: no future samples"},
+                                   {"causal_resampling_sign_removed", "causal resampling and the sign removed"}}) {
     if (!ctl.contains(key)) continue;
     const Json& c = ctl[key];
     const std::string n = std::to_string(c.value("runs", 0));
@@ -100,6 +101,17 @@ std::string report(const Json& res) {
                   num(c["inputs_only_baseline"], "effective_test", 3).c_str(),
                   fmt_num(m["effective_test"].value("mean", 0.0) - c["effective_test"].value("mean", 0.0), 2).c_str());
     md += b;
+    if (ctl.contains("causal_resampling_sign_removed")) {
+      const Json& mt = ctl["causal_resampling_sign_removed"]["memory"];
+      std::snprintf(b, sizeof b,
+                    "**Memory with both leaks removed** (causal resampling, with the sign against the sign removed, "
+                    "same reservoirs): %s against %s effective test tracks, paired difference %s ± %s: %s.\n\n",
+                    fmt_mean_std(mt["with_sign"], 3).c_str(), fmt_mean_std(mt["sign_removed"], 3).c_str(),
+                    fmt_num(mt.value("difference", 0.0), 3).c_str(), fmt_num(mt.value("difference_se", 0.0), 2).c_str(),
+                    mt.value("clearly_beats", false) ? "the sign clearly beats its removal"
+                                                     : "the sign does not clearly beat its removal");
+      md += b;
+    }
   }
   if (m.contains("closed_loop")) {
     const Json& cl = m["closed_loop"];

@@ -374,6 +374,12 @@ TEST(TmazeExperiment, SameNumbersWithOneAndTwoThreads) {
   c["controls"] = Json{{"sign_removed", true}, {"causal_resampling", true}, {"runs", 1}};
   const Json a = run(c, 1), b = run(c, 2);
   ASSERT_TRUE(a["metrics"]["controls"].contains("causal_resampling"));
+  // with both controls on, the causal pair has its own memory test: the causal run with the sign
+  // against the causal run without it
+  const Json& cz = a["metrics"]["controls"]["causal_resampling_sign_removed"];
+  EXPECT_EQ(cz["memory"]["with_sign"]["mean"].get<double>(),
+            a["metrics"]["controls"]["causal_resampling"]["effective_test"]["mean"].get<double>());
+  EXPECT_EQ(cz["memory"]["sign_removed"]["mean"].get<double>(), cz["effective_test"]["mean"].get<double>());
   ASSERT_EQ(a["metrics"]["sensitivity"].size(), 3u);
   EXPECT_EQ(a["metrics"].dump(), b["metrics"].dump());
   EXPECT_EQ(a["per_run"].dump(), b["per_run"].dump());
