@@ -8,15 +8,12 @@
 //   build-b/bench/e4_workload_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
-#include <cmath>
 #include <vector>
 
 #include "bench_main.h"
 #include "e4_shape.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
-#include "rcnav/core/rng.h"
 #include "rcnav/esn/trainer.h"
 
 namespace rcnav::esn {
@@ -25,27 +22,9 @@ namespace {
 constexpr int kReservoirs = 30, kInputs = 17, kOutputs = 3, kTrain = 2400, kTest = 1200;
 constexpr int kLength = kTrain + kTest + 1;
 
-// a robot-like loop of period 300 steps: pose (x, y, heading) in [0, 1] and 17 "distance"
-// readings, all periodic functions of the loop phase, plus sensor noise N(0, 0.02²)
-struct E4Data {
-  std::vector<double> u, y;
-  E4Data() : u(static_cast<std::size_t>(kLength) * kInputs), y(static_cast<std::size_t>(kLength) * kOutputs) {
-    RngStream rng(make_key(2008, 4));
-    for (int t = 0; t < kLength; ++t) {
-      const double a = 2.0 * M_PI * t / 300.0;
-      y[t * kOutputs + 0] = 0.5 + 0.4 * std::cos(a);
-      y[t * kOutputs + 1] = 0.5 + 0.3 * std::sin(2.0 * a);
-      y[t * kOutputs + 2] = 0.5 + 0.4 * std::sin(a + 0.5);
-      for (int i = 0; i < kInputs; ++i)
-        u[t * kInputs + i] =
-            std::clamp(0.5 + 0.35 * std::sin((1 + i % 3) * a + 0.37 * i) + 0.02 * rng.normal(), 0.0, 1.0);
-    }
-  }
-  SequenceView view() const { return SequenceView{u.data(), y.data(), kLength}; }
-};
-
-const E4Data& data() {
-  static const E4Data d;
+// the synthetic robot-like loop of bench::E4Sequence (e4_shape.h), sequence 0
+const bench::E4Sequence& data() {
+  static const bench::E4Sequence d(kLength, kInputs, kOutputs);
   return d;
 }
 
