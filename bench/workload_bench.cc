@@ -364,9 +364,13 @@ int run_benchmark(const Config& c) {
   for (int b = 0; b < c.sequences; ++b)
     seqs.emplace_back(c.train_steps + c.test_steps + 1, c.inputs, c.outputs, static_cast<std::uint64_t>(b));
   const esn::TrainOptions o = train_options(c);
-  o.validate("train");
   const esn::ReservoirParams p0 = params_of(c, 0);
-  p0.validate("reservoir");
+  try {  // what the flags cannot check alone (the nnz cap, ...): still a flag error
+    o.validate("train");
+    p0.validate("reservoir");
+  } catch (const Error& e) {
+    throw FlagError(std::string(e.what()) + " (the engine's check of the flags' values)");
+  }
   const std::vector<esn::TrainingRun> runs = training_runs(c, seqs);
   const int features = o.features.count(c.n, c.inputs, c.outputs);
   const int bias_col = o.ridge.penalise_bias ? -1 : esn::bias_column(o.features, c.n, c.inputs, c.outputs);
@@ -551,16 +555,16 @@ int run_benchmark(const Config& c) {
   std::printf("# test NMSE (mean over reservoirs and outputs): whole %.6g, free_run stage %.6g\n", whole_nmse,
               free_nmse);
   std::printf("# stage: median/min/max wall seconds; peak RSS; resident before; page faults per repetition "
-              "(median); predicted peak of the stage's data\n");
-  std::printf("%-9s %9s %9s %9s %12s %12s %12s %10s %14s\n", "stage", "median_s", "min_s", "max_s", "peak_MiB",
-              "before_MiB", "minor_flt", "major_flt", "predicted_MiB");
+              "(minor: median and first repetition, major: median); predicted peak of the stage's data\n");
+  std::printf("%-9s %9s %9s %9s %12s %12s %12s %12s %10s %14s\n", "stage", "median_s", "min_s", "max_s", "peak_MiB",
+              "before_MiB", "minor_flt", "minor_first", "major_flt", "predicted_MiB");
   for (const StageResult& s : stages.results()) {
     char pred[32] = "-";
     if (s.predicted_mib >= 0) std::snprintf(pred, sizeof pred, "%.1f", s.predicted_mib);
-    std::printf("%-9s %9.4f %9.4f %9.4f %12.1f %12.1f %12ld %10ld %14s\n", s.name.c_str(), median(s.seconds),
+    std::printf("%-9s %9.4f %9.4f %9.4f %12.1f %12.1f %12ld %12ld %10ld %14s\n", s.name.c_str(), median(s.seconds),
                 *std::min_element(s.seconds.begin(), s.seconds.end()),
                 *std::max_element(s.seconds.begin(), s.seconds.end()), s.peak_mib, s.rss_before_mib,
-                median(s.minflt), median(s.majflt), pred);
+                median(s.minflt), s.minflt.front(), median(s.majflt), pred);
   }
   double sink = 0.0;
   for (double v : sink_sum) sink += v;
@@ -582,9 +586,6 @@ int main(int argc, char** argv) {
     return rcnav::bench::run_benchmark(rcnav::bench::parse_flags(argc, argv));
   } catch (const rcnav::bench::FlagError& e) {
     std::fprintf(stderr, "workload_bench: %s\n", e.what());
-    return 2;
-  } catch (const rcnav::Error& e) {
-    std::fprintf(stderr, "workload_bench: %s (from the engine's checks of the flags' values)\n", e.what());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "workload_bench: %s\n", e.what());
