@@ -72,7 +72,8 @@ namespace {
 
 class LapackCholesky final : public CholeskySolver {
  public:
-  explicit LapackCholesky(int n) : n_(n), l_(Eigen::MatrixXd::Zero(n, n)) {}
+  // l_ is never read before factor() swaps a factor into it, so it is not zeroed (issue 13)
+  explicit LapackCholesky(int n) : n_(n), l_(n, n) {}
   bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     int info = 0;
@@ -97,7 +98,7 @@ class LapackCholesky final : public CholeskySolver {
 // independent of the OpenBLAS kernel the machine pins)
 class EigenCholesky final : public CholeskySolver {
  public:
-  explicit EigenCholesky(int n) : n_(n), l_(Eigen::MatrixXd::Zero(n, n)) {}
+  explicit EigenCholesky(int n) : n_(n), l_(n, n) {}  // not zeroed: see LapackCholesky
   bool factor(Eigen::MatrixXd& a) override {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     // blocked right-looking Cholesky on the lower triangle of a (column-major, the fast
@@ -211,7 +212,7 @@ RidgeSolver::RidgeSolver(int features, int outputs, RidgeBackend backend)
     : features_(features),
       outputs_(outputs),
       chol_(make_cholesky_solver(backend, features)),
-      a_(Eigen::MatrixXd::Zero(features, features)),
+      a_(features, features),  // not zeroed: solve() writes the triangle the backend reads, and only that is read
       b_(features, outputs) {}
 
 RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalised_column, double jitter,
