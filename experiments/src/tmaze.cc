@@ -262,12 +262,16 @@ Cost charged_to_sensitivity(Cost c) {
 }
 
 // One variant of the protocol: the controls and the sensitivity points.
+constexpr int kNoPair = -2, kOwnResult = -1;  // Variant::pair: no memory test / against the experiment's own result
 struct Variant {
   std::string axis;       // "control", "environment", "stem_length", "sign_length", "q"
   double value = 0;       // the axis' value (environments: filled in with the stem length)
   std::string label;      // "sign removed", an environment name, ...
   sim::Environment env;
   PreprocessConfig pp;
+  std::string key = {};   // controls: the key of metrics.controls
+  int pair = kNoPair;     // controls with the sign removed: the with-sign result of their memory test
+                          // (kOwnResult, or the index of another control)
 };
 
 PreprocessConfig with_causal_filter(PreprocessConfig pp) {
@@ -277,11 +281,15 @@ PreprocessConfig with_causal_filter(PreprocessConfig pp) {
 
 std::vector<Variant> control_variants(const Config& c, const sim::Environment& env) {
   std::vector<Variant> v;
-  if (c.controls.sign_removed) v.push_back({"control", 0, "sign removed", without_sign(env), c.preprocessing});
-  if (c.controls.causal_resampling)
-    v.push_back({"control", 0, "causal resampling", env, with_causal_filter(c.preprocessing)});
-  if (c.controls.sign_removed && c.controls.causal_resampling)  // both leaks removed at once
-    v.push_back({"control", 0, "causal resampling, sign removed", without_sign(env), with_causal_filter(c.preprocessing)});
+  if (c.controls.sign_removed)
+    v.push_back({"control", 0, "sign removed", without_sign(env), c.preprocessing, "sign_removed", kOwnResult});
+  if (c.controls.causal_resampling) {
+    v.push_back({"control", 0, "causal resampling", env, with_causal_filter(c.preprocessing), "causal_resampling"});
+    if (c.controls.sign_removed)  // both leaks removed at once, against the causal run with the sign
+      v.push_back({"control", 0, "causal resampling, sign removed", without_sign(env),
+                   with_causal_filter(c.preprocessing), "causal_resampling_sign_removed",
+                   static_cast<int>(v.size()) - 1});
+  }
   return v;
 }
 
@@ -462,30 +470,25 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
 
   // the controls: the whole protocol on data with the mechanism removed
   Json controls = Json::object();
-  if (c.controls.any()) {
+  const std::vector<Variant> cv = control_variants(c, env);
+  std::vector<Data> control_data(cv.size());
+  std::vector<Outcome> control_outcome(cv.size());
+  if (!cv.empty()) {
     t = std::chrono::steady_clock::now();
     const auto sub = std::vector<const esn::Reservoir*>(ptrs.begin(), ptrs.begin() + c.controls.runs);
-    const std::vector<Variant> cv = control_variants(c, env);
-    std::vector<Data> data(cv.size());
-    ctx.parallel_for(cv.size(), [&](std::size_t v) { data[v] = prepare(cv[v].env, cv[v].pp, c, ctx); });
-    std::map<std::string, Outcome> done;
+    ctx.parallel_for(cv.size(), [&](std::size_t v) { control_data[v] = prepare(cv[v].env, cv[v].pp, c, ctx); });
+    Config cc = c;
+    cc.baseline = true;  // the inputs-only readout on the controls' data too
     for (std::size_t v = 0; v < cv.size(); ++v) {
-      const std::string& label = cv[v].label;
-      rc.report("control: " + label, f_cl);
-      Config cc = c;
-      cc.baseline = true;  // the inputs-only readout on the control's data too
-      const Outcome oc = cross_validate_env(data[v], cc, sub, rc, f_cl, f_cl, false);
-      Json e = env_entry(label, data[v], oc, sub.size());
+      rc.report("control: " + cv[v].label, f_cl);
+      const Outcome& oc = control_outcome[v] = cross_validate_env(control_data[v], cc, sub, rc, f_cl, f_cl, false);
+      Json e = env_entry(cv[v].label, control_data[v], oc, sub.size());
       e["inputs_only_baseline"] = baseline_json(oc);
-      // the memory tests: with the sign against the sign removed, with each filter
-      if (label == "sign removed") e["memory"] = memory_test(o.eff_test, oc.eff_test, sub.size(), o.test_episodes);
-      if (label == "causal resampling, sign removed")
-        e["memory"] = memory_test(done.at("causal resampling").eff_test, oc.eff_test, sub.size(), o.test_episodes);
-      std::string key = label;
-      std::replace(key.begin(), key.end(), ' ', '_');
-      key.erase(std::remove(key.begin(), key.end(), ','), key.end());
-      controls[key] = std::move(e);
-      done[label] = oc;
+      if (cv[v].pair != kNoPair) {
+        const Outcome& with_sign = cv[v].pair == kOwnResult ? o : control_outcome[cv[v].pair];
+        e["memory"] = memory_test(with_sign.eff_test, oc.eff_test, sub.size(), o.test_episodes);
+      }
+      controls[cv[v].key] = std::move(e);
     }
     out.timings["controls_s"] = seconds_since(t);
   }
@@ -498,24 +501,39 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
     std::vector<Variant> vs = sensitivity_variants(c, env);
     vs.insert(vs.begin(), Variant{"base", 0, c.environment, env, c.preprocessing});
     const bool removed = c.sensitivity.sign_removed;
-    // every variant's recordings (and its sign-removed twin's) are independent: one work item each
-    std::vector<Data> data(vs.size() * (removed ? 2 : 1));
+    // every variant's recordings (and its sign-removed twin's) are independent: one work item each.
+    // Slot 0 is the experiment's own recording and result; slot vs.size(), the base maze's twin, is
+    // the sign-removed control's when that ran on at least these reservoirs (each reservoir's
+    // result does not depend on the others of its batch).
+    const std::size_t slots = vs.size() * (removed ? 2 : 1);
+    std::vector<const Data*> data(slots, nullptr);
+    std::vector<const Outcome*> outcome(slots, nullptr);
+    data[0] = &d;
+    outcome[0] = &o;
+    if (removed && !cv.empty() && cv[0].key == "sign_removed" && c.controls.runs >= c.sensitivity.runs) {
+      data[vs.size()] = &control_data[0];
+      outcome[vs.size()] = &control_outcome[0];
+    }
+    std::vector<Data> own_data(slots);
+    std::vector<Outcome> own_outcome(slots);
     rc.report("sensitivity: simulate", f_cl);
-    ctx.parallel_for(data.size(), [&](std::size_t i) {
+    ctx.parallel_for(slots, [&](std::size_t i) {
+      if (data[i]) return;
       const Variant& v = vs[i % vs.size()];
-      if (i == 0) return;  // the base recording is the experiment's own
-      data[i] = prepare(i < vs.size() ? v.env : without_sign(v.env), v.pp, c, ctx);
+      own_data[i] = prepare(i < vs.size() ? v.env : without_sign(v.env), v.pp, c, ctx);
     });
-    const double nv = static_cast<double>(data.size());
-    std::vector<Outcome> outcome(data.size());
-    for (std::size_t i = 0; i < data.size(); ++i) {
+    const double nv = static_cast<double>(slots);
+    for (std::size_t i = 0; i < slots; ++i) {
       const double f0 = f_cl + (1.0 - f_cl) * static_cast<double>(i) / nv, f1 = f_cl + (1.0 - f_cl) * (i + 1) / nv;
       rc.report("sensitivity " + vs[i % vs.size()].label + (i < vs.size() ? "" : " (sign removed)"), f0);
-      if (i > 0) outcome[i] = cross_validate_env(data[i], c, sub, rc, f0, f1, false);
+      if (data[i]) continue;
+      own_outcome[i] = cross_validate_env(own_data[i], c, sub, rc, f0, f1, false);
+      data[i] = &own_data[i];
+      outcome[i] = &own_outcome[i];
     }
     for (std::size_t v = 0; v < vs.size(); ++v) {
-      const Data& dv = v == 0 ? d : data[v];
-      const Outcome& ov = v == 0 ? o : outcome[v];
+      const Data& dv = *data[v];
+      const Outcome& ov = *outcome[v];
       Json e = env_entry(vs[v].label, dv, ov, n);
       e["axis"] = vs[v].axis;
       e["value"] = vs[v].axis == "base" || vs[v].axis == "environment" ? dv.stem_length : vs[v].value;
@@ -523,7 +541,7 @@ KindOutput run(const Experiment&, const Config& c, const RunContext& rc) {
       e["sign_length"] = sign_length(vs[v].env);
       e["q"] = vs[v].pp.resample ? vs[v].pp.resample_options.q : 1;
       if (removed) {
-        const Outcome& orm = outcome[vs.size() + v];
+        const Outcome& orm = *outcome[vs.size() + v];
         e["sign_removed"] = Json{{"test_nmse", summary(head(orm.test_nmse, n))},
                                  {"effective_test", summary(head(orm.eff_test, n))}};
         e["memory"] = memory_test(ov.eff_test, orm.eff_test, n, ov.test_episodes);
