@@ -112,16 +112,23 @@ TEST(Controller, PerceivesTargetsWithinRangeFieldOfViewAndSight) {
   EXPECT_TRUE(target_perceived(g, world, at_origin, {150, 0}, 0));
 }
 
+// one controller robot recording 60 T-maze episodes of env (on 2 threads)
+std::unique_ptr<Simulation> sixty_episodes(const Environment& env, std::uint64_t seed, std::uint64_t robot_id) {
+  ExecutionContext ctx(2);
+  RobotSpec spec;
+  spec.seed = seed;
+  spec.robot_id = robot_id;
+  spec.max_episodes = 60;
+  auto sim = std::make_unique<Simulation>(std::vector<Environment>{env}, std::vector<RobotSpec>{spec});
+  sim->run(ctx, 2'000'000);
+  return sim;
+}
+
 // last row of every episode must lie in the capture zone of the goal of that episode's side
 void check_tmaze(const char* name, double calibration) {
   Environment env = load_environment(name);
-  ExecutionContext ctx(2);
-  RobotSpec spec;
-  spec.seed = 2008;
-  spec.robot_id = 3;
-  spec.max_episodes = 60;
-  Simulation sim({env}, {spec});
-  sim.run(ctx, 2'000'000);
+  const auto run = sixty_episodes(env, 2008, 3);
+  const Simulation& sim = *run;
   ASSERT_TRUE(sim.done(0)) << name;
   ASSERT_EQ(sim.episodes(0), 60);
   const Dataset& d = sim.dataset(0);
@@ -157,13 +164,8 @@ struct StemStats {
 };
 
 StemStats stem_stats(const Environment& env) {
-  ExecutionContext ctx(2);
-  RobotSpec spec;
-  spec.seed = 77;
-  spec.robot_id = 1;
-  spec.max_episodes = 60;
-  Simulation sim({env}, {spec});
-  sim.run(ctx, 2'000'000);
+  const auto run = sixty_episodes(env, 77, 1);
+  const Simulation& sim = *run;
   EXPECT_TRUE(sim.done(0));
   const Dataset& d = sim.dataset(0);
   const auto& obj = env.world.objects();
