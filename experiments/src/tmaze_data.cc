@@ -9,13 +9,16 @@
 
 namespace rcnav::exp::tmaze {
 
+double stem_length(const sim::Environment& env, const MazeFrame& f) {
+  return cast_walls(env.world, f.origin, {-f.forward.x, -f.forward.y}) + 0.5 * (f.floor[0] + f.floor[1]);
+}
+
 Data prepare_episodes(sim::Environment env, const SimulationConfig& simulation, const PreprocessConfig& pp,
                       std::uint64_t seed, int min_episodes, ExecutionContext& ctx) {
   Data d;
   d.frame = maze_frame(env);
   d.env = std::move(env);
-  d.stem_length = cast_walls(d.env.world, d.frame.origin, {-d.frame.forward.x, -d.frame.forward.y}) +
-                  0.5 * (d.frame.floor[0] + d.frame.floor[1]);
+  d.stem_length = stem_length(d.env, d.frame);
   data::Dataset raw = simulate_datasets(d.env, simulation, seed, 1, ctx)[0];
   data::Dataset ds = preprocess(raw, pp, seed, ctx);
   d.period = ds.sample_period;
@@ -108,12 +111,12 @@ sim::Environment without_sign(const sim::Environment& env) {
   return rebuilt(env, env.world.walls(), std::move(objects), env.world.locations(), "sign removed");
 }
 
-sim::Environment with_stem_length(const sim::Environment& env, double stem_length, const std::string& field) {
+sim::Environment with_stem_length(const sim::Environment& env, double length, const std::string& field) {
   const MazeFrame f = maze_frame(env);
-  const double now = cast_walls(env.world, f.origin, {-f.forward.x, -f.forward.y}) + 0.5 * (f.floor[0] + f.floor[1]);
+  const double now = stem_length(env, f);
   const SignSpan s = sign_span(env, f);
-  const double delta = stem_length - now;
-  if (!std::isfinite(stem_length) || s.floor + delta < s.end + 150.0)
+  const double delta = length - now;
+  if (!std::isfinite(length) || s.floor + delta < s.end + 150.0)
     throw Error(field, "the stem must reach 150 d.u. past the sign's end (at least " +
                            std::to_string(static_cast<long>(std::ceil(now - s.floor + s.end + 150.0))) + ")");
   const double cut = s.floor - 1e-9;  // the arms' floor and everything beyond it move
@@ -133,7 +136,7 @@ sim::Environment with_stem_length(const sim::Environment& env, double stem_lengt
     locations.push_back(l);
   }
   return rebuilt(env, std::move(walls), std::move(objects), std::move(locations),
-                 "stem " + std::to_string(static_cast<long>(std::lround(stem_length))));
+                 "stem " + std::to_string(static_cast<long>(std::lround(length))));
 }
 
 sim::Environment with_sign_length(const sim::Environment& env, double length, const std::string& field) {

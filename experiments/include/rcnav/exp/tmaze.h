@@ -43,7 +43,7 @@ struct Episode {
 struct Data {
   sim::Environment env;
   MazeFrame frame;
-  double stem_length = 0;       // origin to stem bottom + origin to the arms' floor
+  double stem_length = 0;       // stem_length(env, frame)
   double period = 1;            // raw steps per sample
   std::vector<Episode> episodes;
   std::map<int, int> index;     // episode id -> position in episodes
@@ -61,6 +61,8 @@ Data prepare_episodes(sim::Environment env, const SimulationConfig& simulation, 
 // Each returns a copy of env (a two-sided T-maze, maze_frame) with one thing changed; the name
 // gains a suffix ("e3 sign removed", "e3 stem 1800").
 
+// origin to the stem's bottom wall plus origin to the arms' floor (Data::stem_length)
+double stem_length(const sim::Environment& env, const MazeFrame& f);
 // length of side 0's sign along the start heading
 double sign_length(const sim::Environment& env);
 // the sign objects of both sides made invisible to every sensor (the controller never sees them)
