@@ -462,7 +462,9 @@ def case_signals_and_restarts():
     retried at most --max-attempts times and the orphan files are removed at start-up."""
     data = os.path.join(WORK, "sig")
     srv = Server(data, "--grace", "3")
-    long_job = srv.job({"kind": "simulate", "environment": "e1", "steps": 1000000})
+    # two robots of 1M steps (~3 s each, most of it writing the dataset; the rows limit is 2M): the job must outlast the
+    # 3 s grace and the restarts below, or it succeeds before it is stopped (one robot did, on an idle CI)
+    long_job = srv.job({"kind": "simulate", "environment": "e1", "steps": 1000000, "robots": 2})
     srv.wait_job(long_job, states=("running",))
     t0 = time.time()
     srv.proc.send_signal(signal.SIGTERM)
