@@ -126,13 +126,14 @@ Json read_experiment(const std::string& name_or_path, const std::string& dir) {
   namespace fs = std::filesystem;
   std::string d = dir.empty() ? experiments_dir() : dir;
   Json j;
-  if (fs::exists(name_or_path) && fs::is_regular_file(name_or_path)) {
+  std::error_code ec;  // a name too long for the file system is a missing file, not an exception
+  if (fs::is_regular_file(name_or_path, ec)) {
     j = read_json_file(name_or_path);
   } else {
     bool plain = !name_or_path.empty() && name_or_path.find('/') == std::string::npos &&
                  name_or_path.find("..") == std::string::npos;
     fs::path p = fs::path(d) / (name_or_path + ".json");
-    if (!plain || !fs::exists(p))
+    if (!plain || !fs::exists(p, ec))
       throw Error(ErrorCode::kNotFound, "experiment", "no experiment file or preset named '" + name_or_path + "'");
     j = read_json_file(p.string());
   }

@@ -84,8 +84,11 @@ std::string report_markdown(const std::vector<Json>& results, double total_secon
 std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   const PresetPlan plan = o.names.empty() ? preset_plan(o.experiments_dir) : PresetPlan{o.names, {}};
   const std::vector<std::string>& names = plan.order;
-  fs::create_directories(fs::path(o.out_dir) / "results");
-  fs::create_directories(fs::path(o.out_dir) / "figures");
+  for (const char* sub : {"results", "figures"}) {
+    std::error_code ec;
+    fs::create_directories(fs::path(o.out_dir) / sub, ec);
+    if (ec) throw Error(ErrorCode::kIo, "out", "cannot create " + (fs::path(o.out_dir) / sub).string() + ": " + ec.message());
+  }
   // parse every experiment first, so a bad file fails before anything runs
   std::vector<Experiment> configs;
   for (const auto& name : names) {

@@ -111,7 +111,8 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.port = static_cast<int>(args.integer("port", o.port));
   o.data_dir = args.str("data-dir", o.data_dir);
   std::string default_web = data_dir("RCNAV_WEB_DIR", RCNAV_WEB_DIR, RCNAV_WEB_INSTALL_DIR);
-  if (!std::filesystem::is_directory(default_web)) default_web.clear();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(default_web, ec)) default_web.clear();
   o.web_dir = args.has("web-dir") ? args.str("web-dir", "") : default_web;
   o.workers = static_cast<int>(args.integer("workers", o.workers));
   o.job_threads = static_cast<int>(args.integer("job-threads", o.job_threads));

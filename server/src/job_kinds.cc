@@ -239,7 +239,8 @@ namespace {
 Json load_preset(const std::string& name) {
   check_plain_name("preset", name);
   std::filesystem::path p = std::filesystem::path(exp::experiments_dir()) / (name + ".json");
-  if (name == "reproduce" || !std::filesystem::is_regular_file(p))
+  std::error_code ec;
+  if (name == "reproduce" || !std::filesystem::is_regular_file(p, ec))
     throw Error(ErrorCode::kNotFound, "preset", "no experiment preset named '" + name + "'");
   try {
     return exp::read_experiment(p.string());

@@ -96,7 +96,8 @@ Json Service::Impl::experiments_list() {
   }
   for (const auto& n : names) {
     fs::path p = fs::path(exp::experiments_dir()) / (n + ".json");
-    if (!fs::is_regular_file(p)) continue;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) continue;
     try {
       Json c = read_json_file(p.string());
       items.push_back({{"name", n},

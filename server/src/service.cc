@@ -55,7 +55,8 @@ void ServiceOptions::validate() const {
   if (limits.max_cv_folds < 2) throw Error("limits.max_cv_folds", "must be >= 2");
   if (limits.max_channels < 1) throw Error("limits.max_channels", "must be >= 1");
   if (limits.max_episodes < 1) throw Error("limits.max_episodes", "must be >= 1");
-  if (!web_dir.empty() && !fs::is_directory(web_dir)) throw Error(ErrorCode::kNotFound, "web_dir", "no directory " + web_dir);
+  std::error_code ec;
+  if (!web_dir.empty() && !fs::is_directory(web_dir, ec)) throw Error(ErrorCode::kNotFound, "web_dir", "no directory " + web_dir);
 }
 
 int http_status(ErrorCode code) {

@@ -30,7 +30,9 @@ void serve_static(const std::string& web_dir, const Request& req, Response& res)
   if (web_dir.empty()) throw Error(ErrorCode::kNotFound, "path", "no web page configured (--web-dir)");
   std::string rel = req.matches.size() > 1 ? std::string(req.matches[1]) : std::string();
   if (rel.empty()) rel = "index.html";
-  fs::path root = fs::weakly_canonical(web_dir);
+  std::error_code ec;  // a path the file system refuses (too long, ...) is a missing file
+  fs::path root = fs::weakly_canonical(web_dir, ec);
+  if (ec) throw Error(ErrorCode::kNotFound, "path", "no web page folder");
   fs::path file;
   if (rel == "vendor/plotly.min.js") {
     file = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
@@ -42,12 +44,12 @@ void serve_static(const std::string& web_dir, const Request& req, Response& res)
     std::string first = r.begin()->string();
     if (first == "node_modules" || first == "test" || first == "package.json" || first == "package-lock.json")
       throw Error(ErrorCode::kNotFound, "path", "no such file");
-    file = fs::weakly_canonical(root / r);
+    file = fs::weakly_canonical(root / r, ec);
+    if (ec) throw Error(ErrorCode::kNotFound, "path", "no such file");
     // the resolved file must stay inside the web folder (symlinks included)
     auto [m, _] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
     if (m != root.end()) throw Error(ErrorCode::kNotFound, "path", "no such file");
   }
-  std::error_code ec;
   if (!fs::is_regular_file(file, ec)) throw Error(ErrorCode::kNotFound, "path", "no such file");
   std::ifstream in(file, std::ios::binary);
   std::stringstream ss;

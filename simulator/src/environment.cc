@@ -302,7 +302,8 @@ Environment load_environment(const std::string& name_or_path) {
   fs::path path(name_or_path);
   bool is_path = name_or_path.find('/') != std::string::npos || path.extension() == ".json";
   if (!is_path) path = fs::path(bundled_env_dir()) / (name_or_path + ".json");
-  if (!fs::exists(path)) {
+  std::error_code ec;  // a name too long for the file system is a missing file, not an exception
+  if (!fs::exists(path, ec)) {
     std::string known;
     for (const std::string& n : bundled_environments()) known += (known.empty() ? "" : ", ") + n;
     throw Error(ErrorCode::kNotFound, "env",

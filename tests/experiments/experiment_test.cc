@@ -249,6 +249,19 @@ TEST(ExperimentConfig, ErrorsNameTheField) {
   EXPECT_EQ(with(c[4], {"dream", "steps"}, true), "dream.steps");
 }
 
+TEST(ExperimentConfig, ANameTooLongForTheFileSystemIsNotFound) {
+  // longer than NAME_MAX: std::filesystem would throw filesystem_error (found by fuzz_configs)
+  for (const std::string& name : {std::string(300, 'x'), std::string(300, 'x') + ".json"}) {
+    try {
+      (void)read_experiment(name);
+      FAIL() << name;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+      EXPECT_EQ(e.field(), "experiment");
+    }
+  }
+}
+
 TEST(ExperimentConfig, ResultDocumentCarriesTheCanonicalConfig) {
   Json j = read_experiment("map_e4");
   j["runs"] = 1;

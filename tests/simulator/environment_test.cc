@@ -194,6 +194,17 @@ TEST(Environment, LoadByPathAndUnknownName) {
     EXPECT_EQ(e.code(), ErrorCode::kNotFound);
     EXPECT_NE(std::string(e.what()).find("e1"), std::string::npos);  // lists the bundled ones
   }
+  // a name longer than the file system's NAME_MAX (a description pasted as a name) is a
+  // missing environment, not a filesystem_error (found by fuzz_configs)
+  for (const std::string& name : {std::string(300, 'x'), std::string(300, 'x') + ".json", "a/" + std::string(300, 'x')}) {
+    try {
+      load_environment(name);
+      FAIL() << name;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+      EXPECT_EQ(e.field(), "env");
+    }
+  }
 }
 
 }  // namespace

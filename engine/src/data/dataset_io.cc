@@ -201,7 +201,7 @@ void write_dataset(const Dataset& ds, const std::string& path, DatasetFormat for
     case DatasetFormat::kNpy: {
       std::error_code ec;
       fs::create_directories(path, ec);
-      if (ec || !fs::is_directory(path))
+      if (ec || !fs::is_directory(path, ec))
         throw Error(ErrorCode::kIo, path, "cannot create directory: " + ec.message());
       for (const auto& [name, a] : to_arrays(ds)) write_npy((fs::path(path) / (name + ".npy")).string(), a);
       std::string meta_path = (fs::path(path) / "meta.json").string();
@@ -226,7 +226,7 @@ Dataset read_dataset(const std::string& path) {
     for (const char* name : {"distance", "colour", "contact", "actuator", "x", "y", "heading",
                              "location", "target", "episode"}) {
       fs::path p = fs::path(path) / (std::string(name) + ".npy");
-      if (!fs::exists(p)) throw Error(ErrorCode::kNotFound, p.string(), "missing channel file");
+      if (!fs::exists(p, ec)) throw Error(ErrorCode::kNotFound, p.string(), "missing channel file");
       arrays[name] = read_npy(p.string());
     }
     std::string meta_path = (fs::path(path) / "meta.json").string();

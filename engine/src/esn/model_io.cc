@@ -161,7 +161,8 @@ void save_model(const Model& model, const std::string& dir) {
 
 Model load_model(const std::string& dir) {
   const fs::path d(dir);
-  if (!fs::is_directory(d)) throw Error(ErrorCode::kNotFound, dir, "model directory does not exist");
+  std::error_code ec;
+  if (!fs::is_directory(d, ec)) throw Error(ErrorCode::kNotFound, dir, "model directory does not exist");
   Json j;
   try {
     j = read_json_file((d / kMeta).string());
