@@ -156,6 +156,33 @@ TEST(Ridge, BackendsAgreeOnLargerSystem) {
   }
 }
 
+TEST(Ridge, WorkspaceReusedAcrossShapesAndBackendsGivesTheFreshSolversBits) {
+  // one worker's workspace serves reservoirs of different sizes and backends in turn: every
+  // solve must equal a fresh solver's bit for bit (no state leaks from the previous shape), and
+  // the workspace keeps its buffers while the shape stays
+  const Problem small = make_problem(300, 41, 2, 7), big = make_problem(400, 97, 3, 8);
+  ReadoutWorkspace ws;
+  struct Case { const Problem* p; RidgeBackend backend; double lambda; };
+  const Case cases[] = {{&small, RidgeBackend::kEigen, 1e-3}, {&small, RidgeBackend::kEigen, 1e-1},
+                        {&big, RidgeBackend::kEigen, 1e-4},   {&big, RidgeBackend::kLapack, 1e-4},
+                        {&small, RidgeBackend::kAuto, 1e-3},  {&big, RidgeBackend::kCholmod, 1e-2}};
+  for (const Case& c : cases) {
+    const int f = c.p->g.features(), m = c.p->g.outputs();
+    RidgeSolver fresh(f, m, c.backend);
+    const RidgeResult want = fresh.solve(c.p->g, c.lambda, f - 1, 1e-12);
+    const RidgeResult got = ws.solver(f, m, c.backend).solve(c.p->g, c.lambda, f - 1, 1e-12);
+    EXPECT_EQ(got.backend, want.backend);
+    EXPECT_TRUE(got.w_out == want.w_out) << f << " " << ridge_backend_name(c.backend);
+    EXPECT_LT(rel_diff(got.w_out, ref_normal(*c.p, c.lambda, f - 1)), 1e-9);
+  }
+  RidgeSolver* a = &ws.solver(97, 3, RidgeBackend::kEigen);
+  EXPECT_EQ(a, &ws.solver(97, 3, RidgeBackend::kAuto));  // kAuto is Eigen: the same solver
+  GramStats* s = &ws.stats(ReadoutWorkspace::kCvTrain, 97, 3);
+  EXPECT_EQ(s, &ws.stats(ReadoutWorkspace::kCvTrain, 97, 3));
+  EXPECT_NE(s, &ws.stats(ReadoutWorkspace::kRoundsAll, 97, 3));
+  EXPECT_EQ(ws.stats(ReadoutWorkspace::kCvTrain, 41, 2).features(), 41);  // remade for a new shape
+}
+
 TEST(Ridge, OptionsJsonAndValidation) {
   RidgeOptions o = RidgeOptions::from_json(parse_json(R"({"lambda": 0.5, "backend": "cholmod", "penalise_bias": true})"));
   EXPECT_EQ(o.lambda, 0.5);

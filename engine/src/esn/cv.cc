@@ -80,7 +80,8 @@ Json CvReport::to_json() const {
 }
 
 CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const RidgeOptions& ridge, int bias_col,
-                        const CandidateValidator& validator, ExecutionContext* ctx, const std::string& field) {
+                        const CandidateValidator& validator, ExecutionContext* ctx, const std::string& field,
+                        ReadoutWorkspace* workspace) {
   RCNAV_ASSERT(gram.finished());
   if (cv.lambdas.empty()) throw Error(join_field(field, "lambdas"), "needs at least one candidate");
   const int folds = gram.groups(), m = gram.outputs(), f_count = gram.features();
@@ -124,10 +125,12 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
       }
     }
   };
-  // serial: one set of F x F buffers reused for every fold and the refit (no page faults from
-  // fresh allocations); parallel: buffers per fold
-  GramStats train(f_count, m);
-  RidgeSolver solver(f_count, m, ridge.backend);
+  // serial: one set of F x F buffers reused for every fold and the refit (the caller's workspace,
+  // so no page faults from fresh allocations); parallel: buffers per fold
+  ReadoutWorkspace own;
+  ReadoutWorkspace& ws = workspace != nullptr ? *workspace : own;
+  GramStats& train = ws.stats(ReadoutWorkspace::kCvTrain, f_count, m);
+  RidgeSolver& solver = ws.solver(f_count, m, ridge.backend);
   if (ctx != nullptr && ctx->threads() > 1) {
     ctx->parallel_for(folds, [&](std::size_t fi) {
       GramStats t(f_count, m);
@@ -172,7 +175,8 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
 
   train.set_zero();
   for (int g = 0; g < folds; ++g) train += gram.group(g);
-  out.readout = solver.solve(train, rep.lambda, unpenalised, ridge.jitter, ridge_field);
+  // the validator may have used the workspace's solver too: fetch it again
+  out.readout = ws.solver(f_count, m, ridge.backend).solve(train, rep.lambda, unpenalised, ridge.jitter, ridge_field);
   return out;
 }
 

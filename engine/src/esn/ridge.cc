@@ -260,6 +260,28 @@ RidgeResult RidgeSolver::solve(const GramStats& g, double lambda, int unpenalise
   return res;
 }
 
+RidgeSolver& ReadoutWorkspace::solver(int features, int outputs, RidgeBackend backend) {
+  backend = resolve_ridge_backend(backend);
+  if (!solver_ || solver_features_ != features || solver_outputs_ != outputs || solver_backend_ != backend) {
+    solver_.reset();  // the old buffers go before the new ones are made
+    solver_ = std::make_unique<RidgeSolver>(features, outputs, backend);
+    solver_features_ = features;
+    solver_outputs_ = outputs;
+    solver_backend_ = backend;
+  }
+  return *solver_;
+}
+
+GramStats& ReadoutWorkspace::stats(std::size_t slot, int features, int outputs) {
+  if (stats_.size() <= slot) stats_.resize(slot + 1);
+  std::unique_ptr<GramStats>& s = stats_[slot];
+  if (!s || s->features() != features || s->outputs() != outputs) {
+    s.reset();
+    s = std::make_unique<GramStats>(features, outputs);
+  }
+  return *s;
+}
+
 RidgeResult solve_ridge(const GramStats& g, const RidgeOptions& options, int bias_col, const std::string& field) {
   options.validate(field);
   RidgeSolver s(g.features(), g.outputs(), options.backend);

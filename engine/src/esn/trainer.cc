@@ -172,13 +172,14 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
                               bool use_cv, int bias_col, const GramAccumulator& tf,
                               const std::vector<std::vector<double>>& tf_states, GramAccumulator& scratch,
                               RidgeResult rr, const std::string& field, ExecutionContext& ctx, std::int64_t* rows,
-                              int exclude_fold = -1) {
+                              ReadoutWorkspace& ws, int exclude_fold = -1) {
   const FreeRunTrainingOptions& frt = options.free_run_training;
-  const int n = res.params.size, m = tf.outputs(), nr = static_cast<int>(runs.size());
-  std::vector<GramStats> total;  // per group: the teacher-forced rows and every round so far
-  for (int g = 0; g < tf.groups(); ++g) total.push_back(g == exclude_fold ? GramStats() : tf.group(g));
-  GramStats all(tf.features(), m);
-  RidgeSolver solver(tf.features(), m, options.ridge.backend);
+  const int n = res.params.size, m = tf.outputs(), nr = static_cast<int>(runs.size()), f = tf.features();
+  // per group: the teacher-forced rows and every round so far (the worker's buffers)
+  std::vector<GramStats*> total(tf.groups(), nullptr);
+  for (int g = 0; g < tf.groups(); ++g)
+    if (g != exclude_fold) *(total[g] = &ws.stats(ReadoutWorkspace::kRoundsGroups + g, f, m)) = tf.group(g);
+  GramStats& all = ws.stats(ReadoutWorkspace::kRoundsAll, f, m);
   const double lambda = rr.lambda;
   for (int round = 1; round <= frt.rounds; ++round) {
     const Readout current = trained_readout(options, rr.w_out, lambda);
@@ -218,11 +219,11 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
                     "round " + std::to_string(round) +
                         ": a free run diverged (non-finite states or outputs); raise the ridge λ or shorten "
                         "free_run_training.horizon");
-      total[g] += scratch.group(g);
-      all += total[g];
+      *total[g] += scratch.group(g);
+      all += *total[g];
       *rows += scratch.group(g).count;
     }
-    rr = solver.solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
+    rr = ws.solver(f, m, options.ridge.backend).solve(all, lambda, options.ridge.penalise_bias ? -1 : bias_col, options.ridge.jitter,
                       join_field(field, "ridge"));
   }
   return rr;
@@ -259,6 +260,7 @@ struct ReservoirTraining {
   bool use_cv, free_run_cv;
   std::string field;                             // "reservoirs[k]"
   GramAccumulator& acc;                          // the teacher-forced Gram statistics
+  ReadoutWorkspace& ws;                          // the worker's ridge and statistics buffers
   std::unique_ptr<GramAccumulator>& scratch;     // the worker's accumulator of free-run rounds
   std::vector<Eigen::VectorXd>& warm;            // free-run CV: x where each run's features start
   std::vector<std::vector<double>> tf_states;    // free-run training: x(t+1) of every step, per run
@@ -340,7 +342,7 @@ CandidateValidator free_run_validator(ReservoirTraining& t) {
         try {
           c.w_out = free_run_training(t.res, runs, options, t.use_cv, t.bias_col, t.acc, t.tf_states, scratch,
                                       std::move(start), join_field(t.field, "free_run_training"), t.ctx, &unused,
-                                      c.fold)
+                                      t.ws, c.fold)
                         .w_out;
         } catch (const Error& e) {
           if (e.code() != ErrorCode::kNumerical) throw;
@@ -413,15 +415,14 @@ RidgeResult fit(ReservoirTraining& t, TrainedReadout& tr) {
   const TrainOptions& options = t.options;
   GramAccumulator& a = t.acc;
   if (!t.use_cv) {
-    RidgeSolver solver(a.features(), t.m, options.ridge.backend);
-    return solver.solve(a.group(0), options.ridge.lambda, options.ridge.penalise_bias ? -1 : t.bias_col,
+    return t.ws.solver(a.features(), t.m, options.ridge.backend).solve(a.group(0), options.ridge.lambda, options.ridge.penalise_bias ? -1 : t.bias_col,
                         options.ridge.jitter, join_field(t.field, "ridge"));
   }
   CandidateValidator validator;
   if (t.free_run_cv) validator = free_run_validator(t);
   CvOptions cv = options.cv;
   // serial inside this work item: one set of buffers for every fold
-  CvResult r = cross_validate(a, cv, options.ridge, t.bias_col, validator, nullptr, t.field);
+  CvResult r = cross_validate(a, cv, options.ridge, t.bias_col, validator, nullptr, t.field, &t.ws);
   tr.cross_validated = true;
   tr.cv = std::move(r.report);
   return std::move(r.readout);
@@ -472,7 +473,9 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // One work item per reservoir does all of its training: harvest -> Gram -> CV/ridge -> rounds.
   // The Gram accumulator (F x F per fold) belongs to the worker and is reused by its next
   // reservoir, so its memory stays hot instead of nk accumulators being first touched at once.
+  // Likewise the ridge solver and the F x F statistics of CV and free-run training (ReadoutWorkspace).
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
+  std::vector<ReadoutWorkspace> readout_ws(ctx.threads());
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -481,7 +484,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     if (!acc || acc->features() != features) acc = std::make_unique<GramAccumulator>(features, m, groups);
     else acc->reset();
     ReservoirTraining t{res, runs, options, ctx, features, m, groups, bias_column(options.features, res.params.size, ni, m),
-                        use_cv, free_run_cv, index_field("reservoirs", k), *acc, frt_workspace[worker], warm[k], {}};
+                        use_cv, free_run_cv, index_field("reservoirs", k), *acc, readout_ws[worker], frt_workspace[worker], warm[k], {}};
     TrainedReadout& tr = out[k];
 
     harvest(t, tr);                // 1. teacher-forced harvest into the Gram statistics
@@ -492,7 +495,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     if (options.free_run_training.rounds > 0)
       rr = free_run_training(res, runs, options, use_cv, t.bias_col, *acc, t.tf_states, t.round_scratch(),
                              std::move(rr), join_field(t.field, "free_run_training"), ctx,
-                             &tr.free_run_training_samples);
+                             &tr.free_run_training_samples, t.ws);
     tr.readout = trained_readout(options, std::move(rr.w_out), rr.lambda);
     tr.jitter = rr.jitter;
     training_error(*acc, m, tr);   // 4. teacher-forced training error

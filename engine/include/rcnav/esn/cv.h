@@ -85,11 +85,12 @@ struct CvResult {
 
 // Cross-validates over cv.lambdas with the groups of gram (finished, >= 2 groups) as folds and
 // refits. validator is required for kFreeRun. ctx (optional, > 1 thread) runs the folds in
-// parallel with buffers per fold; without it the folds run serially and reuse one set of buffers
-// (what the trainer does inside its per-reservoir work items). Results are identical either way. bias_col: see ridge.h (unpenalised unless
-// ridge.penalise_bias). field names the options in errors.
+// parallel with buffers per fold; without it the folds run serially and reuse one set of buffers:
+// those of `workspace` when given (what the trainer does inside its per-reservoir work items, with
+// its worker's workspace), else buffers made for this call. Results are identical either way.
+// bias_col: see ridge.h (unpenalised unless ridge.penalise_bias). field names the options in errors.
 CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const RidgeOptions& ridge, int bias_col,
                         const CandidateValidator& validator = {}, ExecutionContext* ctx = nullptr,
-                        const std::string& field = "cv");
+                        const std::string& field = "cv", ReadoutWorkspace* workspace = nullptr);
 
 }  // namespace rcnav::esn

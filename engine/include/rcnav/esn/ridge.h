@@ -27,6 +27,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -96,6 +97,31 @@ class RidgeSolver {
   std::unique_ptr<CholeskySolver> chol_;
   Eigen::MatrixXd a_;  // F x F
   Eigen::MatrixXd b_;  // F x M
+};
+
+// The buffers of readout fits that one worker reuses across reservoirs, folds and free-run
+// training rounds: a RidgeSolver (its F x F system and Cholesky factor) and numbered F x F
+// statistics buffers. Each is allocated on first use and again only when its shape changes, so a
+// worker's big matrices are allocated and first touched once per shape instead of once per
+// reservoir or fold (above glibc's mmap threshold every fresh F x F matrix is a new mapping,
+// faulted in page by page and unmapped at the end). Not thread-safe: one per worker.
+class ReadoutWorkspace {
+ public:
+  // the solver of shape (features, outputs) with that backend
+  RidgeSolver& solver(int features, int outputs, RidgeBackend backend = RidgeBackend::kAuto);
+  // statistics buffer number `slot`, shape (features, outputs), contents unspecified (callers
+  // assign or set_zero() it)
+  GramStats& stats(std::size_t slot, int features, int outputs);
+  // the slots the engine's callers use (distinct, so nested users never share a buffer)
+  static constexpr std::size_t kCvTrain = 0;          // cross_validate: the training folds' sum
+  static constexpr std::size_t kRoundsAll = 1;        // free-run training: every row so far
+  static constexpr std::size_t kRoundsGroups = 2;     // free-run training: per group, slots 2 ...
+
+ private:
+  std::unique_ptr<RidgeSolver> solver_;
+  int solver_features_ = 0, solver_outputs_ = 0;
+  RidgeBackend solver_backend_ = RidgeBackend::kAuto;
+  std::vector<std::unique_ptr<GramStats>> stats_;
 };
 
 // One-off convenience: validates the options and solves with options.lambda.
