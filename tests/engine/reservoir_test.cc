@@ -4,12 +4,18 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
+
+extern "C" void dgeev_(const char* jobvl, const char* jobvr, const int* n, double* a, const int* lda, double* wr,
+                       double* wi, double* vl, const int* ldvl, double* vr, const int* ldvr, double* work,
+                       const int* lwork, int* info);
 
 namespace rcnav::esn {
 namespace {
@@ -127,6 +133,46 @@ TEST(Reservoir, SpectralRadiusMatchesDenseSolver) {
       Reservoir s = build_reservoir(p);
       EXPECT_NEAR(dense_radius(s.w_res), 0.9, 1e-8) << "n=" << n;
     }
+  }
+}
+
+// every eigenvalue of the dense matrix by LAPACK (OpenBLAS's dgeev): the independent reference
+// at sizes where Eigen's dense solver would take too long for a test
+double lapack_radius(const Eigen::SparseMatrix<double, Eigen::RowMajor, int>& w) {
+  Eigen::MatrixXd a(w);
+  int n = static_cast<int>(a.rows()), lwork = -1, info = 0, one = 1;
+  std::vector<double> wr(n), wi(n);
+  double query = 0.0, dummy = 0.0;
+  dgeev_("N", "N", &n, a.data(), &n, wr.data(), wi.data(), &dummy, &one, &dummy, &one, &query, &lwork, &info);
+  lwork = static_cast<int>(query);
+  std::vector<double> work(lwork);
+  dgeev_("N", "N", &n, a.data(), &n, wr.data(), wi.data(), &dummy, &one, &dummy, &one, work.data(), &lwork, &info);
+  EXPECT_EQ(info, 0);
+  double r = 0.0;
+  for (int i = 0; i < n; ++i) r = std::max(r, std::hypot(wr[i], wi[i]));
+  return r;
+}
+
+TEST(Reservoir, ArnoldiSpectralRadiusMatchesLapackAtLargeSizes) {
+  // Sizes past the dense cut-off (kDenseRadiusMax), where the radius comes from Arnoldi. N = 2000
+  // seed 110 (40 non-zeros per row) is the reservoir whose radius the former setting (3 tracked
+  // eigenvalues, 30 vectors, 1e-12) got 0.84 % low: it settled on an inner eigenvalue.
+  struct Case { int n; double connectivity; std::uint64_t seed; ReservoirParams::Distribution dist; };
+  const Case cases[] = {{201, 0.1, 3, ReservoirParams::Distribution::kUniform},
+                        {400, 0.1, 100, ReservoirParams::Distribution::kUniform},
+                        {700, 0.1, 5, ReservoirParams::Distribution::kNormal},
+                        {900, 0.05, 6, ReservoirParams::Distribution::kTernary},
+                        {2000, 0.02, 110, ReservoirParams::Distribution::kUniform}};
+  for (const Case& c : cases) {
+    ReservoirParams p = small_params();
+    p.size = c.n;
+    p.connectivity = c.connectivity;
+    p.distribution = c.dist;
+    p.seed = c.seed;
+    p.spectral_radius = 0;  // unscaled
+    const Reservoir r = build_reservoir(p);
+    const double dense = lapack_radius(r.w_res);
+    EXPECT_NEAR(r.unscaled_radius, dense, 1e-10 * dense) << "n=" << c.n << " seed=" << c.seed;
   }
 }
 
