@@ -1,5 +1,5 @@
-// Readout training kernels: Gram accumulation (float/double blocks), ridge solves over a λ grid
-// (LAPACK potrf vs CHOLMOD), CV from Gram, and the machine's own OpenBLAS dgemm as the roofline.
+// Readout training kernels: Gram accumulation (float/double blocks; OpenBLAS DSYRK vs Eigen's rank
+// update), ridge solves over a λ grid (Eigen LLT vs LAPACK potrf vs CHOLMOD), CV from Gram, and the machine's own OpenBLAS dgemm as the roofline.
 //
 //   build-b/bench/readout_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -44,11 +44,11 @@ void BM_GramAccumulate(benchmark::State& state) {
   state.counters["GFLOP/s"] = benchmark::Counter(flops * state.iterations() / 1e9, benchmark::Counter::kIsRate);
   state.SetItemsProcessed(state.iterations() * kRows);
 }
-BENCHMARK(BM_GramAccumulate<double>)->Name("GramAccumulate/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
+BENCHMARK(BM_GramAccumulate<double>)->Name("GramAccumulate/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000);
 
-// the same XᵀX update of one block with OpenBLAS DSYRK (what GramAccumulator used before; it
-// runs the kernel the machine pins, Haswell/AVX2 here) — the side-by-side reference for the
-// choice of Eigen's rank update (docs/engine-readout.md)
+// The two XᵀX kernels GramAccumulator chooses between by the build's instruction set (gram.h),
+// side by side on one block: OpenBLAS DSYRK (the kernel the machine's OpenBLAS dispatches to) and
+// Eigen's selfadjoint rank update (compiled for the build's -march) — docs/engine-readout.md
 void BM_GramDsyrk(benchmark::State& state) {
   const int f = static_cast<int>(state.range(0));
   std::vector<double> x = random_values(static_cast<std::size_t>(kRows) * f, 1);
@@ -60,8 +60,22 @@ void BM_GramDsyrk(benchmark::State& state) {
   const double flops = static_cast<double>(kRows) * f * (f + 1);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * state.iterations() / 1e9, benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_GramDsyrk)->Name("GramDsyrkOpenBLAS/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
-BENCHMARK(BM_GramAccumulate<float>)->Name("GramAccumulate/float")->Arg(100)->Arg(400)->Arg(800)->Arg(2000);
+BENCHMARK(BM_GramDsyrk)->Name("GramDsyrkOpenBLAS/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000);
+
+void BM_GramEigenRankUpdate(benchmark::State& state) {
+  const int f = static_cast<int>(state.range(0));
+  std::vector<double> x = random_values(static_cast<std::size_t>(kRows) * f, 1);
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(f, f);
+  const Eigen::Map<const Eigen::MatrixXd> xb(x.data(), f, kRows);
+  for (auto _ : state) {
+    g.selfadjointView<Eigen::Upper>().rankUpdate(xb);
+    benchmark::ClobberMemory();
+  }
+  const double flops = static_cast<double>(kRows) * f * (f + 1);
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * state.iterations() / 1e9, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_GramEigenRankUpdate)->Name("GramEigenRankUpdate/double")->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000);
+BENCHMARK(BM_GramAccumulate<float>)->Name("GramAccumulate/float")->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000);
 
 GramStats make_gram(int f, int rows) {
   std::vector<double> x = random_values(static_cast<std::size_t>(rows) * f, 3);
@@ -89,8 +103,8 @@ void BM_RidgeGrid(benchmark::State& state, RidgeBackend backend) {
   state.counters["ms/solve"] =
       benchmark::Counter(grid.size() * state.iterations() * 1e-3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK_CAPTURE(BM_RidgeGrid, lapack, RidgeBackend::kLapack)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_RidgeGrid, eigen, RidgeBackend::kEigen)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RidgeGrid, lapack, RidgeBackend::kLapack)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RidgeGrid, eigen, RidgeBackend::kEigen)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Arg(4000)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_RidgeGrid, cholmod, RidgeBackend::kCholmod)->Arg(100)->Arg(400)->Arg(800)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 // CV from Gram: 8 λ x 3 folds + refit, serial (as inside one reservoir's work item)

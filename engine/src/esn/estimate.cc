@@ -1,6 +1,8 @@
 // Cost estimates of training, running and building reservoirs (the model: estimate.h).
 #include "rcnav/esn/estimate.h"
 
+#include "rcnav/esn/gram.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -93,7 +95,15 @@ Cost estimate_train(const RunShape& s, const TrainOptions& o, const std::string&
   // memory per worker: Gram groups, CV and ridge buffers, a feature block
   const double groups = use_cv ? o.cv.folds : 1.0;
   const double gram = groups * (f * f + f * m + m * m) * 8.0;
-  c.add_bytes(s.size_field, w * (gram + 3.0 * f * f * 8.0 + o.block_rows * f * (state_bytes(o.precision) + 8.0)));
+  // + OpenBLAS's packed panels of the rank-k update and the Cholesky (builds without AVX-512 use
+  // its DSYRK and dpotrf, gram.h): a GEMM_P x GEMM_Q block of A (512 x 256 for its Haswell/Zen
+  // kernel) and a GEMM_Q x F panel of B, in the thread's own buffer
+  const double blas_panels = kGramByEigen ? 0.0 : (512.0 * 256.0 + 256.0 * f) * 8.0;
+  // + what a worker holds whatever the shape (its stack, allocator arena, BLAS bookkeeping): 2 MiB,
+  // measured as the whole call's excess at N = 100 (workload_bench, docs/PERFORMANCE.md)
+  constexpr double kWorkerFixed = 2.0 * 1024 * 1024;
+  c.add_bytes(s.size_field, w * (gram + 3.0 * f * f * 8.0 + o.block_rows * f * (state_bytes(o.precision) + 8.0) +
+                                 blas_panels + kWorkerFixed));
   if (frt.rounds > 0) {
     c.add_bytes(rounds_field, w * (gram + 4.0 * f * f * 8.0));  // the rounds' own accumulator, sums, solver
     c.add_bytes(s.rows_field, w * rows * n * 8.0);  // teacher-forced states: the anchors

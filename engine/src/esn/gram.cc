@@ -1,12 +1,16 @@
 // Streaming Gram statistics: selfadjoint rank updates on row-major blocks (see gram.h).
 #include "rcnav/esn/gram.h"
 
+#include <cblas.h>
+
 #include <algorithm>
 #include <string>
 
 #include "rcnav/core/error.h"
 
 namespace rcnav::esn {
+
+const char* gram_kernel_name() { return kGramByEigen ? "eigen rank update" : "openblas dsyrk"; }
 
 GramStats::GramStats(int features, int outputs)
     : xtx(Eigen::MatrixXd::Zero(features, features)),
@@ -62,8 +66,9 @@ GramAccumulator::GramAccumulator(int features, int outputs, int groups)
   if (features < 1) throw Error("gram.features", "must be >= 1, got " + std::to_string(features));
   if (outputs < 1) throw Error("gram.outputs", "must be >= 1, got " + std::to_string(outputs));
   if (groups < 1) throw Error("gram.groups", "must be >= 1, got " + std::to_string(groups));
-  // conversion chunk: about 512 KiB of doubles, between 16 and 256 rows
-  chunk_rows_ = std::clamp(65536 / features, 16, 256);
+  // conversion chunk: 256 rows (the rank of each update: fewer rows make the update memory
+  // bound, 16 rows ran at 28 GFLOP/s against 45 at F = 4000), at most 16 MiB of doubles
+  chunk_rows_ = std::clamp((1 << 21) / features, 16, 256);
   groups_.assign(groups, GramStats(features, outputs));
   buffer_.resize(static_cast<std::size_t>(chunk_rows_) * features);
 }
@@ -75,9 +80,10 @@ void GramAccumulator::add_double(const double* x, std::ptrdiff_t x_stride, const
   const int f = features_, m = outputs_;
   const Block xb(x, f, rows, Eigen::OuterStride<>(x_stride));
   const Block yb(y, m, rows, Eigen::OuterStride<>(y_stride));
-  // Eigen's own (AVX-512) selfadjoint rank update: faster than the OpenBLAS kernel the machine
-  // pins (docs/engine-readout.md); upper triangle only, mirrored in finish()
-  g.xtx.selfadjointView<Eigen::Upper>().rankUpdate(xb);
+  // upper triangle only, mirrored in finish(); the faster kernel of the build (gram_kernel_name)
+  if constexpr (kGramByEigen) g.xtx.selfadjointView<Eigen::Upper>().rankUpdate(xb);
+  else cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, f, rows, 1.0, x, static_cast<int>(x_stride), 1.0,
+                   g.xtx.data(), f);
   g.xty.noalias() += xb * yb.transpose();
   g.yty.selfadjointView<Eigen::Upper>().rankUpdate(yb);
   for (int r = 0; r < rows; ++r) {

@@ -193,8 +193,11 @@ bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 }  // namespace
 
 RidgeBackend resolve_ridge_backend(RidgeBackend backend) {
-  // kAuto: the fastest at every size we measured (docs/engine-readout.md)
-  return backend == RidgeBackend::kAuto ? RidgeBackend::kEigen : backend;
+  // kAuto: the fastest at every size we measured (docs/engine-readout.md): Eigen's LLT where it
+  // compiles to AVX-512, OpenBLAS's dpotrf otherwise (1.5x faster than Eigen's AVX2 LLT at
+  // F = 1000-4000 on an AVX2-only EPYC)
+  if (backend != RidgeBackend::kAuto) return backend;
+  return kGramByEigen ? RidgeBackend::kEigen : RidgeBackend::kLapack;
 }
 
 std::unique_ptr<CholeskySolver> make_cholesky_solver(RidgeBackend backend, int n) {

@@ -15,7 +15,9 @@
 //                              rows and one solve; × (λ count × folds + 1) with validate_candidates
 // Model of the memory (bytes) held at the peak, for `workers` reservoirs trained at once:
 //   per worker  Gram groups (folds or 1) × (F² + F·M) × 8, CV / ridge buffers 3·F² × 8, a feature
-//               block block_rows × F × sizeof(state), the teacher-forced states of every step
+//               block block_rows × F × sizeof(state), OpenBLAS's packed panels (512·256 + 256·F)
+//               × 8 in builds that use its DSYRK (gram.h), 2 MiB of fixed overhead (stack,
+//               arena), the teacher-forced states of every step
 //               (rows × N × 8, only with free-run training), a second Gram accumulator and
 //               the rounds' sums and solver (rounds), a round's batch: per anchor a state and a
 //               feature block of min(horizon, block_rows) × (F + M) × 8 (the horizon field),

@@ -12,9 +12,12 @@
 //
 // GramAccumulator keeps one GramStats per group (a CV fold: a set of whole runs) and adds
 // row-major blocks (rows x F, row stride in elements) of float or double features with their
-// row-major double targets (rows x M). Xᵀ X is accumulated by Eigen's selfadjoint rank update on
-// the upper triangle, XᵀY by a GEMM (both single-threaded, in double); a float block is converted to double once, chunk by chunk, into a buffer allocated
-// with the accumulator. finish() mirrors the upper triangles; only then may the groups be read.
+// row-major double targets (rows x M). Xᵀ X is accumulated on the upper triangle by the faster
+// rank-k kernel of the build: Eigen's selfadjoint rank update when it is compiled for AVX-512
+// (63-71 GFLOP/s there against 45-48 for OpenBLAS's Haswell DSYRK), OpenBLAS's DSYRK otherwise
+// (45 GFLOP/s against Eigen's AVX2 30 on an AVX2-only EPYC; docs/engine-readout.md). XᵀY by an
+// Eigen GEMM (both single-threaded, in double); a float block is converted to double once, 256
+// rows at a time, into a buffer allocated with the accumulator. finish() mirrors the upper triangles; only then may the groups be read.
 // An accumulator is not thread-safe: one accumulator per reservoir, one caller at a time.
 // Results depend only on the sequence of add() calls (same order, same bits).
 #pragma once
@@ -26,6 +29,14 @@
 #include <Eigen/Core>
 
 namespace rcnav::esn {
+
+// true when the build accumulates XᵀX with Eigen (AVX-512 builds), false for OpenBLAS DSYRK
+#if defined(__AVX512F__)
+inline constexpr bool kGramByEigen = true;
+#else
+inline constexpr bool kGramByEigen = false;
+#endif
+const char* gram_kernel_name();  // "eigen rank update" or "openblas dsyrk"
 
 struct GramStats {
   Eigen::MatrixXd xtx;    // F x F, symmetric

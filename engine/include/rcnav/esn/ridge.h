@@ -11,10 +11,10 @@
 //   kLapack  — LAPACK dpotrf/dpotrs from OpenBLAS on the dense upper triangle;
 //   kCholmod — SuiteSparse CHOLMOD (supernodal, natural ordering) on the dense upper triangle
 //              stored as a CHOLMOD sparse matrix; the symbolic analysis is done once per size.
-// kAuto picks kEigen, the fastest of the three at every F from 100 to 2000 on our machine, whose
-// OpenBLAS is pinned to its Haswell (AVX2) kernel (1.2-1.5x faster than LAPACK there; measured in
-// bench/readout_bench.cc, numbers in docs/engine-readout.md). RidgeResult::backend tells which
-// one solved.
+// kAuto picks the fastest of the three for the build's instruction set (bench/readout_bench.cc,
+// numbers in docs/engine-readout.md): kEigen in AVX-512 builds (1.2-1.5x faster than OpenBLAS's
+// Haswell-kernel LAPACK at F = 100-2000), kLapack in AVX2 builds (1.5x faster than Eigen's AVX2
+// LLT at F = 1000-4000). RidgeResult::backend tells which one solved.
 //
 // Failure handling (never NaN weights):
 //  * non-finite Gram entries or λ -> Error(kNumerical) naming the field;
