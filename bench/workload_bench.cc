@@ -89,6 +89,7 @@ struct Config {
   esn::CvOptions::Validation validation = esn::CvOptions::Validation::kGram;  // --validation=gram|free_run
   int cv_steps = 0;                // --cv-steps: free steps per held-out run (free_run; 0: to its end)
   int repetitions = 3;             // --repetitions per stage
+  bool whole_only = false;         // --whole-only: the build and the whole call, no separate stages
   std::uint64_t seed = 100;        // --seed: reservoir k gets seed + k
 };
 
@@ -112,6 +113,8 @@ constexpr const char* kUsage = R"(usage: workload_bench [--flag=value ...]
   --validation=gram       gram|free_run: how a λ candidate is scored
   --cv-steps=0            free_run validation: free steps per held-out run (0: to its end)
   --repetitions=3         repetitions per stage (1 ... 1000); medians are reported
+  --whole-only=off        on: only the build and the whole train + evaluate call (a whole-
+                          process timing beside other programs, e.g. bench/peers_e4.sh)
   --seed=100              reservoir k has seed + k
 )";
 
@@ -170,6 +173,7 @@ Config parse_flags(int argc, char** argv) {
       else if (v == "float") c.precision = esn::Precision::kFloat;
       else throw FlagError(flag + ": expected double or float, got '" + v + "'");
     } else if (flag == "--threads") c.threads = parse_number(flag, v, 1, 1024);
+    else if (flag == "--whole-only") c.whole_only = parse_on_off(flag, v);
     else if (flag == "--lambda") c.lambda = parse_number(flag, v, 0.0, 1e300);
     else if (flag == "--lambda-grid") c.grid = parse_grid(flag, v);
     else if (flag == "--folds") c.folds = parse_number(flag, v, 2, esn::CvOptions::kMaxFolds);
@@ -415,12 +419,70 @@ int run_benchmark(const Config& c) {
   whole.predicted_mib = whole_cost.peak_bytes / kMiB;
   const double whole_peak_mib = whole.peak_mib;
 
+  // ------------------------------------------------------------------------------------------
+  // report (also after the whole call alone, with --whole-only)
+  double free_nmse = 0.0;
+  std::vector<double> sink_sum(res.size(), 0.0), solved(res.size(), 0.0);  // keep the stages' results alive
+  auto report = [&] {
+    const char* prec = c.precision == esn::Precision::kFloat ? "float" : "double";
+    std::printf("# workload_bench\n");
+    std::printf("# shape: N=%d connectivity=%.6g (%.1f non-zeros per row) inputs=%d outputs=%d feedback=%s "
+                "features=%d reservoirs=%d sequences=%d train_steps=%d test_steps=%d washout=%d precision=%s "
+                "threads=%d\n",
+                c.n, c.connectivity, static_cast<double>(res[0].w_res.nonZeros()) / c.n, c.inputs, c.outputs,
+                c.feedback ? "on" : "off", features, c.reservoirs, c.sequences, c.train_steps, c.test_steps,
+                c.washout, prec, c.threads);
+    if (use_cv)
+      std::printf("# validation: %zu lambdas in [%g, %g], %d folds, %s%s\n", c.grid.size(), c.grid.front(),
+                  c.grid.back(), c.folds, c.validation == esn::CvOptions::Validation::kGram ? "gram" : "free_run",
+                  c.validation == esn::CvOptions::Validation::kFreeRun
+                      ? (" (" + std::to_string(c.cv_steps) + " steps per held-out run, 0 = to its end)").c_str()
+                      : "");
+    else
+      std::printf("# validation: none, fixed lambda %g\n", c.lambda);
+    std::printf("# allocator: %s, openblas: %s (%s), cpus online: %ld\n", allocator_mode(),
+                openblas_core_name().c_str(), openblas_config().c_str(), sysconf(_SC_NPROCESSORS_ONLN));
+    std::printf("# repetitions: %d per stage; peak RSS: ru_maxrss %s\n", c.repetitions,
+                peak_reset ? "with the high-water mark reset before each repetition (/proc/self/clear_refs)"
+                           : "of the process so far (the high-water mark could not be reset)");
+    std::printf("# resident before the first stage (program + sequences): %.1f MiB\n", base_mib);
+    std::printf("# predicted peak (rcnav/esn/estimate.h, the limits' composition): build %.1f MiB, train %.1f MiB, "
+                "test %.1f MiB; whole (reservoirs held + train then test) %.1f MiB; work %s\n",
+                build_cost.peak_bytes / kMiB, train_only.peak_bytes / kMiB, test_cost.peak_bytes / kMiB,
+                whole_cost.peak_bytes / kMiB, format_flops(whole_cost.work - build_cost.work).c_str());
+    std::printf("# measured whole peak above the resident size before the first stage: %.1f MiB (predicted %.1f MiB, "
+                "ratio %.2f)\n",
+                whole_peak_mib - base_mib, whole_cost.peak_bytes / kMiB,
+                (whole_peak_mib - base_mib) / (whole_cost.peak_bytes / kMiB));
+    std::printf("# test NMSE (mean over reservoirs and outputs): whole %.6g, free_run stage %.6g\n", whole_nmse,
+                free_nmse);
+    std::printf("# stage: median/min/max wall seconds; peak RSS; resident before; page faults per repetition "
+                "(minor: median and first repetition, major: median); predicted peak of the stage's data\n");
+    std::printf("%-9s %9s %9s %9s %12s %12s %12s %12s %10s %14s\n", "stage", "median_s", "min_s", "max_s", "peak_MiB",
+                "before_MiB", "minor_flt", "minor_first", "major_flt", "predicted_MiB");
+    for (const StageResult& s : stages.results()) {
+      char pred[32] = "-";
+      if (s.predicted_mib >= 0) std::snprintf(pred, sizeof pred, "%.1f", s.predicted_mib);
+      std::printf("%-9s %9.4f %9.4f %9.4f %12.1f %12.1f %12ld %12ld %10ld %14s\n", s.name.c_str(), median(s.seconds),
+                  *std::min_element(s.seconds.begin(), s.seconds.end()),
+                  *std::max_element(s.seconds.begin(), s.seconds.end()), s.peak_mib, s.rss_before_mib,
+                  median(s.minflt), s.minflt.front(), median(s.majflt), pred);
+    }
+    double sink = 0.0;
+    for (double v : sink_sum) sink += v;
+    for (double v : solved) sink += v;
+    std::printf("# sink %.3g\n", sink);  // keeps the harvest and solve results alive
+  };
+  if (c.whole_only) {
+    report();
+    return 0;
+  }
+
   // harvest: every training run teacher-forced, state noise on, rows read by the sink
   esn::RunOptions ro;
   ro.precision = o.precision;
   ro.features = o.features;
   ro.block_rows = o.block_rows;
-  std::vector<double> sink_sum(res.size(), 0.0);
   ro.sink = [&sink_sum](const esn::FeatureBlock& b) {  // never concurrent for one reservoir
     sink_sum[b.reservoir] += b.precision == esn::Precision::kFloat ? b.features_f32[0] : b.features_f64[0];
   };
@@ -490,7 +552,6 @@ int run_benchmark(const Config& c) {
   // solve: the trainer's fit per reservoir, from a worker's statistics
   const esn::GramAccumulator* any_acc = nullptr;
   for (const auto& a : workspace) if (a) any_acc = a.get();
-  std::vector<double> solved(res.size(), 0.0);
   esn::CandidateValidator validator;  // free-run validation: candidates solved, not run (see top)
   if (use_cv && c.validation == esn::CvOptions::Validation::kFreeRun)
     validator = [m = c.outputs](const std::vector<esn::CvCandidate>& cand, Eigen::MatrixXd& mse,
@@ -498,15 +559,17 @@ int run_benchmark(const Config& c) {
       mse = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(cand.size()), m);
       nmse = mse;
     };
+  std::vector<esn::ReadoutWorkspace> readout_ws(static_cast<std::size_t>(ctx.threads()));  // as train() keeps them
   stages.run("solve", [&] {
     ctx.parallel_for(res.size(), [&](std::size_t k, int worker) {
       const esn::GramAccumulator& acc = workspace[worker] ? *workspace[worker] : *any_acc;
+      esn::ReadoutWorkspace& ws = readout_ws[worker];
       esn::RidgeResult rr;
       if (!use_cv) {
-        esn::RidgeSolver solver(features, c.outputs, o.ridge.backend);
-        rr = solver.solve(acc.group(0), o.ridge.lambda, bias_col, o.ridge.jitter, "ridge");
+        rr = ws.solver(features, c.outputs, o.ridge.backend)
+                 .solve(acc.group(0), o.ridge.lambda, bias_col, o.ridge.jitter, "ridge");
       } else {
-        rr = esn::cross_validate(acc, o.cv, o.ridge, bias_col, validator, nullptr, "cv").readout;
+        rr = esn::cross_validate(acc, o.cv, o.ridge, bias_col, validator, nullptr, "cv", &ws).readout;
       }
       solved[k] = rr.w_out(0, 0);
     });
@@ -516,60 +579,10 @@ int run_benchmark(const Config& c) {
   std::vector<const esn::Readout*> rd;
   for (const esn::TrainedReadout& t : tr) rd.push_back(&t.readout);
   const std::vector<esn::EvalRun> tests = test_runs(c, seqs, tr);
-  double free_nmse = 0.0;
   stages.run("free_run", [&] { free_nmse = mean_nmse(esn::evaluate(ctx, rp, rd, tests, c.precision)); })
       .predicted_mib = test_cost.peak_bytes / kMiB;
+  report();
 
-  // ------------------------------------------------------------------------------------------
-  // report
-  const char* prec = c.precision == esn::Precision::kFloat ? "float" : "double";
-  std::printf("# workload_bench\n");
-  std::printf("# shape: N=%d connectivity=%.6g (%.1f non-zeros per row) inputs=%d outputs=%d feedback=%s "
-              "features=%d reservoirs=%d sequences=%d train_steps=%d test_steps=%d washout=%d precision=%s "
-              "threads=%d\n",
-              c.n, c.connectivity, static_cast<double>(res[0].w_res.nonZeros()) / c.n, c.inputs, c.outputs,
-              c.feedback ? "on" : "off", features, c.reservoirs, c.sequences, c.train_steps, c.test_steps,
-              c.washout, prec, c.threads);
-  if (use_cv)
-    std::printf("# validation: %zu lambdas in [%g, %g], %d folds, %s%s\n", c.grid.size(), c.grid.front(),
-                c.grid.back(), c.folds, c.validation == esn::CvOptions::Validation::kGram ? "gram" : "free_run",
-                c.validation == esn::CvOptions::Validation::kFreeRun
-                    ? (" (" + std::to_string(c.cv_steps) + " steps per held-out run, 0 = to its end)").c_str()
-                    : "");
-  else
-    std::printf("# validation: none, fixed lambda %g\n", c.lambda);
-  std::printf("# allocator: %s, openblas: %s (%s), cpus online: %ld\n", allocator_mode(),
-              openblas_core_name().c_str(), openblas_config().c_str(), sysconf(_SC_NPROCESSORS_ONLN));
-  std::printf("# repetitions: %d per stage; peak RSS: ru_maxrss %s\n", c.repetitions,
-              peak_reset ? "with the high-water mark reset before each repetition (/proc/self/clear_refs)"
-                         : "of the process so far (the high-water mark could not be reset)");
-  std::printf("# resident before the first stage (program + sequences): %.1f MiB\n", base_mib);
-  std::printf("# predicted peak (rcnav/esn/estimate.h, the limits' composition): build %.1f MiB, train %.1f MiB, "
-              "test %.1f MiB; whole (reservoirs held + train then test) %.1f MiB; work %s\n",
-              build_cost.peak_bytes / kMiB, train_only.peak_bytes / kMiB, test_cost.peak_bytes / kMiB,
-              whole_cost.peak_bytes / kMiB, format_flops(whole_cost.work - build_cost.work).c_str());
-  std::printf("# measured whole peak above the resident size before the first stage: %.1f MiB (predicted %.1f MiB, "
-              "ratio %.2f)\n",
-              whole_peak_mib - base_mib, whole_cost.peak_bytes / kMiB,
-              (whole_peak_mib - base_mib) / (whole_cost.peak_bytes / kMiB));
-  std::printf("# test NMSE (mean over reservoirs and outputs): whole %.6g, free_run stage %.6g\n", whole_nmse,
-              free_nmse);
-  std::printf("# stage: median/min/max wall seconds; peak RSS; resident before; page faults per repetition "
-              "(minor: median and first repetition, major: median); predicted peak of the stage's data\n");
-  std::printf("%-9s %9s %9s %9s %12s %12s %12s %12s %10s %14s\n", "stage", "median_s", "min_s", "max_s", "peak_MiB",
-              "before_MiB", "minor_flt", "minor_first", "major_flt", "predicted_MiB");
-  for (const StageResult& s : stages.results()) {
-    char pred[32] = "-";
-    if (s.predicted_mib >= 0) std::snprintf(pred, sizeof pred, "%.1f", s.predicted_mib);
-    std::printf("%-9s %9.4f %9.4f %9.4f %12.1f %12.1f %12ld %12ld %10ld %14s\n", s.name.c_str(), median(s.seconds),
-                *std::min_element(s.seconds.begin(), s.seconds.end()),
-                *std::max_element(s.seconds.begin(), s.seconds.end()), s.peak_mib, s.rss_before_mib,
-                median(s.minflt), s.minflt.front(), median(s.majflt), pred);
-  }
-  double sink = 0.0;
-  for (double v : sink_sum) sink += v;
-  for (double v : solved) sink += v;
-  std::printf("# sink %.3g\n", sink);  // keeps the harvest and solve results alive
   return 0;
 }
 

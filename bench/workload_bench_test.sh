@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # CTest checks of bench/workload_bench (bench/CMakeLists.txt):
-#   workload_bench_test.sh BIN tiny       a tiny shape, fixed λ and free-run CV: exits 0, prints every stage
+#   workload_bench_test.sh BIN tiny       a tiny shape, fixed λ and free-run CV: exits 0, prints every stage;
+#                                         --whole-only=on: only the build and the whole call
 #   workload_bench_test.sh BIN bad_flags  bad flags: exit code 2, the flag's name in the message
 set -euo pipefail
 bin=$1
@@ -18,6 +19,12 @@ case $mode in
       done
       grep -q "^# predicted peak" <<<"$out" || fail "no predicted peak: $out"
       grep -q "^# measured whole peak" <<<"$out" || fail "no measured peak: $out"
+    done
+    # --whole-only=on: the build and the whole call, none of the separate stages
+    out=$("$bin" "${tiny[@]}" --whole-only=on 2>&1) || fail "exit code $? with --whole-only=on: $out"
+    for stage in build whole; do grep -Eq "^$stage +[0-9]" <<<"$out" || fail "--whole-only: $stage missing: $out"; done
+    for stage in harvest gram solve free_run; do
+      if grep -Eq "^$stage +[0-9]" <<<"$out"; then fail "--whole-only: $stage ran: $out"; fi
     done
     ;;
   bad_flags)
@@ -42,6 +49,7 @@ case $mode in
 --validation|--validation=free_run
 --bogus|--bogus=1
 --threads|--threads
+--whole-only|--whole-only=yes
 CASES
     ;;
   *) fail "unknown mode $mode" ;;

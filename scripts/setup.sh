@@ -10,6 +10,8 @@ PACKAGES=(
   nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
+  # the peers' Python drivers of the side-by-side benchmarks (bench/peers_e4.sh)
+  python3-dill python3-tqdm
   chromium wrk nodejs
   # the fuzz and sanitizer runs (scripts/fuzz.sh, scripts/test_sanitizers.sh): clang 14 with
   # libFuzzer and the sanitizer runtimes, and ccache for their extra build directories

@@ -158,7 +158,7 @@ TEST(Reservoir, ArnoldiSpectralRadiusMatchesLapackAtLargeSizes) {
   // seed 110 (40 non-zeros per row) is the reservoir whose radius the former setting (3 tracked
   // eigenvalues, 30 vectors, 1e-12) got 0.84 % low: it settled on an inner eigenvalue.
   struct Case { int n; double connectivity; std::uint64_t seed; ReservoirParams::Distribution dist; };
-  const Case cases[] = {{201, 0.1, 3, ReservoirParams::Distribution::kUniform},
+  const Case cases[] = {{101, 0.3, 3, ReservoirParams::Distribution::kUniform},
                         {400, 0.1, 100, ReservoirParams::Distribution::kUniform},
                         {700, 0.1, 5, ReservoirParams::Distribution::kNormal},
                         {900, 0.05, 6, ReservoirParams::Distribution::kTernary},

@@ -92,7 +92,7 @@ struct Reservoir {
 Reservoir build_reservoir(const ReservoirParams& params);
 
 // Largest |eigenvalue| of a sparse square matrix. Up to kDenseRadiusMax rows: every eigenvalue of
-// the dense matrix (Eigen's Hessenberg QR). Larger: an implicitly restarted Arnoldi method
+// the dense matrix (Eigen's Hessenberg QR; it costs more than Arnoldi from N ≈ 150 on). Larger: an implicitly restarted Arnoldi method
 // (Spectra) on the sparse matrix, tracking the kArnoldiEigenvalues eigenvalues of largest modulus
 // in a Krylov space of kArnoldiSubspace vectors (doubled up to twice if it does not converge in
 // 1000 restarts) to a Ritz residual of kArnoldiTolerance relative. The eigenvalues of a random
@@ -101,7 +101,7 @@ Reservoir build_reservoir(const ReservoirParams& params);
 // eigenvalues: 8 of 54 random reservoirs, N = 500-4000, with 3 tracked; docs/engine-reservoir.md);
 // with 12 tracked in 50 vectors every one is within 1.1e-12 relative. Throws Error(kNumerical)
 // when it does not converge.
-constexpr int kDenseRadiusMax = 200;
+constexpr int kDenseRadiusMax = 100;
 constexpr int kArnoldiEigenvalues = 12;
 constexpr int kArnoldiSubspace = 50;
 constexpr double kArnoldiTolerance = 1e-10;
