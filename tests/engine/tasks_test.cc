@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
+#include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/tasks.h"
@@ -157,6 +159,110 @@ TEST(Tasks, GeneratorsFollowTheirDefinitions) {
   EXPECT_LT(hi, 0.5);
   EXPECT_LT(lo, -0.45);  // the whole range is drawn
   EXPECT_GT(hi, 0.45);
+}
+
+
+// NARMA-30 (the long-window coefficients): every seed bounded and following its recursion
+TEST(Tasks, Narma30FollowsItsRecursionAndStaysBounded) {
+  int redrawn = 0;
+  for (std::uint64_t seed = 0; seed < 50; ++seed) {
+    const TaskData d = esn::narma(30, 3000, seed);
+    redrawn += d.redraws > 0;
+    for (int t = 29; t + 1 < 3000; ++t) {
+      double s = 0;
+      for (int i = 0; i < 30; ++i) s += d.y[t - i];
+      ASSERT_DOUBLE_EQ(d.y[t + 1], 0.2 * d.y[t] + 0.04 * d.y[t] * s + 1.5 * d.u[t - 29] * d.u[t] + 0.001);
+      ASSERT_TRUE(d.y[t + 1] >= 0 && d.y[t + 1] <= kNarmaBound);
+    }
+  }
+  EXPECT_LT(redrawn, 50);  // most draws do not diverge with these coefficients
+  EXPECT_THROW(esn::narma(1, 100, 0), Error);
+  EXPECT_THROW(esn::narma(30, 50, 0), Error);
+  // narma(10, ...) is narma10, bit for bit
+  EXPECT_EQ(esn::narma(10, 500, 7).y, esn::narma10(500, 7).y);
+}
+
+// Mackey-Glass against an independent integration: forward Euler with a 1000x smaller step
+// (dt = 1e-4), from the same constant history (row 0 with no transient), over 200 time units.
+TEST(Tasks, MackeyGlassMatchesAFineEulerIntegration) {
+  const int units = 200;
+  const TaskData d = esn::mackey_glass(units + 1, 3, 1, /*transient=*/0);
+  const double dt = 1e-4;
+  const int delay = 170000, per_unit = 10000;  // τ / dt, steps per time unit
+  std::vector<double> x(delay + 1, d.u[0]);
+  x.reserve(x.size() + static_cast<std::size_t>(units) * per_unit);
+  for (int s = 0; s < units * per_unit; ++s) {
+    const double xt = x.back(), xd = x[x.size() - 1 - delay];
+    x.push_back(xt + dt * (0.2 * xd / (1.0 + std::pow(xd, 10)) - 0.1 * xt));
+  }
+  double worst = 0.0;
+  for (int t = 0; t <= units; ++t) worst = std::max(worst, std::abs(d.u[t] - x[delay + static_cast<std::size_t>(t) * per_unit]));
+  std::printf("Mackey-Glass: RK4 (dt 0.1) vs Euler (dt 1e-4) over %d time units: largest difference %.2e\n", units, worst);
+  EXPECT_LT(worst, 5e-4);  // measured 9.4e-5 (the Euler reference's own error dominates)
+  // the chaotic attractor's range and mean (MG17: about 0.2 ... 1.35, mean ~0.9)
+  const TaskData longer = esn::mackey_glass(5000, 3);
+  double lo = 1e9, hi = -1e9, mean = 0;
+  for (double v : longer.u) {
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+    mean += v / longer.length;
+  }
+  EXPECT_GT(lo, 0.15);
+  EXPECT_LT(hi, 1.5);
+  EXPECT_GT(hi - lo, 0.9);  // not a fixed point or a small cycle
+  EXPECT_NEAR(mean, 0.9, 0.06);
+  EXPECT_NE(esn::mackey_glass(50, 4).u, esn::mackey_glass(50, 3).u);  // the seed matters
+  EXPECT_EQ(esn::mackey_glass(50, 3).u, esn::mackey_glass(50, 3).u);
+}
+
+// Lorenz-63 against an independent integration (forward Euler, dt = 1e-6, over 2 time units from
+// row 0's state) and the attractor's known mean height <z> ≈ 23.5 (Sprott 2003).
+TEST(Tasks, Lorenz63MatchesAFineIntegrationAndTheAttractor) {
+  const TaskData d = esn::lorenz63(201, 5, 1, /*transient=*/0);
+  double s[3] = {d.u[0], d.u[1], d.u[2]};
+  const double dt = 1e-6;
+  const int per_sample = 10000;  // 0.01 / 1e-6
+  double worst = 0.0;
+  for (int t = 1; t <= 200; ++t) {
+    for (int i = 0; i < per_sample; ++i) {
+      const double dx = 10.0 * (s[1] - s[0]), dy = s[0] * (28.0 - s[2]) - s[1], dz = s[0] * s[1] - 8.0 / 3.0 * s[2];
+      s[0] += dt * dx;
+      s[1] += dt * dy;
+      s[2] += dt * dz;
+    }
+    for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(d.u[static_cast<std::size_t>(t) * 3 + j] - s[j]));
+  }
+  std::printf("Lorenz-63: RK4 (dt 0.01) vs Euler (dt 1e-6) over 2 time units: largest difference %.2e\n", worst);
+  EXPECT_LT(worst, 2e-3);  // measured 8.6e-4 (the Euler reference's own error dominates)
+  const TaskData a = esn::lorenz63(100000, 5);
+  double z = 0.0;
+  for (int t = 0; t < a.length; ++t) z += a.u[static_cast<std::size_t>(t) * 3 + 2] / a.length;
+  EXPECT_NEAR(z, 23.5, 0.5);
+  EXPECT_EQ(a.y, a.u);
+}
+
+// valid_time: the first row whose normalised error exceeds the threshold, on a closed form
+TEST(Tasks, ValidTimeIsTheFirstRowOverTheThreshold) {
+  const int rows = 100;
+  std::vector<double> desired(rows * 2), pred(rows * 2);
+  for (int t = 0; t < rows; ++t) {
+    desired[2 * t] = std::sin(0.3 * t);
+    desired[2 * t + 1] = std::cos(0.3 * t);
+  }
+  double var = 0.0, m0 = 0.0, m1 = 0.0;
+  for (int t = 0; t < rows; ++t) m0 += desired[2 * t] / rows, m1 += desired[2 * t + 1] / rows;
+  for (int t = 0; t < rows; ++t)
+    var += ((desired[2 * t] - m0) * (desired[2 * t] - m0) + (desired[2 * t + 1] - m1) * (desired[2 * t + 1] - m1)) / rows;
+  // error e(t) = 0.01 t in the first coordinate: exceeds 0.4 sqrt(var) from t > 40 sqrt(var)
+  for (int t = 0; t < rows; ++t) {
+    pred[2 * t] = desired[2 * t] + 0.01 * t;
+    pred[2 * t + 1] = desired[2 * t + 1];
+  }
+  const int want = static_cast<int>(std::floor(40.0 * std::sqrt(var))) + 1;
+  EXPECT_EQ(esn::valid_time(pred.data(), desired.data(), rows, 2), want);
+  EXPECT_EQ(esn::valid_time(desired.data(), desired.data(), rows, 2), rows);  // never exceeds
+  pred[0] = std::nan("");
+  EXPECT_EQ(esn::valid_time(pred.data(), desired.data(), rows, 2), 0);  // a NaN row is not valid
 }
 
 }  // namespace
