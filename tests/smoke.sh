@@ -178,9 +178,17 @@ EVAL="$JOB"; wait_job "$EVAL"
 check "j['metrics']['nmse'] >= 0 and j['metrics']['broken_sensors']==[3,4]" "evaluate metrics"
 expect 200 GET "/v1/jobs/$EVAL/result"; check "'path' in j['arrays']" "evaluate arrays"
 
-submit "{\"kind\": \"dream\", \"model\": \"$MODEL\", \"dataset\": \"$DS\", \"prefix\": 500, \"steps\": 300}"
+# the default model feeds nothing back: dreaming it is refused with the reason
+expect_error 422 unprocessable model POST /v1/jobs "{\"kind\": \"dream\", \"model\": \"$MODEL\", \"dataset\": \"$DS\"}"
+grep -q 'feedback' "$WORK/body" && ok || bad "the refusal says why: $(cat "$WORK/body")"
+submit "{\"kind\": \"train\", \"dataset\": \"$DS\", \"reservoir\": {\"size\": 60, \"seed\": 2, \"feedback\": true}, \"washout\": 50, \"end\": 2000, \"readout\": {\"cv\": null, \"ridge\": {\"lambda\": 0.0001}}}"
+wait_job "$JOB"
+[ "$STATE" = succeeded ] && ok || bad "feedback train job $STATE: $(cat "$WORK/body")"
+FB_MODEL="$(jget "j['metrics']['model']")"
+submit "{\"kind\": \"dream\", \"model\": \"$FB_MODEL\", \"dataset\": \"$DS\", \"prefix\": 500, \"steps\": 300}"
 DREAM="$JOB"; wait_job "$DREAM"
 [ "$STATE" = succeeded ] && ok || bad "dream job $STATE: $(cat "$WORK/body")"
+check "'diverged_at' in j['metrics']" "dream metrics say whether it diverged"
 expect 200 GET "/v1/jobs/$DREAM/result"; check "len(j['arrays']['generated']['x_norm'])==300" "dream arrays"
 
 # ---- cancel a long job
@@ -192,7 +200,7 @@ expect 202 DELETE "/v1/jobs/$LONG"
 wait_job "$LONG"
 [ "$STATE" = cancelled ] && ok || bad "cancelled job is $STATE"
 expect_error 409 conflict id DELETE "/v1/jobs/$LONG"
-expect 200 GET '/v1/jobs?state=succeeded&limit=2'; check "j['total']==4 and len(j['items'])==2 and j['next_offset']==2" "paging"
+expect 200 GET '/v1/jobs?state=succeeded&limit=2'; check "j['total']==5 and len(j['items'])==2 and j['next_offset']==2" "paging"
 
 # ---- restart: finished jobs, results, datasets and models are kept; then the token
 stop_server
@@ -205,7 +213,7 @@ expect 200 GET "/v1/jobs/$EVAL/result"; check "j['metrics']['nmse'] >= 0" "resul
 expect 200 GET "/v1/jobs/$LONG"; check "j['state']=='cancelled'" "cancelled job kept"
 expect 200 GET /v1/datasets; check "j['total']==1" "dataset kept"
 expect 200 GET "/v1/models/$MODEL"
-expect 200 GET /v1/jobs; check "j['total']==5" "all jobs kept"
+expect 200 GET /v1/jobs; check "j['total']==6" "all jobs kept"
 stop_server
 
 # ---- the estimate limits: a job whose estimated work is over --max-job-work is refused, naming the field

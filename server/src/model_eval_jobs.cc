@@ -2,6 +2,7 @@
 // optionally with broken sensors) and dream (model + dataset prefix -> free run).
 #include "model_data.h"
 #include "rcnav/data/dataset.h"
+#include "rcnav/esn/metrics.h"
 #include "rcnav/esn/model_io.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
@@ -40,6 +41,20 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
   return m;
 }
 
+// A free run (a dream, a free evaluate) needs a model whose outputs reach its next step: fed back
+// into the reservoir (reservoir.feedback) or read again by the readout (features.output). Without
+// either a "free run" is the teacher-forced prediction from the inputs alone, not a generation.
+void check_generative(const StoredModel& m, const std::string& field, const char* what) {
+  if (m.reservoir.feedback || m.features.output) return;
+  throw Error(ErrorCode::kUnprocessable, field,
+              std::string("cannot ") + what + ": the model neither feeds its outputs back (reservoir.feedback: false) "
+              "nor reads them in its readout (features.output: false), so its outputs never reach its next step; "
+              "train it with \"reservoir\": {\"feedback\": true} (the paper's generative setup)");
+}
+
+// "diverged_at" of a free run: the row where it diverged (esn::divergence_row), null when it did not
+Json diverged_json(long at) { return at < 0 ? Json(nullptr) : Json(at); }
+
 // The optional "state_noise" of an evaluate or dream request: true runs the model with its state
 // noise as in training (run.h, training_noise()); absent or false: noise-free.
 bool read_state_noise(JsonReader& r) {
@@ -63,6 +78,7 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   std::string mode = r.get_or<std::string>("mode", "teacher_forced");
   if (mode != "free" && mode != "teacher_forced") throw Error("mode", "must be 'free' or 'teacher_forced'");
   c.free_run = mode == "free";
+  if (c.free_run) check_generative(c.stored, "mode", "evaluate in free run");
   r.get("warmup", c.warmup);
   r.get("broken_sensors", c.broken_sensors);
   c.state_noise = read_state_noise(r);
@@ -104,6 +120,8 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   out.metrics["mode"] = c.free_run ? "free" : "teacher_forced";
   out.metrics["broken_sensors"] = c.broken_sensors;
   out.metrics["state_noise"] = c.state_noise;
+  // free run: the row (after the warm-up) where the prediction diverged, null when it did not
+  if (c.free_run) out.metrics["diverged_at"] = diverged_json(esn::divergence_row(er.predictions.at(0), er.desired.at(0)));
   Json arrays = {{"predicted", columns_json(er.predictions.at(0), names)},
                  {"desired", columns_json(er.desired.at(0), names)}};
   Json pp = path_json(er.predictions.at(0), names, c.stored.pose);
@@ -120,6 +138,7 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
   r.find("kind");
   DreamJob c;
   c.stored = read_model_and_dataset(r, ctx.store, c.model, c.dataset);
+  check_generative(c.stored, "model", "dream");
   r.get("prefix", c.prefix);
   r.get("steps", c.steps);
   c.state_noise = read_state_noise(r);
@@ -201,6 +220,7 @@ JobOutput run(const DreamJob& c, const JobEnv& env) {
   out.metrics["prefix"] = c.prefix;
   out.metrics["steps"] = c.steps;
   out.metrics["state_noise"] = c.state_noise;
+  out.metrics["diverged_at"] = diverged_json(esn::divergence_row(generated, real));  // the dream step, null: did not
   Json arrays = {{"generated", columns_json(generated, names)}, {"real", columns_json(real, names)}};
   Json gp = path_json(generated, names, c.stored.pose);
   if (!gp.is_null()) arrays["path"] = {{"generated", gp}, {"real", path_json(real, names, c.stored.pose)}};

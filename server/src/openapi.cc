@@ -74,7 +74,8 @@ Json openapi_document() {
                     {"413", error_response("body too large (while streaming, for a chunked body)")},
                     {"415", error_response("the body is not sent as application/json")},
                     {"422", error_response("over a resource limit: a size field, or the estimated work or memory "
-                                           "(the field that dominates)")},
+                                           "(the field that dominates); or a request the target cannot carry out "
+                                           "(unprocessable: dreaming a model without output feedback)")},
                     {"429", error_response("queue full; see Retry-After")},
                     {"503", error_response("shutting down; see Retry-After")},
                     {"507", error_response("the data directory's device is (nearly) full; see Retry-After")}});

@@ -68,6 +68,7 @@ int http_status(ErrorCode code) {
     case ErrorCode::kLimit: return 422;
     case ErrorCode::kCancelled: return 409;
     case ErrorCode::kStorageFull: return 507;
+    case ErrorCode::kUnprocessable: return 422;
   }
   return 500;
 }

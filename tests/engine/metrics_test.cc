@@ -39,6 +39,26 @@ TEST(Metrics, ConstantTargetAndShapeErrors) {
   EXPECT_THROW(compute_errors(Eigen::MatrixXd(0, 1), Eigen::MatrixXd(0, 1)), Error);
 }
 
+TEST(Metrics, DivergenceRowIsTheFirstRowFarOutsideTheDesiredRange) {
+  Eigen::MatrixXd desired(6, 2), pred(6, 2);
+  desired << 0, 10, 1, 11, 2, 12, 3, 13, 4, 14, 5, 15;  // spans 5 and 5: bounds [-50, 55], [-40, 65]
+  pred = desired;
+  EXPECT_EQ(divergence_row(pred, desired), -1);
+  pred(4, 1) = 65.0;  // on the bound: still inside
+  EXPECT_EQ(divergence_row(pred, desired), -1);
+  pred(4, 1) = 65.001;
+  EXPECT_EQ(divergence_row(pred, desired), 4);
+  pred(2, 0) = -50.5;
+  EXPECT_EQ(divergence_row(pred, desired), 2);
+  pred(1, 1) = std::nan("");
+  EXPECT_EQ(divergence_row(pred, desired), 1);  // not finite
+  EXPECT_EQ(divergence_row(pred, desired, 1e9), 1);
+  pred = desired;
+  pred(3, 0) = -5.5;
+  EXPECT_EQ(divergence_row(pred, desired, 1.0), 3);   // margin 1: [-5, 10]
+  EXPECT_EQ(divergence_row(pred, desired, 10.0), -1);
+}
+
 TEST(Metrics, SquaredCorrelation) {
   Eigen::VectorXd a(4), b(4), c(4);
   a << 1, 2, 3, 4;

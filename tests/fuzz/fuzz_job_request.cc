@@ -17,6 +17,7 @@
 
 #include <unistd.h>
 
+#include "../server/store_rows.h"
 #include "fuzz_common.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
@@ -41,26 +42,8 @@ struct FuzzStore {
     fs::remove_all(dir);
     fs::create_directories(dir);
     store = std::make_unique<srv::Store>(dir.string());
-    // the rows that tests/server/job_kinds_test.cc uses: parsing reads their metadata only
-    store->insert_artifact("datasets", {"ds_e1", "job_1", 1, {{"steps", 5000}, {"environment", "e1"}}});
-    store->insert_artifact("datasets", {"ds_other", "job_2", 2, {{"steps", 5000}, {"environment", "tmaze"}}});
-    rcnav::esn::ReservoirParams p;
-    p.size = 50;
-    p.inputs = 34;
-    p.outputs = 2;
-    Json in_cols = Json::array();
-    for (const char* g : {"distance", "colour"})
-      for (int j = 0; j < 17; ++j) in_cols.push_back(std::string(g) + "_" + std::to_string(j));
-    store->insert_artifact("models", {"mdl_1", "job_3", 3,
-                                      {{"dataset", "ds_e1"},
-                                       {"environment", "e1"},
-                                       {"inputs", {"distance", "colour"}},
-                                       {"outputs", {"x_norm", "y_norm"}},
-                                       {"input_columns", in_cols},
-                                       {"output_columns", {"x_norm", "y_norm"}},
-                                       {"pose", {{"x_min", 0}, {"x_max", 10}, {"y_min", 0}, {"y_max", 5}}},
-                                       {"reservoir", p.to_json()},
-                                       {"features", rcnav::esn::FeatureSpec{}.to_json()}}});
+    // the rows that tests/server/job_kinds_test.cc uses (parsing reads their metadata only)
+    srv::testing::insert_job_rows(*store);
   }
   ~FuzzStore() {
     store.reset();

@@ -2,7 +2,8 @@
 """Regenerates the seed corpus of the fuzz targets (tests/fuzz/corpus/<target>/seed-*).
 
   fuzz_job_request: the request bodies of tests/smoke.sh (taken from the script, $ENV = e1,
-                    $DS = ds_e1, $MODEL = mdl_1: the rows the fuzz target's store holds) and of
+                    $DS = ds_e1, $MODEL = mdl_1, $FB_MODEL = mdl_fb: the rows the fuzz target's
+                    store holds, tests/server/store_rows.h) and of
                     tests/server/*_test.cc (written out below), and one experiment job per preset
                     ({"kind": "experiment", "preset": ...}) plus two with the preset inline.
   fuzz_configs:     the experiment presets (experiments/*.json but reproduce.json) and the
@@ -30,7 +31,7 @@ def compact(obj):
 
 def smoke_bodies():
     text = (ROOT / "tests" / "smoke.sh").read_text()
-    subst = {"$ENV": "e1", "$DS": "ds_e1", "$MODEL": "mdl_1"}
+    subst = {"$ENV": "e1", "$DS": "ds_e1", "$FB_MODEL": "mdl_fb", "$MODEL": "mdl_1"}
     out = []
     for m in re.finditer(r"""(?:POST|PUT) /v1/jobs (?:'([^']*)'|"((?:[^"\\]|\\.)*)")""", text):
         body = m.group(1) if m.group(1) is not None else m.group(2).replace('\\"', '"')
@@ -70,13 +71,15 @@ SERVER_TEST_BODIES = [
     {"kind": "train", "dataset": "ds_e1", "end": 5000},
     {"kind": "train", "dataset": "ds_other"},
     {"kind": "evaluate", "model": "mdl_1", "dataset": "ds_e1"},
-    {"kind": "evaluate", "model": "mdl_1", "dataset": "ds_e1", "mode": "free", "begin": 2000, "warmup": 50},
+    {"kind": "evaluate", "model": "mdl_fb", "dataset": "ds_e1", "mode": "free", "begin": 2000, "warmup": 50},
+    {"kind": "evaluate", "model": "mdl_1", "dataset": "ds_e1", "mode": "free"},
     {"kind": "evaluate", "model": "mdl_1", "dataset": "ds_e1", "broken_sensors": [3, 17]},
     {"kind": "evaluate", "model": "mdl_1", "dataset": "ds_e1", "mode": "dreamy"},
     {"kind": "evaluate", "dataset": "ds_e1"},
     {"kind": "dream", "model": "mdl_1", "dataset": "ds_e1"},
-    {"kind": "dream", "model": "mdl_1", "dataset": "ds_e1", "prefix": 10, "steps": 20},
-    {"kind": "dream", "model": "mdl_1", "dataset": "ds_e1", "prefix": 2000, "steps": 1000},
+    {"kind": "dream", "model": "mdl_fb", "dataset": "ds_e1"},
+    {"kind": "dream", "model": "mdl_fb", "dataset": "ds_e1", "prefix": 10, "steps": 20},
+    {"kind": "dream", "model": "mdl_fb", "dataset": "ds_e1", "prefix": 2000, "steps": 1000},
     {"kind": "dream", "model": "mdl_nope", "dataset": "ds_e1"},
     {"kind": "experiment"},
     {"kind": "experiment", "preset": "reproduce"},

@@ -12,6 +12,7 @@
 #include "rcnav/server/service.h"
 #include "rcnav/data/preprocess.h"
 #include "server_fixture.h"
+#include "store_rows.h"
 
 namespace rcnav::server {
 namespace {
@@ -24,27 +25,7 @@ struct Kinds : ::testing::Test {
   Limits limits;
   JobContext ctx{limits, store};
 
-  void SetUp() override {
-    store.insert_artifact("datasets", {"ds_e1", "job_1", 1, {{"steps", 5000}, {"environment", "e1"}}});
-    store.insert_artifact("datasets", {"ds_other", "job_2", 2, {{"steps", 5000}, {"environment", "tmaze"}}});
-    esn::ReservoirParams p;
-    p.size = 50;
-    p.inputs = 34;
-    p.outputs = 2;
-    std::vector<std::string> in_cols;
-    for (const char* g : {"distance", "colour"})
-      for (int j = 0; j < 17; ++j) in_cols.push_back(std::string(g) + "_" + std::to_string(j));
-    store.insert_artifact("models", {"mdl_1", "job_3", 3,
-                                     {{"dataset", "ds_e1"},
-                                      {"environment", "e1"},
-                                      {"inputs", {"distance", "colour"}},
-                                      {"outputs", {"x_norm", "y_norm"}},
-                                      {"input_columns", in_cols},
-                                      {"output_columns", {"x_norm", "y_norm"}},
-                                      {"pose", {{"x_min", 0}, {"x_max", 10}, {"y_min", 0}, {"y_max", 5}}},
-                                      {"reservoir", p.to_json()},
-                                      {"features", esn::FeatureSpec{}.to_json()}}});
-  }
+  void SetUp() override { testing::insert_job_rows(store); }  // store_rows.h
 
   // parse_job (and the cost check) must throw Error(code) naming `field`
   void expect_error(const Json& body, const std::string& field, ErrorCode code = ErrorCode::kInvalidArgument,
@@ -82,7 +63,7 @@ TEST_F(Kinds, RegistryListsEveryKindOnceAndTheOpenApiDocumentAgrees) {
       {{"kind", "simulate"}, {"environment", "e1"}},
       {{"kind", "train"}, {"dataset", "ds_e1"}},
       {{"kind", "evaluate"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}},
-      {{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}},
+      {{"kind", "dream"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}},
       {{"kind", "experiment"}, {"config", testing::test_experiment(1, 0)}}};
   for (const Json& b : bodies) {
     std::string kind = b["kind"];
@@ -399,7 +380,9 @@ TEST_F(Kinds, EvaluateDefaultsErrorsRoundTripCost) {
   expect_error(with("state_noise", 0.01), "state_noise");
 
   expect_round_trip<EvaluateJob>(base);
-  expect_round_trip<EvaluateJob>({{"kind", "evaluate"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}, {"mode", "free"},
+  // a free run of a model whose outputs reach no later step is refused, with the reason
+  expect_error(with("mode", "free"), "mode", ErrorCode::kUnprocessable, "neither feeds its outputs back");
+  expect_round_trip<EvaluateJob>({{"kind", "evaluate"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}, {"mode", "free"},
                                   {"warmup", 7}, {"begin", 10}, {"end", 900}, {"broken_sensors", {1, 16}},
                                   {"state_noise", true}});
   EXPECT_TRUE(EvaluateJob::from_json(with("state_noise", true), ctx).state_noise);
@@ -412,11 +395,14 @@ TEST_F(Kinds, EvaluateDefaultsErrorsRoundTripCost) {
 }
 
 TEST_F(Kinds, DreamDefaultsErrorsRoundTripCost) {
-  DreamJob c = DreamJob::from_json({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}}, ctx);
+  DreamJob c = DreamJob::from_json({{"kind", "dream"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}}, ctx);
   EXPECT_EQ(c.prefix, 500);
   EXPECT_EQ(c.steps, 1000);
   EXPECT_FALSE(c.state_noise);
-  const Json base = {{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}};
+  // dreaming a model without output feedback (nor outputs in its readout): 422 saying why
+  expect_error({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}}, "model", ErrorCode::kUnprocessable,
+               "neither feeds its outputs back");
+  const Json base = {{"kind", "dream"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}};
   auto with = [&](const char* k, Json v) {
     Json b = base;
     b[k] = std::move(v);
@@ -430,7 +416,7 @@ TEST_F(Kinds, DreamDefaultsErrorsRoundTripCost) {
   expect_error(with("prefix", "long"), "prefix");
   expect_error(with("state_noise", "yes"), "state_noise");
   expect_round_trip<DreamJob>(base);
-  expect_round_trip<DreamJob>({{"kind", "dream"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}, {"prefix", 10}, {"steps", 20},
+  expect_round_trip<DreamJob>({{"kind", "dream"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}, {"prefix", 10}, {"steps", 20},
                                {"state_noise", true}});
   Cost k = DreamJob::from_json(with("steps", 4000), ctx).cost();
   EXPECT_DOUBLE_EQ(k.reservoir_unit_steps, 50.0 * 4500);

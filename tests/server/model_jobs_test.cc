@@ -2,6 +2,7 @@
 // of the simulator and engine, and their request validation.
 #include <optional>
 
+#include "rcnav/esn/metrics.h"
 #include "rcnav/esn/model_io.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/server/store.h"
@@ -151,14 +152,25 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
                400, "broken_sensors[1]");
   expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"mode", "dreamy"}}.dump()),
                400, "mode");
-  expect_field(s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", model}, {"dataset", ds}, {"prefix", 2000}, {"steps", 1000}}.dump()),
-               400, "steps");
   expect_field(s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", "mdl_nope"}, {"dataset", ds}}.dump()), 404, "model");
+  // the default train job feeds nothing back: its dream and free evaluate are 422 with the reason
+  auto refused = s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", model}, {"dataset", ds}}.dump());
+  expect_field(refused, 422, "model");
+  EXPECT_EQ(Json::parse(refused->body)["error"]["code"], "unprocessable");
+  expect_field(s.post("/v1/jobs", Json{{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"mode", "free"}}.dump()),
+               422, "mode");
+  // a model with output feedback dreams (the paper's generative setup)
+  Json fbj = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 80}, {"seed", 3}, {"feedback", true}}},
+                                  {"washout", 50}, {"end", 2000}, {"readout", {{"cv", nullptr}}}}));
+  ASSERT_EQ(fbj["state"], "succeeded") << fbj.dump();
+  const std::string fb_model = fbj["metrics"]["model"];
+  expect_field(s.post("/v1/jobs", Json{{"kind", "dream"}, {"model", fb_model}, {"dataset", ds}, {"prefix", 2000}, {"steps", 1000}}.dump()),
+               400, "steps");
 
   std::string ev = s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 2000}, {"warmup", 50}});
   std::string ev_broken = s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 2000},
                                     {"warmup", 50}, {"broken_sensors", {6, 7, 8, 9, 10}}});
-  std::string dream = s.submit({{"kind", "dream"}, {"model", model}, {"dataset", ds}, {"prefix", 500}, {"steps", 400}});
+  std::string dream = s.submit({{"kind", "dream"}, {"model", fb_model}, {"dataset", ds}, {"prefix", 500}, {"steps", 400}});
   Json ej = s.wait_for(ev), bj = s.wait_for(ev_broken), dj = s.wait_for(dream);
   ASSERT_EQ(ej["state"], "succeeded") << ej.dump();
   ASSERT_EQ(bj["state"], "succeeded") << bj.dump();
@@ -181,7 +193,23 @@ TEST(ModelJobs, TrainEvaluateDreamChain) {
   EXPECT_EQ(dr["arrays"]["generated"]["x_norm"].size(), 400u);
   EXPECT_EQ(dr["arrays"]["real"]["y_norm"].size(), 400u);
   EXPECT_NEAR(dr["arrays"]["path"]["real"]["x"][0].get<double>(), d.x[501], 1e-9);
-  EXPECT_EQ(s.get_json("/v1/models")["total"], 2);  // with and without free-run training
+  // diverged_at: null, or the first dream row far outside the real outputs' range (metrics.h)
+  ASSERT_TRUE(dj["metrics"].contains("diverged_at")) << dj.dump();
+  {
+    const Json at = dj["metrics"]["diverged_at"];
+    Eigen::MatrixXd gen(400, 2), real(400, 2);
+    for (int t = 0; t < 400; ++t)
+      for (int o = 0; o < 2; ++o) {
+        const char* name = o == 0 ? "x_norm" : "y_norm";
+        gen(t, o) = dr["arrays"]["generated"][name][t].get<double>();
+        real(t, o) = dr["arrays"]["real"][name][t].get<double>();
+      }
+    const long want = esn::divergence_row(gen, real);
+    if (want < 0) EXPECT_TRUE(at.is_null()) << at;
+    else EXPECT_EQ(at, want);
+  }
+  EXPECT_FALSE(ej["metrics"].contains("diverged_at"));  // teacher-forced: nothing to diverge
+  EXPECT_EQ(s.get_json("/v1/models")["total"], 3);  // with and without free-run training, with feedback
   EXPECT_EQ(s.get_json("/v1/datasets")["total"], 1);
 }
 

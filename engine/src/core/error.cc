@@ -17,6 +17,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::kLimit: return "limit_exceeded";
     case ErrorCode::kCancelled: return "cancelled";
     case ErrorCode::kStorageFull: return "storage_full";
+    case ErrorCode::kUnprocessable: return "unprocessable";
   }
   return "error";
 }

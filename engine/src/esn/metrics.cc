@@ -67,4 +67,17 @@ double squared_correlation(const Eigen::Ref<const Eigen::VectorXd>& a, const Eig
   return (sab * sab) / (saa * sbb);
 }
 
+long divergence_row(const Eigen::Ref<const Eigen::MatrixXd>& predicted, const Eigen::Ref<const Eigen::MatrixXd>& desired,
+                    double margin) {
+  if (desired.rows() == 0 || desired.cols() != predicted.cols()) return -1;
+  const Eigen::RowVectorXd lo = desired.colwise().minCoeff(), hi = desired.colwise().maxCoeff();
+  const Eigen::RowVectorXd span = (hi - lo).cwiseMax(1e-12);
+  for (Eigen::Index t = 0; t < predicted.rows(); ++t)
+    for (Eigen::Index o = 0; o < predicted.cols(); ++o) {
+      const double v = predicted(t, o);
+      if (!(v >= lo(o) - margin * span(o) && v <= hi(o) + margin * span(o))) return static_cast<long>(t);
+    }
+  return -1;
+}
+
 }  // namespace rcnav::esn

@@ -243,7 +243,7 @@ double spectral_radius(const Eigen::SparseMatrix<double, Eigen::RowMajor, int>& 
     throw Error(ErrorCode::kNumerical, "reservoir.spectral_radius", "the dense eigenvalue iteration did not converge");
   }
   // Arnoldi tracking the top kArnoldiEigenvalues (reservoir.h), growing the subspace if needed
-  CsrProduct op(w);
+  CsrProduct op{w};
   for (int ncv : {kArnoldiSubspace, 2 * kArnoldiSubspace, 4 * kArnoldiSubspace}) {
     const int k = static_cast<int>(std::min<Eigen::Index>(ncv, n));
     Spectra::GenEigsSolver<CsrProduct> solver(op, kArnoldiEigenvalues, k);

@@ -22,6 +22,8 @@ enum class ErrorCode {
   kLimit,            // a request exceeds a configured resource limit (HTTP 413/422)
   kCancelled,        // a job was cancelled while it ran
   kStorageFull,      // a write failed for want of space (ENOSPC, EDQUOT, SQLITE_FULL) (HTTP 507)
+  kUnprocessable,    // a well-formed request its target cannot carry out (dreaming a model that
+                     // does not feed its outputs back) (HTTP 422)
 };
 
 const char* error_code_name(ErrorCode code);

@@ -35,6 +35,13 @@ double nmse_of(double mse, double variance);
 double mean_nmse(const Eigen::VectorXd& mse, const Eigen::VectorXd& variance);
 
 // Squared Pearson correlation r² of two equally long series (0 when either is constant).
+// The first row (0-based) of a free run whose prediction left the desired outputs' range by more
+// than `margin` times its span (per output; a span below 1e-12 counts as 1e-12) or is not finite;
+// -1 when no row did: where the run diverged. Reported as "diverged_at" by free evaluations and
+// dreams, whose error metrics are then a measure of the blow-up, not of a fit.
+long divergence_row(const Eigen::Ref<const Eigen::MatrixXd>& predicted, const Eigen::Ref<const Eigen::MatrixXd>& desired,
+                    double margin = 10.0);
+
 double squared_correlation(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b);
 
 }  // namespace rcnav::esn
