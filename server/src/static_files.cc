@@ -1,5 +1,6 @@
 // The web page: the files of --web-dir (and the plotting library), confined to that folder.
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -24,6 +25,20 @@ std::string mime_type(const fs::path& p) {
   return "application/octet-stream";
 }
 
+// The installed plotting library's version (node_modules/plotly.js-dist-min/package.json), ""
+// when it cannot be read: the versioned URL vendor/plotly-<version>.min.js names exactly that
+// file, so browsers may keep it for good (a new version is a new URL)
+std::string plotly_version(const fs::path& root) {
+  std::ifstream in(root / "node_modules" / "plotly.js-dist-min" / "package.json");
+  if (!in) return "";
+  const Json j = Json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object() || !j.contains("version") || !j["version"].is_string()) return "";
+  const std::string v = j["version"].get<std::string>();
+  const bool plain = !v.empty() && v.size() <= 32 &&
+                     std::all_of(v.begin(), v.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-'; });
+  return plain ? v : "";
+}
+
 }  // namespace
 
 void serve_static(const std::string& web_dir, const Request& req, Response& res) {
@@ -34,8 +49,16 @@ void serve_static(const std::string& web_dir, const Request& req, Response& res)
   fs::path root = fs::weakly_canonical(web_dir, ec);
   if (ec) throw Error(ErrorCode::kNotFound, "path", "no web page folder");
   fs::path file;
+  bool immutable = false;  // the versioned plotting library: cacheable for a year
+  const bool versioned = rel.rfind("vendor/plotly-", 0) == 0 && rel.size() > 21 &&
+                         rel.compare(rel.size() - 7, 7, ".min.js") == 0;
   if (rel == "vendor/plotly.min.js") {
     file = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
+  } else if (versioned) {
+    const std::string v = plotly_version(root);
+    if (v.empty() || rel != "vendor/plotly-" + v + ".min.js") throw Error(ErrorCode::kNotFound, "path", "no such file");
+    file = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
+    immutable = true;
   } else {
     fs::path r(rel);
     for (const auto& part : r)
@@ -56,6 +79,10 @@ void serve_static(const std::string& web_dir, const Request& req, Response& res)
   ss << in.rdbuf();
   res.status = 200;
   res.set_header("X-Content-Type-Options", "nosniff");
+  if (immutable) {  // every other answer keeps the guard's no-store
+    res.headers.erase("Cache-Control");
+    res.set_header("Cache-Control", "public, max-age=31536000, immutable");
+  }
   std::string type = mime_type(file);
   // large scripts (plotly.min.js): a JavaScript type that cpp-httplib does not brotli-compress
   // on every request (seconds for 5 MB at its fixed highest quality)

@@ -289,6 +289,7 @@ TEST(Service, StaticFilesStayInsideTheWebFolder) {
   std::ofstream(web.path / "index.html") << "<html>page</html>";
   std::ofstream(web.path / "sub" / "app.js") << "let x = 1;";
   std::ofstream(web.path / "node_modules" / "plotly.js-dist-min" / "plotly.min.js") << "/*plotly*/";
+  std::ofstream(web.path / "node_modules" / "plotly.js-dist-min" / "package.json") << R"({"name": "plotly.js-dist-min", "version": "9.8.7"})";
   std::ofstream(web.path / "node_modules" / "secret.js") << "no";
   std::ofstream(dir.path / "outside.txt") << "outside";
   std::filesystem::create_symlink(dir.path / "outside.txt", web.path / "link.txt");
@@ -304,9 +305,23 @@ TEST(Service, StaticFilesStayInsideTheWebFolder) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->body, "let x = 1;");
   EXPECT_EQ(r->get_header_value("Content-Type").rfind("text/javascript", 0), 0u);
+  EXPECT_EQ(r->get_header_value("Cache-Control"), "no-store");
   r = s.client->Get("/vendor/plotly.min.js");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->body, "/*plotly*/");
+  EXPECT_EQ(r->get_header_value("Cache-Control"), "no-store");
+  // the versioned URL of the installed version: the same file, cacheable for good (one header)
+  r = s.client->Get("/vendor/plotly-9.8.7.min.js");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->body, "/*plotly*/");
+  EXPECT_EQ(r->get_header_value_count("Cache-Control"), 1u);
+  EXPECT_EQ(r->get_header_value("Cache-Control"), "public, max-age=31536000, immutable");
+  for (const char* p : {"/vendor/plotly-9.8.6.min.js", "/vendor/plotly-.min.js", "/vendor/plotly-9.8.7.js"}) {
+    auto x = s.client->Get(p);
+    ASSERT_TRUE(x) << p;
+    EXPECT_EQ(x->status, 404) << p;
+  }
   for (const char* p : {"/../outside.txt", "/%2e%2e/outside.txt", "/sub/../../outside.txt", "/link.txt",
                         "/node_modules/secret.js", "/missing.html", "/.hidden"}) {
     auto x = s.client->Get(p);
