@@ -50,14 +50,13 @@ void serve_static(const std::string& web_dir, const Request& req, Response& res)
   if (ec) throw Error(ErrorCode::kNotFound, "path", "no web page folder");
   fs::path file;
   bool immutable = false;  // the versioned plotting library: cacheable for a year
-  const bool versioned = rel.rfind("vendor/plotly-", 0) == 0 && rel.size() > 21 &&
-                         rel.compare(rel.size() - 7, 7, ".min.js") == 0;
+  const fs::path plotly = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
   if (rel == "vendor/plotly.min.js") {
-    file = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
-  } else if (versioned) {
+    file = plotly;
+  } else if (rel.rfind("vendor/plotly-", 0) == 0) {  // only the installed version's name
     const std::string v = plotly_version(root);
     if (v.empty() || rel != "vendor/plotly-" + v + ".min.js") throw Error(ErrorCode::kNotFound, "path", "no such file");
-    file = root / "node_modules" / "plotly.js-dist-min" / "plotly.min.js";
+    file = plotly;
     immutable = true;
   } else {
     fs::path r(rel);

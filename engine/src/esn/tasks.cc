@@ -85,30 +85,32 @@ TaskData mackey_glass(int length, std::uint64_t seed, int sample_every, int tran
   if (transient < 0 || transient > 100000) throw Error("transient", "must be in [0, 100000] time units");
   constexpr double kBeta = 0.2, kGamma = 0.1, kDt = 0.1;
   constexpr int kDelay = 170, kPerUnit = 10;  // τ / dt; steps per time unit
-  const int kTransient = transient;
   RngStream rng(make_key(seed, kStreamTask, 17));
-  // x on the grid t = -τ ... : history[i] = x((i - kDelay) dt)
-  std::vector<double> x(kDelay + 1, 1.2 + 0.1 * rng.uniform(-1.0, 1.0));
-  const std::size_t steps = static_cast<std::size_t>(kTransient + static_cast<std::size_t>(length - 1) * sample_every) * kPerUnit;
-  x.reserve(x.size() + steps);
+  // the last τ / dt + 1 grid values x(t - τ) ... x(t) in a ring (grid index i in slot i mod 171),
+  // starting with the constant history on [-τ, 0] (grid indices 0 ... kDelay)
+  constexpr std::size_t kRing = kDelay + 1;
+  std::vector<double> ring(kRing, 1.2 + 0.1 * rng.uniform(-1.0, 1.0));
+  std::size_t i = kDelay;  // grid index of x(t); x(t - τ) is i - kDelay, in the slot after i's
   auto f = [](double xt, double xd) { return kBeta * xd / (1.0 + std::pow(xd, 10)) - kGamma * xt; };
-  for (std::size_t s = 0; s < steps; ++s) {
-    const std::size_t i = x.size() - 1;  // x(t) = x[i], x(t - τ) = x[i - kDelay]
-    const double d0 = x[i - kDelay], d1 = x[i - kDelay + 1], dh = 0.5 * (d0 + d1);
-    const double xt = x[i];
+  auto step = [&] {
+    const double xt = ring[i % kRing], d0 = ring[(i + 1) % kRing], d1 = ring[(i + 2) % kRing];
+    const double dh = 0.5 * (d0 + d1);
     const double k1 = f(xt, d0), k2 = f(xt + 0.5 * kDt * k1, dh), k3 = f(xt + 0.5 * kDt * k2, dh),
                  k4 = f(xt + kDt * k3, d1);
-    x.push_back(xt + kDt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4));
-  }
+    ++i;
+    ring[i % kRing] = xt + kDt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);  // over x(t - τ), read above
+  };
+  for (std::size_t s = 0; s < static_cast<std::size_t>(transient) * kPerUnit; ++s) step();
   TaskData d;
   d.length = length;
   d.inputs = d.outputs = 1;
   d.u.resize(length);
-  d.y.resize(length);
   for (int t = 0; t < length; ++t) {
-    const std::size_t i = kDelay + static_cast<std::size_t>(kTransient + static_cast<std::size_t>(t) * sample_every) * kPerUnit;
-    d.u[t] = d.y[t] = x[i];
+    if (t > 0)
+      for (int s = 0; s < sample_every * kPerUnit; ++s) step();
+    d.u[t] = ring[i % kRing];
   }
+  d.y = d.u;
   return d;
 }
 
@@ -117,7 +119,6 @@ TaskData lorenz63(int length, std::uint64_t seed, int sample_every, int transien
   if (sample_every < 1 || sample_every > 1000) throw Error("sample_every", "must be in [1, 1000] steps of 0.01");
   if (transient < 0 || transient > 10'000'000) throw Error("transient", "must be in [0, 1e7] steps");
   constexpr double kSigma = 10.0, kRho = 28.0, kB = 8.0 / 3.0, kDt = kLorenzDt;
-  const int kTransient = transient;
   RngStream rng(make_key(seed, kStreamTask, 63));
   double s[3];
   for (double& v : s) v = 1.0 + 0.1 * rng.uniform(-1.0, 1.0);
@@ -137,7 +138,7 @@ TaskData lorenz63(int length, std::uint64_t seed, int sample_every, int transien
     f(tmp, k4);
     for (int j = 0; j < 3; ++j) s[j] += kDt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
   };
-  for (int i = 0; i < kTransient; ++i) step();
+  for (int i = 0; i < transient; ++i) step();
   TaskData d;
   d.length = length;
   d.inputs = d.outputs = 3;

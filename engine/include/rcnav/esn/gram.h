@@ -17,7 +17,8 @@
 // (63-71 GFLOP/s there against 45-48 for OpenBLAS's Haswell DSYRK), OpenBLAS's DSYRK otherwise
 // (45 GFLOP/s against Eigen's AVX2 30 on an AVX2-only EPYC; docs/engine-readout.md). XᵀY by an
 // Eigen GEMM (both single-threaded, in double); a float block is converted to double once, 256
-// rows at a time, into a buffer allocated with the accumulator. finish() mirrors the upper triangles; only then may the groups be read.
+// rows at a time, into a buffer allocated with the accumulator. finish() mirrors the upper
+// triangles; only then may the groups be read.
 // An accumulator is not thread-safe: one accumulator per reservoir, one caller at a time.
 // Results depend only on the sequence of add() calls (same order, same bits).
 #pragma once

@@ -34,7 +34,6 @@ double nmse_of(double mse, double variance);
 // mean over outputs of mse_i / var_i
 double mean_nmse(const Eigen::VectorXd& mse, const Eigen::VectorXd& variance);
 
-// Squared Pearson correlation r² of two equally long series (0 when either is constant).
 // The first row (0-based) of a free run whose prediction left the desired outputs' range by more
 // than `margin` times its span (per output; a span below 1e-12 counts as 1e-12) or is not finite;
 // -1 when no row did: where the run diverged. Reported as "diverged_at" by free evaluations and
@@ -42,6 +41,7 @@ double mean_nmse(const Eigen::VectorXd& mse, const Eigen::VectorXd& variance);
 long divergence_row(const Eigen::Ref<const Eigen::MatrixXd>& predicted, const Eigen::Ref<const Eigen::MatrixXd>& desired,
                     double margin = 10.0);
 
+// Squared Pearson correlation r² of two equally long series (0 when either is constant).
 double squared_correlation(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b);
 
 }  // namespace rcnav::esn

@@ -21,14 +21,15 @@
 //    γ = 0.1, τ = 17 (chaotic): classical RK4 with step dt = 0.1 (τ / dt = 170 history steps; the
 //    delayed value at a half step is the mean of its two neighbours), the history on [-τ, 0] the
 //    constant 1.2 + 0.1 U(-1, 1) drawn from the seed, 1000 time units of transient dropped (the
-//    `transient` argument), then
-//    one sample every `sample_every` time units (1: the usual sampling). u(t) = y(t) = x(t):
-//    the readout at row t predicts x one sample ahead; a free run generates the series.
+//    `transient` argument), then one sample every `sample_every` time units (1: the usual
+//    sampling). u(t) = y(t) = x(t): the readout at row t predicts x one sample ahead; a free run
+//    generates the series. Memory: the τ / dt + 1 values of the delay, whatever the length.
 //  * Lorenz-63, dx/dt = σ (y - x), dy/dt = x (ρ - z) - y, dz/dt = x y - β z, σ = 10, ρ = 28,
 //    β = 8/3: RK4 with step dt = 0.01 from (1, 1, 1) + 0.1 U(-1, 1)^3 (seeded), 50 time units
-//    (5000 steps, `transient`) dropped, one sample every `sample_every` × dt. u(t) = y(t) = (x, y, z)(t). Its
-//    largest Lyapunov exponent is ≈ 0.906 per time unit (kLorenzLyapunov), so a Lyapunov time
-//    is ≈ 1.10 time units: valid_time() below measures free runs in it.
+//    (5000 steps, `transient`) dropped, one sample every `sample_every` × dt.
+//    u(t) = y(t) = (x, y, z)(t). Its largest Lyapunov exponent is ≈ 0.906 per time unit
+//    (kLorenzLyapunov), so a Lyapunov time is ≈ 1.10 time units: valid_time() below measures
+//    free runs in it.
 #pragma once
 
 #include <cstdint>
