@@ -44,5 +44,10 @@ target_include_directories(rcnav_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
                                         PRIVATE ${SPECTRA_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(rcnav_engine PUBLIC rcnav::core PkgConfig::OPENBLAS
                                    PRIVATE rcnav_dep::cholmod rcnav_dep::lapacke)
-# vmath's normal generator needs sqrt without errno handling to vectorise (its argument is >= 0)
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/esn/vmath.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+# vmath: sqrt without errno handling (its argument is >= 0), and -fno-trapping-math: with GCC's
+# default -ftrapping-math a comparison may trap, so the tanh loop's clamps stayed branches and
+# the loop scalar (25 ns per double tanh, 44 % of a double B = 32 step). No FP exception is ever
+# enabled here; neither flag changes a result (no reassociation, no contraction: -ffp-contract=off
+# stays).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/esn/vmath.cc PROPERTIES COMPILE_OPTIONS
+                            "-fno-math-errno;-fno-trapping-math")

@@ -5,6 +5,7 @@
 #include <array>
 #include <bit>
 #include <cstring>
+#include <utility>
 
 #include <Eigen/Core>
 
@@ -39,8 +40,16 @@ struct TanhCf {
 // double: depth 26 (truncation error 2.5e-15 on |x| <= 19.5; tanh rounds to +-1 beyond)
 constexpr TanhCf<26> kCfD;
 
-// T: input/output type (double; float uses Eigen's kernel below). Cf is a TanhCf constant;
-// Horner's loop is unrolled so that the outer loop vectorises.
+// Horner's steps k = K-2 .. 0 of P and Q as one unrolled expression (a fold, no loop): with an
+// inner loop, even under `#pragma GCC unroll`, GCC 12 left the element loop scalar ("control flow
+// in loop"), 25 ns per element at N = 800. Same operations in the same order as the loop.
+template <const auto& Cf, int... I>
+inline void horner(double s, double& p, double& q, std::integer_sequence<int, I...>) {
+  constexpr int K = static_cast<int>(Cf.num.size());
+  ((p = p * s + Cf.num[K - 2 - I], q = q * s + Cf.den[K - 2 - I]), ...);
+}
+
+// T: input/output type (double; float uses Eigen's kernel below). Cf is a TanhCf constant.
 template <class T, const auto& Cf>
 inline void tanh_kernel(const T* __restrict x, T* __restrict y, std::size_t n, double clamp) {
   constexpr int K = static_cast<int>(Cf.num.size());
@@ -50,11 +59,7 @@ inline void tanh_kernel(const T* __restrict x, T* __restrict y, std::size_t n, d
     v = v < -clamp ? -clamp : v;
     const double s = v * v;
     double p = Cf.num[K - 1], q = Cf.den[K - 1];
-#pragma GCC unroll 32
-    for (int k = K - 2; k >= 0; --k) {
-      p = p * s + Cf.num[k];
-      q = q * s + Cf.den[k];
-    }
+    horner<Cf>(s, p, q, std::make_integer_sequence<int, K - 1>{});
     double r = v * p / q;
     // the rounding of P/Q can overshoot 1 by an ulp next to the clamp
     r = r > 1.0 ? 1.0 : r;
@@ -107,17 +112,25 @@ inline double log_unit(double u) {
   s = s * r2 + 1.0 / 5.0;
   s = s * r2 + 1.0 / 3.0;
   s = s * r2 + 1.0;
-  return static_cast<double>(e) * 0.6931471805599453 + 2.0 * r * s;
+  return static_cast<double>(static_cast<std::int32_t>(e)) * 0.6931471805599453 + 2.0 * r * s;
+}
+
+// Integer to double conversions AVX2 has instructions for: only signed 32-bit ones (unsigned and
+// 64-bit ones are AVX-512), and one conversion the vectoriser cannot map keeps the whole draw loop
+// scalar. Every value converted fits (an exponent, a 30-bit fraction), or goes through this
+// exact shift: x - 2^31 as int32, plus 2^31.
+inline double u32_to_double(std::uint32_t x) {
+  return static_cast<double>(static_cast<std::int32_t>(x ^ 0x80000000u)) + 2147483648.0;
 }
 
 // the normal pair of one 64-bit word
 inline void box_muller(std::uint64_t w, double& z0, double& z1) {
-  const double u1 = (static_cast<double>(w >> 32) + 0.5) * 0x1.0p-32;
+  const double u1 = (u32_to_double(static_cast<std::uint32_t>(w >> 32)) + 0.5) * 0x1.0p-32;
   const std::uint32_t lo = static_cast<std::uint32_t>(w);
   const double radius = __builtin_sqrt(-2.0 * log_unit(u1));
   // angle = (quadrant + f) pi/2 = quadrant pi/2 + pi/4 + h, h in (-pi/4, pi/4)
   const std::uint32_t quadrant = lo >> 30;
-  const double f = (static_cast<double>(lo & 0x3FFFFFFFu) + 0.5) * 0x1.0p-30;
+  const double f = (static_cast<double>(static_cast<std::int32_t>(lo & 0x3FFFFFFFu)) + 0.5) * 0x1.0p-30;
   const double h = (f - 0.5) * 1.5707963267948966;
   const double h2 = h * h;
   // Taylor series of sin and cos on |h| <= pi/4 (error < 1e-16)

@@ -6,4 +6,12 @@
 
 namespace rcnav::esn::kernels::portable {
 #include "portable.inc"
+
+template <class S>
+const KernelSet<S>& kernel_set() {
+  static constexpr KernelSet<S> kSet{0, false, &product<S>, &readout_single<S>, &readout_batch<S>};
+  return kSet;
+}
+template const KernelSet<float>& kernel_set<float>();
+template const KernelSet<double>& kernel_set<double>();
 }  // namespace rcnav::esn::kernels::portable

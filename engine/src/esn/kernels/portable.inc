@@ -91,10 +91,3 @@ void readout_single(const S* z, const double* w, int rows, int outputs, double* 
   }
 }
 
-template <class S>
-const KernelSet<S>& kernel_set() {
-  static constexpr KernelSet<S> kSet{0, false, &product<S>, &readout_single<S>, &readout_batch<S>};
-  return kSet;
-}
-template const KernelSet<float>& kernel_set<float>();
-template const KernelSet<double>& kernel_set<double>();
