@@ -4,7 +4,8 @@
 /* global Plotly */
 
 const $ = (id) => document.getElementById(id);
-const state = { environments: {}, poll: null };
+const state = { environments: {}, poll: null, historyOffset: 0 };
+const kHistoryPage = 50;
 
 function token() { return $('token').value.trim(); }
 
@@ -33,6 +34,7 @@ function option(select, value, label) {
 }
 
 async function loadLists() {
+  $('error').hidden = true;  // an error from before (e.g. a 401 before the token was typed) is stale now
   try {
     const envs = await api('/v1/environments');
     $('env-select').innerHTML = '';
@@ -101,13 +103,15 @@ function watch(id) {
   tick();
 }
 
-async function loadHistory() {
-  const list = await api('/v1/jobs?limit=15');
+async function loadHistory(more = false) {
+  state.historyOffset = more ? (state.historyOffset || 0) + kHistoryPage : 0;
+  const list = await api(`/v1/jobs?limit=${kHistoryPage}&offset=${state.historyOffset}`);
   const tbody = $('jobs').querySelector('tbody');
-  tbody.innerHTML = '';
+  if (!more) tbody.innerHTML = '';
   for (const j of list.items) {
     const tr = document.createElement('tr');
-    for (const v of [j.id, j.kind, j.state, new Date(j.timings.created_at * 1000).toLocaleString()]) {
+    tr.dataset.id = j.id;
+    for (const v of [j.id, j.kind, j.subject || '', j.state, new Date(j.timings.created_at * 1000).toLocaleString()]) {
       const td = document.createElement('td');
       td.textContent = v;
       tr.appendChild(td);
@@ -115,6 +119,9 @@ async function loadHistory() {
     tr.addEventListener('click', () => { $('error').hidden = true; clearPlots(); setStatus(j); watch(j.id); });
     tbody.appendChild(tr);
   }
+  const shown = tbody.children.length;
+  $('jobs-count').textContent = `${shown} of ${list.total} jobs`;
+  $('jobs-more').hidden = list.next_offset === null || list.next_offset === undefined;
 }
 
 // ---- plots --------------------------------------------------------------------------------------
@@ -122,6 +129,7 @@ async function loadHistory() {
 function clearPlots() {
   Plotly.purge($('map-plot'));
   $('map-plot').dataset.traces = '0';
+  $('map-plot').hidden = true;
   $('plots').innerHTML = '';
   $('metrics').querySelector('tbody').innerHTML = '';
 }
@@ -160,13 +168,51 @@ function newPlotDiv(name) {
   return div;
 }
 
-// every {x, y} pair in an arrays value, with a label
+// every {x, y} pair in an arrays value, with a label (and the pair's own axis hints: x_label,
+// y_label, log_x, log_y)
 function xySeries(value, label) {
-  if (isXY(value)) return [{ label, x: value.x, y: value.y }];
+  if (isXY(value)) return [{ label, x: value.x, y: value.y, hints: value }];
   if (Array.isArray(value)) return value.flatMap((v, i) => xySeries(v, v && (v.label || v.name) ? String(v.label || v.name) : `${label} ${i}`));
   if (value && typeof value === 'object') return Object.entries(value).flatMap(([k, v]) => xySeries(v, k));
   return [];
 }
+
+// a few points (targets, goals, locations) are markers: a line through them would cross the walls
+const isPointSet = (label, s) => /target|goal|cross|location/i.test(label) || (s && s.x.length <= 12);
+
+// Channel series: {role: {channel: [numbers]}} (evaluate: desired / predicted; dream: real /
+// generated; localisation: true / predicted) and {role_channel: [numbers]} (the map's sensors:
+// desired_8 / predicted_8) as [{role, channel, values}], so that each channel's roles share one
+// plot and one y axis.
+const kRoles = ['desired', 'real', 'true', 'predicted', 'generated'];
+function channelSeries(key, value) {
+  if (!value || typeof value !== 'object' || Array.isArray(value) || isXY(value)) return [];
+  const entries = Object.entries(value).filter(([, a]) => isNumArray(a));
+  if (!entries.length || entries.length !== Object.keys(value).length) return [];
+  return entries.map(([k, a]) => {
+    const m = /^([a-z]+)_(.+)$/.exec(k);
+    if (m && kRoles.includes(m[1])) return { role: m[1], channel: `${key} ${m[2]}`, values: a };
+    return { role: key.replace(/_outputs$/, ''), channel: k, values: a };
+  });
+}
+
+// curves against a parameter: arrays holding a numeric `k` and series of its length (faulty
+// sensors: NMSE against the number of broken sensors); name_std is the error bar of name_mean
+function parameterCurves(arrays) {
+  const k = arrays.k;
+  if (!isNumArray(k)) return null;
+  const keys = Object.keys(arrays).filter((n) => n !== 'k' && isNumArray(arrays[n]) && arrays[n].length === k.length);
+  const traces = keys.filter((n) => !/_std$/.test(n)).map((n) => {
+    const std = arrays[n.replace(/_mean$/, '_std')];
+    const t = { x: k, y: arrays[n], mode: 'lines+markers', name: n.replace(/_mean$/, ''), marker: { size: 5 } };
+    if (/one_step/.test(n)) t.line = { dash: 'dash' };
+    if (/_mean$/.test(n) && isNumArray(std)) t.error_y = { type: 'data', array: std, visible: true, thickness: 1 };
+    return t;
+  });
+  return traces.length ? { traces, keys: ['k', ...keys] } : null;
+}
+
+function axisTitle(text, log) { return { title: { text }, ...(log ? { type: 'log' } : {}) }; }
 
 async function render(result, job) {
   const arrays = result.arrays || {};
@@ -175,6 +221,9 @@ async function render(result, job) {
   if (result.environment && typeof result.environment === 'object') env = result.environment;
   else if (typeof result.environment === 'string') env = await environment(result.environment);
   else if (result.config && typeof result.config.environment === 'string') env = await environment(result.config.environment);
+  else if (result.model_meta && typeof result.model_meta.environment === 'string' && Object.keys(arrays).some((k) => /path|traj|map/.test(k))) {
+    env = await environment(result.model_meta.environment);
+  }
   const mapTraces = [];
   let shapes = [];
   if (env) {
@@ -182,6 +231,7 @@ async function render(result, job) {
     mapTraces.push(...e.traces);
     shapes = e.shapes;
   }
+  const envTraces = mapTraces.length;
   const used = new Set();
   if (arrays.trajectories) {
     for (const s of xySeries(arrays.trajectories, 'robot')) mapTraces.push({ x: s.x, y: s.y, mode: 'lines', name: `real path (${s.label})`, line: { width: 1.5 } });
@@ -204,54 +254,147 @@ async function render(result, job) {
     if (used.has(k)) continue;
     const series = xySeries(v, k);
     // maps (point clouds, generated ones may stray outside) always; other x-y data when it lies inside
-    if (!series.length || !(/map|location/i.test(k) || series.every(inside))) continue;
+    if (!series.length || series.some((s) => s.hints.x_label) || !(/map|location/i.test(k) || series.every(inside))) continue;
     for (const s of series) {
-      const points = /map|location/i.test(k);
-      mapTraces.push({ x: s.x, y: s.y, mode: points ? 'markers' : 'lines', marker: { size: 3 }, opacity: points ? 0.6 : 1,
+      const cloud = /map|location/i.test(k);
+      const points = !cloud && isPointSet(k, s);
+      mapTraces.push({ x: s.x, y: s.y, mode: cloud || points ? 'markers' : 'lines',
+        marker: points ? { size: 10, symbol: 'x' } : { size: 3 }, opacity: cloud ? 0.6 : 1,
         name: s.label === k ? k : `${k}: ${s.label}` });
     }
     used.add(k);
   }
-  if (mapTraces.length) {
+  // the map, when something is drawn in the environment
+  if (mapTraces.length > envTraces) {
+    $('map-plot').hidden = false;
     plot($('map-plot'), mapTraces, { title: { text: env ? `environment ${env.name}` : 'map' }, shapes,
       height: 640,
       xaxis: { title: { text: 'x (d.u.)' }, constrain: 'domain' }, yaxis: { title: { text: 'y (d.u.)' }, scaleanchor: 'x', scaleratio: 1, constrain: 'domain' } });
   }
-  // everything else: curves ({x, y}) and time series (named numeric arrays)
+  // curves against a parameter (k broken sensors)
+  const curves = parameterCurves(arrays);
+  if (curves) {
+    plot(newPlotDiv('k'), curves.traces, { title: { text: 'test NMSE against the number of broken sensors k' },
+      xaxis: axisTitle('broken distance sensors k'), yaxis: axisTitle('NMSE (log)', true) });
+    for (const n of curves.keys) used.add(n);
+  }
+  // channel series: each channel's roles (desired vs predicted, real vs generated) in one plot
+  const stepAxis = isNumArray(arrays.test_step) ? arrays.test_step : null;
+  const byChannel = new Map();
   for (const [k, v] of Object.entries(arrays)) {
     if (used.has(k)) continue;
-    let traces = xySeries(v, k).map((s) => ({ x: s.x, y: s.y, mode: 'lines+markers', name: s.label, marker: { size: 4 } }));
-    if (!traces.length && v && typeof v === 'object' && !Array.isArray(v)) {
-      traces = Object.entries(v).filter(([, a]) => isNumArray(a)).map(([name, a]) => ({ y: a, mode: 'lines', name }));
+    const cs = channelSeries(k, v);
+    if (!cs.length) continue;
+    for (const c of cs) {
+      if (!byChannel.has(c.channel)) byChannel.set(c.channel, []);
+      byChannel.get(c.channel).push(c);
     }
-    if (!traces.length && isNumArray(v)) traces = [{ y: v, mode: 'lines', name: k }];
+    used.add(k);
+  }
+  if (stepAxis && byChannel.size) used.add('test_step');
+  for (const [channel, series] of byChannel) {
+    const traces = series.map((c) => {
+      const x = stepAxis && stepAxis.length === c.values.length ? stepAxis : c.values.map((_, i) => i);
+      return { x, y: c.values, mode: 'lines', name: c.role,
+        line: { width: 1.5, dash: ['predicted', 'generated'].includes(c.role) ? 'dot' : 'solid' } };
+    });
+    plot(newPlotDiv(channel), traces, { title: { text: channel }, xaxis: axisTitle(stepAxis ? 'test step' : 'step') });
+  }
+  // plain numeric series of one length share a plot (pose_error and mean_pose_error)
+  const byLength = new Map();
+  for (const [k, v] of Object.entries(arrays)) {
+    if (used.has(k) || !isNumArray(v)) continue;
+    if (!byLength.has(v.length)) byLength.set(v.length, []);
+    byLength.get(v.length).push(k);
+    used.add(k);
+  }
+  for (const names of byLength.values()) {
+    plot(newPlotDiv(names.join(', ')), names.map((n) => ({ y: arrays[n], mode: 'lines', name: n })),
+      { title: { text: names.join(', ') }, xaxis: axisTitle('step') });
+  }
+  // everything else: curves ({x, y}, with their own axis hints)
+  for (const [k, v] of Object.entries(arrays)) {
+    if (used.has(k)) continue;
+    const series = xySeries(v, k);
+    const traces = series.map((s) => ({ x: s.x, y: s.y, mode: isPointSet(s.label, null) ? 'markers' : 'lines+markers', name: s.label, marker: { size: 4 } }));
+    const hints = series.length ? series[0].hints : {};
     if (!traces.length) continue;
-    plot(newPlotDiv(k), traces, { title: { text: k }, xaxis: { title: { text: 'step' } } });
+    // a chosen point of the curve (the λ the validation picked)
+    if (series.length === 1 && typeof hints.chosen === 'number') {
+      const i = series[0].x.indexOf(hints.chosen);
+      if (i >= 0) traces.push({ x: [hints.chosen], y: [series[0].y[i]], mode: 'markers', name: `chosen: ${fmt(hints.chosen)}`, marker: { size: 12, symbol: 'circle-open' } });
+    }
+    plot(newPlotDiv(k), traces, { title: { text: hints.title || k },
+      xaxis: axisTitle(hints.x_label || 'step', hints.log_x), yaxis: axisTitle(hints.y_label || '', hints.log_y) });
   }
   renderMetrics(job.metrics || result.metrics || {});
+}
+
+// numbers to 4 significant digits, integers as they are, null as a dash
+const fmt = (v) => {
+  if (v === null || v === undefined) return '—';
+  if (typeof v === 'number') return Number.isInteger(v) ? String(v) : v.toPrecision(4);
+  if (typeof v === 'boolean' || typeof v === 'string') return String(v);
+  if (Array.isArray(v) && v.length === 0) return 'none';
+  if (Array.isArray(v) && v.every((x) => typeof x !== 'object' || x === null)) {
+    const head = v.slice(0, 8).map(fmt).join(', ');
+    return v.length > 8 ? `${head}, … (${v.length} values)` : head;
+  }
+  return null;  // not a scalar: the caller lays it out
+};
+// a summary statistic {mean, std[, n, min, max]}: "mean ± std (n = …, min … max …)"
+const isSummary = (v) => v && typeof v === 'object' && !Array.isArray(v) && typeof v.mean === 'number';
+function summaryText(v) {
+  let t = typeof v.std === 'number' ? `${fmt(v.mean)} ± ${fmt(v.std)}` : fmt(v.mean);
+  const extra = [];
+  if (typeof v.n === 'number') extra.push(`n = ${v.n}`);
+  if (typeof v.min === 'number' && typeof v.max === 'number' && v.n !== 1) extra.push(`${fmt(v.min)} … ${fmt(v.max)}`);
+  if (v.non_finite) extra.push(`${v.non_finite} not finite`);
+  return extra.length ? `${t} (${extra.join(', ')})` : t;
+}
+
+// rows of objects (a curve: one row per k) as a small table: one column per leaf
+function rowsTable(rows) {
+  const flat = rows.map((r) => {
+    const o = {};
+    const walk = (v, p) => {
+      if (isSummary(v)) o[p] = summaryText(v);
+      else if (v && typeof v === 'object' && !Array.isArray(v)) for (const [k, x] of Object.entries(v)) walk(x, p ? `${p}.${k}` : k);
+      else o[p] = fmt(v) ?? '';
+    };
+    walk(r, '');
+    return o;
+  });
+  const cols = [...new Set(flat.flatMap((o) => Object.keys(o)))];
+  const table = document.createElement('table');
+  table.className = 'rows';
+  const head = table.createTHead().insertRow();
+  for (const c of cols) { const th = document.createElement('th'); th.textContent = c; head.appendChild(th); }
+  const body = table.createTBody();
+  for (const o of flat) {
+    const tr = body.insertRow();
+    for (const c of cols) tr.insertCell().textContent = o[c] ?? '';
+  }
+  return table;
 }
 
 function renderMetrics(metrics) {
   const tbody = $('metrics').querySelector('tbody');
   tbody.innerHTML = '';
-  const fmt = (v) => (typeof v === 'number' ? (Number.isInteger(v) ? String(v) : v.toPrecision(4)) : JSON.stringify(v));
+  const row = (name, content) => {
+    const tr = tbody.insertRow();
+    tr.insertCell().textContent = name;
+    const td = tr.insertCell();
+    if (typeof content === 'string') td.textContent = content;
+    else td.appendChild(content);
+  };
   const walk = (obj, prefix) => {
     for (const [k, v] of Object.entries(obj)) {
       const name = prefix ? `${prefix}.${k}` : k;
-      let text = null;
-      if (v && typeof v === 'object' && !Array.isArray(v) && typeof v.mean === 'number') {
-        text = `${fmt(v.mean)} ± ${fmt(v.std || 0)} (n=${v.n})`;
-      } else if (v && typeof v === 'object' && !Array.isArray(v)) {
-        walk(v, name);
-        continue;
-      } else {
-        text = fmt(v);
-      }
-      const tr = document.createElement('tr');
-      tr.innerHTML = '<td></td><td></td>';
-      tr.children[0].textContent = name;
-      tr.children[1].textContent = text;
-      tbody.appendChild(tr);
+      if (isSummary(v)) row(name, summaryText(v));
+      else if (Array.isArray(v) && v.length && v.every((x) => x && typeof x === 'object' && !Array.isArray(x))) row(name, rowsTable(v));
+      else if (v && typeof v === 'object' && !Array.isArray(v)) walk(v, name);
+      else row(name, fmt(v) ?? JSON.stringify(v));
     }
   };
   walk(metrics, '');
@@ -274,5 +417,6 @@ $('experiment-form').addEventListener('submit', (ev) => {
 
 $('token').value = localStorage.getItem('rcnav-token') || '';
 $('token').addEventListener('change', () => { localStorage.setItem('rcnav-token', token()); loadLists(); });
+$('jobs-more').addEventListener('click', () => loadHistory(true).catch(showError));
 
 loadLists();

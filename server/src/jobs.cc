@@ -5,11 +5,41 @@
 #include <cstdio>
 #include <thread>
 
+#include "rcnav/core/text.h"
+
 namespace rcnav::server {
+
+namespace {
+
+// What a job ran on, in a few words for job lists (the list leaves the request out): the
+// experiment preset, or the environment / inline experiment's name, the model and the dataset.
+std::string job_subject(const Json& request) {
+  if (!request.is_object()) return "";
+  auto str = [&](const char* key) -> std::string {
+    auto it = request.find(key);
+    return it != request.end() && it->is_string() ? it->get<std::string>() : "";
+  };
+  if (std::string p = str("preset"); !p.empty()) return p;
+  std::string out;
+  auto add = [&](const std::string& part) {
+    if (part.empty()) return;
+    if (!out.empty()) out += " on ";
+    out += part;
+  };
+  add(str("environment"));
+  if (auto c = request.find("config"); c != request.end() && c->is_object())
+    if (auto n = c->find("name"); n != c->end() && n->is_string()) add(n->get<std::string>());
+  add(str("model"));
+  add(str("dataset"));
+  return out;
+}
+
+}  // namespace
 
 Json job_json(const JobRecord& j, bool with_request) {
   Json o = {{"id", j.id},
             {"kind", j.kind},
+            {"subject", printable(job_subject(j.request))},
             {"state", job_state_name(j.state)},
             {"url", "/v1/jobs/" + j.id},
             {"result_url", "/v1/jobs/" + j.id + "/result"},

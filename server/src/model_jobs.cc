@@ -187,6 +187,12 @@ JobOutput run(const TrainJob& c, const JobEnv& env) {
   JobOutput out;
   out.metrics = metrics;
   out.result = {{"kind", "train"}, {"model", id}, {"metrics", metrics}, {"model_meta", meta}};
+  // the validation curve the λ was chosen on (the page plots it with these axes)
+  if (tr.cross_validated)
+    out.result["arrays"] = {{"cv", {{"x", tr.cv.lambdas}, {"y", tr.cv.mean_nmse}, {"chosen", tr.cv.lambda},
+                                    {"title", "validation NMSE against λ"},
+                                    {"x_label", "λ"}, {"y_label", "validation NMSE, mean over folds and outputs"},
+                                    {"log_x", true}, {"log_y", true}}}};
   return out;
 }
 

@@ -153,6 +153,7 @@ Json openapi_document() {
       {"properties",
        {{"id", {{"type", "string"}}},
         {"kind", {{"type", "string"}}},
+        {"subject", {{"type", "string"}, {"description", "what the job ran on: the preset, or the environment, the inline experiment's name, the model and the dataset"}}},
         {"state", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
         {"url", {{"type", "string"}}},
         {"result_url", {{"type", "string"}}},

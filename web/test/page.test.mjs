@@ -18,10 +18,10 @@ const bin = process.env.RCNAV_BIN || resolve(webDir, '..', 'build', 'server', 'r
 const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
 
 // starts the server; resolves with { proc, base } once it printed its port
-function startServer(dataDir) {
+function startServer(dataDir, extra = []) {
   return new Promise((resolvePromise, reject) => {
     const proc = spawn(bin, ['serve', '--host', '127.0.0.1', '--port', '0', '--data-dir', dataDir, '--web-dir', webDir,
-      '--workers', '1', '--job-threads', '2', '--grace', '1', '--quiet'], { stdio: ['ignore', 'pipe', 'pipe'] });
+      '--workers', '1', '--job-threads', '2', '--grace', '1', '--quiet', ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
     let out = '';
     let err = '';
     const timer = setTimeout(() => { proc.kill('SIGKILL'); reject(new Error(`server did not start: ${err}`)); }, 15000);
@@ -44,6 +44,59 @@ function stopServer(proc) {
   });
 }
 
+function launch(profileDir) {
+  // a fresh --user-data-dir (playwright passes it to Chromium itself)
+  return chromium.launchPersistentContext(profileDir, {
+    executablePath: chromiumPath,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+}
+
+// submits a job through the API and waits for its end; returns the job
+async function runJob(base, body) {
+  const res = await fetch(`${base}/v1/jobs`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+  let job = await res.json();
+  assert.equal(res.status, 202, JSON.stringify(job));
+  for (let i = 0; i < 600 && ['queued', 'running'].includes(job.state); ++i) {
+    await new Promise((r) => setTimeout(r, 100));
+    job = await (await fetch(`${base}/v1/jobs/${job.id}`)).json();
+  }
+  assert.equal(job.state, 'succeeded', JSON.stringify(job.error));
+  return job;
+}
+
+// opens a job from the history table (after a reload, so that jobs submitted through the API are
+// listed) and waits for its metrics; returns what the page drew
+async function openJob(page, id) {
+  await page.reload();
+  await page.waitForSelector(`#jobs tbody tr[data-id="${id}"]`);
+  await page.click(`#jobs tbody tr[data-id="${id}"]`);
+  await page.waitForFunction((jid) => document.querySelector('#job-id').textContent === jid
+    && document.querySelector('#status').dataset.state === 'succeeded'
+    && document.querySelectorAll('#metrics tbody tr').length > 0, id);
+  return page.evaluate(() => ({
+    mapShown: !document.querySelector('#map-plot').hidden,
+    map: (document.querySelector('#map-plot').data || []).map((t) => ({ name: t.name, mode: t.mode, n: t.x ? t.x.length : 0 })),
+    plots: [...document.querySelectorAll('#plots .plot')].map((d) => ({
+      name: d.dataset.name,
+      xaxis: d.layout && d.layout.xaxis ? d.layout.xaxis.type || 'linear' : null,
+      yaxis: d.layout && d.layout.yaxis ? d.layout.yaxis.type || 'linear' : null,
+      traces: (d.data || []).map((t) => ({ name: t.name, x: t.x, n: t.y.length, error: !!t.error_y })),
+    })),
+    metrics: [...document.querySelectorAll('#metrics > tbody > tr')].map((tr) => [tr.children[0].textContent, tr.children[1].textContent]),
+    subject: document.querySelector(`#jobs tbody tr[data-id="${document.querySelector('#job-id').textContent}"] td:nth-child(3)`)?.textContent,
+  }));
+}
+
+// no metrics cell shows a missing count or a JSON dump
+function assertReadableMetrics(metrics, what) {
+  for (const [name, value] of metrics) {
+    assert.ok(!/undefined|NaN|\{"/.test(value), `${what}: metric ${name} reads '${value}'`);
+  }
+}
+
 test('the page submits a simulation and an experiment and plots the map, the paths and the metrics', { timeout: 120000 }, async () => {
   assert.ok(existsSync(bin), `no rcnav binary at ${bin} (set RCNAV_BIN)`);
   assert.ok(existsSync(join(webDir, 'node_modules', 'plotly.js-dist-min', 'plotly.min.js')), 'run scripts/setup.sh (npm packages)');
@@ -51,13 +104,7 @@ test('the page submits a simulation and an experiment and plots the map, the pat
   const { proc, base } = await startServer(join(work, 'data'));
   let browser;
   try {
-    // a fresh --user-data-dir (playwright passes it to Chromium itself)
-    browser = await chromium.launchPersistentContext(join(work, 'profile'), {
-      executablePath: chromiumPath,
-      headless: true,
-      args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-        '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    });
+    browser = await launch(join(work, 'profile'));
     const page = browser.pages()[0] || await browser.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
@@ -122,7 +169,95 @@ test('the page submits a simulation and an experiment and plots the map, the pat
       assert.equal(expResult.name, presets[0]);
       assert.equal(expResult.config.runs, 1);
     }
+    // the experiment's metrics: summaries read "mean ± std (n = …)", no JSON, and the job list says
+    // which preset ran
+    if (presets.length > 0) {
+      const view = await openJob(page, await page.$eval('#job-id', (e) => e.textContent));
+      assertReadableMetrics(view.metrics, presets[0]);
+      assert.equal(view.subject, presets[0]);
+    }
+
+    // a train job on the simulated data: no empty map box, the validation curve against λ on a log axis
+    const ds = result.dataset || (await (await fetch(`${base}/v1/datasets`)).json()).items.find((d) => d.job_id === job).id;
+    const train = await runJob(base, { kind: 'train', dataset: ds, reservoir: { size: 40, seed: 1, feedback: true }, washout: 50, end: 2000 });
+    let view = await openJob(page, train.id);
+    assert.equal(view.mapShown, false, JSON.stringify(view.map));
+    const cv = view.plots.find((p) => p.name === 'cv');
+    assert.ok(cv, `train plots: ${JSON.stringify(view.plots.map((p) => p.name))}`);
+    assert.equal(cv.xaxis, 'log');
+    assert.ok(cv.traces[0].n >= 2 && cv.traces.some((t) => /chosen/.test(t.name)), JSON.stringify(cv.traces.map((t) => t.name)));
+    assertReadableMetrics(view.metrics, 'train');
+    assert.equal(view.subject, ds);
+
+    // evaluate: desired and predicted of each output channel in one plot (one y axis), the paths on the map
+    const evaluate = await runJob(base, { kind: 'evaluate', model: train.metrics.model, dataset: ds, begin: 2000 });
+    view = await openJob(page, evaluate.id);
+    const channels = view.plots.filter((p) => p.traces.length === 2 && p.traces.map((t) => t.name).sort().join() === 'desired,predicted');
+    assert.equal(channels.length, 2, JSON.stringify(view.plots.map((p) => [p.name, p.traces.map((t) => t.name)])));
+    assert.ok(view.mapShown && view.map.some((t) => /predicted path/.test(t.name)), JSON.stringify(view.map));
+    assertReadableMetrics(view.metrics, 'evaluate');
+    assert.equal(view.subject, `${train.metrics.model} on ${ds}`);
+
+    // faulty sensors (a small inline copy of the preset): the NMSE curves against k, the number of
+    // broken sensors, on a log axis with error bars; its environment alone is no map
+    const fcfg = (await (await fetch(`${base}/v1/experiments/faulty_sensors_e5`)).json()).config;
+    Object.assign(fcfg, { name: 'faulty_small', runs: 1 });
+    fcfg.simulation.steps = 40000;
+    fcfg.protocol.train_samples = 600;
+    fcfg.protocol.test_samples = 150;
+    fcfg.reservoir.size = 60;
+    fcfg.broken.k = [0, 4, 8, 17];
+    fcfg.readout.cv = null;
+    const faulty = await runJob(base, { kind: 'experiment', config: fcfg });
+    view = await openJob(page, faulty.id);
+    const kplot = view.plots.find((p) => p.name === 'k');
+    assert.ok(kplot, JSON.stringify(view.plots.map((p) => p.name)));
+    assert.equal(kplot.yaxis, 'log');
+    assert.deepEqual(kplot.traces.map((t) => t.name).sort(), ['setup2', 'setup2_one_step', 'setup4', 'setup4_one_step']);
+    for (const t of kplot.traces) assert.deepEqual(t.x, [0, 4, 8, 17]);
+    assert.ok(kplot.traces.every((t) => t.error));
+    assert.equal(view.mapShown, false);
+    assertReadableMetrics(view.metrics, 'faulty sensors');
+    assert.equal(view.subject, 'faulty_small');
+
+    // path (small inline copy): the three targets are markers, not a line through the walls
+    const pcfg = (await (await fetch(`${base}/v1/experiments/path_e4`)).json()).config;
+    Object.assign(pcfg, { name: 'path_small', runs: 1 });
+    pcfg.reservoir.size = 60;
+    pcfg.readout.cv = null;
+    pcfg.simulation.steps = 30000;
+    pcfg.split = { test: 300, train: 600, washout: 50 };
+    Object.assign(pcfg.dream, { steps: 300, windows: [100, 300] });
+    const path = await runJob(base, { kind: 'experiment', config: pcfg });
+    view = await openJob(page, path.id);
+    const targets = view.map.find((t) => t.name === 'targets');
+    assert.ok(targets, JSON.stringify(view.map));
+    assert.equal(targets.mode, 'markers');
+    assert.equal(targets.n, 3);
+    assert.ok(view.plots.some((p) => p.traces.length === 2 && p.traces.some((t) => t.name === 'pose_error')), 'pose errors share a plot');
+    assertReadableMetrics(view.metrics, 'path');
     assert.deepEqual(errors, []);
+  } finally {
+    if (browser) await browser.close();
+    await stopServer(proc);
+    rmSync(work, { recursive: true, force: true });
+  }
+});
+
+test('a 401 from before the token was typed leaves the page once the token is set', { timeout: 60000 }, async () => {
+  const work = mkdtempSync(join(tmpdir(), 'rcnav-web-token-'));
+  const { proc, base } = await startServer(join(work, 'data'), ['--token', 'sesame']);
+  let browser;
+  try {
+    browser = await launch(join(work, 'profile'));
+    const page = browser.pages()[0] || await browser.newPage();
+    await page.goto(base + '/');
+    await page.waitForFunction(() => !document.querySelector('#error').hidden);
+    assert.match(await page.$eval('#error', (e) => e.textContent), /401/);
+    await page.fill('#token', 'sesame');
+    await page.dispatchEvent('#token', 'change');
+    await page.waitForFunction(() => document.querySelectorAll('#env-select option').length > 0);
+    assert.equal(await page.$eval('#error', (e) => e.hidden), true, await page.$eval('#error', (e) => e.textContent));
   } finally {
     if (browser) await browser.close();
     await stopServer(proc);
