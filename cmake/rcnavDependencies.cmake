@@ -1,6 +1,7 @@
 # The third-party packages rcnav's libraries link to, found by the build (CMakeLists.txt) and again
 # by an installed package's rcnavConfig.cmake, so that both define the same imported targets:
-# Threads, Eigen3, nlohmann_json, zlib, SQLite3, OpenBLAS and cpp-httplib (pkg-config), and the
+# Threads, Eigen3, nlohmann_json, zlib, SQLite3, OpenSSL (its crypto library: SHA-256 of uploaded
+# datasets), OpenBLAS and cpp-httplib (pkg-config), and the
 # two libraries the static rcnav_engine links privately (CHOLMOD, LAPACKE) as rcnav_dep::cholmod
 # and rcnav_dep::lapacke. Inside rcnavConfig.cmake a missing package makes find_package(rcnav) fail
 # with its name (find_dependency); in the build it is an error.
@@ -10,6 +11,7 @@ find_dependency(Eigen3 3.4 NO_MODULE)
 find_dependency(nlohmann_json 3.10)
 find_dependency(ZLIB)
 find_dependency(SQLite3)
+find_dependency(OpenSSL)
 find_dependency(PkgConfig)
 
 # a pkg-config module as the imported target PkgConfig::<prefix> (kept if the caller made it)

@@ -7,7 +7,8 @@
 # Configures build-fuzz (clang, RelWithDebInfo, -DRCNAV_FUZZ=ON, RCNAV_SANITIZE=address;undefined;
 # $RCNAV_FUZZ_BUILD_DIR to change it), builds only the fuzz targets (and the libraries they
 # link), and runs each on a copy of its seed corpus (tests/fuzz/corpus/<target>/, so the inputs
-# the run adds do not touch the tree) with the dictionary tests/fuzz/json.dict and
+# the run adds do not touch the tree) with the dictionary tests/fuzz/json.dict (table.dict for
+# fuzz_table) and
 #   -max_len=4096 -rss_limit_mb=2048 -timeout=10
 # (a size that is valid but allocates more than 2 GiB at parse time is a finding). A crash,
 # leak, timeout or out-of-memory leaves a reproducer in build-fuzz/fuzz-run/<target>/ whose path
@@ -17,7 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS="${1:-60}"
 BUILD_DIR="${RCNAV_FUZZ_BUILD_DIR:-build-fuzz}"
-TARGETS=(fuzz_job_request fuzz_configs)
+TARGETS=(fuzz_job_request fuzz_configs fuzz_table)
 
 command -v clang++ >/dev/null || { echo "fuzz: clang++ missing (scripts/setup.sh installs clang)" >&2; exit 2; }
 if [ ! -f "$BUILD_DIR/build.ninja" ]; then
@@ -43,8 +44,10 @@ for t in "${TARGETS[@]}"; do
   cp tests/fuzz/corpus/"$t"/* "$RUN/$t/corpus/"
   echo "fuzz: $t for $SECS s"
   set +e
+  dict=tests/fuzz/json.dict
+  [ "$t" = fuzz_table ] && dict=tests/fuzz/table.dict  # file formats, not JSON
   "$BUILD_DIR/tests/fuzz/$t" -max_total_time="$SECS" -max_len=4096 -rss_limit_mb=2048 -timeout=10 \
-    -dict=tests/fuzz/json.dict -artifact_prefix="$RUN/$t/" -print_final_stats=1 \
+    -dict="$dict" -artifact_prefix="$RUN/$t/" -print_final_stats=1 \
     "$RUN/$t/corpus" > "$RUN/$t/log" 2>&1
   rc=$?
   set -e

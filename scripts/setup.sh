@@ -7,7 +7,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git curl ca-certificates
   libeigen3-dev libspectra-dev libopenblas-dev liblapacke-dev libsuitesparse-dev
-  nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev
+  nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev libssl-dev
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
   # the peers' Python drivers of the side-by-side benchmarks (bench/peers_e4.sh)

@@ -3,7 +3,7 @@ file(GLOB RCNAV_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src
 add_library(rcnav_server STATIC ${RCNAV_SERVER_SOURCES})
 add_library(rcnav::server ALIAS rcnav_server)
 target_include_directories(rcnav_server PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(rcnav_server PUBLIC rcnav::exp rcnav::engine rcnav::sim PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads)
+target_link_libraries(rcnav_server PUBLIC rcnav::exp rcnav::engine rcnav::sim PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
 
 # The rcnav command-line program. Each subcommand lives in server/cli/cmd_*.cc and registers
 # itself (the sources are compiled into the executable, so static registration is kept).

@@ -222,5 +222,36 @@ expect_error 422 limit_exceeded steps POST /v1/jobs "{\"kind\": \"simulate\", \"
 grep -q 'max-job-work' "$WORK/body" && ok || bad "work limit message: $(cat "$WORK/body")"
 stop_server
 
+# ---- a user's dataset: `rcnav dataset import` and POST /v1/datasets agree on its id; a model
+# trained on its columns predicts them
+DATA2="$WORK/data2"
+"$PY" -c "
+import math
+print('t,u,y')
+for i in range(1200): print(f'{i},{math.sin(i*0.05):.17g},{math.sin((i+1)*0.05):.17g}')" > "$WORK/sine.csv"
+CLI_OUT="$("$BIN" dataset import "$WORK/sine.csv" --data-dir "$DATA2" --inputs u --outputs y 2>&1)"
+TABLE="${CLI_OUT%% *}"
+case "$CLI_OUT" in ds_*" imported: 1200 rows, columns t, u, y") ok ;; *) bad "dataset import: $CLI_OUT" ;; esac
+DATA="$DATA2" start_server
+"$BIN" dataset import "$WORK/sine.csv" --data-dir "$DATA2" > "$WORK/lock.txt" 2>&1 && bad "import beside a running server" ||
+  { grep -q "in use by another rcnav serve" "$WORK/lock.txt" && ok || bad "lock message: $(cat "$WORK/lock.txt")"; }
+expect 200 GET "/v1/datasets/$TABLE"; check "j['meta']['kind']=='table' and j['meta']['inputs']==['u']" "imported table"
+STATUS="$(curl -s -o "$WORK/body" -w '%{http_code}' -X POST -H 'Content-Type: text/csv' --data-binary @"$WORK/sine.csv" \
+  "$BASE/v1/datasets?inputs=u&outputs=y")"
+[ "$STATUS" = 200 ] && ok || bad "re-upload -> $STATUS: $(cat "$WORK/body")"
+check "j['id']=='$TABLE' and j['created']==False" "the upload finds the imported table by its content"
+submit "{\"kind\": \"train\", \"dataset\": \"$TABLE\", \"reservoir\": {\"size\": 30, \"seed\": 1}, \"washout\": 20, \"end\": 900}"
+wait_job "$JOB"; check "j['state']=='succeeded'" "train on the table"
+TMODEL="$(jget "j['metrics']['model']")"
+submit "{\"kind\": \"evaluate\", \"model\": \"$TMODEL\", \"dataset\": \"$TABLE\", \"begin\": 900}"
+wait_job "$JOB"; check "j['state']=='succeeded' and j['metrics']['nmse'] < 1e-3" "evaluate on the table"
+curl -s -o "$WORK/table.npz" "$BASE/v1/datasets/$TABLE/download"
+"$PY" -c "
+import numpy as np, json, sys
+z = np.load('$WORK/table.npz'); v = z['values']; m = json.loads(bytes(z['meta']))
+sys.exit(0 if v.shape == (1200, 3) and m['columns'] == ['t', 'u', 'y'] and abs(v[7, 1] - np.sin(0.35)) < 1e-15 else 1)" && ok ||
+  bad "download is not the table numpy reads"
+stop_server
+
 echo "smoke: $PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

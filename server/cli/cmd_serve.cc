@@ -46,6 +46,8 @@ const char* kUsage =
     "  --grace S            seconds running jobs may finish on shutdown (default 10)\n"
     "  --on-interrupted X   requeue | fail: jobs found running at start-up (default requeue)\n"
     "  --max-body BYTES     largest request body (default 4194304; 413 above)\n"
+    "  --max-dataset-bytes BYTES\n"
+    "                       largest dataset file POST /v1/datasets takes (default 268435456; 413 above)\n"
     "  --max-reservoir N    largest reservoir size (default 5000)\n"
     "  --max-steps N        largest steps per run (default 1000000)\n"
     "  --max-total-steps N  largest robots x steps of a simulate job (default 2000000)\n"
@@ -126,6 +128,8 @@ int serve_cmd(rcnav::cli::Args& args) {
   else if (policy == "fail") o.interrupted = server::InterruptedPolicy::kFail;
   else throw Error("--on-interrupted", "must be 'requeue' or 'fail'");
   o.limits.max_body_bytes = static_cast<std::size_t>(args.integer("max-body", static_cast<long long>(o.limits.max_body_bytes)));
+  o.limits.max_dataset_bytes = static_cast<std::size_t>(
+      args.integer("max-dataset-bytes", static_cast<long long>(o.limits.max_dataset_bytes)));
   o.limits.max_reservoir_size = static_cast<int>(args.integer("max-reservoir", o.limits.max_reservoir_size));
   o.limits.max_steps = args.integer("max-steps", o.limits.max_steps);
   o.limits.max_total_steps = args.integer("max-total-steps", o.limits.max_total_steps);

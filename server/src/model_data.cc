@@ -5,6 +5,8 @@
 
 #include "rcnav/server/job_configs.h"
 #include "rcnav/data/dataset_io.h"
+#include "rcnav/data/table.h"
+#include "rcnav/core/text.h"
 #include "rcnav/sim/environment.h"
 
 namespace rcnav::server {
@@ -13,6 +15,21 @@ ArtifactRecord need_artifact(Store& store, const std::string& table, const std::
   auto a = store.get_artifact(table, id);
   if (!a) throw Error(ErrorCode::kNotFound, field, "no " + table.substr(0, table.size() - 1) + " with id '" + id + "'");
   return *a;
+}
+
+bool is_table_dataset(const ArtifactRecord& dataset) { return dataset.meta.value("kind", "") == "table"; }
+
+std::vector<std::string> table_columns_of(const ArtifactRecord& dataset, const std::vector<std::string>& names,
+                                          const std::string& field) {
+  const auto columns = dataset.meta.at("columns").get<std::vector<std::string>>();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (std::find(columns.begin(), columns.end(), names[i]) == columns.end()) {
+      std::string list;
+      for (std::size_t k = 0; k < columns.size() && k < 40; ++k) list += (k ? ", " : "") + columns[k];
+      throw Error(field + "[" + std::to_string(i) + "]",
+                  "dataset " + dataset.id + " has no column '" + printable(names[i], 60) + "' (its columns: " + list + ")");
+    }
+  return names;
 }
 
 data::ChannelMatrixOptions channel_options(const std::string& environment) {
@@ -44,7 +61,17 @@ LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vec
                      const std::vector<std::string>& outputs, std::int64_t begin, std::int64_t end,
                      const std::vector<int>& broken_sensors) {
   LoadedRows l;
-  l.ds = data::read_dataset(store.dataset_path(dataset_id));
+  const std::string path = store.dataset_path(dataset_id);
+  if (data::is_table_file(path)) {
+    if (!broken_sensors.empty())
+      throw Error("broken_sensors", "applies to a recorded robot dataset; dataset " + dataset_id + " is a table of columns");
+    const data::Table t = data::read_table(path);
+    const auto b = static_cast<std::size_t>(begin), e = static_cast<std::size_t>(end);
+    if (!inputs.empty()) l.u = data::table_columns(t, inputs, b, e, "inputs");
+    l.y = data::table_columns(t, outputs, b, e, "outputs");
+    return l;  // no environment, no pose box
+  }
+  l.ds = data::read_dataset(path);
   if (!broken_sensors.empty()) data::mask_sensors(l.ds, broken_sensors);
   data::ChannelMatrixOptions o = channel_options(l.ds.environment);
   l.pose = pose_json(*o.pose);
@@ -67,7 +94,7 @@ Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& name
 Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, const Json& pose) {
   auto ix = std::find(names.begin(), names.end(), "x_norm");
   auto iy = std::find(names.begin(), names.end(), "y_norm");
-  if (ix == names.end() || iy == names.end()) return Json();
+  if (ix == names.end() || iy == names.end() || pose.is_null()) return Json();
   data::PoseTransform t = data::pose_transform_from_json(pose, "pose");
   std::vector<double> x, y;
   for (Eigen::Index i = 0; i < m.rows(); ++i) {

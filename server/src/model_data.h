@@ -18,11 +18,18 @@ namespace rcnav::server {
 // the artifact, or Error(kNotFound, field, "no <what> with id '<id>'")
 ArtifactRecord need_artifact(Store& store, const std::string& table, const std::string& field, const std::string& id);
 
+// a user's dataset (POST /v1/datasets: named columns), not a recorded robot run
+bool is_table_dataset(const ArtifactRecord& dataset);
+// `names` checked against a table dataset's columns (Error naming field[i]); returns them
+std::vector<std::string> table_columns_of(const ArtifactRecord& dataset, const std::vector<std::string>& names,
+                                          const std::string& field);
+
 // channel_matrix options of an environment: x_norm / y_norm over its box, one-hot widths from it
 data::ChannelMatrixOptions channel_options(const std::string& environment);
 Json pose_json(const data::PoseTransform& p);
 
-// A stored dataset and its input / output matrices over rows [begin, end).
+// A stored dataset and its input / output matrices over rows [begin, end). A table dataset's
+// columns are taken by name (no environment: ds.environment is empty, pose null).
 struct LoadedRows {
   data::Dataset ds;
   data::ChannelMatrix u, y;

@@ -13,7 +13,8 @@ namespace rcnav::server {
 bool StoredModel::operator==(const StoredModel& o) const {
   return reservoir.to_json() == o.reservoir.to_json() && features.to_json() == o.features.to_json() &&
          inputs == o.inputs && outputs == o.outputs && output_columns == o.output_columns &&
-         environment == o.environment && pose == o.pose && dataset_rows == o.dataset_rows;
+         environment == o.environment && pose == o.pose && dataset_rows == o.dataset_rows &&
+         table_dataset == o.table_dataset;
 }
 
 namespace {
@@ -38,6 +39,11 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
   if (recorded != m.environment)
     throw Error("dataset", "was recorded in environment '" + recorded + "' but the model was trained in '" +
                                m.environment + "'");
+  m.table_dataset = is_table_dataset(ds);
+  if (m.table_dataset) {  // the model's columns, by name
+    table_columns_of(ds, m.inputs, "dataset");
+    table_columns_of(ds, m.outputs, "dataset");
+  }
   return m;
 }
 
@@ -81,6 +87,8 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   if (c.free_run) check_generative(c.stored, "mode", "evaluate in free run");
   r.get("warmup", c.warmup);
   r.get("broken_sensors", c.broken_sensors);
+  if (c.stored.table_dataset && !c.broken_sensors.empty())
+    throw Error("broken_sensors", "applies to a recorded robot dataset; dataset " + c.dataset + " is a table of columns");
   c.state_noise = read_state_noise(r);
   read_row_range(r, c.stored.dataset_rows, c.begin, c.end);
   r.finish();

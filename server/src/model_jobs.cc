@@ -65,13 +65,24 @@ TrainJob TrainJob::from_json(const Json& body, const JobContext& ctx) {
   const ArtifactRecord ds = need_artifact(ctx.store, "datasets", "dataset", c.dataset);
   c.dataset_rows = ds.meta.at("steps").get<std::int64_t>();
   c.environment = ds.meta.at("environment").get<std::string>();
+  const bool table = is_table_dataset(ds);
+  if (table) {  // a user's dataset: columns by name, the roles given at upload by default
+    c.inputs = ds.meta.value("inputs", std::vector<std::string>{});
+    c.outputs = ds.meta.value("outputs", std::vector<std::string>{});
+  }
   r.get("inputs", c.inputs);
   r.get("outputs", c.outputs);
   check_limit("inputs", static_cast<double>(c.inputs.size()), lim.max_channels, "channels");
   check_limit("outputs", static_cast<double>(c.outputs.size()), lim.max_channels, "channels");
-  if (c.outputs.empty()) throw Error("outputs", "needs at least one channel");
-  c.input_columns = channel_columns_of(c.inputs, c.environment, "inputs");
-  c.output_columns = channel_columns_of(c.outputs, c.environment, "outputs");
+  if (c.outputs.empty())
+    throw Error("outputs", table ? "needs at least one column (the dataset names none as outputs)" : "needs at least one channel");
+  if (table) {
+    c.input_columns = table_columns_of(ds, c.inputs, "inputs");
+    c.output_columns = table_columns_of(ds, c.outputs, "outputs");
+  } else {
+    c.input_columns = channel_columns_of(c.inputs, c.environment, "inputs");
+    c.output_columns = channel_columns_of(c.outputs, c.environment, "outputs");
+  }
 
   Json res_json = Json::object();
   if (const Json* p = r.find("reservoir")) {

@@ -115,6 +115,34 @@ Json openapi_document() {
   resource("experiments", "Experiment", "bundled experiment presets", false);
   resource("datasets", "Artifact", "stored datasets", true);
   resource("models", "Artifact", "stored models", true);
+  Json upload = op("Import a dataset file (the body: CSV with a header, .npy or .npz; content-addressed: the same "
+                   "table and roles give the same id, 200 instead of 201)",
+                   {{"201", json_response("stored", ref("Artifact"))},
+                    {"200", json_response("already stored under this id", ref("Artifact"))},
+                    {"400", error_response("a malformed file (field body: the line, column or byte) or query")},
+                    {"413", error_response("over --max-dataset-bytes")},
+                    {"415", error_response("text/plain or a form type: send text/csv or application/octet-stream")},
+                    {"507", error_response("the data directory's device is full")}},
+                   Json::array({query_param("format", "string", "csv | npy | npz (default: from the first bytes)"),
+                                query_param("columns", "string", "comma-separated names of a .npy's columns"),
+                                query_param("inputs", "string", "comma-separated input columns (the train job's default)"),
+                                query_param("outputs", "string", "comma-separated output columns (the train job's default)"),
+                                query_param("sequence", "string", "a column of sequence / episode ids"),
+                                query_param("name", "string", "a label")}));
+  upload["requestBody"] = {{"required", true},
+                           {"content", {{"text/csv", {{"schema", {{"type", "string"}}}}},
+                                        {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}}}};
+  paths["/v1/datasets"]["post"] = upload;
+  paths["/v1/datasets/{id}"]["delete"] =
+      op("Delete a dataset (its file and row)", {{"200", json_response("deleted", {{"type", "object"}})},
+                                                 {"404", error_response("unknown id")},
+                                                 {"409", error_response("a queued or running job uses it")}},
+         Json::array({path_param("id", "dataset id")}));
+  paths["/v1/datasets/{id}/download"]["get"] =
+      op("The stored dataset as an .npz (np.load reads it: a table's values and meta, or a robot run's channels)",
+         {{"200", {{"description", "the file"}, {"content", {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}}}}},
+          {"404", error_response("unknown id")}},
+         Json::array({path_param("id", "dataset id")}));
 
   Json schemas = Json::object();
   schemas["Error"] = {{"type", "object"},

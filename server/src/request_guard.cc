@@ -108,10 +108,10 @@ httplib::Server::HandlerResponse Service::Impl::guard(const Request& req, Respon
       res.set_header("Connection", "close");
       return refuse(res, 400, "bad_request", "Content-Length is not a number", "Content-Length");
     }
-    if (std::stoull(length) > opt.limits.max_body_bytes) {
+    const std::size_t cap = body_limit(req);
+    if (std::stoull(length) > cap) {
       res.set_header("Connection", "close");
-      return refuse(res, 413, "payload_too_large",
-                    "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
+      return refuse(res, 413, "payload_too_large", "the body exceeds the limit of " + std::to_string(cap) + " bytes", "body");
     }
   }
   if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && length.empty() && !chunked) {
@@ -124,12 +124,20 @@ httplib::Server::HandlerResponse Service::Impl::guard(const Request& req, Respon
     std::string type = lower(req.get_header_value("Content-Type"));
     type = type.substr(0, type.find(';'));
     type.erase(std::remove(type.begin(), type.end(), ' '), type.end());
-    if (type != "application/json") {
+    // a dataset file: any type a browser form or a foreign page cannot send without asking first
+    // (text/plain and the form types are what a cross-site request can send); else JSON
+    const bool upload = is_dataset_upload(req);
+    const bool refused = upload ? (type == "text/plain" || type == "application/x-www-form-urlencoded" ||
+                                   type == "multipart/form-data" || type.empty())
+                                : type != "application/json";
+    if (refused) {
       res.set_header("Connection", "close");
+      const std::string got = "(got '" + printable(req.get_header_value("Content-Type"), 100) + "'; with curl: ";
       return refuse(res, 415, "unsupported_media_type",
-                    "the body must be sent as 'Content-Type: application/json' (got '" +
-                        printable(req.get_header_value("Content-Type"), 100) +
-                        "'; with curl: -H 'Content-Type: application/json' or --json)",
+                    upload ? "send a dataset file as 'Content-Type: text/csv' or 'application/octet-stream' " + got +
+                                 "--data-binary @FILE -H 'Content-Type: application/octet-stream')"
+                           : "the body must be sent as 'Content-Type: application/json' " + got +
+                                 "-H 'Content-Type: application/json' or --json)",
                     "Content-Type");
     }
   }

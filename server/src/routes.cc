@@ -1,9 +1,13 @@
 // The API routes (service.h lists them): jobs, resources, health, metrics, OpenAPI and the page.
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <memory>
 #include <regex>
 #include <set>
 
+#include "rcnav/server/dataset_import.h"
+#include "rcnav/server/job_configs.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/environment.h"
 #include "http_pool.h"
@@ -18,10 +22,12 @@ namespace {
 
 // Strict query strings: only the named parameters, each at most once.
 struct Query {
-  Query(const Request& req, std::initializer_list<const char*> allowed) : req_(req) {
+  // post_query: a POST that takes query parameters (its body is a file, never a form: the guard
+  // refuses form bodies on that route)
+  Query(const Request& req, std::initializer_list<const char*> allowed, bool post_query = false) : req_(req) {
     std::set<std::string> ok(allowed.begin(), allowed.end());
     // a POST body sent as a form is parsed into params too: only the URL's query counts here
-    if (req.method == "POST") {
+    if (req.method == "POST" && !post_query) {
       if (req.target.find('?') != std::string::npos) throw Error("query", "query parameters are not accepted here");
       return;
     }
@@ -56,7 +62,10 @@ const std::vector<std::pair<std::string, std::regex>>& route_patterns() {
       {"GET POST", std::regex("/v1/jobs")},
       {"GET DELETE", std::regex("/v1/jobs/[^/]+")},
       {"GET", std::regex("/v1/jobs/[^/]+/result")},
-      {"GET", std::regex("/v1/(environments|experiments|datasets|models)(/[^/]+)?")},
+      {"GET POST", std::regex("/v1/datasets")},
+      {"GET DELETE", std::regex("/v1/datasets/[^/]+")},
+      {"GET", std::regex("/v1/datasets/[^/]+/download")},
+      {"GET", std::regex("/v1/(environments|experiments|models)(/[^/]+)?")},
   };
   return p;
 }
@@ -234,6 +243,68 @@ void Service::Impl::routes() {
         return;
       }
     throw Error(ErrorCode::kNotFound, "name", "no experiment preset named '" + name + "'");
+  }));
+  // a user's dataset file: the body is the file (CSV, .npy, .npz), streamed under
+  // --max-dataset-bytes; roles and names in the query; content-addressed (dataset_import.h)
+  http.Post("/v1/datasets", [this](const Request& req, Response& res, const httplib::ContentReader& reader) {
+    wrap([&](const Request& req, Response& res) {
+      Query q(req, {"format", "columns", "inputs", "outputs", "sequence", "name"}, true);
+      DatasetImport o;
+      if (std::string f = q.str("format"); !f.empty()) o.format = data::parse_table_format(f, "format");
+      o.columns = split_names(q.str("columns"));
+      o.inputs = split_names(q.str("inputs"));
+      o.outputs = split_names(q.str("outputs"));
+      o.sequence = q.str("sequence");
+      o.name = q.str("name");
+      check_limit("inputs", static_cast<double>(o.inputs.size()), opt.limits.max_channels, "columns");
+      check_limit("outputs", static_cast<double>(o.outputs.size()), opt.limits.max_channels, "columns");
+      if (jobs.health().degraded() || store.free_bytes() < static_cast<std::uint64_t>(opt.min_free_bytes))
+        throw HttpError(507, "storage_full", "the data directory's device is (nearly) full: no dataset can be stored", "body");
+      const std::string body = read_body(reader, res, opt.limits.max_dataset_bytes);
+      data::TableReadOptions caps;
+      caps.max_values = std::max<std::size_t>(1, opt.limits.max_dataset_bytes / 2);  // a value is >= 2 bytes of CSV
+      ImportedDataset d = import_dataset(store, body, o, caps);
+      res.set_header("Location", "/v1/datasets/" + d.artifact.id);
+      Json j = artifact_json("datasets", d.artifact);
+      j["created"] = d.created;
+      send_json(res, d.created ? 201 : 200, j);
+    })(req, res);
+  });
+  http.Get(R"(/v1/datasets/([^/]+)/download)", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    const std::string id = req.matches[1];
+    if (!store.get_artifact("datasets", id))
+      throw Error(ErrorCode::kNotFound, "id", "no dataset with id '" + printable(id, 60) + "'");
+    const std::string path = store.dataset_path(id);
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec) throw Error(ErrorCode::kNotFound, "id", "the file of dataset '" + printable(id, 60) + "' is missing");
+    auto file = std::make_shared<std::ifstream>(path, std::ios::binary);
+    if (!*file) throw Error(ErrorCode::kIo, "id", "cannot open the file of dataset '" + printable(id, 60) + "'");
+    res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".npz\"");
+    res.set_header("Cache-Control", "no-store");
+    res.set_content_provider(static_cast<std::size_t>(size), "application/octet-stream",
+                             [file](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                               std::vector<char> buf(std::min<std::size_t>(length, 1u << 20));
+                               file->seekg(static_cast<std::streamoff>(offset));
+                               file->read(buf.data(), static_cast<std::streamsize>(buf.size()));
+                               const auto got = static_cast<std::size_t>(file->gcount());
+                               if (got == 0) return false;
+                               return sink.write(buf.data(), got);
+                             });
+  }));
+  http.Delete(R"(/v1/datasets/([^/]+))", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    const std::string id = req.matches[1];
+    if (!store.get_artifact("datasets", id))
+      throw Error(ErrorCode::kNotFound, "id", "no dataset with id '" + printable(id, 60) + "'");
+    for (JobState st : {JobState::kQueued, JobState::kRunning})
+      for (const JobRecord& j : store.list_jobs(st, 1 << 20, 0))
+        if (j.request.is_object() && j.request.value("dataset", "") == id)
+          throw HttpError(409, "conflict", "job " + j.id + " (" + job_state_name(st) + ") uses this dataset; cancel it or wait", "id");
+    if (!store.delete_artifact("datasets", id))
+      throw Error(ErrorCode::kNotFound, "id", "no dataset with id '" + printable(id, 60) + "'");
+    send_json(res, 200, {{"id", id}, {"deleted", true}});
   }));
   for (std::string kind : {"datasets", "models"}) {
     http.Get("/v1/" + kind, wrap([this, kind](const Request& req, Response& res) {

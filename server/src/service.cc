@@ -6,6 +6,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -42,6 +43,7 @@ void ServiceOptions::validate() const {
   if (retry_after_s < 1) throw Error("retry_after_s", "must be >= 1");
   if (!(shutdown_grace_s >= 0)) throw Error("shutdown_grace_s", "must be >= 0");
   if (limits.max_body_bytes < 1024) throw Error("limits.max_body_bytes", "must be >= 1024");
+  if (limits.max_dataset_bytes < 1024) throw Error("limits.max_dataset_bytes", "must be >= 1024");
   if (limits.max_reservoir_size < 1) throw Error("limits.max_reservoir_size", "must be >= 1");
   if (limits.max_steps < 1) throw Error("limits.max_steps", "must be >= 1");
   if (limits.max_total_steps < 1) throw Error("limits.max_total_steps", "must be >= 1");
@@ -128,11 +130,20 @@ Json Service::Impl::body_json(const std::string& body) {
   return j;
 }
 
-std::string Service::Impl::read_body(const httplib::ContentReader& reader, Response& res) {
+bool Service::Impl::is_dataset_upload(const Request& req) const {
+  return req.method == "POST" && req.path == "/v1/datasets";
+}
+
+std::size_t Service::Impl::body_limit(const Request& req) const {
+  return is_dataset_upload(req) ? opt.limits.max_dataset_bytes : opt.limits.max_body_bytes;
+}
+
+std::string Service::Impl::read_body(const httplib::ContentReader& reader, Response& res, std::size_t cap) {
+  if (cap == 0) cap = opt.limits.max_body_bytes;
   std::string body;
   bool too_big = false;
   bool ok = reader([&](const char* data, std::size_t n) {
-    if (body.size() + n > opt.limits.max_body_bytes) {
+    if (body.size() + n > cap) {
       too_big = true;  // stop reading: a chunked body is capped while it streams
       return false;
     }
@@ -141,8 +152,7 @@ std::string Service::Impl::read_body(const httplib::ContentReader& reader, Respo
   });
   if (too_big || !ok) res.set_header("Connection", "close");  // the rest of the body is not read
   if (too_big)
-    throw HttpError(413, "payload_too_large",
-                    "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
+    throw HttpError(413, "payload_too_large", "the body exceeds the limit of " + std::to_string(cap) + " bytes", "body");
   if (!ok) throw HttpError(400, "bad_request", "the body could not be read (cut short or badly chunked)", "body");
   return body;
 }
@@ -165,7 +175,7 @@ void Service::Impl::install() {
     return p;
   };
   http.set_socket_options(exclusive_socket_options);
-  http.set_payload_max_length(opt.limits.max_body_bytes);
+  http.set_payload_max_length(std::max(opt.limits.max_body_bytes, opt.limits.max_dataset_bytes));  // per route: body_limit
   http.set_read_timeout(opt.read_timeout_s, 0);
   http.set_write_timeout(opt.write_timeout_s, 0);
   http.set_keep_alive_max_count(static_cast<std::size_t>(opt.keep_alive_max_requests));
@@ -196,8 +206,8 @@ void Service::Impl::install() {
         send_error(res, 404, "not_found", "no route " + printable(req.method, 20) + " " + path);
       } else if (res.status == 413) {
         res.set_header("Connection", "close");
-        send_error(res, 413, "payload_too_large",
-                   "the body exceeds the limit of " + std::to_string(opt.limits.max_body_bytes) + " bytes", "body");
+        send_error(res, 413, "payload_too_large", "the body exceeds the limit of " + std::to_string(body_limit(req)) + " bytes",
+                   "body");
       } else {
         send_error(res, res.status, res.status >= 500 ? "internal" : "bad_request", "HTTP " + std::to_string(res.status));
       }

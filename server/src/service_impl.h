@@ -79,8 +79,11 @@ struct Service::Impl {
   Handler wrap(Handler fn);
   // Host, Origin, CORS, body framing and type, token: Handled when refused (request_guard.cc)
   httplib::Server::HandlerResponse guard(const Request& req, Response& res);
-  // a body read while it streams, at most limits.max_body_bytes (HttpError 413 above)
-  std::string read_body(const httplib::ContentReader& reader, Response& res);
+  // a body read while it streams, at most `cap` bytes (0: limits.max_body_bytes; HttpError 413 above)
+  std::string read_body(const httplib::ContentReader& reader, Response& res, std::size_t cap = 0);
+  // POST /v1/datasets: a file, not JSON, under limits.max_dataset_bytes
+  bool is_dataset_upload(const Request& req) const;
+  std::size_t body_limit(const Request& req) const;
   // the request body as a JSON object (parse_json refuses deep nesting while it parses)
   Json body_json(const std::string& body);
   // timeouts, auth, error handlers, logging, then routes()

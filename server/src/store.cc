@@ -367,6 +367,21 @@ int Store::delete_artifacts_of_job(const std::string& job_id) {
   return n;
 }
 
+bool Store::delete_artifact(const std::string& table, const std::string& id) {
+  RCNAV_ASSERT(table == "datasets" || table == "models");
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    Stmt s(db_, ("DELETE FROM " + table + " WHERE id=?1").c_str());
+    s.text(1, id);
+    s.step();
+    if (sqlite3_changes(db_) == 0) return false;
+  }
+  // the row first: a file without a row is an orphan the next start removes, never the reverse
+  std::error_code ec;
+  fs::remove_all(table == "datasets" ? dataset_path(id) : model_path(id), ec);
+  return true;
+}
+
 int Store::remove_orphan_files() {
   int n = 0;
   for (const char* table : {"datasets", "models"}) {

@@ -1,12 +1,14 @@
-# Fuzz entry points (LLVMFuzzerTestOneInput) of the request-body and config readers.
-#   RCNAV_FUZZ=ON (clang): fuzz_job_request and fuzz_configs, libFuzzer programs (scripts/fuzz.sh)
-#   otherwise, with the tests: fuzz_job_request_replay and fuzz_configs_replay, the same entry
+# Fuzz entry points (LLVMFuzzerTestOneInput) of the request-body, config and dataset-file readers.
+#   RCNAV_FUZZ=ON (clang): fuzz_job_request, fuzz_configs and fuzz_table, libFuzzer programs
+#     (scripts/fuzz.sh)
+#   otherwise, with the tests: fuzz_<target>_replay, the same entry
 #     points with replay_main.cc, and the ctest fuzz_corpus_replay that runs them over
 #     corpus/<target>/, so the corpus (and every finding added to it) is a regression suite of
 #     the normal build too.
-set(RCNAV_FUZZ_TARGETS fuzz_job_request fuzz_configs)
+set(RCNAV_FUZZ_TARGETS fuzz_job_request fuzz_configs fuzz_table)
 set(_fuzz_libs_fuzz_job_request rcnav::server rcnav::exp rcnav::engine rcnav::sim)
 set(_fuzz_libs_fuzz_configs rcnav::exp rcnav::engine rcnav::sim)
+set(_fuzz_libs_fuzz_table rcnav::data)
 
 foreach(t IN LISTS RCNAV_FUZZ_TARGETS)
   if(RCNAV_FUZZ)

@@ -2,12 +2,15 @@
 
 #include <zlib.h>
 
+#include <charconv>
 #include <cstring>
 #include <cerrno>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "rcnav/core/error.h"
+#include "rcnav/core/text.h"
 
 namespace rcnav {
 
@@ -143,16 +146,26 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
   else if (descr == "<i4") a.dtype = DType::kI32;
   else if (descr == "<i8") a.dtype = DType::kI64;
   else if (descr == "|u1" || descr == "|b1") a.dtype = DType::kU8;
-  else throw Error(what, "unsupported dtype '" + descr + "'");
+  else throw Error(what, "unsupported dtype '" + printable(descr, 40) + "' (rcnav reads <f4, <f8, <i4, <i8, |u1, |b1)");
   std::stringstream ss(shape);
   std::string tok;
+  std::size_t elements = 1;
   while (std::getline(ss, tok, ',')) {
-    std::size_t i = tok.find_first_not_of(' ');
+    const std::size_t i = tok.find_first_not_of(' '), j = tok.find_last_not_of(' ');
     if (i == std::string::npos) continue;
-    a.shape.push_back(static_cast<std::size_t>(std::stoull(tok.substr(i))));
+    std::size_t d = 0;
+    const char* first = tok.data() + i;
+    const char* last = tok.data() + j + 1;
+    auto [ptr, ec] = std::from_chars(first, last, d);
+    if (ec != std::errc() || ptr != last) throw Error(what, "malformed npy shape '" + printable(shape, 60) + "'");
+    // a shape whose byte count overflows cannot match any file
+    if (d != 0 && elements > std::numeric_limits<std::size_t>::max() / d / dtype_size(a.dtype))
+      throw Error(what, "npy shape (" + printable(shape, 60) + ") is too large");
+    elements *= d;
+    a.shape.push_back(d);
   }
-  std::size_t n = a.size() * dtype_size(a.dtype);
-  if (b.size() < off + hlen + n) throw Error(what, "truncated .npy data");
+  std::size_t n = elements * dtype_size(a.dtype);
+  if (b.size() - (off + hlen) < n) throw Error(what, "truncated .npy data");
   a.data.assign(b.begin() + static_cast<std::ptrdiff_t>(off + hlen),
                 b.begin() + static_cast<std::ptrdiff_t>(off + hlen + n));
   if (fortran == "True" && a.shape.size() == 2) {
@@ -232,8 +245,9 @@ void write_npz(const std::string& path, const std::map<std::string, NpyArray>& a
   write_file(path, out);
 }
 
-std::map<std::string, NpyArray> read_npz(const std::string& path) {
-  std::string z = read_file(path);
+std::map<std::string, NpyArray> read_npz(const std::string& path) { return parse_npz(read_file(path), path); }
+
+std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::string& path, std::size_t max_member_bytes) {
   // find the end-of-central-directory record
   if (z.size() < 22) throw Error(path, "not a .npz (ZIP) file");
   std::size_t eocd = std::string::npos;
@@ -250,30 +264,40 @@ std::map<std::string, NpyArray> read_npz(const std::string& path) {
     std::uint32_t csize = get32(z, p + 20), usize = get32(z, p + 24);
     std::uint32_t nlen = get16(z, p + 28), xlen = get16(z, p + 30), clen = get16(z, p + 32);
     std::uint32_t loff = get32(z, p + 42);
+    if (p + 46 + nlen > z.size()) throw Error(path, "corrupt ZIP central directory");
     std::string name = z.substr(p + 46, nlen);
     p += 46 + nlen + xlen + clen;
-    if (loff + 30 > z.size()) throw Error(path, "corrupt ZIP entry " + name);
-    std::size_t data = loff + 30 + get16(z, loff + 26) + get16(z, loff + 28);
-    if (data + csize > z.size()) throw Error(path, "truncated ZIP entry " + name);
+    if (csize == 0xFFFFFFFFu || usize == 0xFFFFFFFFu || loff == 0xFFFFFFFFu)
+      throw Error(path, "ZIP64 member " + printable(name, 60) + " (over 4 GiB) is not supported");
+    if (usize > max_member_bytes)
+      throw Error(ErrorCode::kLimit, path,
+                  "member " + printable(name, 60) + " unpacks to " + std::to_string(usize) + " bytes, over the limit of " +
+                      std::to_string(max_member_bytes));
+    if (static_cast<std::size_t>(loff) + 30 > z.size() || get32(z, loff) != 0x04034b50)
+      throw Error(path, "corrupt ZIP entry " + printable(name, 60));
+    std::size_t data = static_cast<std::size_t>(loff) + 30 + get16(z, loff + 26) + get16(z, loff + 28);
+    if (data > z.size() || z.size() - data < csize) throw Error(path, "truncated ZIP entry " + printable(name, 60));
     std::string body;
     if (method == 0) {
+      if (csize != usize) throw Error(path, "corrupt stored ZIP entry " + printable(name, 60));
       body = z.substr(data, csize);
     } else if (method == 8) {
       body.resize(usize);
       z_stream s{};
-      s.next_in = reinterpret_cast<Bytef*>(z.data() + data);
+      s.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(z.data() + data));  // zlib does not write its input
       s.avail_in = csize;
       s.next_out = reinterpret_cast<Bytef*>(body.data());
       s.avail_out = usize;
       if (inflateInit2(&s, -MAX_WBITS) != Z_OK) throw Error(path, "inflate failed");
       int rc = inflate(&s, Z_FINISH);
+      const std::size_t produced = s.total_out;
       inflateEnd(&s);
-      if (rc != Z_STREAM_END) throw Error(path, "corrupt deflated entry " + name);
+      if (rc != Z_STREAM_END || produced != usize) throw Error(path, "corrupt deflated entry " + printable(name, 60));
     } else {
-      throw Error(path, "unsupported ZIP compression method in " + name);
+      throw Error(path, "unsupported ZIP compression method in " + printable(name, 60));
     }
     if (name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0) name.resize(name.size() - 4);
-    out[name] = parse_npy(body, path + ":" + name);
+    out[name] = parse_npy(body, path + ":" + printable(name, 60));
   }
   return out;
 }

@@ -56,6 +56,10 @@ NpyArray read_npy(const std::string& path);
 // .npz: name -> array (names without the .npy suffix)
 void write_npz(const std::string& path, const std::map<std::string, NpyArray>& arrays);
 std::map<std::string, NpyArray> read_npz(const std::string& path);
+// the bytes of an .npz (stored or deflated members; `what` names it in errors); a member that
+// unpacks to more than max_member_bytes is Error(kLimit) before it is unpacked
+std::map<std::string, NpyArray> parse_npz(const std::string& bytes, const std::string& what,
+                                          std::size_t max_member_bytes = static_cast<std::size_t>(-1));
 
 template <class T>
 NpyArray NpyArray::from(const T* values, std::vector<std::size_t> shape) {

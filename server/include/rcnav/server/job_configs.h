@@ -78,6 +78,7 @@ struct StoredModel {
   std::string environment;
   Json pose;                                 // the x_norm / y_norm box
   std::int64_t dataset_rows = 0;             // rows of the dataset the job runs on
+  bool table_dataset = false;                // the dataset is a user's table of columns
   bool operator==(const StoredModel& o) const;
 };
 

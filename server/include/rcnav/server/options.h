@@ -16,6 +16,7 @@ namespace rcnav::server {
 // Resource caps applied to every submitted job.
 struct Limits {
   std::size_t max_body_bytes = 4u << 20;  // largest request body (413 above)
+  std::size_t max_dataset_bytes = 256u << 20;  // largest dataset file of POST /v1/datasets (413 above)
   int max_reservoir_size = 5000;          // largest reservoir N in a train/experiment job
   std::int64_t max_steps = 1'000'000;     // largest number of raw simulator / reservoir steps per run
                                           // (simulate, train/evaluate rows, dream, an experiment's simulation.steps)

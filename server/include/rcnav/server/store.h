@@ -99,6 +99,8 @@ class Store {
   std::optional<ArtifactRecord> get_artifact(const std::string& table, const std::string& id);
   std::vector<ArtifactRecord> list_artifacts(const std::string& table, int limit, int offset);
   std::int64_t count_artifacts(const std::string& table);
+  // one dataset or model, its row then its file; false when there is no such row
+  bool delete_artifact(const std::string& table, const std::string& id);
   // every dataset and model a job made: files and rows (a failed, cancelled or interrupted job
   // leaves none); returns how many
   int delete_artifacts_of_job(const std::string& job_id);

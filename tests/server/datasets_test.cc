@@ -1,0 +1,177 @@
+// Users' datasets through the service: POST /v1/datasets (CSV, .npy, .npz), content-addressed
+// ids, download, delete, and train / evaluate / dream on a table of columns.
+#include <cmath>
+#include <sstream>
+
+#include "rcnav/core/npy.h"
+#include "rcnav/data/table.h"
+#include "server_fixture.h"
+
+namespace rcnav::server::testing {
+namespace {
+
+void expect_error(const httplib::Result& r, int status, const std::string& code, const std::string& field,
+                  const std::string& message_part = "") {
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, status) << r->body;
+  Json j = Json::parse(r->body);
+  EXPECT_EQ(j["error"].value("code", "?"), code) << r->body;
+  EXPECT_EQ(j["error"].value("field", "?"), field) << r->body;
+  if (!message_part.empty()) {
+    EXPECT_NE(j["error"].value("message", "").find(message_part), std::string::npos) << r->body;
+  }
+}
+
+// u = sin(0.05 t), y = u one step later: a generator a feedback reservoir learns
+std::string sine_csv(int rows) {
+  std::ostringstream s;
+  s << "t,u,y\n";
+  s.precision(17);
+  for (int t = 0; t < rows; ++t) s << t << "," << std::sin(0.05 * t) << "," << std::sin(0.05 * (t + 1)) << "\n";
+  return s.str();
+}
+
+httplib::Result upload(TestServer& s, const std::string& query, const std::string& body,
+                       const std::string& type = "text/csv") {
+  return s.client->Post(("/v1/datasets" + query).c_str(), body, type.c_str());
+}
+
+TEST(Datasets, CsvUploadIsContentAddressedDownloadableAndDeletable) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string csv = sine_csv(300);
+  auto r = upload(s, "?inputs=u&outputs=y&name=sine", csv);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  Json d = Json::parse(r->body);
+  const std::string id = d["id"];
+  EXPECT_EQ(id.rfind("ds_", 0), 0u);
+  EXPECT_EQ(id.size(), 19u);
+  EXPECT_TRUE(d["created"].get<bool>());
+  EXPECT_EQ(r->get_header_value("Location"), "/v1/datasets/" + id);
+  EXPECT_EQ(d["meta"]["columns"], Json({"t", "u", "y"}));
+  EXPECT_EQ(d["meta"]["rows"], 300);
+  EXPECT_EQ(d["meta"]["inputs"], Json({"u"}));
+  EXPECT_EQ(d["meta"]["name"], "sine");
+  EXPECT_EQ(d["meta"]["sha256"].get<std::string>().substr(0, 16), id.substr(3));
+  // the same bytes and roles: the same id, nothing new stored
+  r = upload(s, "?inputs=u&outputs=y&name=sine", csv);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(Json::parse(r->body)["id"], id);
+  EXPECT_FALSE(Json::parse(r->body)["created"].get<bool>());
+  // other roles: another dataset
+  r = upload(s, "?inputs=t&outputs=y", csv);
+  ASSERT_EQ(r->status, 201) << r->body;
+  EXPECT_NE(Json::parse(r->body)["id"], id);
+  EXPECT_EQ(s.get_json("/v1/datasets")["total"], 2);
+  // the download is the stored table, readable as an .npz (what numpy reads)
+  auto dl = s.client->Get(("/v1/datasets/" + id + "/download").c_str());
+  ASSERT_TRUE(dl);
+  ASSERT_EQ(dl->status, 200);
+  EXPECT_EQ(dl->get_header_value("Content-Type"), "application/octet-stream");
+  EXPECT_NE(dl->get_header_value("Content-Disposition").find(id + ".npz"), std::string::npos);
+  auto z = parse_npz(dl->body, "download");
+  ASSERT_EQ(z.at("values").shape, (std::vector<std::size_t>{300, 3}));
+  const std::vector<double> v = z.at("values").to_doubles();
+  EXPECT_EQ(v[3 * 7 + 1], std::sin(0.05 * 7));  // %.17g in the CSV reads back to the same double
+  // delete: gone from the list, the file and its routes
+  auto del = s.client->Delete(("/v1/datasets/" + id).c_str());
+  ASSERT_TRUE(del);
+  EXPECT_EQ(del->status, 200) << del->body;
+  EXPECT_EQ(s.get_json("/v1/datasets")["total"], 1);
+  s.get_json("/v1/datasets/" + id, 404);
+  expect_error(s.client->Get(("/v1/datasets/" + id + "/download").c_str()), 404, "not_found", "id");
+  expect_error(s.client->Delete(("/v1/datasets/" + id).c_str()), 404, "not_found", "id");
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::path(dir.str()) / "datasets" / (id + ".npz")));
+}
+
+TEST(Datasets, NpyAndNpzBodiesBecomeNamedColumns) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const float m[] = {1, 2, 3, 4, 5, 6};
+  auto r = upload(s, "?columns=a,b&outputs=b", npy_bytes(NpyArray::from(m, {3, 2})), "application/octet-stream");
+  ASSERT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(Json::parse(r->body)["meta"]["columns"], Json({"a", "b"}));
+  EXPECT_EQ(Json::parse(r->body)["meta"]["source"], "npy");
+  expect_error(upload(s, "?columns=a", npy_bytes(NpyArray::from(m, {3, 2})), "application/octet-stream"), 400,
+               "invalid_argument", "columns", "1 names for the 2 columns");
+  expect_error(upload(s, "?columns=a,b", sine_csv(5)), 400, "invalid_argument", "columns", ".npy only");
+}
+
+TEST(Datasets, BadFilesAndRequestsGetA4xxNamingWhere) {
+  TempDir dir;
+  ServiceOptions o = test_options(dir.str());
+  o.limits.max_dataset_bytes = 4096;
+  TestServer s(o);
+  expect_error(upload(s, "", "a,b\n1,2\n3,oops\n"), 400, "invalid_argument", "body",
+               "line 3 (byte 8), column 'b' (byte 10): 'oops' is not a number");
+  expect_error(upload(s, "", "a,b\n1,2\n", "text/plain"), 415, "unsupported_media_type", "Content-Type");
+  expect_error(upload(s, "", "a,b\n1,2\n", "application/x-www-form-urlencoded"), 415, "unsupported_media_type",
+               "Content-Type");
+  expect_error(upload(s, "?inputs=a,zz", "a,b\n1,2\n"), 400, "invalid_argument", "inputs[1]", "no column 'zz'");
+  expect_error(upload(s, "?sequence=a&inputs=a", "a,b\n1,2\n"), 400, "invalid_argument", "sequence");
+  expect_error(upload(s, "?format=xls", "a,b\n1,2\n"), 400, "invalid_argument", "format");
+  expect_error(upload(s, "?colour=1", "a,b\n1,2\n"), 400, "invalid_argument", "colour");
+  expect_error(upload(s, "", std::string(5000, '1')), 413, "payload_too_large", "body");
+  expect_error(upload(s, "", "PK\x03\x04 not a zip", "application/octet-stream"), 400, "invalid_argument", "body");
+  expect_error(upload(s, "", std::string("\x93NUMPY\x01\x00\x10\x00{'descr': '<f8'}", 24), "application/octet-stream"), 400,
+               "invalid_argument", "body");
+  EXPECT_EQ(s.get_json("/v1/datasets")["total"], 0);
+  // the server is still up
+  s.get_json("/healthz");
+}
+
+TEST(Datasets, TrainEvaluateAndDreamOnATableOfColumns) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  auto r = upload(s, "?inputs=u&outputs=y", sine_csv(1500));
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string ds = Json::parse(r->body)["id"];
+  // the roles given at upload are the defaults: u -> y, one step ahead
+  Json train = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 40}, {"seed", 3}}},
+                                    {"washout", 50}, {"end", 1000}}));
+  ASSERT_EQ(train["state"], "succeeded") << train.dump();
+  const std::string model = train["metrics"]["model"];
+  Json meta = s.get_json("/v1/models/" + model)["meta"];
+  EXPECT_EQ(meta["input_columns"], Json({"u"}));
+  EXPECT_EQ(meta["output_columns"], Json({"y"}));
+  EXPECT_TRUE(meta["pose"].is_null());
+  Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 1000}}));
+  ASSERT_EQ(ev["state"], "succeeded") << ev.dump();
+  EXPECT_LT(ev["metrics"]["nmse"].get<double>(), 1e-4);
+  Json result = s.get_json("/v1/jobs/" + ev["id"].get<std::string>() + "/result");
+  EXPECT_EQ(result["arrays"]["desired"]["y"].size(), 399u);  // rows 1000..1499 less the 100 warm-up steps and the last
+  // a generator: no inputs, u fed back; it dreams the sine
+  Json gen = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"inputs", Json::array()}, {"outputs", {"u"}},
+                                  {"reservoir", {{"size", 80}, {"seed", 1}, {"feedback", true}}}, {"washout", 50},
+                                  {"end", 1000}, {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
+  ASSERT_EQ(gen["state"], "succeeded") << gen.dump();
+  Json dream = s.wait_for(s.submit({{"kind", "dream"}, {"model", gen["metrics"]["model"]}, {"dataset", ds},
+                                    {"prefix", 500}, {"steps", 200}}));
+  ASSERT_EQ(dream["state"], "succeeded") << dream.dump();
+  EXPECT_LT(dream["metrics"]["nmse"].get<double>(), 1e-2);
+  EXPECT_TRUE(dream["metrics"]["diverged_at"].is_null());
+  // a column the table lacks, robot channels, broken sensors: 400s naming the field
+  expect_error(s.post("/v1/jobs", Json({{"kind", "train"}, {"dataset", ds}, {"outputs", {"x_norm"}}}).dump()), 400,
+               "invalid_argument", "outputs[0]", "no column 'x_norm'");
+  expect_error(s.post("/v1/jobs", Json({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"broken_sensors", {1}}}).dump()),
+               400, "invalid_argument", "broken_sensors");
+}
+
+TEST(Datasets, ADatasetAQueuedJobUsesCannotBeDeleted) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));  // one worker
+  auto r = upload(s, "?inputs=u&outputs=y", sine_csv(400));
+  const std::string ds = Json::parse(r->body)["id"];
+  const std::string busy = s.submit({{"kind", "experiment"}, {"config", test_experiment(1, 3000)}});
+  s.wait_for(busy, "running");
+  const std::string queued = s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 20}}}, {"washout", 10}});
+  expect_error(s.client->Delete(("/v1/datasets/" + ds).c_str()), 409, "conflict", "id", queued);
+  s.client->Delete(("/v1/jobs/" + queued).c_str());
+  s.client->Delete(("/v1/jobs/" + busy).c_str());
+  s.wait_for(busy);
+  EXPECT_EQ(s.client->Delete(("/v1/datasets/" + ds).c_str())->status, 200);
+}
+
+}  // namespace
+}  // namespace rcnav::server::testing
