@@ -499,13 +499,53 @@ def case_signals_and_restarts():
     srv.stop()
 
 
+def case_dataset_uploads():
+    """Dataset files from a hostile client: a chunked upload past --max-dataset-bytes is cut while
+    it streams, a zip bomb and cut or garbage files are 4xx naming the body, and the server lives."""
+    import io
+    import zipfile
+    srv = Server(os.path.join(WORK, "uploads"), "--max-dataset-bytes", str(1 << 20))
+    s = socket.create_connection(("127.0.0.1", srv.port), timeout=10)
+    s.sendall(b"POST /v1/datasets HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/csv\r\n"
+              b"Transfer-Encoding: chunked\r\n\r\n")
+    chunk = b"%x\r\n%s\r\n" % (65536, b"1,2\n" * 16384)
+    sent = 0
+    try:
+        while sent < 50 << 20:
+            s.sendall(chunk)
+            sent += 65536
+    except OSError:
+        pass
+    s.close()
+    check(sent < 32 << 20, "a chunked upload is refused while it streams (%d MB sent of 50)" % (sent >> 20))
+    # a deflated member that unpacks to 1 GB: refused before it is unpacked (the cap follows
+    # --max-dataset-bytes)
+    header = b"{'descr': '<f8', 'fortran_order': False, 'shape': (134217728,), }"
+    header += b" " * (117 - len(header)) + b"\n"
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("a.npy", b"\x93NUMPY\x01\x00v\x00" + header + b"\x00" * (1 << 30))
+    bomb = buf.getvalue()
+    st, j, _ = srv.request("POST", "/v1/datasets", bomb, {"Content-Type": "application/octet-stream"})
+    check(st == 422 and is_error(j, "limit_exceeded", "body"),
+          "a zip bomb (%d KB) is refused before unpacking (%s %s)" % (len(bomb) >> 10, st, j))
+    for what, body in (("a cut .npz", bomb[: len(bomb) // 2]), ("garbage", bytes(range(256)) * 8),
+                       ("a cut .npy", b"\x93NUMPY\x01\x00\xff\xff{'descr'"),
+                       ("invalid UTF-8 names", b"a,\xff\xfe\n1,2\n")):
+        st, j, _ = srv.request("POST", "/v1/datasets", body, {"Content-Type": "application/octet-stream"})
+        check(st == 400 and is_error(j, "invalid_argument", "body"), "%s -> 400 on body (%s %s)" % (what, st, j))
+    st, j, _ = srv.request("GET", "/v1/datasets")
+    check(st == 200 and j["total"] == 0, "nothing was stored (%s)" % j)
+    check(srv.alive(), "the server survived the uploads")
+    srv.stop()
+
 def main():
     if not os.access(BIN, os.X_OK):
         print("hostile: no binary at", BIN)
         return 2
     try:
         cases = (case_bad_input, case_slow_clients, case_time_limit, case_instances, case_signals_and_restarts,
-                 case_full_disk)
+                 case_full_disk, case_dataset_uploads)
         only = os.environ.get("RCNAV_HOSTILE_CASES")  # e.g. "full_disk,instances" while developing
         if only:
             cases = [c for c in cases if c.__name__[len("case_"):] in only.split(",")]
