@@ -243,6 +243,7 @@ check "j['id']=='$TABLE' and j['created']==False" "the upload finds the imported
 submit "{\"kind\": \"train\", \"dataset\": \"$TABLE\", \"reservoir\": {\"size\": 30, \"seed\": 1}, \"washout\": 20, \"end\": 900}"
 wait_job "$JOB"; check "j['state']=='succeeded'" "train on the table"
 TMODEL="$(jget "j['metrics']['model']")"
+TNMSE="$(jget "repr(j['metrics']['train_nmse'])")"
 submit "{\"kind\": \"evaluate\", \"model\": \"$TMODEL\", \"dataset\": \"$TABLE\", \"begin\": 900}"
 wait_job "$JOB"; check "j['state']=='succeeded' and j['metrics']['nmse'] < 1e-3" "evaluate on the table"
 curl -s -o "$WORK/table.npz" "$BASE/v1/datasets/$TABLE/download"
@@ -252,6 +253,19 @@ z = np.load('$WORK/table.npz'); v = z['values']; m = json.loads(bytes(z['meta'])
 sys.exit(0 if v.shape == (1200, 3) and m['columns'] == ['t', 'u', 'y'] and abs(v[7, 1] - np.sin(0.35)) < 1e-15 else 1)" && ok ||
   bad "download is not the table numpy reads"
 stop_server
+# the same job from the command line, on the stored table and on the file itself: the same numbers
+CLI_TRAIN="$("$BIN" train "$TABLE" --data-dir "$DATA2" --reservoir '{"size": 30, "seed": 1}' --washout 20 --end 900 --quiet 2>&1)"
+echo "$CLI_TRAIN" > "$WORK/body"
+check "repr(j['train_nmse']) == '$TNMSE'" "rcnav train gives the train job's numbers bit for bit"
+CLI_MODEL="$(jget "j['model']")"
+CLI_EVAL="$("$BIN" evaluate "$CLI_MODEL" "$WORK/sine.csv" --import-inputs u --import-outputs y --data-dir "$DATA2" --begin 900 --quiet 2>&1)" &&
+  bad "evaluate takes no import flags" || ok
+"$BIN" evaluate "$CLI_MODEL" "$TABLE" --data-dir "$DATA2" --begin 900 --quiet --out "$WORK/ev.json" > "$WORK/cli.txt" 2>&1
+head -1 "$WORK/cli.txt" > "$WORK/body"; check "j['nmse'] < 1e-3" "rcnav evaluate on the table"
+"$PY" -c "import json; d = json.load(open('$WORK/ev.json')); assert len(d['arrays']['predicted']['y']) == 199" && ok ||
+  bad "rcnav evaluate --out writes the result (rows 900..1199 less 100 warm-up steps and the last)"
+"$BIN" dream "$CLI_MODEL" "$TABLE" --data-dir "$DATA2" --quiet > "$WORK/cli.txt" 2>&1 && bad "dream without feedback" ||
+  { grep -q "cannot dream" "$WORK/cli.txt" && ok || bad "dream refusal: $(cat "$WORK/cli.txt")"; }
 
 echo "smoke: $PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

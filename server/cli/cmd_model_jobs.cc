@@ -1,0 +1,199 @@
+// `rcnav train`, `rcnav evaluate`, `rcnav dream`: the service's train / evaluate / dream jobs
+// run in this process against a data directory (rcnav/server/local_jobs.h), on a dataset id or
+// a file of the user's own (imported first, as `rcnav dataset import` does).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "command.h"
+#include "progress.h"
+#include "rcnav/core/error.h"
+#include "rcnav/core/json_read.h"
+#include "rcnav/server/local_jobs.h"
+
+namespace {
+
+using rcnav::Error;
+using rcnav::Json;
+
+const char* kCommon =
+    "  --data-dir DIR    the store (default rcnav-data, as `rcnav serve`; not while a server runs on it)\n"
+    "  --threads N       threads (0 = all cores, the default; results do not depend on it)\n"
+    "  --quiet           no progress line\n";
+
+// a JSON flag (an object), or absent
+void json_flag(rcnav::cli::Args& args, const char* flag, const char* field, Json& body) {
+  if (!args.has(flag)) return;
+  const std::string text = args.str(flag);
+  Json j = rcnav::parse_json(text, std::string("--") + flag);
+  if (!j.is_object()) throw Error(std::string("--") + flag, "expected a JSON object, e.g. '{\"size\": 200}'");
+  body[field] = j;
+}
+
+void int_flag(rcnav::cli::Args& args, const char* flag, const char* field, Json& body) {
+  if (args.has(flag)) body[field] = args.integer(flag, 0);
+}
+
+void names_flag(rcnav::cli::Args& args, const char* flag, Json& body) {
+  if (args.has(flag)) body[flag] = rcnav::server::split_names(args.str(flag));
+}
+
+// a job of `kind` with the rows flags every kind takes
+rcnav::server::LocalJob new_job(rcnav::cli::Args& args, const char* kind) {
+  rcnav::server::LocalJob job;
+  job.body = {{"kind", kind}};
+  int_flag(args, "begin", "begin", job.body);
+  int_flag(args, "end", "end", job.body);
+  return job;
+}
+
+struct Run {
+  std::string dir;
+  int threads = 0;
+  bool quiet = false;
+};
+
+Run common(rcnav::cli::Args& args) {
+  Run r;
+  r.dir = args.str("data-dir", "rcnav-data");
+  r.threads = static_cast<int>(args.integer("threads", 0));
+  r.quiet = args.flag("quiet");
+  if (r.threads < 0) throw Error("--threads", "must be >= 0");
+  return r;
+}
+
+rcnav::server::LocalJobResult execute(const Run& r, rcnav::server::LocalJob job) {
+  rcnav::ExecutionContext ctx(r.threads);
+  rcnav::cli::ProgressLine progress(!r.quiet);
+  auto out = rcnav::server::run_local_job(r.dir, std::move(job), ctx,
+                                          [&](std::string_view stage, double f) { progress.update(stage, f); });
+  progress.finish();
+  if (out.imported) std::printf("dataset %s imported\n", out.dataset.c_str());
+  std::printf("%s\n", rcnav::dump_json(out.metrics).c_str());
+  return out;
+}
+
+void write_result(const std::string& path, const Json& result) {
+  if (path.empty()) return;
+  std::ofstream f(path);
+  f << rcnav::dump_json(result) << "\n";
+  f.close();
+  if (!f) throw Error(rcnav::ErrorCode::kIo, path, "cannot write the result");
+  std::printf("result: %s\n", path.c_str());
+}
+
+// ---- train
+
+const std::string kTrainUsage = std::string(
+    "usage: rcnav train DATA [--inputs A,B | --no-inputs] [--outputs Y] [--reservoir JSON] [--readout JSON]\n"
+    "                   [--washout N] [--begin R] [--end R] [--out MODEL_DIR] [--data-dir DIR]\n\n"
+    "Trains a reservoir's readout on DATA as a train job does (docs/server.md, \"train\"): DATA is a\n"
+    "dataset id of DIR, or a file (CSV with a header, .npy, .npz) imported first. Prints the job's\n"
+    "metrics (the model's id, λ, training NMSE); the model is stored in DIR (GET /v1/models lists it).\n\n"
+    "  --inputs LIST     input columns (a table) or channels (a robot dataset); default: the table's\n"
+    "                    inputs given at import, or distance,colour\n"
+    "  --no-inputs       no inputs at all: a generator driven by its fed-back outputs (with feedback)\n"
+    "  --outputs LIST    output columns or channels (default: the table's outputs, or x_norm,y_norm)\n"
+    "  --reservoir JSON  reservoir parameters, e.g. '{\"size\": 200, \"spectral_radius\": 0.9, \"feedback\": true}'\n"
+    "  --readout JSON    readout options, e.g. '{\"cv\": null, \"ridge\": {\"lambda\": 1e-6}}' (default: λ by CV)\n"
+    "  --washout N       leading rows whose states are not fitted (default 100)\n"
+    "  --begin R, --end R  the rows used (default all)\n"
+    "  --out MODEL_DIR   also copy the model directory there (rcnav/esn/model_io.h format)\n"
+    "  --import-inputs LIST, --import-outputs LIST, --columns LIST  roles / names of an imported file\n") + kCommon;
+
+int run_train(rcnav::cli::Args& args) {
+  Run r = common(args);
+  rcnav::server::LocalJob job = new_job(args, "train");
+  names_flag(args, "inputs", job.body);
+  if (args.flag("no-inputs")) {
+    if (job.body.contains("inputs")) throw Error("--no-inputs", "give either --inputs or --no-inputs");
+    job.body["inputs"] = Json::array();
+  }
+  names_flag(args, "outputs", job.body);
+  json_flag(args, "reservoir", "reservoir", job.body);
+  json_flag(args, "readout", "readout", job.body);
+  int_flag(args, "washout", "washout", job.body);
+  const std::string out = args.str("out", "");
+  job.import.inputs = rcnav::server::split_names(args.str("import-inputs", ""));
+  job.import.outputs = rcnav::server::split_names(args.str("import-outputs", ""));
+  job.import.columns = rcnav::server::split_names(args.str("columns", ""));
+  args.finish();
+  if (args.positional().size() != 1) throw Error("DATA", "give one dataset id or file");
+  job.data = args.positional()[0];
+  auto res = execute(r, std::move(job));
+  if (!out.empty()) {
+    const std::string model = res.metrics.at("model").get<std::string>();
+    std::error_code ec;
+    std::filesystem::copy(rcnav::server::local_model_path(r.dir, model), out,
+                          std::filesystem::copy_options::recursive | std::filesystem::copy_options::overwrite_existing, ec);
+    if (ec) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot copy the model to " + out + ": " + ec.message());
+    std::printf("model: %s\n", out.c_str());
+  }
+  return 0;
+}
+
+// ---- evaluate and dream
+
+const std::string kEvaluateUsage = std::string(
+    "usage: rcnav evaluate MODEL DATA [--mode teacher_forced|free] [--warmup N] [--begin R] [--end R]\n"
+    "                      [--broken-sensors 3,4] [--state-noise] [--out RESULT.json] [--data-dir DIR]\n\n"
+    "Runs a stored model (its id) on DATA (a dataset id, or a file imported first) as an evaluate job\n"
+    "does: prints the metrics (NMSE per output, diverged_at in free run), and with --out writes the\n"
+    "result document (predicted and desired series).\n\n") + kCommon;
+
+int run_evaluate(rcnav::cli::Args& args) {
+  Run r = common(args);
+  rcnav::server::LocalJob job = new_job(args, "evaluate");
+  if (args.has("mode")) job.body["mode"] = args.str("mode");
+  int_flag(args, "warmup", "warmup", job.body);
+  if (args.has("broken-sensors")) {
+    Json b = Json::array();
+    for (const auto& s : rcnav::server::split_names(args.str("broken-sensors"))) {
+      try {
+        b.push_back(std::stoi(s));
+      } catch (const std::exception&) {
+        throw Error("--broken-sensors", "expected sensor numbers 0..16, got '" + s + "'");
+      }
+    }
+    job.body["broken_sensors"] = b;
+  }
+  if (args.flag("state-noise")) job.body["state_noise"] = true;
+  const std::string out = args.str("out", "");
+  args.finish();
+  if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
+  job.body["model"] = args.positional()[0];
+  job.data = args.positional()[1];
+  write_result(out, execute(r, std::move(job)).result);
+  return 0;
+}
+
+const std::string kDreamUsage = std::string(
+    "usage: rcnav dream MODEL DATA [--prefix N] [--steps N] [--state-noise] [--out RESULT.json] [--data-dir DIR]\n\n"
+    "Runs a stored model teacher-forced through the first --prefix rows of DATA, then free for --steps\n"
+    "(the model must feed its outputs back); prints the metrics against the real rows (diverged_at:\n"
+    "the first row far outside their range), and with --out writes the generated and real series.\n\n") +
+    kCommon;
+
+int run_dream(rcnav::cli::Args& args) {
+  Run r = common(args);
+  rcnav::server::LocalJob job;
+  job.body = {{"kind", "dream"}};  // a dream has no row range: its prefix and steps
+  int_flag(args, "prefix", "prefix", job.body);
+  int_flag(args, "steps", "steps", job.body);
+  if (args.flag("state-noise")) job.body["state_noise"] = true;
+  const std::string out = args.str("out", "");
+  args.finish();
+  if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
+  job.body["model"] = args.positional()[0];
+  job.data = args.positional()[1];
+  write_result(out, execute(r, std::move(job)).result);
+  return 0;
+}
+
+}  // namespace
+
+RCNAV_COMMAND(train, "train a readout on a dataset (an id or your own file) and store the model", kTrainUsage,
+              run_train);
+RCNAV_COMMAND(evaluate, "run a stored model on a dataset, one step ahead or free", kEvaluateUsage, run_evaluate);
+RCNAV_COMMAND(dream, "let a stored model with feedback generate from a dataset's prefix", kDreamUsage, run_dream);
