@@ -137,10 +137,11 @@ int run_train(rcnav::cli::Args& args) {
 
 const std::string kEvaluateUsage = std::string(
     "usage: rcnav evaluate MODEL DATA [--mode teacher_forced|free] [--warmup N] [--begin R] [--end R]\n"
-    "                      [--broken-sensors 3,4] [--state-noise] [--out RESULT.json] [--data-dir DIR]\n\n"
+    "                      [--broken-sensors 3,4] [--state-noise] [--full-arrays] [--out RESULT.json] [--data-dir DIR]\n\n"
     "Runs a stored model (its id) on DATA (a dataset id, or a file imported first) as an evaluate job\n"
     "does: prints the metrics (NMSE per output, diverged_at in free run), and with --out writes the\n"
-    "result document (predicted and desired series).\n\n") + kCommon;
+    "result document (predicted and desired series, thinned to 4000 points; --full-arrays also stores every\n"
+    "row as a table dataset, named in the result's full_arrays).\n\n") + kCommon;
 
 int run_evaluate(rcnav::cli::Args& args) {
   Run r = common(args);
@@ -159,6 +160,7 @@ int run_evaluate(rcnav::cli::Args& args) {
     job.body["broken_sensors"] = b;
   }
   if (args.flag("state-noise")) job.body["state_noise"] = true;
+  if (args.flag("full-arrays")) job.body["arrays"] = "full";
   const std::string out = args.str("out", "");
   args.finish();
   if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
@@ -169,7 +171,8 @@ int run_evaluate(rcnav::cli::Args& args) {
 }
 
 const std::string kDreamUsage = std::string(
-    "usage: rcnav dream MODEL DATA [--prefix N] [--steps N] [--state-noise] [--out RESULT.json] [--data-dir DIR]\n\n"
+    "usage: rcnav dream MODEL DATA [--prefix N] [--steps N] [--state-noise] [--full-arrays] [--out RESULT.json]\n"
+    "                   [--data-dir DIR]\n\n"
     "Runs a stored model teacher-forced through the first --prefix rows of DATA, then free for --steps\n"
     "(the model must feed its outputs back); prints the metrics against the real rows (diverged_at:\n"
     "the first row far outside their range), and with --out writes the generated and real series.\n\n") +
@@ -182,6 +185,7 @@ int run_dream(rcnav::cli::Args& args) {
   int_flag(args, "prefix", "prefix", job.body);
   int_flag(args, "steps", "steps", job.body);
   if (args.flag("state-noise")) job.body["state_noise"] = true;
+  if (args.flag("full-arrays")) job.body["arrays"] = "full";
   const std::string out = args.str("out", "");
   args.finish();
   if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");

@@ -79,6 +79,13 @@ Json state_noise_schema() {
           {"description", "run with the model's state noise as in its training (default: noise-free)"}};
 }
 
+Json arrays_schema() {
+  return {{"type", "string"}, {"enum", {"thinned", "full"}},
+          {"description", "thinned (default): at most 4000 points per series in the result, the thinning stated in "
+                          "its \"thinning\"; full: also every row, stored as a table dataset (result full_arrays: its "
+                          "id and .npz download)"}};
+}
+
 }  // namespace
 
 const std::vector<JobKind>& job_kinds() {
@@ -109,14 +116,14 @@ const std::vector<JobKind>& job_kinds() {
                         {"end", type("integer")},
                         {"broken_sensors",
                          {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", 16}}}}},
-                        {"state_noise", state_noise_schema()}};
+                        {"state_noise", state_noise_schema()}, {"arrays", arrays_schema()}};
           },
           {"model", "dataset"}),
       kind_entry<DreamJob>(
           "a stored model teacher-forced through a prefix of a dataset, then free-running",
           [] {
             return Json{{"model", type("string")}, {"dataset", type("string")}, {"prefix", type("integer")},
-                        {"steps", type("integer")}, {"state_noise", state_noise_schema()}};
+                        {"steps", type("integer")}, {"state_noise", state_noise_schema()}, {"arrays", arrays_schema()}};
           },
           {"model", "dataset"}),
       kind_entry<ExperimentJob>(

@@ -86,9 +86,45 @@ Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& name
   for (Eigen::Index c = 0; c < m.cols(); ++c) {
     std::vector<double> v(static_cast<std::size_t>(m.rows()));
     for (Eigen::Index i = 0; i < m.rows(); ++i) v[static_cast<std::size_t>(i)] = m(i, c);
-    o[names[static_cast<std::size_t>(c)]] = thin(v, 4000);
+    o[names[static_cast<std::size_t>(c)]] = thin(v, kPlotPoints);
   }
   return o;
+}
+
+Json thinning_json(std::size_t rows) {
+  const std::size_t every = rows <= kPlotPoints ? 1 : (rows + kPlotPoints - 2) / (kPlotPoints - 1);  // as thin()
+  const std::size_t points = every == 1 ? rows : (rows + every - 1) / every + ((rows - 1) % every != 0 ? 1 : 0);
+  return {{"rows", rows}, {"points", points}, {"every", every},
+          {"note", every == 1 ? "every row" : "every " + std::to_string(every) + "-th row and the last; \"arrays\": \"full\" stores them all"}};
+}
+
+bool read_full_arrays(JsonReader& r) {
+  const std::string a = r.get_or<std::string>("arrays", "thinned");
+  if (a != "thinned" && a != "full") throw Error("arrays", "must be 'thinned' (the default: at most 4000 points per series, for plots) or 'full'");
+  return a == "full";
+}
+
+Json store_full_arrays(Store& store, const std::string& job_id, const std::string& source,
+                       const std::vector<std::pair<std::string, const Eigen::MatrixXd*>>& roles,
+                       const std::vector<std::string>& names) {
+  data::Table t;
+  t.source = source;
+  t.rows = static_cast<std::size_t>(roles.at(0).second->rows());
+  for (const auto& [role, m] : roles)
+    for (const auto& n : names) t.columns.push_back(role + "_" + n);
+  t.values.resize(t.rows * t.cols());
+  for (std::size_t r = 0; r < t.rows; ++r) {
+    std::size_t c = 0;
+    for (const auto& [role, m] : roles)
+      for (Eigen::Index o = 0; o < m->cols(); ++o) t.values[r * t.cols() + c++] = (*m)(static_cast<Eigen::Index>(r), o);
+  }
+  const std::string id = new_id("ds");
+  store.write_file(store.dataset_path(id), [&](const std::string& tmp) { data::write_table(t, tmp); });
+  Json meta = {{"kind", "table"}, {"columns", t.columns}, {"rows", t.rows}, {"steps", t.rows}, {"environment", ""},
+               {"source", source}, {"inputs", Json::array()}, {"outputs", Json::array()}, {"sequence", nullptr},
+               {"name", "the full " + source + " series of job " + job_id}};
+  store.insert_artifact("datasets", {id, job_id, now_seconds(), meta});
+  return {{"dataset", id}, {"url", "/v1/datasets/" + id + "/download"}, {"columns", t.columns}, {"rows", t.rows}};
 }
 
 Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, const Json& pose) {
@@ -101,7 +137,7 @@ Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, 
     x.push_back(t.world_x(m(i, ix - names.begin())));
     y.push_back(t.world_y(m(i, iy - names.begin())));
   }
-  return {{"x", thin(x, 4000)}, {"y", thin(y, 4000)}};
+  return {{"x", thin(x, kPlotPoints)}, {"y", thin(y, kPlotPoints)}};
 }
 
 Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& names) {

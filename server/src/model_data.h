@@ -39,8 +39,19 @@ LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vec
                      const std::vector<std::string>& outputs, std::int64_t begin, std::int64_t end,
                      const std::vector<int>& broken_sensors);
 
-// {name: thinned column} of a matrix
+// {name: thinned column} of a matrix (at most kPlotPoints points: every k-th row, the last kept)
+inline constexpr std::size_t kPlotPoints = 4000;
 Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names);
+// how columns_json thinned `rows` rows: {"rows", "points", "every"}
+Json thinning_json(std::size_t rows);
+// The request's "arrays": "thinned" (the default) or "full" -> true; Error naming the field otherwise.
+bool read_full_arrays(JsonReader& r);
+// With "arrays": "full": the unthinned series as a table dataset of the job (columns
+// <role>_<output>, e.g. predicted_y and desired_y), stored and returned as
+// {"dataset", "url" (its .npz download), "columns", "rows"}.
+Json store_full_arrays(Store& store, const std::string& job_id, const std::string& source,
+                       const std::vector<std::pair<std::string, const Eigen::MatrixXd*>>& roles,
+                       const std::vector<std::string>& names);
 // x/y in world units when the columns hold x_norm and y_norm; null otherwise
 Json path_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names, const Json& pose);
 Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& names);

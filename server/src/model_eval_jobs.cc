@@ -90,6 +90,7 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   if (c.stored.table_dataset && !c.broken_sensors.empty())
     throw Error("broken_sensors", "applies to a recorded robot dataset; dataset " + c.dataset + " is a table of columns");
   c.state_noise = read_state_noise(r);
+  c.full_arrays = read_full_arrays(r);
   read_row_range(r, c.stored.dataset_rows, c.begin, c.end);
   r.finish();
   if (c.warmup < 0 || c.warmup >= c.end - c.begin - 1) throw Error("warmup", "must be in [0, rows - 1)");
@@ -105,7 +106,7 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
 Json EvaluateJob::to_json() const {
   return {{"kind", kName},   {"model", model}, {"dataset", dataset}, {"mode", free_run ? "free" : "teacher_forced"},
           {"warmup", warmup}, {"begin", begin}, {"end", end},         {"broken_sensors", broken_sensors},
-          {"state_noise", state_noise}};
+          {"state_noise", state_noise}, {"arrays", full_arrays ? "full" : "thinned"}};
 }
 
 JobOutput run(const EvaluateJob& c, const JobEnv& env) {
@@ -135,7 +136,11 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   Json pp = path_json(er.predictions.at(0), names, c.stored.pose);
   if (!pp.is_null())
     arrays["path"] = {{"predicted", pp}, {"real", path_json(er.desired.at(0), names, c.stored.pose)}};
-  out.result = {{"kind", "evaluate"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment}};
+  out.result = {{"kind", "evaluate"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
+                {"thinning", thinning_json(static_cast<std::size_t>(er.predictions.at(0).rows()))}};
+  if (c.full_arrays)
+    out.result["full_arrays"] = store_full_arrays(*env.store, env.job_id, "evaluate",
+                                                  {{"predicted", &er.predictions.at(0)}, {"desired", &er.desired.at(0)}}, names);
   return out;
 }
 
@@ -150,6 +155,7 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
   r.get("prefix", c.prefix);
   r.get("steps", c.steps);
   c.state_noise = read_state_noise(r);
+  c.full_arrays = read_full_arrays(r);
   r.finish();
   if (c.prefix < 1) throw Error("prefix", "must be >= 1");
   if (c.steps < 1) throw Error("steps", "must be >= 1");
@@ -163,7 +169,7 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
 
 Json DreamJob::to_json() const {
   return {{"kind", kName}, {"model", model}, {"dataset", dataset}, {"prefix", prefix}, {"steps", steps},
-          {"state_noise", state_noise}};
+          {"state_noise", state_noise}, {"arrays", full_arrays ? "full" : "thinned"}};
 }
 
 namespace {
@@ -232,7 +238,11 @@ JobOutput run(const DreamJob& c, const JobEnv& env) {
   Json arrays = {{"generated", columns_json(generated, names)}, {"real", columns_json(real, names)}};
   Json gp = path_json(generated, names, c.stored.pose);
   if (!gp.is_null()) arrays["path"] = {{"generated", gp}, {"real", path_json(real, names, c.stored.pose)}};
-  out.result = {{"kind", "dream"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment}};
+  out.result = {{"kind", "dream"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
+                {"thinning", thinning_json(static_cast<std::size_t>(c.steps))}};
+  if (c.full_arrays)
+    out.result["full_arrays"] =
+        store_full_arrays(*env.store, env.job_id, "dream", {{"generated", &generated}, {"real", &real}}, names);
   return out;
 }
 

@@ -138,6 +138,13 @@ Json openapi_document() {
                                                  {"404", error_response("unknown id")},
                                                  {"409", error_response("a queued or running job uses it")}},
          Json::array({path_param("id", "dataset id")}));
+  paths["/v1/models/{id}/download"]["get"] =
+      op("The model as one .npz numpy reads: its arrays (w_res_data / w_res_indices / w_res_indptr, the CSR "
+         "reservoir; w_in, w_fb, bias, w_out) and meta (uint8 JSON: the model file and the stored meta: channels, "
+         "columns, pose box, readout options)",
+         {{"200", {{"description", "the file"}, {"content", {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}}}}},
+          {"404", error_response("unknown id")}},
+         Json::array({path_param("id", "model id")}));
   paths["/v1/datasets/{id}/download"]["get"] =
       op("The stored dataset as an .npz (np.load reads it: a table's values and meta, or a robot run's channels)",
          {{"200", {{"description", "the file"}, {"content", {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}}}}},

@@ -2,11 +2,14 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <memory>
 #include <regex>
 #include <set>
 
 #include "rcnav/server/dataset_import.h"
+#include "rcnav/core/npy.h"
 #include "rcnav/server/job_configs.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/environment.h"
@@ -65,6 +68,7 @@ const std::vector<std::pair<std::string, std::regex>>& route_patterns() {
       {"GET POST", std::regex("/v1/datasets")},
       {"GET DELETE", std::regex("/v1/datasets/[^/]+")},
       {"GET", std::regex("/v1/datasets/[^/]+/download")},
+      {"GET", std::regex("/v1/models/[^/]+/download")},
       {"GET", std::regex("/v1/(environments|experiments|models)(/[^/]+)?")},
   };
   return p;
@@ -305,6 +309,33 @@ void Service::Impl::routes() {
     if (!store.delete_artifact("datasets", id))
       throw Error(ErrorCode::kNotFound, "id", "no dataset with id '" + printable(id, 60) + "'");
     send_json(res, 200, {{"id", id}, {"deleted", true}});
+  }));
+  // a model as one .npz numpy reads: every array of its directory, and `meta` (the model file's
+  // JSON with the stored meta: channels, columns, pose box, readout options, λ)
+  http.Get(R"(/v1/models/([^/]+)/download)", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    const std::string id = req.matches[1];
+    auto a = store.get_artifact("models", id);
+    if (!a) throw Error(ErrorCode::kNotFound, "id", "no model with id '" + printable(id, 60) + "'");
+    const fs::path dir = store.model_path(id);
+    std::map<std::string, NpyArray> arrays;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+      if (e.path().extension() == ".npy") arrays[e.path().stem().string()] = read_npy(e.path().string());
+    if (ec || arrays.empty()) throw Error(ErrorCode::kNotFound, "id", "the files of model '" + printable(id, 60) + "' are missing");
+    const Json meta = {{"format", "rcnav.model.npz"}, {"version", 1}, {"id", id},
+                       {"model", read_json_file((dir / "model.json").string())}, {"stored", a->meta}};
+    const std::string m = dump_json(meta);
+    arrays["meta"] = NpyArray::from(reinterpret_cast<const std::uint8_t*>(m.data()), {m.size()});
+    const fs::path tmp = fs::temp_directory_path() / (new_id("download") + ".npz");
+    write_npz(tmp.string(), arrays);
+    std::ifstream f(tmp, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    f.close();
+    fs::remove(tmp, ec);
+    res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".npz\"");
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(bytes, "application/octet-stream");
   }));
   for (std::string kind : {"datasets", "models"}) {
     http.Get("/v1/" + kind, wrap([this, kind](const Request& req, Response& res) {

@@ -136,11 +136,27 @@ TEST(Datasets, TrainEvaluateAndDreamOnATableOfColumns) {
   EXPECT_EQ(meta["input_columns"], Json({"u"}));
   EXPECT_EQ(meta["output_columns"], Json({"y"}));
   EXPECT_TRUE(meta["pose"].is_null());
+  // the model as one .npz: its arrays and the meta with its columns
+  auto dl = s.client->Get(("/v1/models/" + model + "/download").c_str());
+  ASSERT_TRUE(dl);
+  ASSERT_EQ(dl->status, 200) << dl->body;
+  auto z = parse_npz(dl->body, "model download");
+  EXPECT_EQ(z.at("w_out").shape, (std::vector<std::size_t>{1, 40 + 1 + 1}));  // state, input, bias
+  EXPECT_EQ(z.at("w_in").shape, (std::vector<std::size_t>{40, 1}));
+  EXPECT_EQ(z.at("w_res_indptr").size(), 41u);
+  const std::string mtext(z.at("meta").data.begin(), z.at("meta").data.end());
+  const Json mm = Json::parse(mtext);
+  EXPECT_EQ(mm["format"], "rcnav.model.npz");
+  EXPECT_EQ(mm["stored"]["input_columns"], Json({"u"}));
+  EXPECT_EQ(mm["model"]["readout"]["lambda"], train["metrics"]["lambda"]);
+  expect_error(s.client->Get("/v1/models/mdl_none/download"), 404, "not_found", "id");
   Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"begin", 1000}}));
   ASSERT_EQ(ev["state"], "succeeded") << ev.dump();
   EXPECT_LT(ev["metrics"]["nmse"].get<double>(), 1e-4);
   Json result = s.get_json("/v1/jobs/" + ev["id"].get<std::string>() + "/result");
   EXPECT_EQ(result["arrays"]["desired"]["y"].size(), 399u);  // rows 1000..1499 less the 100 warm-up steps and the last
+  EXPECT_EQ(result["thinning"]["every"], 1);
+  EXPECT_FALSE(result.contains("full_arrays"));
   // a generator: no inputs, u fed back; it dreams the sine
   Json gen = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"inputs", Json::array()}, {"outputs", {"u"}},
                                   {"reservoir", {{"size", 80}, {"seed", 1}, {"feedback", true}}}, {"washout", 50},
@@ -156,6 +172,44 @@ TEST(Datasets, TrainEvaluateAndDreamOnATableOfColumns) {
                "invalid_argument", "outputs[0]", "no column 'x_norm'");
   expect_error(s.post("/v1/jobs", Json({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"broken_sensors", {1}}}).dump()),
                400, "invalid_argument", "broken_sensors");
+}
+
+TEST(Datasets, ThinnedArraysSayHowAndFullOnesAreAStoredTable) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  auto r = upload(s, "?inputs=u&outputs=y", sine_csv(9000));
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string ds = Json::parse(r->body)["id"];
+  Json train = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 20}, {"seed", 3}}},
+                                    {"washout", 50}, {"end", 1000}, {"readout", {{"cv", nullptr}}}}));
+  ASSERT_EQ(train["state"], "succeeded") << train.dump();
+  const std::string model = train["metrics"]["model"];
+  // 8899 scored rows: every 3rd row and the last, as the thinning says
+  Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"arrays", "full"}}));
+  ASSERT_EQ(ev["state"], "succeeded") << ev.dump();
+  Json result = s.get_json("/v1/jobs/" + ev["id"].get<std::string>() + "/result");
+  const Json& th = result["thinning"];
+  EXPECT_EQ(th["rows"], 8899);
+  EXPECT_EQ(th["every"], 3);
+  EXPECT_EQ(th["points"], result["arrays"]["predicted"]["y"].size());
+  EXPECT_EQ(th["points"], 2967);  // rows 0, 3, ..., 8898: 2967, the last among them
+  // the full series: a table dataset of the job, every row, downloadable
+  const Json& full = result["full_arrays"];
+  EXPECT_EQ(full["columns"], Json({"predicted_y", "desired_y"}));
+  EXPECT_EQ(full["rows"], 8899);
+  Json d = s.get_json("/v1/datasets/" + full["dataset"].get<std::string>());
+  EXPECT_EQ(d["job_id"], ev["id"]);
+  auto dl = s.client->Get(full["url"].get<std::string>().c_str());
+  ASSERT_TRUE(dl);
+  ASSERT_EQ(dl->status, 200);
+  auto z = parse_npz(dl->body, "full arrays");
+  ASSERT_EQ(z.at("values").shape, (std::vector<std::size_t>{8899, 2}));
+  const std::vector<double> v = z.at("values").to_doubles();
+  // the thinned points are the full series' rows 0, 3, 6, ...
+  EXPECT_EQ(v[3 * 2 + 0], result["arrays"]["predicted"]["y"][1].get<double>());
+  EXPECT_EQ(v[8898 * 2 + 1], result["arrays"]["desired"]["y"].back().get<double>());
+  expect_error(s.post("/v1/jobs", Json({{"kind", "evaluate"}, {"model", model}, {"dataset", ds}, {"arrays", "all"}}).dump()),
+               400, "invalid_argument", "arrays");
 }
 
 TEST(Datasets, ADatasetAQueuedJobUsesCannotBeDeleted) {

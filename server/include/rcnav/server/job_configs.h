@@ -91,6 +91,7 @@ struct EvaluateJob {
   std::int64_t begin = 0, end = 0;     // rows [all]
   std::vector<int> broken_sensors;     // distance sensors set to 0, each in [0, 16]
   bool state_noise = false;            // the model's state noise as in training [false: noise-free]
+  bool full_arrays = false;            // "arrays": "thinned" (<= 4000 points, for plots) | "full" (also a table dataset)
   StoredModel stored;                  // from the store
 
   static EvaluateJob from_json(const Json& body, const JobContext& ctx);
@@ -107,6 +108,7 @@ struct DreamJob {
   std::int64_t prefix = 500;     // teacher-forced rows
   std::int64_t steps = 1000;     // free-run rows after them
   bool state_noise = false;      // the model's state noise as in training [false: noise-free]
+  bool full_arrays = false;      // "arrays": "thinned" | "full", as evaluate
   StoredModel stored;            // from the store
 
   static DreamJob from_json(const Json& body, const JobContext& ctx);
