@@ -8,12 +8,19 @@
 #include "command.h"
 #include "rcnav/core/error.h"
 #include "rcnav/server/dataset_import.h"
+#include "rcnav/server/task_datasets.h"
 
 namespace {
 
 const char* kUsage =
     "usage: rcnav dataset import FILE [--data-dir DIR] [--format csv|npy|npz] [--columns A,B,...]\n"
-    "                              [--inputs A,...] [--outputs B,...] [--sequence C] [--name LABEL]\n\n"
+    "                              [--inputs A,...] [--outputs B,...] [--sequence C] [--name LABEL]\n"
+    "       rcnav dataset task NAME [--length N] [--seed S] [--sample-every K] [--transient T] [--order N]\n"
+    "                              [--max-delay K] [--period P] [--data-dir DIR]\n\n"
+    "task: generates a standard task (mackey_glass, lorenz63, narma, memory_capacity, sine) from its seed\n"
+    "and stores it as POST /v1/datasets/tasks does (rcnav/server/task_datasets.h: columns, roles, the\n"
+    "task's usual metrics, which evaluate and dream then report).\n\n"
+    "import: "
     "Imports FILE (CSV with a header row, .npy, .npz) into DIR's store as POST /v1/datasets does: the same\n"
     "table of named columns, the same content-addressed id (ds_ + 16 hex digits of its SHA-256), listed by\n"
     "GET /v1/datasets of a server on DIR and usable by its train / evaluate / dream jobs. A running\n"
@@ -28,8 +35,30 @@ const char* kUsage =
     "  --max-bytes N    largest file (default 268435456, as --max-dataset-bytes)\n"
     "Prints the dataset's id, rows and columns, and whether it was new.";
 
+// `rcnav dataset task NAME ...`: the spec from the flags
+int run_task(rcnav::cli::Args& args, const std::string& dir) {
+  using namespace rcnav;
+  Json spec = Json::object();
+  for (const char* f : {"length", "seed", "sample-every", "transient", "order", "max-delay"})
+    if (args.has(f)) {
+      std::string key = f;
+      for (char& c : key) c = c == '-' ? '_' : c;
+      spec[key] = args.integer(f, 0);
+    }
+  if (args.has("period")) spec["period"] = args.number("period", 0);
+  args.finish();
+  const auto& pos = args.positional();
+  if (pos.size() != 2) throw Error("NAME", "give one task name");
+  spec["task"] = pos[1];
+  server::ImportedDataset d = server::task_dataset_into(dir, spec);
+  std::printf("%s %s: %lld rows, columns %zu (%s)\n", d.artifact.id.c_str(), d.created ? "generated" : "already there",
+              d.artifact.meta.at("rows").get<long long>(), d.artifact.meta.at("columns").size(), pos[1].c_str());
+  return 0;
+}
+
 int run_dataset(rcnav::cli::Args& args) {
   using namespace rcnav;
+  if (!args.positional().empty() && args.positional()[0] == "task") return run_task(args, args.str("data-dir", "rcnav-data"));
   server::DatasetImport o;
   const std::string dir = args.str("data-dir", "rcnav-data");
   const std::string format = args.str("format", "");
@@ -67,4 +96,5 @@ int run_dataset(rcnav::cli::Args& args) {
 
 }  // namespace
 
-RCNAV_COMMAND(dataset, "import a dataset file (CSV, .npy, .npz) into a data directory", kUsage, run_dataset);
+RCNAV_COMMAND(dataset, "import a dataset file (CSV, .npy, .npz) or generate a standard task into a data directory", kUsage,
+              run_dataset);

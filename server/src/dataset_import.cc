@@ -57,9 +57,10 @@ void check_roles(const data::Table& t, const std::vector<std::string>& names, co
     }
 }
 
-// one import at a time: the parse holds the file's values in memory, and two uploads of the
-// same content must not race for one id
+// one import at a time: the parse holds the file's values in memory
 std::mutex g_import_mu;
+// one store of a table at a time: two of the same content must not race for one id
+std::mutex g_store_mu;
 
 }  // namespace
 
@@ -81,20 +82,28 @@ ImportedDataset import_dataset(Store& store, std::string_view bytes, const Datas
         if (n == o.sequence) throw Error("sequence", "column '" + printable(n, 60) + "' cannot be both the sequence id and an input or output");
   }
   if (o.name.size() > 200) throw Error("name", "is over 200 bytes");
-  Json meta = {{"kind", "table"},
-               {"columns", t.columns},
-               {"rows", t.rows},
-               {"steps", t.rows},  // what the model jobs read as the row count
-               {"environment", ""},
-               {"source", t.source},
-               {"inputs", o.inputs},
-               {"outputs", o.outputs},
-               {"sequence", o.sequence.empty() ? Json() : Json(o.sequence)},
-               {"name", printable(o.name, 200)}};
+  return store_table(store, t, table_meta(t, o), {{"bytes", bytes.size()}});
+}
+
+Json table_meta(const data::Table& t, const DatasetImport& o) {
+  return {{"kind", "table"},
+          {"columns", t.columns},
+          {"rows", t.rows},
+          {"steps", t.rows},  // what the model jobs read as the row count
+          {"environment", ""},
+          {"source", t.source},
+          {"inputs", o.inputs},
+          {"outputs", o.outputs},
+          {"sequence", o.sequence.empty() ? Json() : Json(o.sequence)},
+          {"name", printable(o.name, 200)}};
+}
+
+ImportedDataset store_table(Store& store, const data::Table& t, Json meta, const Json& unhashed) {
   const std::string hash = sha256_hex(dump_json(meta), t.values);
   meta["sha256"] = hash;
-  meta["bytes"] = bytes.size();
+  for (const auto& [k, v] : unhashed.items()) meta[k] = v;
   const std::string id = "ds_" + hash.substr(0, 16);
+  std::lock_guard<std::mutex> lock(g_store_mu);
   if (auto existing = store.get_artifact("datasets", id)) return {*existing, false};
   store.write_file(store.dataset_path(id), [&](const std::string& tmp) { data::write_table(t, tmp); });
   ArtifactRecord rec{id, "", now_seconds(), meta};

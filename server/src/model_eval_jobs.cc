@@ -2,6 +2,7 @@
 // optionally with broken sensors) and dream (model + dataset prefix -> free run).
 #include "model_data.h"
 #include "rcnav/data/dataset.h"
+#include "rcnav/server/task_datasets.h"
 #include "rcnav/esn/metrics.h"
 #include "rcnav/esn/model_io.h"
 #include "rcnav/esn/run.h"
@@ -14,7 +15,7 @@ bool StoredModel::operator==(const StoredModel& o) const {
   return reservoir.to_json() == o.reservoir.to_json() && features.to_json() == o.features.to_json() &&
          inputs == o.inputs && outputs == o.outputs && output_columns == o.output_columns &&
          environment == o.environment && pose == o.pose && dataset_rows == o.dataset_rows &&
-         table_dataset == o.table_dataset;
+         table_dataset == o.table_dataset && task == o.task;
 }
 
 namespace {
@@ -40,6 +41,7 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
     throw Error("dataset", "was recorded in environment '" + recorded + "' but the model was trained in '" +
                                m.environment + "'");
   m.table_dataset = is_table_dataset(ds);
+  m.task = ds.meta.value("task", Json());
   if (m.table_dataset) {  // the model's columns, by name
     table_columns_of(ds, m.inputs, "dataset");
     table_columns_of(ds, m.outputs, "dataset");
@@ -136,6 +138,8 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   Json pp = path_json(er.predictions.at(0), names, c.stored.pose);
   if (!pp.is_null())
     arrays["path"] = {{"predicted", pp}, {"real", path_json(er.desired.at(0), names, c.stored.pose)}};
+  const Json tm = task_metrics(c.stored.task, c.free_run, er.predictions.at(0), er.desired.at(0), arrays);
+  if (tm.is_object()) out.metrics["task"] = tm;
   out.result = {{"kind", "evaluate"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
                 {"thinning", thinning_json(static_cast<std::size_t>(er.predictions.at(0).rows()))}};
   if (c.full_arrays)
@@ -238,6 +242,8 @@ JobOutput run(const DreamJob& c, const JobEnv& env) {
   Json arrays = {{"generated", columns_json(generated, names)}, {"real", columns_json(real, names)}};
   Json gp = path_json(generated, names, c.stored.pose);
   if (!gp.is_null()) arrays["path"] = {{"generated", gp}, {"real", path_json(real, names, c.stored.pose)}};
+  const Json tm = task_metrics(c.stored.task, true, generated, real, arrays);
+  if (tm.is_object()) out.metrics["task"] = tm;
   out.result = {{"kind", "dream"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
                 {"thinning", thinning_json(static_cast<std::size_t>(c.steps))}};
   if (c.full_arrays)

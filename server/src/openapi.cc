@@ -133,6 +133,21 @@ Json openapi_document() {
                            {"content", {{"text/csv", {{"schema", {{"type", "string"}}}}},
                                         {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}}}};
   paths["/v1/datasets"]["post"] = upload;
+  Json task = op("Generate a standard task (mackey_glass, lorenz63, narma, memory_capacity, sine) from a seed and store "
+                 "it as a table dataset with its roles and usual metrics (content-addressed: 200 when already stored)",
+                 {{"201", json_response("stored", ref("Artifact"))},
+                  {"200", json_response("already stored under this id", ref("Artifact"))},
+                  {"400", error_response("a bad spec, naming the field")},
+                  {"422", error_response("over a limit (length, sample_every x length)")}});
+  task["requestBody"] = {{"required", true},
+                         {"content", {{"application/json",
+                                       {{"schema", {{"type", "object"}, {"required", {"task"}},
+                                                    {"properties", {{"task", {{"type", "string"}, {"enum", {"mackey_glass", "lorenz63", "narma", "memory_capacity", "sine"}}}},
+                                                                    {"length", {{"type", "integer"}}}, {"seed", {{"type", "integer"}}},
+                                                                    {"sample_every", {{"type", "integer"}}}, {"transient", {{"type", "integer"}}},
+                                                                    {"order", {{"type", "integer"}}}, {"max_delay", {{"type", "integer"}}},
+                                                                    {"period", {{"type", "number"}}}}}}}}}}}};
+  paths["/v1/datasets/tasks"]["post"] = task;
   paths["/v1/datasets/{id}"]["delete"] =
       op("Delete a dataset (its file and row)", {{"200", json_response("deleted", {{"type", "object"}})},
                                                  {"404", error_response("unknown id")},

@@ -11,6 +11,7 @@
 #include "rcnav/server/dataset_import.h"
 #include "rcnav/core/npy.h"
 #include "rcnav/server/job_configs.h"
+#include "rcnav/server/task_datasets.h"
 #include "rcnav/exp/experiment.h"
 #include "rcnav/sim/environment.h"
 #include "http_pool.h"
@@ -66,6 +67,7 @@ const std::vector<std::pair<std::string, std::regex>>& route_patterns() {
       {"GET DELETE", std::regex("/v1/jobs/[^/]+")},
       {"GET", std::regex("/v1/jobs/[^/]+/result")},
       {"GET POST", std::regex("/v1/datasets")},
+      {"POST", std::regex("/v1/datasets/tasks")},
       {"GET DELETE", std::regex("/v1/datasets/[^/]+")},
       {"GET", std::regex("/v1/datasets/[^/]+/download")},
       {"GET", std::regex("/v1/models/[^/]+/download")},
@@ -268,6 +270,17 @@ void Service::Impl::routes() {
       data::TableReadOptions caps;
       caps.max_values = std::max<std::size_t>(1, opt.limits.max_dataset_bytes / 2);  // a value is >= 2 bytes of CSV
       ImportedDataset d = import_dataset(store, body, o, caps);
+      res.set_header("Location", "/v1/datasets/" + d.artifact.id);
+      Json j = artifact_json("datasets", d.artifact);
+      j["created"] = d.created;
+      send_json(res, d.created ? 201 : 200, j);
+    })(req, res);
+  });
+  // a standard task generated from a seed, stored as a table dataset (rcnav/server/task_datasets.h)
+  http.Post("/v1/datasets/tasks", [this](const Request& req, Response& res, const httplib::ContentReader& reader) {
+    wrap([&](const Request& req, Response& res) {
+      Query q(req, {});
+      ImportedDataset d = store_task_dataset(store, body_json(read_body(reader, res)), opt.limits);
       res.set_header("Location", "/v1/datasets/" + d.artifact.id);
       Json j = artifact_json("datasets", d.artifact);
       j["created"] = d.created;

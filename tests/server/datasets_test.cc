@@ -5,6 +5,7 @@
 
 #include "rcnav/core/npy.h"
 #include "rcnav/data/table.h"
+#include "rcnav/esn/tasks.h"
 #include "server_fixture.h"
 
 namespace rcnav::server::testing {
@@ -225,6 +226,110 @@ TEST(Datasets, ADatasetAQueuedJobUsesCannotBeDeleted) {
   s.client->Delete(("/v1/jobs/" + busy).c_str());
   s.wait_for(busy);
   EXPECT_EQ(s.client->Delete(("/v1/datasets/" + ds).c_str())->status, 200);
+}
+
+}  // namespace
+}  // namespace rcnav::server::testing
+
+namespace rcnav::server::testing {
+namespace {
+
+Json task_dataset(TestServer& s, const Json& spec, int expect = 201) {
+  auto r = s.post("/v1/datasets/tasks", spec.dump());
+  EXPECT_TRUE(r);
+  if (!r) return Json();
+  EXPECT_EQ(r->status, expect) << r->body;
+  return Json::parse(r->body);
+}
+
+TEST(TaskDatasets, EachTaskIsTheEnginesSeriesWithItsRolesAndMetrics) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  // the stored columns are the engine's generators, value for value
+  struct Case {
+    Json spec;
+    esn::TaskData d;
+    std::vector<std::string> columns, inputs, outputs;
+  };
+  const std::vector<Case> cases = {
+      {{{"task", "mackey_glass"}, {"length", 600}, {"seed", 4}}, esn::mackey_glass(600, 4), {"x"}, {"x"}, {"x"}},
+      {{{"task", "lorenz63"}, {"length", 500}, {"seed", 2}, {"sample_every", 2}}, esn::lorenz63(500, 2, 2),
+       {"x", "y", "z"}, {"x", "y", "z"}, {"x", "y", "z"}},
+      {{{"task", "narma"}, {"order", 30}, {"length", 700}, {"seed", 5}}, esn::narma(30, 700, 5), {"u", "y"}, {"u"}, {"y"}},
+      {{{"task", "memory_capacity"}, {"max_delay", 3}, {"length", 300}, {"seed", 6}}, esn::memory_capacity_task(300, 3, 6),
+       {"u", "y_1", "y_2", "y_3"}, {"u"}, {"y_1", "y_2", "y_3"}},
+      {{{"task", "sine"}, {"period", 25}, {"length", 200}}, esn::sine_task(200, 25), {"y"}, {}, {"y"}},
+  };
+  for (const Case& c : cases) {
+    Json d = task_dataset(s, c.spec);
+    const std::string id = d["id"];
+    EXPECT_EQ(d["meta"]["columns"], Json(c.columns)) << c.spec;
+    EXPECT_EQ(d["meta"]["inputs"], Json(c.inputs)) << c.spec;
+    EXPECT_EQ(d["meta"]["outputs"], Json(c.outputs)) << c.spec;
+    EXPECT_EQ(d["meta"]["task"]["task"], c.spec["task"]);
+    EXPECT_TRUE(d["meta"]["task"]["metrics"].is_array());
+    auto dl = s.client->Get(("/v1/datasets/" + id + "/download").c_str());
+    auto z = parse_npz(dl->body, "task");
+    const std::vector<double> v = z.at("values").to_doubles();
+    ASSERT_EQ(v.size(), static_cast<std::size_t>(c.d.length) * c.columns.size()) << c.spec;
+    const std::size_t C = c.columns.size();
+    for (int t = 0; t < c.d.length; t += 37) {
+      std::size_t col = 0;
+      if (!c.inputs.empty())
+        for (int i = 0; i < c.d.inputs; ++i) EXPECT_EQ(v[t * C + col++], c.d.u[t * c.d.inputs + i]) << c.spec << " row " << t;
+      if (c.inputs != c.outputs)
+        for (int o = 0; o < c.d.outputs; ++o) EXPECT_EQ(v[t * C + col++], c.d.y[t * c.d.outputs + o]) << c.spec << " row " << t;
+    }
+    // the same spec: the same id
+    EXPECT_EQ(task_dataset(s, c.spec, 200)["id"], id);
+  }
+  expect_error(s.post("/v1/datasets/tasks", R"({"task": "henon"})"), 400, "invalid_argument", "task");
+  expect_error(s.post("/v1/datasets/tasks", R"({"task": "narma", "order": 1})"), 400, "invalid_argument", "order");
+  expect_error(s.post("/v1/datasets/tasks", R"({"task": "sine", "max_delay": 3})"), 400, "invalid_argument", "max_delay");
+  expect_error(s.post("/v1/datasets/tasks", R"({"task": "sine", "length": 2000000000})"), 400, "invalid_argument", "length");
+}
+
+// The memory capacity of a trained readout against a control without the reservoir's memory
+// (the state dropped: the readout sees only the current input), and the valid time of a
+// Lorenz dream in Lyapunov times.
+TEST(TaskDatasets, EvaluateAndDreamReportTheTasksUsualMetrics) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mc = task_dataset(s, {{"task", "memory_capacity"}, {"max_delay", 20}, {"length", 3000}, {"seed", 3}})["id"];
+  auto mc_of = [&](const Json& features) {
+    Json train = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mc}, {"reservoir", {{"size", 100}, {"seed", 2}, {"spectral_radius", 0.9}}},
+                                      {"washout", 100}, {"end", 2000}, {"readout", {{"features", features}}}}));
+    EXPECT_EQ(train["state"], "succeeded") << train.dump();
+    Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", train["metrics"]["model"]}, {"dataset", mc}, {"begin", 2000}}));
+    EXPECT_EQ(ev["state"], "succeeded") << ev.dump();
+    Json result = s.get_json("/v1/jobs/" + ev["id"].get<std::string>() + "/result");
+    EXPECT_EQ(result["arrays"]["memory_curve"]["x"].size(), 20u);
+    return ev["metrics"]["task"]["memory_capacity"];
+  };
+  Json with = mc_of({{"state", true}, {"input", true}, {"bias", true}});
+  Json without = mc_of({{"state", false}, {"input", true}, {"bias", true}});
+  const double m = with["total"].get<double>(), m0 = without["total"].get<double>();
+  // delay 1 from the state alone: a reservoir of 100 units recalls the last inputs almost exactly
+  EXPECT_GT(with["per_delay"][0].get<double>(), 0.9);
+  EXPECT_GT(m, 5.0);
+  EXPECT_LE(m, 20.0);
+  // the control has no memory of past inputs (i.i.d. inputs): its capacity is ~0
+  EXPECT_LT(m0, 0.1);
+  // Lorenz: a feedback generator's dream reports its valid time in samples, time and Lyapunov times
+  const std::string lz = task_dataset(s, {{"task", "lorenz63"}, {"length", 3000}, {"seed", 1}, {"sample_every", 2}})["id"];
+  Json gen = s.wait_for(s.submit({{"kind", "train"}, {"dataset", lz}, {"inputs", Json::array()},
+                                  {"reservoir", {{"size", 200}, {"seed", 1}, {"feedback", true}}}, {"washout", 100},
+                                  {"end", 2000}}));
+  ASSERT_EQ(gen["state"], "succeeded") << gen.dump();
+  Json dream = s.wait_for(s.submit({{"kind", "dream"}, {"model", gen["metrics"]["model"]}, {"dataset", lz},
+                                    {"prefix", 2000}, {"steps", 500}}));
+  ASSERT_EQ(dream["state"], "succeeded") << dream.dump();
+  const Json vt = dream["metrics"]["task"]["valid_time"];
+  const int rows = vt["rows"];
+  EXPECT_GE(rows, 0);
+  EXPECT_LE(rows, 500);
+  EXPECT_DOUBLE_EQ(vt["time"].get<double>(), rows * 0.02);
+  EXPECT_DOUBLE_EQ(vt["lyapunov_times"].get<double>(), rows * 0.02 * esn::kLorenzLyapunov);
 }
 
 }  // namespace

@@ -234,7 +234,7 @@ TEST_F(Kinds, TrainErrorsNameTheirField) {
   expect_error(with("inputs", "distance"), "inputs");
   expect_error(with("outputs", Json::array()), "outputs");
   expect_error(with("outputs", {"location_onehot", "nose"}), "outputs[1]");
-  expect_error(with("inputs", std::vector<std::string>(33, "actuator")), "inputs", ErrorCode::kLimit);
+  expect_error(with("inputs", std::vector<std::string>(257, "actuator")), "inputs", ErrorCode::kLimit);
   expect_error(with("reservoir", {{"inputs", 3}}), "reservoir.inputs");
   expect_error(with("reservoir", {{"sise", 5}}), "reservoir.sise");
   expect_error(with("reservoir", {{"size", 0}}), "reservoir.size");

@@ -361,7 +361,7 @@ const std::vector<std::pair<std::string, std::string>> kRoutes = {
     {"get", "/v1/environments"},  {"get", "/v1/environments/{id}"},
     {"get", "/v1/experiments"},   {"get", "/v1/experiments/{id}"},
     {"get", "/v1/datasets"},      {"get", "/v1/datasets/{id}"},
-    {"post", "/v1/datasets"},     {"delete", "/v1/datasets/{id}"},
+    {"post", "/v1/datasets"},     {"delete", "/v1/datasets/{id}"},  {"post", "/v1/datasets/tasks"},
     {"get", "/v1/datasets/{id}/download"}, {"get", "/v1/models/{id}/download"},
     {"get", "/v1/models"},        {"get", "/v1/models/{id}"},
 };

@@ -32,6 +32,12 @@ struct ImportedDataset {
 ImportedDataset import_dataset(Store& store, std::string_view bytes, const DatasetImport& options,
                                const data::TableReadOptions& caps);
 
+// The meta of a table with the roles of `o` (kind "table", columns, rows, roles, name), and a
+// table stored content-addressed under that meta (`unhashed` entries are added to the stored meta
+// without entering the id); what import_dataset and the task datasets share.
+Json table_meta(const data::Table& t, const DatasetImport& o);
+ImportedDataset store_table(Store& store, const data::Table& t, Json meta, const Json& unhashed = Json::object());
+
 // The same into the data directory `data_dir` (the CLI): takes the directory's lock, so it fails
 // with Error(kIo, "data_dir", "... in use by another rcnav serve ...") while a server runs on it.
 ImportedDataset import_dataset_into(const std::string& data_dir, std::string_view bytes, const DatasetImport& options,

@@ -79,6 +79,7 @@ struct StoredModel {
   Json pose;                                 // the x_norm / y_norm box
   std::int64_t dataset_rows = 0;             // rows of the dataset the job runs on
   bool table_dataset = false;                // the dataset is a user's table of columns
+  Json task;                                 // a task dataset's spec and usual metrics (null otherwise)
   bool operator==(const StoredModel& o) const;
 };
 

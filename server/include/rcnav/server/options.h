@@ -32,7 +32,7 @@ struct Limits {
   // size fields without a flag of their own
   int max_cv_lambdas = 100;               // λ candidates of readout.cv (train and experiment jobs)
   int max_cv_folds = 20;                  // readout.cv.folds
-  int max_channels = 32;                  // names in a train job's inputs / outputs
+  int max_channels = 256;                 // names in a train job's inputs / outputs (a memory task: one per delay)
   int max_episodes = 10000;               // episodes of a simulate job, an experiment's simulation.episodes
   // a job running longer fails with code "time_limit" and frees its worker (0: no limit)
   double max_job_seconds = 3600;
