@@ -44,10 +44,45 @@ async function loadLists() {
     for (const e of exps.items) option($('exp-select'), e.name, `${e.name} (${e.kind}, ${e.runs} runs)`);
     $('experiment-submit').disabled = exps.items.length === 0;
     if (exps.items.length === 0) option($('exp-select'), '', '(no presets)');
+    await loadDatasets();
     await loadHistory();
   } catch (err) {
     showError(err);
   }
+}
+
+// the datasets a train job can use, newest first: uploads and tasks by name, simulations by environment
+async function loadDatasets(select) {
+  const list = await api('/v1/datasets?limit=100');
+  $('train-dataset').innerHTML = '';
+  for (const d of list.items) {
+    const m = d.meta || {};
+    const what = m.kind === 'table' ? `${m.name || 'table'}: ${(m.columns || []).slice(0, 6).join(', ')}` : `${m.environment} simulation`;
+    option($('train-dataset'), d.id, `${d.id} (${what}, ${m.rows || m.steps} rows)`);
+  }
+  if (select) $('train-dataset').value = select;
+  $('train-submit').disabled = list.items.length === 0;
+}
+
+// a file body: the browser sends it as it is (CSV as text/csv, .npy/.npz as octet-stream)
+async function upload(path, file) {
+  const headers = { 'Content-Type': /\.csv$/i.test(file.name) ? 'text/csv' : 'application/octet-stream' };
+  if (token()) headers.Authorization = `Bearer ${token()}`;
+  const res = await fetch(path, { method: 'POST', headers, body: file });
+  const body = await res.json();
+  if (!res.ok) {
+    const e = body.error || {};
+    throw new Error(`${res.status} ${e.code}: ${e.field ? e.field + ': ' : ''}${e.message}`);
+  }
+  return body;
+}
+
+async function datasetStored(d) {
+  const m = d.meta;
+  $('dataset-status').textContent = `${d.id}: ${m.rows} rows, columns ${m.columns.join(', ')}` +
+    (d.created ? '' : ' (already stored)');
+  $('dataset-status').dataset.id = d.id;
+  await loadDatasets(d.id);
 }
 
 async function environment(name) {
@@ -412,6 +447,36 @@ $('experiment-form').addEventListener('submit', (ev) => {
   ev.preventDefault();
   const body = { kind: 'experiment', preset: $('exp-select').value };
   if ($('exp-runs').value) body.runs = Number($('exp-runs').value);
+  submit(body);
+});
+
+$('dataset-form').addEventListener('submit', async (ev) => {
+  ev.preventDefault();
+  $('error').hidden = true;
+  const file = $('ds-file').files[0];
+  if (!file) { showError({ message: 'choose a CSV, .npy or .npz file first' }); return; }
+  const q = new URLSearchParams();
+  if ($('ds-inputs').value.trim()) q.set('inputs', $('ds-inputs').value.trim());
+  if ($('ds-outputs').value.trim()) q.set('outputs', $('ds-outputs').value.trim());
+  q.set('name', file.name);
+  try { await datasetStored(await upload(`/v1/datasets?${q}`, file)); } catch (err) { showError(err); }
+});
+
+$('task-submit').addEventListener('click', async () => {
+  $('error').hidden = true;
+  try {
+    await datasetStored(await api('/v1/datasets/tasks', { method: 'POST',
+      body: JSON.stringify({ task: $('task-select').value, length: Number($('task-length').value) }) }));
+  } catch (err) { showError(err); }
+});
+
+$('train-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  const body = { kind: 'train', dataset: $('train-dataset').value,
+    reservoir: { size: Number($('train-size').value), leak_rate: Number($('train-leak').value), feedback: $('train-feedback').checked } };
+  const names = (id) => $(id).value.split(',').map((s) => s.trim()).filter((s) => s);
+  if ($('train-inputs').value.trim()) body.inputs = $('train-inputs').value.trim() === '-' ? [] : names('train-inputs');
+  if ($('train-outputs').value.trim()) body.outputs = names('train-outputs');
   submit(body);
 });
 

@@ -236,6 +236,40 @@ test('the page submits a simulation and an experiment and plots the map, the pat
     assert.equal(targets.n, 3);
     assert.ok(view.plots.some((p) => p.traces.length === 2 && p.traces.some((t) => t.name === 'pose_error')), 'pose errors share a plot');
     assertReadableMetrics(view.metrics, 'path');
+
+    // a user's CSV uploaded from the form, then a task generated and trained on from the train form
+    await page.reload();
+    await page.waitForFunction(() => document.querySelectorAll('#env-select option').length > 0);
+    const csv = 't,u,y\n' + Array.from({ length: 400 }, (_, t) => `${t},${Math.sin(0.1 * t)},${Math.sin(0.1 * (t + 1))}`).join('\n') + '\n';
+    await page.setInputFiles('#ds-file', { name: 'mine.csv', mimeType: 'text/csv', buffer: Buffer.from(csv) });
+    await page.fill('#ds-inputs', 'u');
+    await page.fill('#ds-outputs', 'y');
+    await page.click('#dataset-submit');
+    await page.waitForFunction(() => /^ds_/.test(document.querySelector('#dataset-status').dataset.id || ''));
+    const uploaded = await page.$eval('#dataset-status', (e) => ({ id: e.dataset.id, text: e.textContent }));
+    assert.match(uploaded.text, /400 rows, columns t, u, y/);
+    assert.equal(await page.$eval('#train-dataset', (e) => e.value), uploaded.id);
+    const stored = await (await fetch(`${base}/v1/datasets/${uploaded.id}`)).json();
+    assert.deepEqual(stored.meta.inputs, ['u']);
+    // a bad file: the error names the line and the column, nothing stored
+    await page.setInputFiles('#ds-file', { name: 'bad.csv', mimeType: 'text/csv', buffer: Buffer.from('a,b\n1,x\n') });
+    await page.click('#dataset-submit');
+    await page.waitForFunction(() => !document.querySelector('#error').hidden);
+    assert.match(await page.$eval('#error', (e) => e.textContent), /400 invalid_argument: body: line 2 \(byte 4\), column 'b'/);
+    // a memory-capacity task, trained on from the form: the job runs and its metrics read well
+    await page.selectOption('#task-select', 'memory_capacity');
+    await page.fill('#task-length', '600');
+    await page.click('#task-submit');
+    await page.waitForFunction((old) => (document.querySelector('#dataset-status').dataset.id || old) !== old, uploaded.id);
+    const task = await page.$eval('#dataset-status', (e) => e.dataset.id);
+    assert.equal(await page.$eval('#train-dataset', (e) => e.value), task);
+    await page.fill('#train-size', '30');
+    await page.click('#train-submit');
+    await page.waitForFunction(() => document.querySelector('#status').textContent.startsWith('train: succeeded'), null, { timeout: 60000 });
+    await page.waitForFunction(() => document.querySelectorAll('#metrics tbody tr').length > 0);
+    const trained = await page.$$eval('#metrics > tbody > tr', (trs) => trs.map((tr) => [tr.children[0].textContent, tr.children[1].textContent]));
+    assertReadableMetrics(trained, 'train from the form');
+    assert.equal(Object.fromEntries(trained).reservoir_size, '30');
     assert.deepEqual(errors, []);
   } finally {
     if (browser) await browser.close();
