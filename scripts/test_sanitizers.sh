@@ -12,7 +12,7 @@
 # SUBSET (docs/testing.md has the measured times: ~20 min build + ~5 min tests from scratch on
 # 2 idle cores, estimated from the CPU time; ~61 min wall on 2 cores shared with two other builds):
 SUBSET_TARGETS=(core_tests data_tests simulator_tests experiments_tests server_tests rcnav
-                fuzz_job_request_replay fuzz_configs_replay)
+                fuzz_job_request_replay fuzz_configs_replay fuzz_table_replay)
 # ctest: every test of those programs, the curl smoke test of the real server and the corpus
 # replay of the fuzz entry points. Left out: engine_tests (the numerical kernels, ridge, CV and
 # the reference checks: most of the suite's run time, several times longer under ASan; the
