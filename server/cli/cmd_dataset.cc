@@ -76,16 +76,16 @@ int run_dataset(rcnav::cli::Args& args) {
   if (!format.empty()) o.format = data::parse_table_format(format, "--format");
   std::ifstream in(pos[1], std::ios::binary);
   if (!in) throw Error(ErrorCode::kNotFound, pos[1], "cannot open the file");
-  in.seekg(0, std::ios::end);
-  const auto size = static_cast<long long>(in.tellg());
-  if (size > max_bytes)
-    throw Error(ErrorCode::kLimit, pos[1], std::to_string(size) + " bytes, over --max-bytes " + std::to_string(max_bytes));
-  in.seekg(0);
-  std::ostringstream ss;
-  ss << in.rdbuf();
+  std::string bytes;  // read in pieces up to the limit (a pipe has no size to check first)
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    bytes.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (static_cast<long long>(bytes.size()) > max_bytes)
+      throw Error(ErrorCode::kLimit, pos[1], "over --max-bytes " + std::to_string(max_bytes));
+  }
   data::TableReadOptions caps;
   caps.max_values = static_cast<std::size_t>(max_bytes / 2);
-  server::ImportedDataset d = server::import_dataset_into(dir, ss.str(), o, caps);
+  server::ImportedDataset d = server::import_dataset_into(dir, bytes, o, caps);
   const Json& m = d.artifact.meta;
   std::string cols;
   for (const auto& c : m.at("columns")) cols += (cols.empty() ? "" : ", ") + c.get<std::string>();

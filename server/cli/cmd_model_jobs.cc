@@ -1,6 +1,7 @@
 // `rcnav train`, `rcnav evaluate`, `rcnav dream`: the service's train / evaluate / dream jobs
 // run in this process against a data directory (rcnav/server/local_jobs.h), on a dataset id or
 // a file of the user's own (imported first, as `rcnav dataset import` does).
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -151,11 +152,11 @@ int run_evaluate(rcnav::cli::Args& args) {
   if (args.has("broken-sensors")) {
     Json b = Json::array();
     for (const auto& s : rcnav::server::split_names(args.str("broken-sensors"))) {
-      try {
-        b.push_back(std::stoi(s));
-      } catch (const std::exception&) {
+      int v = -1;
+      auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+      if (ec != std::errc() || p != s.data() + s.size())
         throw Error("--broken-sensors", "expected sensor numbers 0..16, got '" + s + "'");
-      }
+      b.push_back(v);
     }
     job.body["broken_sensors"] = b;
   }

@@ -111,6 +111,11 @@ ImportedDataset store_table(Store& store, const data::Table& t, Json meta, const
   return {rec, true};
 }
 
+bool delete_dataset(Store& store, const std::string& id) {
+  std::lock_guard<std::mutex> lock(g_store_mu);  // not while the same content is being stored again
+  return store.delete_artifact("datasets", id);
+}
+
 ImportedDataset import_dataset_into(const std::string& data_dir, std::string_view bytes, const DatasetImport& options,
                                     const data::TableReadOptions& caps) {
   DataDirLock lock(data_dir);

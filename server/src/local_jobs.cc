@@ -21,6 +21,8 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
     if (store.get_artifact("datasets", job.data)) {
       out.dataset = job.data;
     } else if (std::filesystem::is_regular_file(job.data, ec)) {
+      if (std::filesystem::file_size(job.data, ec) > limits.max_dataset_bytes)
+        throw Error(ErrorCode::kLimit, "DATA", job.data + " is over the dataset limit of " + std::to_string(limits.max_dataset_bytes) + " bytes");
       std::ifstream in(job.data, std::ios::binary);
       std::ostringstream ss;
       ss << in.rdbuf();

@@ -138,7 +138,7 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   Json pp = path_json(er.predictions.at(0), names, c.stored.pose);
   if (!pp.is_null())
     arrays["path"] = {{"predicted", pp}, {"real", path_json(er.desired.at(0), names, c.stored.pose)}};
-  const Json tm = task_metrics(c.stored.task, c.free_run, er.predictions.at(0), er.desired.at(0), arrays);
+  const Json tm = task_metrics(c.stored.task, c.free_run, er.predictions.at(0), er.desired.at(0), names, arrays);
   if (tm.is_object()) out.metrics["task"] = tm;
   out.result = {{"kind", "evaluate"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
                 {"thinning", thinning_json(static_cast<std::size_t>(er.predictions.at(0).rows()))}};
@@ -242,7 +242,7 @@ JobOutput run(const DreamJob& c, const JobEnv& env) {
   Json arrays = {{"generated", columns_json(generated, names)}, {"real", columns_json(real, names)}};
   Json gp = path_json(generated, names, c.stored.pose);
   if (!gp.is_null()) arrays["path"] = {{"generated", gp}, {"real", path_json(real, names, c.stored.pose)}};
-  const Json tm = task_metrics(c.stored.task, true, generated, real, arrays);
+  const Json tm = task_metrics(c.stored.task, true, generated, real, names, arrays);
   if (tm.is_object()) out.metrics["task"] = tm;
   out.result = {{"kind", "dream"}, {"metrics", out.metrics}, {"arrays", arrays}, {"environment", c.stored.environment},
                 {"thinning", thinning_json(static_cast<std::size_t>(c.steps))}};

@@ -319,7 +319,8 @@ void Service::Impl::routes() {
       for (const JobRecord& j : store.list_jobs(st, 1 << 20, 0))
         if (j.request.is_object() && j.request.value("dataset", "") == id)
           throw HttpError(409, "conflict", "job " + j.id + " (" + job_state_name(st) + ") uses this dataset; cancel it or wait", "id");
-    if (!store.delete_artifact("datasets", id))
+    // (a job submitted between the scan above and here fails when it runs, naming the dataset)
+    if (!delete_dataset(store, id))
       throw Error(ErrorCode::kNotFound, "id", "no dataset with id '" + printable(id, 60) + "'");
     send_json(res, 200, {{"id", id}, {"deleted", true}});
   }));

@@ -1,7 +1,9 @@
 // The standard tasks as table datasets (rcnav/server/task_datasets.h).
 #include "rcnav/server/task_datasets.h"
 
+#include <charconv>
 #include <cmath>
+#include <functional>
 
 #include <Eigen/Core>
 
@@ -36,7 +38,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
   const auto s = static_cast<std::uint64_t>(seed);
   TaskTable out;
   out.task = {{"task", name}, {"length", length}, {"seed", seed}};
-  esn::TaskData d;
+  std::function<esn::TaskData()> generate;  // run once the spec and its size are checked
   std::vector<std::string> in_cols, out_cols;
   double interval = 1;  // time units per row
   Json metrics = {"one_step_nmse", "free_run_nmse"};
@@ -46,7 +48,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
     in_range("transient", transient, 0, 100000);
     check_limit("length", static_cast<double>(length * every), static_cast<double>(limits.max_steps) * 10,
                 "time units (length x sample_every)");
-    d = esn::mackey_glass(T, s, static_cast<int>(every), static_cast<int>(transient));
+    generate = [=] { return esn::mackey_glass(T, s, static_cast<int>(every), static_cast<int>(transient)); };
     out.task["sample_every"] = every;
     out.task["transient"] = transient;
     in_cols = out_cols = {"x"};
@@ -58,7 +60,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
     in_range("transient", transient, 0, 10'000'000);
     check_limit("length", static_cast<double>(length * every), static_cast<double>(limits.max_steps) * 10,
                 "integration steps (length x sample_every)");
-    d = esn::lorenz63(T, s, static_cast<int>(every), static_cast<int>(transient));
+    generate = [=] { return esn::lorenz63(T, s, static_cast<int>(every), static_cast<int>(transient)); };
     out.task["sample_every"] = every;
     out.task["transient"] = transient;
     out.task["lyapunov_exponent"] = esn::kLorenzLyapunov;
@@ -68,7 +70,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
   } else if (name == "narma") {
     const std::int64_t order = r.get_or<std::int64_t>("order", 10);
     in_range("order", order, 2, 100);
-    d = esn::narma(static_cast<int>(order), T, s);
+    generate = [=] { return esn::narma(static_cast<int>(order), T, s); };
     out.task["order"] = order;
     in_cols = {"u"};
     out_cols = {"y"};
@@ -76,7 +78,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
     const std::int64_t k = r.get_or<std::int64_t>("max_delay", 40);
     in_range("max_delay", k, 1, std::min<std::int64_t>(1000, length - 1));
     check_limit("max_delay", static_cast<double>(k), limits.max_channels, "outputs (one per delay: the train job's limit)");
-    d = esn::memory_capacity_task(T, static_cast<int>(k), s);
+    generate = [=] { return esn::memory_capacity_task(T, static_cast<int>(k), s); };
     out.task["max_delay"] = k;
     in_cols = {"u"};
     for (std::int64_t j = 1; j <= k; ++j) out_cols.push_back("y_" + std::to_string(j));
@@ -84,7 +86,7 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
   } else if (name == "sine") {
     const double period = r.get_or<double>("period", 50);
     if (!(period > 1 && period <= 1e6)) throw Error("period", "must be in (1, 1e6]");
-    d = esn::sine_task(T, period);
+    generate = [=] { return esn::sine_task(T, period); };
     out.task["period"] = period;
     out_cols = {"y"};
     metrics = {"free_run_nmse", "valid_time"};
@@ -92,6 +94,11 @@ TaskTable make_task_table(const Json& spec, const Limits& limits) {
     throw Error("task", "must be mackey_glass, lorenz63, narma, memory_capacity or sine, got '" + printable(name, 40) + "'");
   }
   r.finish();
+  // the table's size, before anything is generated: the value cap of an upload of the same bytes
+  const double values = static_cast<double>(length) * static_cast<double>(in_cols == out_cols ? in_cols.size() : in_cols.size() + out_cols.size());
+  check_limit("length", values, std::min(2e7, static_cast<double>(limits.max_dataset_bytes) / 8),
+              "values (length x columns)");
+  const esn::TaskData d = generate();
   out.task["sample_interval"] = interval;
   out.task["metrics"] = metrics;
   // the table: the input columns then the output columns, except where they are the same series
@@ -129,19 +136,24 @@ ImportedDataset task_dataset_into(const std::string& data_dir, const Json& spec,
 }
 
 Json task_metrics(const Json& task, bool free_run, const Eigen::MatrixXd& predicted, const Eigen::MatrixXd& desired,
-                  Json& arrays) {
+                  const std::vector<std::string>& names, Json& arrays) {
   if (!task.is_object()) return Json();
   const std::string name = task.value("task", "");
   if (name == "memory_capacity" && !free_run) {
     // MC = Σ_k r²(u(t-k), ŷ_k(t)) over the scored rows (Jaeger 2001)
     Json per = Json::array(), ks = Json::array();
     double total = 0;
-    for (Eigen::Index k = 0; k < predicted.cols(); ++k) {
-      const double r2 = esn::squared_correlation(predicted.col(k), desired.col(k));
+    for (Eigen::Index c = 0; c < predicted.cols(); ++c) {
+      const std::string& n = names.at(static_cast<std::size_t>(c));
+      int k = 0;
+      if (n.rfind("y_", 0) != 0 || std::from_chars(n.data() + 2, n.data() + n.size(), k).ptr != n.data() + n.size() || k < 1)
+        continue;  // not a delayed input (a model may also predict other columns)
+      const double r2 = esn::squared_correlation(predicted.col(c), desired.col(c));
       per.push_back(r2);
-      ks.push_back(k + 1);
+      ks.push_back(k);
       total += std::isfinite(r2) ? r2 : 0.0;
     }
+    if (ks.empty()) return Json();
     arrays["memory_curve"] = {{"x", ks}, {"y", per}, {"title", "memory capacity: r² of each delay"},
                               {"x_label", "delay k"}, {"y_label", "r²(u(t-k), ŷ_k(t))"}};
     return {{"memory_capacity", {{"total", total}, {"per_delay", per}}}};

@@ -4,7 +4,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/npy.h"
@@ -143,6 +145,32 @@ TEST(Table, NpzMembersOfDifferentLengthsAreRefusedNamingTheMember) {
             "member 'b' has 2 rows, the arrays before it 3");
 }
 
+// what a hostile file may claim: the caps hold before anything is built from the claim
+TEST(Table, ShapesAndWidthsAreCheckedBeforeAnythingIsBuilt) {
+  // a zero-row array of 1e18 columns (0 bytes of data): refused, no name made
+  std::string h = "{'descr': '|u1', 'fortran_order': False, 'shape': (0, 1000000000000000000), }";
+  while ((10 + h.size() + 1) % 64 != 0) h += ' ';
+  h += '\n';
+  std::string b = std::string("\x93NUMPY\x01\x00", 8);
+  b.push_back(static_cast<char>(h.size() & 0xff));
+  b.push_back(static_cast<char>(h.size() >> 8));
+  b += h;
+  EXPECT_NE(error_of(b, TableFormat::kNpy).find("no rows"), std::string::npos);
+  // one row, more columns than the cap: kLimit before the names
+  TableReadOptions cap;
+  cap.max_columns = 10;
+  std::vector<std::uint8_t> wide(11, 1);
+  ErrorCode code{};
+  EXPECT_NE(error_of(npy_bytes(NpyArray::from(wide.data(), {1, 11})), TableFormat::kNpy, &code, cap).find("11 columns"),
+            std::string::npos);
+  EXPECT_EQ(code, ErrorCode::kLimit);
+  // a CSV header wider than the cap, a row wider than the header: refused while splitting
+  EXPECT_NE(error_of(std::string(20, 'a') + ",b,c,d,e,f,g,h,i,j,k,l\n1\n", TableFormat::kCsv, &code, cap).find("more than 10 columns"),
+            std::string::npos);
+  EXPECT_EQ(code, ErrorCode::kLimit);
+  EXPECT_EQ(error_of("a,b\n1,2,3,4,5,6\n", TableFormat::kCsv), "line 2 (byte 4) has more values than the header 2 columns");
+}
+
 TEST(Table, NpzMemberOverTheValueCapIsRefusedBeforeItIsUnpacked) {
   std::vector<double> v(10000, 1.0);
   const std::string z = npz_bytes({{"a", NpyArray::from(v.data(), {v.size()})}});
@@ -152,6 +180,38 @@ TEST(Table, NpzMemberOverTheValueCapIsRefusedBeforeItIsUnpacked) {
   EXPECT_NE(error_of(z, TableFormat::kNpz, &code, cap).find("unpacks to 80128 bytes"), std::string::npos);
   EXPECT_EQ(code, ErrorCode::kLimit);
   EXPECT_EQ(parse_table(z, TableFormat::kNpz).rows, 10000u);
+  // the same member listed twice in the central directory (a few bytes that would unpack it
+  // again and again): refused
+  std::string twice = z;
+  std::size_t eocd = twice.rfind(std::string("PK\x05\x06", 4));
+  ASSERT_NE(eocd, std::string::npos);
+  auto get = [&](std::size_t p, int n) {
+    std::uint32_t v = 0;
+    for (int i = 0; i < n; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(twice[p + i])) << (8 * i);
+    return v;
+  };
+  auto put = [&](std::size_t p, int n, std::uint32_t v) {
+    for (int i = 0; i < n; ++i) twice[p + i] = static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  const std::uint32_t cd = get(eocd + 16, 4), cd_size = get(eocd + 12, 4);
+  const std::string entry = twice.substr(cd, cd_size);  // one member: its one entry
+  twice.insert(cd + cd_size, entry);
+  eocd += entry.size();
+  put(eocd + 8, 2, 2);
+  put(eocd + 10, 2, 2);
+  put(eocd + 12, 4, cd_size * 2);
+  EXPECT_NE(error_of(twice, TableFormat::kNpz).find("two ZIP entries share"), std::string::npos);
+  // members each under the value cap, together over it: refused once their shapes are known,
+  // before the table is filled
+  std::vector<double> part(60, 1.0);
+  std::map<std::string, NpyArray> many;
+  for (int i = 0; i < 3; ++i) many["m" + std::to_string(i)] = NpyArray::from(part.data(), {part.size()});
+  TableReadOptions cap2;
+  cap2.max_values = 100;
+  EXPECT_EQ(error_of(npz_bytes(many), TableFormat::kNpz, &code, cap2), "60 x 2 values, over the limit of 100");
+  EXPECT_EQ(code, ErrorCode::kLimit);
+  cap2.max_values = 180;
+  EXPECT_EQ(parse_table(npz_bytes(many), TableFormat::kNpz, cap2).cols(), 3u);
 }
 
 TEST(Table, StoredFormRoundTripsAndSelectsColumns) {

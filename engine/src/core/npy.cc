@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 
 #include "rcnav/core/error.h"
@@ -247,7 +248,8 @@ void write_npz(const std::string& path, const std::map<std::string, NpyArray>& a
 
 std::map<std::string, NpyArray> read_npz(const std::string& path) { return parse_npz(read_file(path), path); }
 
-std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::string& path, std::size_t max_member_bytes) {
+std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::string& path, std::size_t max_member_bytes,
+                                          std::size_t max_total_bytes) {
   // find the end-of-central-directory record
   if (z.size() < 22) throw Error(path, "not a .npz (ZIP) file");
   std::size_t eocd = std::string::npos;
@@ -258,6 +260,8 @@ std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::strin
   std::uint32_t count = get16(z, eocd + 10);
   std::size_t p = get32(z, eocd + 16);
   std::map<std::string, NpyArray> out;
+  std::set<std::uint32_t> offsets;  // local headers seen: two entries of one member would unpack it twice
+  std::size_t total = 0;
   for (std::uint32_t i = 0; i < count; ++i) {
     if (p + 46 > z.size() || get32(z, p) != 0x02014b50) throw Error(path, "corrupt ZIP central directory");
     std::uint32_t method = get16(z, p + 10);
@@ -273,6 +277,11 @@ std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::strin
       throw Error(ErrorCode::kLimit, path,
                   "member " + printable(name, 60) + " unpacks to " + std::to_string(usize) + " bytes, over the limit of " +
                       std::to_string(max_member_bytes));
+    total += usize;
+    if (total > max_total_bytes)
+      throw Error(ErrorCode::kLimit, path,
+                  "the members unpack to more than the limit of " + std::to_string(max_total_bytes) + " bytes");
+    if (!offsets.insert(loff).second) throw Error(path, "two ZIP entries share the member of " + printable(name, 60));
     if (static_cast<std::size_t>(loff) + 30 > z.size() || get32(z, loff) != 0x04034b50)
       throw Error(path, "corrupt ZIP entry " + printable(name, 60));
     std::size_t data = static_cast<std::size_t>(loff) + 30 + get16(z, loff + 26) + get16(z, loff + 28);

@@ -78,18 +78,20 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-// one CSV line split at commas: the fields and the byte offset where each starts
-void split_line(std::string_view line, std::size_t offset, std::vector<std::string_view>& fields,
+// one CSV line split at commas: the fields and the byte offset where each starts; false (and
+// the fields so far) when the line has more than max_fields fields
+bool split_line(std::string_view line, std::size_t offset, std::size_t max_fields, std::vector<std::string_view>& fields,
                 std::vector<std::size_t>& starts) {
   fields.clear();
   starts.clear();
   std::size_t p = 0;
   while (true) {
+    if (fields.size() == max_fields) return false;
     std::size_t q = line.find(',', p);
     if (q == std::string_view::npos) q = line.size();
     fields.push_back(line.substr(p, q - p));
     starts.push_back(offset + p);
-    if (q == line.size()) break;
+    if (q == line.size()) return true;
     p = q + 1;
   }
 }
@@ -109,9 +111,14 @@ Table parse_csv(std::string_view b, const TableReadOptions& o) {
     pos = end + 1;
     ++line_no;
     if (trim(line).empty()) continue;  // blank lines (the last one, mostly)
-    split_line(line, line_start, fields, starts);
     const std::string at = "line " + std::to_string(line_no) + " (byte " + std::to_string(line_start) + ")";
-    if (t.columns.empty()) {  // the header
+    const bool header = t.columns.empty();
+    // a header up to the column cap, a row up to the header's width (plus one, to report it)
+    if (!split_line(line, line_start, header ? o.max_columns : t.cols() + 1, fields, starts)) {
+      if (header)
+        throw Error(ErrorCode::kLimit, "body", "the header has more than " + std::to_string(o.max_columns) + " columns, the limit");
+    }
+    if (header) {
       for (std::string_view f : fields) {
         f = trim(f);
         if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = f.substr(1, f.size() - 2);
@@ -132,18 +139,21 @@ Table parse_csv(std::string_view b, const TableReadOptions& o) {
       continue;
     }
     if (fields.size() != t.columns.size())
-      throw Error("body", at + " has " + std::to_string(fields.size()) + " values, the header " +
-                              std::to_string(t.columns.size()) + " columns");
+      throw Error("body", at + (fields.size() > t.cols() ? " has more values than" : " has " + std::to_string(fields.size()) + " values,") +
+                              " the header " + std::to_string(t.columns.size()) + " columns");
     if (t.rows + 1 > o.max_rows) check_shape(t.rows + 1, t.columns.size(), o);
     for (std::size_t c = 0; c < fields.size(); ++c) {
       std::string_view f = trim(fields[c]);
       double v = 0;
       auto r = std::from_chars(f.data(), f.data() + f.size(), v);
-      const std::string where = at + ", column '" + printable(t.columns[c], 60) + "' (byte " + std::to_string(starts[c]) + ")";
-      if (f.empty()) throw Error("body", where + " is empty");
-      if (r.ec == std::errc::result_out_of_range) throw Error("body", where + ": " + printable(f, 40) + " is out of range");
-      if (r.ec != std::errc() || r.ptr != f.data() + f.size()) throw Error("body", where + ": '" + printable(f, 40) + "' is not a number");
-      if (!std::isfinite(v)) throw Error("body", where + ": " + printable(f, 40) + " is not finite");
+      const bool ok = !f.empty() && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v);
+      if (!ok) {  // the message only on error: building it for every value cost much of the parse
+        const std::string where = at + ", column '" + printable(t.columns[c], 60) + "' (byte " + std::to_string(starts[c]) + ")";
+        if (f.empty()) throw Error("body", where + " is empty");
+        if (r.ec == std::errc::result_out_of_range) throw Error("body", where + ": " + printable(f, 40) + " is out of range");
+        if (r.ec != std::errc() || r.ptr != f.data() + f.size()) throw Error("body", where + ": '" + printable(f, 40) + "' is not a number");
+        throw Error("body", where + ": " + printable(f, 40) + " is not finite");
+      }
       t.values.push_back(v);
     }
     ++t.rows;
@@ -198,6 +208,7 @@ Table parse_npy_table(std::string_view b, const TableReadOptions& o) {
   Table t;
   t.source = "npy";
   NpyArray a = parse_npy(std::string(b), "body");
+  if (a.shape.size() == 1 || a.shape.size() == 2) check_shape(a.shape[0], a.shape.size() == 2 ? a.shape[1] : 1, o);
   std::vector<std::string> names = o.columns;
   if (names.empty() && a.shape.size() == 1) names.push_back("value");
   if (names.empty() && a.shape.size() == 2)
@@ -210,12 +221,36 @@ Table parse_npz_table(std::string_view b, const TableReadOptions& o) {
   Table t;
   t.source = "npz";
   const std::size_t cap = o.max_values * 8 + 1024;  // the values and room for a .npy header
-  std::map<std::string, NpyArray> members = parse_npz(std::string(b), "body", cap);
+  std::map<std::string, NpyArray> members = parse_npz(std::string(b), "body", cap, cap + (1u << 20));
+  // the shapes first (rows agree, columns within the cap), then one pass that fills the table
+  std::vector<std::pair<std::string, const NpyArray*>> arrays;
+  std::size_t cols = 0;
   for (const auto& [name, a] : members) {
     if (name == "meta" && a.dtype == DType::kU8 && a.shape.size() == 1) continue;
-    add_array(t, a, {}, name, "member '" + printable(name, 60) + "'", o);
+    const std::string what = "member '" + printable(name, 60) + "'";
+    if (a.shape.empty() || a.shape.size() > 2)
+      throw Error("body", what + " has " + std::to_string(a.shape.size()) + " dimensions; a column needs 1 (T,) or 2 (T, k)");
+    if (!arrays.empty() && a.shape[0] != arrays.front().second->shape[0])
+      throw Error("body", what + " has " + std::to_string(a.shape[0]) + " rows, the arrays before it " +
+                              std::to_string(arrays.front().second->shape[0]));
+    cols += a.shape.size() == 2 ? a.shape[1] : 1;
+    check_shape(a.shape[0], cols, o);
+    arrays.emplace_back(name, &a);
   }
-  if (t.columns.empty()) throw Error("body", "the .npz holds no array of values");
+  if (arrays.empty()) throw Error("body", "the .npz holds no array of values");
+  t.rows = arrays.front().second->shape[0];
+  t.values.resize(t.rows * cols);
+  std::size_t at = 0;
+  for (const auto& [name, a] : arrays) {
+    const std::size_t k = a->shape.size() == 2 ? a->shape[1] : 1;
+    const std::vector<double> v = finite_values(*a, "member '" + printable(name, 60) + "'", k);
+    for (std::size_t r = 0; r < t.rows; ++r)
+      for (std::size_t c = 0; c < k; ++c) t.values[r * cols + at + c] = v[r * k + c];
+    if (k == 1) t.columns.push_back(name);
+    else for (std::size_t j = 0; j < k; ++j) t.columns.push_back(name + "_" + std::to_string(j));
+    at += k;
+  }
+  check_names(t.columns);
   return t;
 }
 

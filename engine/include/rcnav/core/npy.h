@@ -57,9 +57,12 @@ NpyArray read_npy(const std::string& path);
 void write_npz(const std::string& path, const std::map<std::string, NpyArray>& arrays);
 std::map<std::string, NpyArray> read_npz(const std::string& path);
 // the bytes of an .npz (stored or deflated members; `what` names it in errors); a member that
-// unpacks to more than max_member_bytes is Error(kLimit) before it is unpacked
+// unpacks to more than max_member_bytes, or members that together unpack to more than
+// max_total_bytes, are Error(kLimit) before they are unpacked; two entries naming one member are
+// an error
 std::map<std::string, NpyArray> parse_npz(const std::string& bytes, const std::string& what,
-                                          std::size_t max_member_bytes = static_cast<std::size_t>(-1));
+                                          std::size_t max_member_bytes = static_cast<std::size_t>(-1),
+                                          std::size_t max_total_bytes = static_cast<std::size_t>(-1));
 
 template <class T>
 NpyArray NpyArray::from(const T* values, std::vector<std::size_t> shape) {

@@ -7,7 +7,8 @@
 //    2-D (T, k) array (k columns, named by TableReadOptions::columns, default c0 .. c{k-1});
 //  * npz: every member an array of T rows: 1-D -> one column named after the member, 2-D (T, k)
 //    -> member_0 .. member_{k-1} (k = 1: the member's name); a uint8 member "meta" is skipped.
-// Values of any NumPy numeric dtype become doubles; every value must be finite.
+// Values of the dtypes <f4, <f8, <i4, <i8, |u1 and |b1 become doubles (others are refused, naming
+// the dtype); every value must be finite.
 // Errors are rcnav::Error with field "body" and a message naming the line, the column and the
 // byte offset (csv) or the member, column and row (npy/npz); over a size cap, kLimit.
 //

@@ -38,6 +38,9 @@ ImportedDataset import_dataset(Store& store, std::string_view bytes, const Datas
 Json table_meta(const data::Table& t, const DatasetImport& o);
 ImportedDataset store_table(Store& store, const data::Table& t, Json meta, const Json& unhashed = Json::object());
 
+// Deletes a dataset's row and file, never while store_table stores the same id; false if unknown
+bool delete_dataset(Store& store, const std::string& id);
+
 // The same into the data directory `data_dir` (the CLI): takes the directory's lock, so it fails
 // with Error(kIo, "data_dir", "... in use by another rcnav serve ...") while a server runs on it.
 ImportedDataset import_dataset_into(const std::string& data_dir, std::string_view bytes, const DatasetImport& options,

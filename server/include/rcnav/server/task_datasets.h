@@ -38,10 +38,11 @@ ImportedDataset task_dataset_into(const std::string& data_dir, const Json& spec,
 
 // The task's usual metrics of an evaluate (teacher-forced: the memory capacity of a
 // memory_capacity dataset; free: the valid time of a chaotic one) or a dream (the valid time),
-// from the dataset's "task" meta, the predictions and the desired rows (rows x outputs, in the
-// dataset's output order); null when the task has none for this run. `arrays` receives a plot
+// from the dataset's "task" meta, the predictions and the desired rows (rows x outputs named
+// `names`: the memory capacity counts the y_k columns, delay k from the name); null when the task
+// has none for this run. `arrays` receives a plot
 // (the memory curve) when there is one.
 Json task_metrics(const Json& task, bool free_run, const Eigen::MatrixXd& predicted, const Eigen::MatrixXd& desired,
-                  Json& arrays);
+                  const std::vector<std::string>& names, Json& arrays);
 
 }  // namespace rcnav::server
