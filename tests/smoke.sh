@@ -266,6 +266,13 @@ head -1 "$WORK/cli.txt" > "$WORK/body"; check "j['nmse'] < 1e-3" "rcnav evaluate
   bad "rcnav evaluate --out writes the result (rows 900..1199 less 100 warm-up steps and the last)"
 "$BIN" dream "$CLI_MODEL" "$TABLE" --data-dir "$DATA2" --quiet > "$WORK/cli.txt" 2>&1 && bad "dream without feedback" ||
   { grep -q "cannot dream" "$WORK/cli.txt" && ok || bad "dream refusal: $(cat "$WORK/cli.txt")"; }
+# a sweep from the command line: its leaderboard and the best point's model
+echo "{\"dataset\": \"$TABLE\", \"reservoir\": {\"size\": 20, \"seed\": 1}, \"washout\": 20, \"end\": 900,
+  \"grid\": {\"spectral_radius\": [0.5, 0.9]}, \"seeds\": 2}" > "$WORK/sweep.json"
+"$BIN" sweep "$WORK/sweep.json" --data-dir "$DATA2" --quiet --out "$WORK/sweep_result.json" > "$WORK/cli.txt" 2>&1 &&
+  grep -q "^best model: mdl_" "$WORK/cli.txt" && ok || bad "rcnav sweep: $(cat "$WORK/cli.txt")"
+"$PY" -c "import json; d = json.load(open('$WORK/sweep_result.json')); b = d['leaderboard']; assert len(b) == 2 and b[0]['nmse']['mean'] <= b[1]['nmse']['mean']" &&
+  ok || bad "rcnav sweep --out: the leaderboard"
 
 echo "smoke: $PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "command.h"
@@ -202,3 +203,55 @@ RCNAV_COMMAND(train, "train a readout on a dataset (an id or your own file) and 
               run_train);
 RCNAV_COMMAND(evaluate, "run a stored model on a dataset, one step ahead or free", kEvaluateUsage, run_evaluate);
 RCNAV_COMMAND(dream, "let a stored model with feedback generate from a dataset's prefix", kDreamUsage, run_dream);
+
+namespace {
+
+const std::string kSweepUsage = std::string(
+    "usage: rcnav sweep CONFIG.json [--data DATA] [--out RESULT.json] [--top N] [--data-dir DIR]\n\n"
+    "Runs a sweep job (docs/server.md, \"sweep\") from its request in CONFIG.json, e.g.\n"
+    "  {\"kind\": \"sweep\", \"dataset\": \"ds_...\", \"inputs\": [], \"outputs\": [\"x\"],\n"
+    "   \"reservoir\": {\"size\": 200, \"feedback\": true}, \"end\": 4000, \"mode\": \"free\",\n"
+    "   \"grid\": {\"spectral_radius\": [0.8, 1.0, 1.2], \"leak_rate\": [0.3, 0.6, 1.0]}, \"seeds\": 3}\n"
+    "--data gives the dataset instead (an id, or a file imported first). Prints the leaderboard's\n"
+    "best rows (test NMSE, mean ± std over the seeds) and the best point's stored model.\n\n"
+    "  --top N           rows of the leaderboard printed (default 10)\n"
+    "  --out FILE        also write the whole result document\n") + kCommon;
+
+int run_sweep(rcnav::cli::Args& args) {
+  Run r = common(args);
+  rcnav::server::LocalJob job;
+  job.data = args.str("data", "");
+  const std::string out = args.str("out", "");
+  const long long top = args.integer("top", 10);
+  args.finish();
+  if (args.positional().size() != 1) throw Error("CONFIG", "give one JSON file with the sweep request");
+  std::ifstream f(args.positional()[0]);
+  if (!f) throw Error(rcnav::ErrorCode::kNotFound, "CONFIG", "cannot open " + args.positional()[0]);
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  job.body = rcnav::parse_json(text, "CONFIG");
+  if (!job.body.is_object()) throw Error("CONFIG", "expected a JSON object (a sweep request)");
+  if (!job.body.contains("kind")) job.body["kind"] = "sweep";
+  if (job.body["kind"] != "sweep") throw Error("CONFIG.kind", "must be \"sweep\"");
+  rcnav::ExecutionContext ctx(r.threads);
+  rcnav::cli::ProgressLine progress(!r.quiet);
+  auto res = rcnav::server::run_local_job(r.dir, std::move(job), ctx,
+                                          [&](std::string_view stage, double x) { progress.update(stage, x); });
+  progress.finish();
+  if (res.imported) std::printf("dataset %s imported\n", res.dataset.c_str());
+  std::printf("rank  test NMSE (mean ± std)     parameters\n");
+  long long shown = 0;
+  for (const Json& e : res.result.at("leaderboard")) {
+    if (shown++ >= top) break;
+    std::printf("%4lld  %11.4g ± %-11.3g  %s\n", e["rank"].get<long long>(), e["nmse"]["mean"].get<double>(),
+                e["nmse"]["std"].get<double>(), rcnav::dump_json(e["params"]).c_str());
+  }
+  const Json& best = res.metrics.at("best");
+  if (!best.is_null()) std::printf("best model: %s\n", best["model"].get<std::string>().c_str());
+  write_result(out, res.result);
+  return 0;
+}
+
+}  // namespace
+
+RCNAV_COMMAND(sweep, "run a sweep over reservoir parameters x seeds: a leaderboard and the best model", kSweepUsage,
+              run_sweep);

@@ -105,6 +105,20 @@ const std::vector<JobKind>& job_kinds() {
                         {"begin", type("integer")},  {"end", type("integer")}};
           },
           {"dataset"}),
+      kind_entry<SweepJob>(
+          "trials over a grid of reservoir parameters x replicate seeds on a dataset: a leaderboard and the best model",
+          [] {
+            Json grid = {{"type", "object"},
+                         {"description", "reservoir field -> list of values: size, spectral_radius, leak_rate, connectivity, "
+                                         "bias, state_noise, input.scale, feedback_weights.scale"},
+                         {"additionalProperties", {{"type", "array"}, {"items", type("number")}}}};
+            return Json{{"dataset", type("string")}, {"inputs", strings()}, {"outputs", strings()},
+                        {"reservoir", type("object")}, {"readout", type("object")}, {"washout", type("integer")},
+                        {"begin", type("integer")}, {"end", type("integer")}, {"grid", grid},
+                        {"seeds", type("integer")}, {"test_begin", type("integer")}, {"test_end", type("integer")},
+                        {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}}, {"warmup", type("integer")}};
+          },
+          {"dataset", "grid"}),
       kind_entry<EvaluateJob>(
           "a stored model on a stored dataset: metrics and predictions",
           [] {

@@ -334,3 +334,99 @@ TEST(TaskDatasets, EvaluateAndDreamReportTheTasksUsualMetrics) {
 
 }  // namespace
 }  // namespace rcnav::server::testing
+
+namespace rcnav::server::testing {
+namespace {
+
+Json sweep_body(const std::string& ds) {
+  return {{"kind", "sweep"}, {"dataset", ds}, {"inputs", Json::array()}, {"outputs", {"x"}},
+          {"reservoir", {{"size", 40}, {"seed", 3}, {"feedback", true}}}, {"washout", 50}, {"end", 1500},
+          {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}},
+          {"grid", {{"spectral_radius", {0.6, 0.95}}, {"leak_rate", {0.5, 1.0}}}}, {"seeds", 2},
+          {"test_end", 1900}, {"mode", "free"}, {"warmup", 50}};
+}
+
+// A sweep's every trial is what a train job and a free evaluate of the same reservoir give, its
+// leaderboard is sorted and the same for any thread count, and its best model is stored.
+TEST(Sweeps, TrialsMatchTrainAndEvaluateJobsAndTheBoardIsThreadIndependent) {
+  TempDir dir;
+  ServiceOptions o = test_options(dir.str());
+  o.job_threads = 2;
+  TestServer s(o);
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json job = s.wait_for(s.submit(sweep_body(mg)));
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  EXPECT_EQ(job["metrics"]["trials"], 8);
+  const Json result = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result");
+  const Json& board = result["leaderboard"];
+  ASSERT_EQ(board.size(), 4u);
+  for (std::size_t i = 1; i < board.size(); ++i)
+    EXPECT_LE(board[i - 1]["nmse"]["mean"].get<double>(), board[i]["nmse"]["mean"].get<double>());
+  // the reference: each trial by hand, a train job then a free evaluate on the same rows
+  for (const Json& e : board) {
+    for (int seed = 0; seed < 2; ++seed) {
+      Json res = {{"size", 40}, {"seed", 3 + seed}, {"feedback", true}, {"spectral_radius", e["params"]["spectral_radius"]},
+                  {"leak_rate", e["params"]["leak_rate"]}};
+      Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
+                                    {"reservoir", res}, {"washout", 50}, {"end", 1500},
+                                    {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
+      ASSERT_EQ(t["state"], "succeeded") << t.dump();
+      Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
+                                     {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
+      ASSERT_EQ(ev["state"], "succeeded") << ev.dump();
+      EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][seed].get<double>()) << e.dump();
+    }
+  }
+  // the best model is stored, with the point it came from
+  const Json best = job["metrics"]["best"];
+  EXPECT_EQ(best["params"], board[0]["params"]);
+  Json meta = s.get_json("/v1/models/" + best["model"].get<std::string>())["meta"];
+  EXPECT_EQ(meta["sweep"]["params"], board[0]["params"]);
+  // one thread: the same board, bit for bit
+  TempDir dir1;
+  ServiceOptions o1 = test_options(dir1.str());
+  o1.job_threads = 1;
+  TestServer s1(o1);
+  const std::string mg1 = task_dataset(s1, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  EXPECT_EQ(mg1, mg);
+  Json job1 = s1.wait_for(s1.submit(sweep_body(mg1)));
+  ASSERT_EQ(job1["state"], "succeeded") << job1.dump();
+  EXPECT_EQ(s1.get_json("/v1/jobs/" + job1["id"].get<std::string>() + "/result")["leaderboard"], board);
+}
+
+TEST(Sweeps, BadGridsAreRefusedNamingTheFieldAndASweepCanBeCancelled) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 3000}, {"seed", 2}})["id"];
+  auto with = [&](const char* key, const Json& v) {
+    Json b = sweep_body(mg);
+    b[key] = v;
+    return s.post("/v1/jobs", b.dump());
+  };
+  expect_error(with("grid", {{"colour", {1}}}), 400, "invalid_argument", "grid.colour");
+  expect_error(with("grid", {{"leak_rate", 0.5}}), 400, "invalid_argument", "grid.leak_rate");
+  expect_error(with("grid", {{"spectral_radius", {0.9, -1}}}), 400, "invalid_argument", "grid.spectral_radius[1]");
+  expect_error(with("grid", Json::object()), 400, "invalid_argument", "grid");
+  Json many = Json::array();
+  for (int i = 0; i < 50; ++i) many.push_back(0.5 + 0.01 * i);
+  expect_error(with("grid", {{"spectral_radius", many}, {"leak_rate", many}}), 422, "limit_exceeded", "grid");
+  expect_error(with("seeds", 0), 400, "invalid_argument", "seeds");
+  expect_error(with("test_end", 5000), 400, "invalid_argument", "test_end");
+  Json no_fb = sweep_body(mg);
+  no_fb["reservoir"]["feedback"] = false;
+  expect_error(s.post("/v1/jobs", no_fb.dump()), 422, "unprocessable", "mode");
+  // cancelled while it runs: its best model is not stored
+  Json big = sweep_body(mg);
+  big["reservoir"]["size"] = 300;
+  big["end"] = 2500;
+  big["test_end"] = 3000;
+  big["grid"] = {{"spectral_radius", {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}}, {"leak_rate", {0.2, 0.4, 0.6, 0.8, 1.0}}};
+  const std::string id = s.submit(big);
+  s.wait_for(id, "running");
+  s.client->Delete(("/v1/jobs/" + id).c_str());
+  EXPECT_EQ(s.wait_for(id)["state"], "cancelled");
+  EXPECT_EQ(s.get_json("/v1/models")["total"], 0);
+}
+
+}  // namespace
+}  // namespace rcnav::server::testing

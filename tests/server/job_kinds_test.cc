@@ -54,7 +54,7 @@ struct Kinds : ::testing::Test {
 };
 
 TEST_F(Kinds, RegistryListsEveryKindOnceAndTheOpenApiDocumentAgrees) {
-  EXPECT_EQ(job_kind_names(), (std::vector<std::string>{"simulate", "train", "evaluate", "dream", "experiment"}));
+  EXPECT_EQ(job_kind_names(), (std::vector<std::string>{"simulate", "train", "sweep", "evaluate", "dream", "experiment"}));
   Json doc = openapi_document();
   Json mapping = doc["components"]["schemas"]["JobRequest"]["discriminator"]["mapping"];
   EXPECT_EQ(mapping.size(), job_kinds().size());
@@ -62,6 +62,7 @@ TEST_F(Kinds, RegistryListsEveryKindOnceAndTheOpenApiDocumentAgrees) {
   const std::vector<Json> bodies = {
       {{"kind", "simulate"}, {"environment", "e1"}},
       {{"kind", "train"}, {"dataset", "ds_e1"}},
+      {{"kind", "sweep"}, {"dataset", "ds_e1"}, {"end", 4000}, {"grid", {{"spectral_radius", {0.8, 0.9}}}}},
       {{"kind", "evaluate"}, {"model", "mdl_1"}, {"dataset", "ds_e1"}},
       {{"kind", "dream"}, {"model", "mdl_fb"}, {"dataset", "ds_e1"}},
       {{"kind", "experiment"}, {"config", testing::test_experiment(1, 0)}}};

@@ -119,6 +119,29 @@ struct DreamJob {
 };
 JobOutput run(const DreamJob& c, const JobEnv& env);
 
+// sweep: trials over a grid of reservoir parameters x replicate seeds on one dataset. Each trial
+// trains a readout on the training rows (λ by the readout's CV, the train job's default) and
+// scores it on held-out rows; the result is a leaderboard (every point's parameters, the test
+// NMSE as mean ± std over the seeds), the best point, and its first seed's model stored.
+struct SweepJob {
+  static constexpr const char* kName = "sweep";
+  TrainJob base;  // dataset, inputs, outputs, reservoir (the grid's base), readout, washout, begin, end
+  std::vector<std::pair<std::string, std::vector<double>>> grid;  // reservoir field -> values, in key order
+  int seeds = 3;                      // reservoir.seed + 0 .. seeds - 1 per point
+  std::int64_t test_begin = 0, test_end = 0;  // held-out rows [the training end, all rows)
+  bool free_run = false;              // "mode": "teacher_forced" (one step ahead) | "free"
+  int warmup = 100;                   // leading teacher-forced test rows that are not scored
+
+  static SweepJob from_json(const Json& body, const JobContext& ctx);
+  Json to_json() const;
+  Cost cost() const;
+  bool operator==(const SweepJob& o) const;
+  std::int64_t points() const;        // grid points (the product of the value counts)
+  // the reservoir of point p (its values in key order, the last key fastest) and seed s
+  esn::ReservoirParams params(std::int64_t p, int s, Json* values = nullptr) const;
+};
+JobOutput run(const SweepJob& c, const JobEnv& env);
+
 // experiment: a bundled preset or an inline experiment document, run by its experiment kind.
 struct ExperimentJob {
   static constexpr const char* kName = "experiment";
