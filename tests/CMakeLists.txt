@@ -29,6 +29,8 @@ set_tests_properties(server_smoke PROPERTIES TIMEOUT 180)
 # ... and as a hostile client and an unlucky operator would use it (tests/hostile.py); serial:
 # it holds many connections, mounts a small tmpfs (as root) and times shutdowns
 add_test(NAME server_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile.sh $<TARGET_FILE:rcnav>)
+# a sweep's trials against an ESN written in plain numpy from the stored models (Debian's python3-numpy)
+add_test(NAME numpy_reference COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/numpy_reference.py $<TARGET_FILE:rcnav>)
 set_tests_properties(server_hostile PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 find_program(RCNAV_NODE node)
 add_test(NAME web_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web_browser.sh $<TARGET_FILE:rcnav> "${RCNAV_NODE}")
