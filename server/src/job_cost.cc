@@ -18,9 +18,9 @@ namespace {
 // a stored dataset row in memory: distance, colour, contact (17 doubles each), actuator, x, y,
 // heading (doubles) and location, target, episode (int32)
 using data::kDatasetBytesPerRow;
-// a stored dataset being loaded: the npz file's buffer beside the decoded arrays (measured: an
-// evaluate of 50,000 rows peaked at 59 MB where the dataset counted once gave 41 MB)
-constexpr double kLoadedBytesPerRow = 2 * kDatasetBytesPerRow;
+// a stored dataset being loaded: loaded_row_bytes() (model_data.h) per row, the npz file's buffer
+// beside the decoded arrays (measured: an evaluate of 50,000 rows of a robot run peaked at 59 MB
+// where the dataset counted once gave 41 MB)
 // a number of a result array (predictions, desired values, paths) as JSON, then as text
 constexpr double kResultBytesPerValue = 24;
 // peak memory of a simulation: every robot's growing dataset vectors (with their growth slack:
@@ -72,7 +72,7 @@ Cost TrainJob::cost() const {
   const bool cv = !readout.cv.lambdas.empty();
   const double L = cv ? static_cast<double>(readout.cv.lambdas.size()) : 0.0, k = cv ? readout.cv.folds : 1;
   Cost c;
-  c.add_bytes("dataset", static_cast<double>(dataset_rows) * kLoadedBytesPerRow);
+  c.add_bytes("dataset", static_cast<double>(dataset_rows) * dataset_row_bytes);
   c.add_bytes("end", T * (I + O) * 8);
   // the weights and the Gram statistics: a group per fold, the total, a working copy and the
   // solver's factor (measured: N = 2500 on 5,000 rows with a fixed λ peaked at 210 MB, estimated
@@ -119,7 +119,7 @@ namespace {
 // what running a stored model over `rows` rows holds: the dataset, its matrices, the weights
 void add_model_bytes(Cost& c, const StoredModel& m, double rows, const std::string& rows_field) {
   const double I = m.reservoir.inputs, O = m.reservoir.outputs;
-  c.add_bytes("dataset", static_cast<double>(m.dataset_rows) * kLoadedBytesPerRow);
+  c.add_bytes("dataset", static_cast<double>(m.dataset_rows) * m.dataset_row_bytes);
   c.add_bytes(rows_field, rows * (I + O) * 8 + 3 * rows * O * 8);  // inputs, targets, predictions
   c.add_bytes(rows_field, 4 * rows * O * kResultBytesPerValue);  // the result: predicted, desired, paths
   c.add_bytes("model", weight_bytes(m.reservoir));

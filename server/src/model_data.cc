@@ -19,6 +19,11 @@ ArtifactRecord need_artifact(Store& store, const std::string& table, const std::
 
 bool is_table_dataset(const ArtifactRecord& dataset) { return dataset.meta.value("kind", "") == "table"; }
 
+double loaded_row_bytes(const ArtifactRecord& dataset) {
+  if (!is_table_dataset(dataset)) return 2 * data::kDatasetBytesPerRow;
+  return 4.0 * 8.0 * static_cast<double>(dataset.meta.value("columns", Json::array()).size());
+}
+
 std::vector<std::string> table_columns_of(const ArtifactRecord& dataset, const std::vector<std::string>& names,
                                           const std::string& field) {
   const auto columns = dataset.meta.at("columns").get<std::vector<std::string>>();

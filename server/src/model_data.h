@@ -20,6 +20,10 @@ ArtifactRecord need_artifact(Store& store, const std::string& table, const std::
 
 // a user's dataset (POST /v1/datasets: named columns), not a recorded robot run
 bool is_table_dataset(const ArtifactRecord& dataset);
+// The memory one row of a stored dataset takes while a job loads it: a robot run's channels as
+// read and converted (2 x data::kDatasetBytesPerRow), or a table's columns (the file's bytes, the
+// parsed array, its doubles and the table: 4 x 8 bytes per column)
+double loaded_row_bytes(const ArtifactRecord& dataset);
 // `names` checked against a table dataset's columns (Error naming field[i]); returns them
 std::vector<std::string> table_columns_of(const ArtifactRecord& dataset, const std::vector<std::string>& names,
                                           const std::string& field);

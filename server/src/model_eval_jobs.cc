@@ -15,7 +15,7 @@ bool StoredModel::operator==(const StoredModel& o) const {
   return reservoir.to_json() == o.reservoir.to_json() && features.to_json() == o.features.to_json() &&
          inputs == o.inputs && outputs == o.outputs && output_columns == o.output_columns &&
          environment == o.environment && pose == o.pose && dataset_rows == o.dataset_rows &&
-         table_dataset == o.table_dataset && task == o.task;
+         dataset_row_bytes == o.dataset_row_bytes && table_dataset == o.table_dataset && task == o.task;
 }
 
 namespace {
@@ -36,6 +36,7 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
   m.environment = meta.value("environment", "");
   m.pose = meta.at("pose");
   m.dataset_rows = ds.meta.at("steps").get<std::int64_t>();
+  m.dataset_row_bytes = loaded_row_bytes(ds);
   const std::string recorded = ds.meta.value("environment", "");
   if (recorded != m.environment)
     throw Error("dataset", "was recorded in environment '" + recorded + "' but the model was trained in '" +

@@ -68,6 +68,7 @@ TrainJob TrainJob::from_json(const Json& body, const JobContext& ctx) {
   const ArtifactRecord ds = need_artifact(ctx.store, "datasets", "dataset", c.dataset);
   c.dataset_rows = ds.meta.at("steps").get<std::int64_t>();
   c.environment = ds.meta.at("environment").get<std::string>();
+  c.dataset_row_bytes = loaded_row_bytes(ds);
   const bool table = is_table_dataset(ds);
   if (table) {  // a user's dataset: columns by name, the roles given at upload by default
     c.inputs = ds.meta.value("inputs", std::vector<std::string>{});
@@ -134,7 +135,8 @@ bool TrainJob::operator==(const TrainJob& o) const {
   return dataset == o.dataset && inputs == o.inputs && outputs == o.outputs &&
          reservoir.to_json() == o.reservoir.to_json() && readout_to_json(readout) == readout_to_json(o.readout) &&
          washout == o.washout && begin == o.begin && end == o.end && environment == o.environment &&
-         dataset_rows == o.dataset_rows && input_columns == o.input_columns && output_columns == o.output_columns;
+         dataset_rows == o.dataset_rows && dataset_row_bytes == o.dataset_row_bytes && input_columns == o.input_columns &&
+         output_columns == o.output_columns;
 }
 
 namespace {

@@ -6,6 +6,8 @@
 #include "rcnav/core/npy.h"
 #include "rcnav/data/table.h"
 #include "rcnav/esn/tasks.h"
+#include "rcnav/server/job_configs.h"
+#include "rcnav/server/job_kinds.h"
 #include "server_fixture.h"
 
 namespace rcnav::server::testing {
@@ -181,6 +183,11 @@ TEST(Datasets, ThinnedArraysSayHowAndFullOnesAreAStoredTable) {
   auto r = upload(s, "?inputs=u&outputs=y", sine_csv(9000));
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string ds = Json::parse(r->body)["id"];
+  // a table's rows are charged by its columns (4 x 8 bytes each while loading), not as robot rows
+  const Limits limits;
+  const JobContext ctx{limits, s.service->store()};
+  const TrainJob tj = TrainJob::from_json({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 20}}}}, ctx);
+  EXPECT_EQ(tj.cost().bytes_by_field.at("dataset"), 9000.0 * 3 * 32);
   Json train = s.wait_for(s.submit({{"kind", "train"}, {"dataset", ds}, {"reservoir", {{"size", 20}, {"seed", 3}}},
                                     {"washout", 50}, {"end", 1000}, {"readout", {{"cv", nullptr}}}}));
   ASSERT_EQ(train["state"], "succeeded") << train.dump();

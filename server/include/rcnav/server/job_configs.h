@@ -60,6 +60,7 @@ struct TrainJob {
   // from the store
   std::string environment;      // the dataset's environment
   std::int64_t dataset_rows = 0;
+  double dataset_row_bytes = 0;  // memory a loaded row takes (a robot run's channels, or a table's columns)
   std::vector<std::string> input_columns, output_columns;
 
   static TrainJob from_json(const Json& body, const JobContext& ctx);
@@ -78,6 +79,7 @@ struct StoredModel {
   std::string environment;
   Json pose;                                 // the x_norm / y_norm box
   std::int64_t dataset_rows = 0;             // rows of the dataset the job runs on
+  double dataset_row_bytes = 0;              // memory a loaded row of it takes
   bool table_dataset = false;                // the dataset is a user's table of columns
   Json task;                                 // a task dataset's spec and usual metrics (null otherwise)
   bool operator==(const StoredModel& o) const;
