@@ -1,5 +1,7 @@
 // User datasets as tables (rcnav/data/table.h): CSV, .npy and .npz bytes against hand-written
 // expectations and files NumPy wrote; every malformed input an rcnav::Error naming where.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -129,7 +131,7 @@ TEST(Table, NpzFromNumpyDeflatedMembersBecomeNamedColumns) {
 
 // the bytes of an .npz written by write_npz
 std::string npz_bytes(const std::map<std::string, NpyArray>& arrays) {
-  const std::string path = (std::filesystem::temp_directory_path() / "rcnav_table_test.npz").string();
+  const std::string path = (std::filesystem::temp_directory_path() / ("rcnav_table_test_" + std::to_string(::getpid()) + ".npz")).string();  // ctest runs tests side by side
   write_npz(path, arrays);
   std::FILE* f = std::fopen(path.c_str(), "rb");
   std::string z;
@@ -216,7 +218,7 @@ TEST(Table, NpzMemberOverTheValueCapIsRefusedBeforeItIsUnpacked) {
 
 TEST(Table, StoredFormRoundTripsAndSelectsColumns) {
   Table t = parse_table("t,u,y\n0,0.5,1\n1,0.25,2\n2,0.125,3\n", TableFormat::kCsv);
-  const std::string path = (std::filesystem::temp_directory_path() / "rcnav_table_test_store.npz").string();
+  const std::string path = (std::filesystem::temp_directory_path() / ("rcnav_table_test_store_" + std::to_string(::getpid()) + ".npz")).string();
   write_table(t, path);
   EXPECT_TRUE(is_table_file(path));
   Table r = read_table(path);
