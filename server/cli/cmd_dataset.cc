@@ -1,8 +1,6 @@
 // `rcnav dataset import FILE`: a user's dataset file into a data directory, as POST /v1/datasets
 // does (rcnav/server/dataset_import.h).
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include "command.h"
@@ -74,15 +72,7 @@ int run_dataset(rcnav::cli::Args& args) {
   if (pos.size() != 2) throw Error("FILE", pos.size() < 2 ? "is required" : "give one file");
   if (max_bytes < 1024) throw Error("--max-bytes", "must be >= 1024");
   if (!format.empty()) o.format = data::parse_table_format(format, "--format");
-  std::ifstream in(pos[1], std::ios::binary);
-  if (!in) throw Error(ErrorCode::kNotFound, pos[1], "cannot open the file");
-  std::string bytes;  // read in pieces up to the limit (a pipe has no size to check first)
-  char buf[1 << 16];
-  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
-    bytes.append(buf, static_cast<std::size_t>(in.gcount()));
-    if (static_cast<long long>(bytes.size()) > max_bytes)
-      throw Error(ErrorCode::kLimit, pos[1], "over --max-bytes " + std::to_string(max_bytes));
-  }
+  const std::string bytes = server::read_file_capped(pos[1], static_cast<std::size_t>(max_bytes), pos[1]);
   data::TableReadOptions caps;
   caps.max_values = static_cast<std::size_t>(max_bytes / 2);
   server::ImportedDataset d = server::import_dataset_into(dir, bytes, o, caps);

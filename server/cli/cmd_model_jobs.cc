@@ -145,6 +145,19 @@ const std::string kEvaluateUsage = std::string(
     "result document (predicted and desired series, thinned to 4000 points; --full-arrays also stores every\n"
     "row as a table dataset, named in the result's full_arrays).\n\n") + kCommon;
 
+// what evaluate and dream share: the noise and arrays flags, MODEL DATA, the run, --out
+int run_stored_model(rcnav::cli::Args& args, const Run& r, rcnav::server::LocalJob job) {
+  if (args.flag("state-noise")) job.body["state_noise"] = true;
+  if (args.flag("full-arrays")) job.body["arrays"] = "full";
+  const std::string out = args.str("out", "");
+  args.finish();
+  if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
+  job.body["model"] = args.positional()[0];
+  job.data = args.positional()[1];
+  write_result(out, execute(r, std::move(job)).result);
+  return 0;
+}
+
 int run_evaluate(rcnav::cli::Args& args) {
   Run r = common(args);
   rcnav::server::LocalJob job = new_job(args, "evaluate");
@@ -161,15 +174,7 @@ int run_evaluate(rcnav::cli::Args& args) {
     }
     job.body["broken_sensors"] = b;
   }
-  if (args.flag("state-noise")) job.body["state_noise"] = true;
-  if (args.flag("full-arrays")) job.body["arrays"] = "full";
-  const std::string out = args.str("out", "");
-  args.finish();
-  if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
-  job.body["model"] = args.positional()[0];
-  job.data = args.positional()[1];
-  write_result(out, execute(r, std::move(job)).result);
-  return 0;
+  return run_stored_model(args, r, std::move(job));
 }
 
 const std::string kDreamUsage = std::string(
@@ -186,15 +191,7 @@ int run_dream(rcnav::cli::Args& args) {
   job.body = {{"kind", "dream"}};  // a dream has no row range: its prefix and steps
   int_flag(args, "prefix", "prefix", job.body);
   int_flag(args, "steps", "steps", job.body);
-  if (args.flag("state-noise")) job.body["state_noise"] = true;
-  if (args.flag("full-arrays")) job.body["arrays"] = "full";
-  const std::string out = args.str("out", "");
-  args.finish();
-  if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
-  job.body["model"] = args.positional()[0];
-  job.data = args.positional()[1];
-  write_result(out, execute(r, std::move(job)).result);
-  return 0;
+  return run_stored_model(args, r, std::move(job));
 }
 
 }  // namespace

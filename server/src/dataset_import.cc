@@ -4,6 +4,7 @@
 #include <openssl/evp.h>
 
 #include <cstdio>
+#include <fstream>
 #include <mutex>
 
 #include "rcnav/core/error.h"
@@ -22,6 +23,19 @@ std::vector<std::string> split_names(const std::string& list) {
     p = q + 1;
   }
   return out;
+}
+
+std::string read_file_capped(const std::string& path, std::size_t max_bytes, const std::string& field) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorCode::kNotFound, field, "cannot open " + path);
+  std::string bytes;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    bytes.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (bytes.size() > max_bytes)
+      throw Error(ErrorCode::kLimit, field, path + " is over the dataset limit of " + std::to_string(max_bytes) + " bytes");
+  }
+  return bytes;
 }
 
 namespace {

@@ -2,8 +2,6 @@
 #include "rcnav/server/local_jobs.h"
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "rcnav/core/error.h"
 #include "rcnav/server/job_kinds.h"
@@ -21,17 +19,10 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
     if (store.get_artifact("datasets", job.data)) {
       out.dataset = job.data;
     } else if (std::filesystem::is_regular_file(job.data, ec)) {
-      if (std::filesystem::file_size(job.data, ec) > limits.max_dataset_bytes)
-        throw Error(ErrorCode::kLimit, "DATA", job.data + " is over the dataset limit of " + std::to_string(limits.max_dataset_bytes) + " bytes");
-      std::ifstream in(job.data, std::ios::binary);
-      std::ostringstream ss;
-      ss << in.rdbuf();
-      if (!in) throw Error(ErrorCode::kIo, "DATA", "cannot read " + job.data);
-      if (ss.str().size() > limits.max_dataset_bytes)
-        throw Error(ErrorCode::kLimit, "DATA", job.data + " is over the dataset limit of " + std::to_string(limits.max_dataset_bytes) + " bytes");
+      const std::string bytes = read_file_capped(job.data, limits.max_dataset_bytes, "DATA");
       data::TableReadOptions caps;
       caps.max_values = std::max<std::size_t>(1, limits.max_dataset_bytes / 2);
-      ImportedDataset d = import_dataset(store, ss.str(), job.import, caps);
+      ImportedDataset d = import_dataset(store, bytes, job.import, caps);
       out.dataset = d.artifact.id;
       out.imported = d.created;
     } else {

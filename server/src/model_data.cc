@@ -6,6 +6,7 @@
 #include "rcnav/server/job_configs.h"
 #include "rcnav/data/dataset_io.h"
 #include "rcnav/data/table.h"
+#include "rcnav/server/dataset_import.h"
 #include "rcnav/core/text.h"
 #include "rcnav/sim/environment.h"
 
@@ -67,7 +68,8 @@ LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vec
                      const std::vector<int>& broken_sensors) {
   LoadedRows l;
   const std::string path = store.dataset_path(dataset_id);
-  if (data::is_table_file(path)) {
+  // which kind of file it is, from its row (is_table_file would parse the whole file once more)
+  if (is_table_dataset(need_artifact(store, "datasets", "dataset", dataset_id))) {
     if (!broken_sensors.empty())
       throw Error("broken_sensors", "applies to a recorded robot dataset; dataset " + dataset_id + " is a table of columns");
     const data::Table t = data::read_table(path);
@@ -125,9 +127,9 @@ Json store_full_arrays(Store& store, const std::string& job_id, const std::strin
   }
   const std::string id = new_id("ds");
   store.write_file(store.dataset_path(id), [&](const std::string& tmp) { data::write_table(t, tmp); });
-  Json meta = {{"kind", "table"}, {"columns", t.columns}, {"rows", t.rows}, {"steps", t.rows}, {"environment", ""},
-               {"source", source}, {"inputs", Json::array()}, {"outputs", Json::array()}, {"sequence", nullptr},
-               {"name", "the full " + source + " series of job " + job_id}};
+  DatasetImport label;
+  label.name = "the full " + source + " series of job " + job_id;
+  const Json meta = table_meta(t, label);
   store.insert_artifact("datasets", {id, job_id, now_seconds(), meta});
   return {{"dataset", id}, {"url", "/v1/datasets/" + id + "/download"}, {"columns", t.columns}, {"rows", t.rows}};
 }

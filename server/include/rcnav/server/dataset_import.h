@@ -46,6 +46,10 @@ bool delete_dataset(Store& store, const std::string& id);
 ImportedDataset import_dataset_into(const std::string& data_dir, std::string_view bytes, const DatasetImport& options,
                                     const data::TableReadOptions& caps);
 
+// The bytes of a file of at most max_bytes (read in pieces, so a pipe is capped too);
+// Error(kNotFound / kLimit, field, ...) naming `field` when it cannot be opened or is larger
+std::string read_file_capped(const std::string& path, std::size_t max_bytes, const std::string& field);
+
 // "a,b,c" -> {"a", "b", "c"} (empty -> {})
 std::vector<std::string> split_names(const std::string& list);
 
