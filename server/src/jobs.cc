@@ -119,7 +119,7 @@ void JobManager::monitor_loop() {
     const double now = now_seconds();
     if (opt_.limits.max_job_seconds > 0)
       for (auto& [id, a] : active_)
-        if (a->running && !a->cancel && now - a->rec.started_at > opt_.limits.max_job_seconds) {
+        if (a->running && !a->cancel && now - a->running_since > opt_.limits.max_job_seconds) {
           a->timed_out = true;
           a->cancel = true;
           log(a->rec, "time limit", "(stopping it)");
@@ -285,6 +285,7 @@ void JobManager::worker_loop(int w) {
       queue_.pop_front();
       a = active_.at(id);
       a->running = true;
+      a->running_since = now_seconds();
       start = a->rec;
       ++running_;
     }

@@ -100,6 +100,7 @@ class JobManager {
     JobRequestPtr request;     // the typed request that runs
     std::atomic<bool> cancel{false};
     bool running = false;
+    double running_since = 0;  // when a worker took it: the time limit's clock (rec.started_at is set later)
     bool user_cancel = false;  // cancel came from DELETE (not from shutdown)
     std::atomic<bool> timed_out{false};  // cancel came from the monitor (--max-job-seconds)
     bool abandoned = false;    // shutdown re-queued it in the store and stopped waiting
