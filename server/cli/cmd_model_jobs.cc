@@ -207,10 +207,14 @@ const std::string kSweepUsage = std::string(
     "usage: rcnav sweep CONFIG.json [--data DATA] [--out RESULT.json] [--top N] [--data-dir DIR]\n\n"
     "Runs a sweep job (docs/server.md, \"sweep\") from its request in CONFIG.json, e.g.\n"
     "  {\"kind\": \"sweep\", \"dataset\": \"ds_...\", \"inputs\": [], \"outputs\": [\"x\"],\n"
-    "   \"reservoir\": {\"size\": 200, \"feedback\": true}, \"end\": 4000, \"mode\": \"free\",\n"
-    "   \"grid\": {\"spectral_radius\": [0.8, 1.0, 1.2], \"leak_rate\": [0.3, 0.6, 1.0]}, \"seeds\": 3}\n"
+    "   \"reservoir\": {\"size\": 200, \"feedback\": true}, \"end\": 4000,\n"
+    "   \"scores\": [\"free_run_nmse\", \"one_step_nmse\"], \"horizon\": 500,\n"
+    "   \"grid\": {\"spectral_radius\": [0.8, 1.0, 1.2], \"leak_rate\": {\"from\": 0.2, \"to\": 1, \"num\": 5}},\n"
+    "   \"seeds\": 3}\n"
+    "(\"search\": \"random\", \"samples\": N draws N points from the lists and ranges instead.)\n"
     "--data gives the dataset instead (an id, or a file imported first). Prints the leaderboard's\n"
-    "best rows (test NMSE, mean ± std over the seeds) and the best point's stored model.\n\n"
+    "best rows (each score, mean ± std over the seeds; the first ranks) and the best point's\n"
+    "stored model.\n\n"
     "  --top N           rows of the leaderboard printed (default 10)\n"
     "  --out FILE        also write the whole result document\n") + kCommon;
 
@@ -235,12 +239,23 @@ int run_sweep(rcnav::cli::Args& args) {
                                           [&](std::string_view stage, double x) { progress.update(stage, x); });
   progress.finish();
   if (res.imported) std::printf("dataset %s imported\n", res.dataset.c_str());
-  std::printf("rank  test NMSE (mean ± std)     parameters\n");
+  // one column per score (mean ± std over the seeds), then the point's parameters
+  const Json& scores = res.metrics.at("scores");
+  std::printf("rank");
+  for (const Json& sc : scores) std::printf("  %-26s", (sc.get<std::string>() + " (mean ± std)").c_str());
+  std::printf("  parameters\n");
+  auto cell = [](const Json& m) {
+    char b[64];
+    if (m["mean"].is_null()) return std::string("not finite");
+    std::snprintf(b, sizeof b, "%11.4g ± %-11.3g", m["mean"].get<double>(), m["std"].is_null() ? 0.0 : m["std"].get<double>());
+    return std::string(b);
+  };
   long long shown = 0;
   for (const Json& e : res.result.at("leaderboard")) {
     if (shown++ >= top) break;
-    std::printf("%4lld  %11.4g ± %-11.3g  %s\n", e["rank"].get<long long>(), e["nmse"]["mean"].get<double>(),
-                e["nmse"]["std"].get<double>(), rcnav::dump_json(e["params"]).c_str());
+    std::printf("%4lld", e["rank"].get<long long>());
+    for (const Json& sc : scores) std::printf("  %-26s", cell(e["metrics"][sc.get<std::string>()]).c_str());
+    std::printf("  %s\n", rcnav::dump_json(e["params"]).c_str());
   }
   const Json& best = res.metrics.at("best");
   if (!best.is_null()) std::printf("best model: %s\n", best["model"].get<std::string>().c_str());

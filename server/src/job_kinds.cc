@@ -106,17 +106,28 @@ const std::vector<JobKind>& job_kinds() {
           },
           {"dataset"}),
       kind_entry<SweepJob>(
-          "trials over a grid of reservoir parameters x replicate seeds on a dataset: a leaderboard and the best model",
+          "trials over a search space (a grid or a seeded random search of reservoir and readout parameters) x "
+          "replicate seeds on a dataset, scored on held-out rows: a leaderboard and the best model",
           [] {
+            Json range = {{"type", "object"},
+                          {"properties", {{"from", type("number")}, {"to", type("number")}, {"num", type("integer")},
+                                          {"log", type("boolean")}}},
+                          {"required", {"from", "to"}}};
             Json grid = {{"type", "object"},
-                         {"description", "reservoir field -> list of values: size, spectral_radius, leak_rate, connectivity, "
-                                         "bias, state_noise, input.scale, feedback_weights.scale"},
-                         {"additionalProperties", {{"type", "array"}, {"items", type("number")}}}};
+                         {"description", "field -> a list of values or a range {from, to, num, log}: size, spectral_radius, "
+                                         "leak_rate, connectivity, bias, bias_scale, state_noise, input.scale, "
+                                         "feedback_weights.scale, readout.ridge.lambda"},
+                         {"additionalProperties", {{"oneOf", {{{"type", "array"}, {"items", type("number")}}, range}}}}};
+            Json score = {{"type", "string"}, {"enum", {"one_step_nmse", "free_run_nmse", "free_run_valid_time"}}};
             return Json{{"dataset", type("string")}, {"inputs", strings()}, {"outputs", strings()},
                         {"reservoir", type("object")}, {"readout", type("object")}, {"washout", type("integer")},
                         {"begin", type("integer")}, {"end", type("integer")}, {"grid", grid},
+                        {"search", {{"type", "string"}, {"enum", {"grid", "random"}}}}, {"samples", type("integer")},
+                        {"search_seed", type("integer")},
                         {"seeds", type("integer")}, {"test_begin", type("integer")}, {"test_end", type("integer")},
-                        {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}}, {"warmup", type("integer")}};
+                        {"mode", {{"type", "string"}, {"enum", {"teacher_forced", "free"}}}},
+                        {"scores", {{"type", "array"}, {"items", score}}}, {"horizon", type("integer")},
+                        {"warmup", type("integer")}, {"batch_points", type("integer")}};
           },
           {"dataset", "grid"}),
       kind_entry<EvaluateJob>(

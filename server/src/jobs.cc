@@ -238,6 +238,13 @@ std::optional<JobRecord> JobManager::get(const std::string& id) {
   return store_.get_job(id);
 }
 
+std::optional<std::string> JobManager::partial(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = active_.find(id);
+  if (it == active_.end() || !it->second->running || !it->second->partial) return std::nullopt;
+  return *it->second->partial;
+}
+
 JobRecord JobManager::cancel(const std::string& id) {
   std::unique_lock<std::mutex> lock(mu_);
   auto it = active_.find(id);
@@ -361,6 +368,11 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
         std::fprintf(stderr, "job %s: progress not stored: %s\n", snapshot.id.c_str(), e.what());
       }
     }
+  };
+  env.partial = [this, a](const Json& doc) {
+    auto text = std::make_shared<const std::string>(doc.dump());
+    std::lock_guard<std::mutex> lock(mu_);
+    a->partial = std::move(text);
   };
   std::int64_t steps0 = reservoir_steps_.load();
   std::optional<JobOutput> out;

@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 
 #include "rcnav/esn/metrics.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/server/job_configs.h"
 #include "rcnav/server/store.h"
 #include "rcnav/data/dataset.h"
 #include "rcnav/data/preprocess.h"
@@ -62,5 +64,12 @@ Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& na
 
 // rows [begin, end) of a request: "begin" [0], "end" [all rows]; Error naming the field
 void read_row_range(JsonReader& r, std::int64_t rows, std::int64_t& begin, std::int64_t& end);
+
+// A train job's training runs over seq: without a λ grid one run over all rows and the fixed λ;
+// with one, the rows cut into cv.folds contiguous segments (one run each, its own washout).
+std::vector<esn::TrainingRun> training_runs(const TrainJob& c, const esn::SequenceView& seq);
+// The stored meta of a model trained as c says on the rows l with the chosen λ (a train job's
+// model; a sweep's best model adds its point)
+Json trained_model_meta(const TrainJob& c, const LoadedRows& l, const esn::ReservoirParams& reservoir, double lambda);
 
 }  // namespace rcnav::server

@@ -139,10 +139,6 @@ bool TrainJob::operator==(const TrainJob& o) const {
          output_columns == o.output_columns;
 }
 
-namespace {
-
-// Without a λ grid: one run over all rows and the fixed λ; with one, the rows are cut into
-// cv.folds contiguous segments (one training run each, its own washout) and λ is chosen by CV.
 std::vector<esn::TrainingRun> training_runs(const TrainJob& c, const esn::SequenceView& seq) {
   std::vector<esn::TrainingRun> runs;
   if (c.readout.cv.lambdas.empty()) {
@@ -166,7 +162,12 @@ std::vector<esn::TrainingRun> training_runs(const TrainJob& c, const esn::Sequen
   return runs;
 }
 
-}  // namespace
+Json trained_model_meta(const TrainJob& c, const LoadedRows& l, const esn::ReservoirParams& reservoir, double lambda) {
+  return {{"dataset", c.dataset}, {"environment", l.ds.environment}, {"inputs", c.inputs}, {"outputs", c.outputs},
+          {"input_columns", l.u.column_names}, {"output_columns", l.y.column_names}, {"pose", l.pose},
+          {"reservoir", reservoir.to_json()}, {"features", c.readout.features.to_json()},
+          {"readout", readout_to_json(c.readout)}, {"lambda", lambda}, {"washout", c.washout}};
+}
 
 JobOutput run(const TrainJob& c, const JobEnv& env) {
   env.report("load", 0.0);
@@ -192,13 +193,9 @@ JobOutput run(const TrainJob& c, const JobEnv& env) {
   Json metrics = {{"model", id}, {"train_nmse", tr.train_nmse}, {"samples", tr.samples},
                   {"lambda", model.readout.lambda}, {"reservoir_size", c.reservoir.size}, {"jitter", tr.jitter},
                   {"cross_validated", tr.cross_validated}};
-  Json meta = {{"dataset", c.dataset}, {"environment", l.ds.environment},
-               {"inputs", c.inputs}, {"outputs", c.outputs},
-               {"input_columns", l.u.column_names}, {"output_columns", l.y.column_names},
-               {"pose", l.pose}, {"reservoir", c.reservoir.to_json()}, {"features", c.readout.features.to_json()},
-               {"readout", readout_to_json(c.readout)},
-               {"lambda", model.readout.lambda}, {"washout", c.washout},
-               {"train_nmse", tr.train_nmse}, {"samples", tr.samples}};
+  Json meta = trained_model_meta(c, l, c.reservoir, model.readout.lambda);
+  meta["train_nmse"] = tr.train_nmse;
+  meta["samples"] = tr.samples;
   env.store->insert_artifact("models", {id, env.job_id, now_seconds(), meta});
   JobOutput out;
   out.metrics = metrics;
@@ -209,256 +206,6 @@ JobOutput run(const TrainJob& c, const JobEnv& env) {
                                     {"title", "validation NMSE against λ"},
                                     {"x_label", "λ"}, {"y_label", "validation NMSE, mean over folds and outputs"},
                                     {"log_x", true}, {"log_y", true}}}};
-  return out;
-}
-
-}  // namespace rcnav::server
-
-namespace rcnav::server {
-
-// ---- sweep --------------------------------------------------------------------------------------
-
-namespace {
-
-// the reservoir fields a sweep may vary: the field's path in ReservoirParams JSON
-const std::vector<std::pair<std::string, std::vector<std::string>>>& sweep_fields() {
-  static const std::vector<std::pair<std::string, std::vector<std::string>>> f = {
-      {"size", {"size"}},
-      {"spectral_radius", {"spectral_radius"}},
-      {"leak_rate", {"leak_rate"}},
-      {"connectivity", {"connectivity"}},
-      {"bias", {"bias"}},
-      {"state_noise", {"state_noise"}},
-      {"input.scale", {"input", "scale"}},
-      {"feedback_weights.scale", {"feedback_weights", "scale"}},
-  };
-  return f;
-}
-
-constexpr int kMaxSweepValues = 50;
-constexpr std::int64_t kMaxSweepTrials = 2000;
-
-void set_path(Json& j, const std::vector<std::string>& path, double v) {
-  Json* at = &j;
-  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
-    if (!at->contains(path[i]) || !(*at)[path[i]].is_object()) (*at)[path[i]] = Json::object();
-    at = &(*at)[path[i]];
-  }
-  (*at)[path.back()] = v;
-}
-
-const std::vector<std::string>& path_of(const std::string& key) {
-  for (const auto& [k, p] : sweep_fields())
-    if (k == key) return p;
-  std::string list;
-  for (const auto& [k, p] : sweep_fields()) list += (list.empty() ? "" : ", ") + k;
-  throw Error("grid." + key, "is not a reservoir field a sweep varies (" + list + ")");
-}
-
-}  // namespace
-
-std::int64_t SweepJob::points() const {
-  std::int64_t n = 1;
-  for (const auto& [k, v] : grid) n *= static_cast<std::int64_t>(v.size());
-  return n;
-}
-
-esn::ReservoirParams SweepJob::params(std::int64_t p, int s, Json* values) const {
-  Json j = base.reservoir.to_json();
-  Json chosen = Json::object();
-  std::int64_t rest = p;
-  for (std::size_t i = grid.size(); i-- > 0;) {  // the last key varies fastest
-    const auto& [key, vals] = grid[i];
-    const double v = vals[static_cast<std::size_t>(rest % static_cast<std::int64_t>(vals.size()))];
-    rest /= static_cast<std::int64_t>(vals.size());
-    set_path(j, path_of(key), v);
-    chosen[key] = v;
-  }
-  j["seed"] = base.reservoir.seed + static_cast<std::uint64_t>(s);
-  if (values) *values = chosen;
-  esn::ReservoirParams r = esn::ReservoirParams::from_json(j, "reservoir");
-  r.validate("reservoir");
-  return r;
-}
-
-SweepJob SweepJob::from_json(const Json& body, const JobContext& ctx) {
-  if (!body.is_object()) throw Error("body", "expected a JSON object");
-  Json train = body;
-  SweepJob c;
-  const Json grid = train.value("grid", Json());
-  if (!grid.is_object() || grid.empty())
-    throw Error("grid", "needs an object of reservoir fields, each a list of values, e.g. {\"spectral_radius\": [0.8, 0.9], \"leak_rate\": [0.3, 1]}");
-  JsonReader r(body, "");
-  c.seeds = r.get_or<int>("seeds", 3);
-  const std::string mode = r.get_or<std::string>("mode", "teacher_forced");
-  if (mode != "free" && mode != "teacher_forced") throw Error("mode", "must be 'free' or 'teacher_forced'");
-  c.free_run = mode == "free";
-  c.warmup = r.get_or<int>("warmup", 100);
-  for (const char* k : {"grid", "seeds", "mode", "warmup", "test_begin", "test_end"}) train.erase(k);
-  train["kind"] = "train";
-  c.base = TrainJob::from_json(train, ctx);
-  if (c.seeds < 1 || c.seeds > 100) throw Error("seeds", "must be in [1, 100]");
-  for (const auto& [key, vals] : grid.items()) {
-    path_of(key);
-    if (!vals.is_array() || vals.empty()) throw Error("grid." + key, "must be a non-empty list of numbers");
-    check_limit("grid." + key, static_cast<double>(vals.size()), kMaxSweepValues, "values");
-    std::vector<double> v;
-    for (std::size_t i = 0; i < vals.size(); ++i) {
-      if (!vals[i].is_number()) throw Error(index_field("grid." + key, i), "must be a number");
-      v.push_back(vals[i].get<double>());
-    }
-    c.grid.emplace_back(key, v);
-  }
-  std::sort(c.grid.begin(), c.grid.end());  // canonical: key order
-  double trials = static_cast<double>(c.seeds);
-  for (const auto& [k, v] : c.grid) trials *= static_cast<double>(v.size());
-  check_limit("grid", trials, static_cast<double>(kMaxSweepTrials), "trials (points x seeds)");
-  check_limit("grid", trials * c.base.reservoir.size, static_cast<double>(ctx.limits.max_runs) * ctx.limits.max_reservoir_size,
-              "units over all trials (trials x reservoir size: the server's runs x reservoir limits)");
-  // every value must make a valid reservoir (each key's values checked on the base)
-  for (const auto& [key, vals] : c.grid)
-    for (std::size_t i = 0; i < vals.size(); ++i) {
-      Json j = c.base.reservoir.to_json();
-      set_path(j, path_of(key), vals[i]);
-      try {
-        esn::ReservoirParams p = esn::ReservoirParams::from_json(j, "reservoir");
-        p.validate("reservoir");
-        check_limit("size", p.size, ctx.limits.max_reservoir_size, "units");
-      } catch (const Error& e) {
-        throw Error(e.code(), index_field("grid." + key, i), e.message());
-      }
-    }
-  c.test_begin = r.get_or<std::int64_t>("test_begin", c.base.end);
-  c.test_end = r.get_or<std::int64_t>("test_end", c.base.dataset_rows);
-  if (c.test_begin < 0 || c.test_end > c.base.dataset_rows || c.test_end - c.test_begin < c.warmup + 2)
-    throw Error("test_end", "the test rows [test_begin, test_end) must lie in the dataset's " +
-                                std::to_string(c.base.dataset_rows) + " rows and hold more than warmup + 1 (by default they follow the training rows: give \"end\" below the row count)");
-  if (c.warmup < 0) throw Error("warmup", "must be >= 0");
-  if (c.free_run && !c.base.reservoir.feedback && !c.base.readout.features.output)
-    throw Error(ErrorCode::kUnprocessable, "mode",
-                "a free-run sweep needs outputs that reach the next step: \"reservoir\": {\"feedback\": true}");
-  return c;
-}
-
-Json SweepJob::to_json() const {
-  Json j = base.to_json();
-  j["kind"] = kName;
-  Json g = Json::object();
-  for (const auto& [k, v] : grid) g[k] = v;
-  j["grid"] = g;
-  j["seeds"] = seeds;
-  j["test_begin"] = test_begin;
-  j["test_end"] = test_end;
-  j["mode"] = free_run ? "free" : "teacher_forced";
-  j["warmup"] = warmup;
-  return j;
-}
-
-bool SweepJob::operator==(const SweepJob& o) const {
-  return base == o.base && grid == o.grid && seeds == o.seeds && test_begin == o.test_begin && test_end == o.test_end &&
-         free_run == o.free_run && warmup == o.warmup;
-}
-
-Cost SweepJob::cost() const {
-  // every trial is a train job of its size (the largest size value for all: an upper bound) and a
-  // test run; the trials run one point at a time, so the memory is one point's seeds
-  TrainJob biggest = base;
-  for (const auto& [k, v] : grid)
-    if (k == "size") biggest.reservoir.size = static_cast<int>(*std::max_element(v.begin(), v.end()));
-  const double trials = static_cast<double>(points()) * seeds;
-  Cost one = biggest.cost();
-  Cost c = one.scaled(trials);
-  c.peak_bytes = one.peak_bytes * seeds;
-  c.bytes_by_field = one.scaled(seeds).bytes_by_field;
-  const double T = static_cast<double>(test_end - test_begin), N = biggest.reservoir.size;
-  c.add_reservoir("grid", trials * N * T, trials * T * 2 * N * (N * biggest.reservoir.connectivity + 4));
-  return c;
-}
-
-JobOutput run(const SweepJob& c, const JobEnv& env) {
-  env.report("load", 0.0);
-  const TrainJob& b = c.base;
-  LoadedRows l = load_rows(*env.store, b.dataset, b.inputs, b.outputs, b.begin, b.end, {});
-  LoadedRows t = load_rows(*env.store, b.dataset, b.inputs, b.outputs, c.test_begin, c.test_end, {});
-  const esn::SequenceView seq{l.u.rows ? l.u.data.data() : nullptr, l.y.data.data(), static_cast<int>(l.y.rows)};
-  const esn::SequenceView test{t.u.rows ? t.u.data.data() : nullptr, t.y.data.data(), static_cast<int>(t.y.rows)};
-  const std::vector<esn::TrainingRun> runs = training_runs(b, seq);
-  esn::TrainOptions opts = b.readout;
-  opts.cancel = env.cancel;
-  esn::EvalRun er;
-  er.seq = test;
-  er.warmup = c.warmup;
-  er.mode = c.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
-  er.run_id = 1;
-  Json board = Json::array();
-  double best = std::numeric_limits<double>::infinity();
-  std::int64_t best_point = -1;
-  std::optional<esn::Model> best_model;
-  const std::int64_t P = c.points();
-  for (std::int64_t p = 0; p < P; ++p) {
-    env.check_cancel();
-    env.report("trial " + std::to_string(p + 1) + " of " + std::to_string(P), 0.05 + 0.9 * static_cast<double>(p) / P);
-    Json values;
-    std::vector<esn::Reservoir> res;
-    for (int s = 0; s < c.seeds; ++s) res.push_back(esn::build_reservoir(c.params(p, s, &values)));
-    std::vector<const esn::Reservoir*> ptrs;
-    for (const auto& r : res) ptrs.push_back(&r);
-    std::vector<esn::TrainedReadout> tr = esn::train(*env.ctx, ptrs, runs, opts);
-    std::vector<const esn::Readout*> ro;
-    for (const auto& x : tr) ro.push_back(&x.readout);
-    std::vector<esn::EvalResult> ev = esn::evaluate(*env.ctx, ptrs, ro, {er});
-    if (env.reservoir_steps)
-      env.reservoir_steps->fetch_add(static_cast<std::int64_t>(c.seeds) * (seq.length + test.length));
-    std::vector<double> nmse, lambdas;
-    for (int s = 0; s < c.seeds; ++s) {
-      nmse.push_back(ev[static_cast<std::size_t>(s)].metrics.nmse_mean);
-      lambdas.push_back(tr[static_cast<std::size_t>(s)].readout.lambda);
-    }
-    double mean = 0, var = 0;
-    for (double v : nmse) mean += v;
-    mean /= c.seeds;
-    for (double v : nmse) var += (v - mean) * (v - mean);
-    const double sd = c.seeds > 1 ? std::sqrt(var / (c.seeds - 1)) : 0.0;
-    board.push_back({{"point", p}, {"params", values}, {"nmse", {{"mean", mean}, {"std", sd}, {"n", c.seeds}}},
-                     {"nmse_per_seed", nmse}, {"lambda_per_seed", lambdas}});
-    if (std::isfinite(mean) && mean < best) {
-      best = mean;
-      best_point = p;
-      best_model = esn::Model{std::move(res[0]), tr[0].readout, {}, {}};
-    }
-  }
-  // the leaderboard: lowest mean test NMSE first (a non-finite mean last), ties by point
-  std::stable_sort(board.begin(), board.end(), [](const Json& a, const Json& b2) {
-    const double x = a["nmse"]["mean"].get<double>(), y = b2["nmse"]["mean"].get<double>();
-    if (std::isfinite(x) != std::isfinite(y)) return std::isfinite(x);
-    return x < y;
-  });
-  for (std::size_t i = 0; i < board.size(); ++i) board[i]["rank"] = i + 1;
-  env.report("store", 0.97);
-  JobOutput out;
-  Json best_json = Json();
-  if (best_model) {
-    const std::string id = new_id("mdl");
-    env.store->write_file(env.store->model_path(id), [&](const std::string& tmp) { esn::save_model(*best_model, tmp); });
-    Json values;
-    c.params(best_point, 0, &values);
-    Json meta = {{"dataset", b.dataset}, {"environment", l.ds.environment}, {"inputs", b.inputs}, {"outputs", b.outputs},
-                 {"input_columns", l.u.column_names}, {"output_columns", l.y.column_names}, {"pose", l.pose},
-                 {"reservoir", best_model->reservoir.params.to_json()}, {"features", b.readout.features.to_json()},
-                 {"readout", readout_to_json(b.readout)}, {"lambda", best_model->readout.lambda}, {"washout", b.washout},
-                 {"sweep", {{"job", env.job_id}, {"params", values}, {"seed", 0}}}};
-    env.store->insert_artifact("models", {id, env.job_id, now_seconds(), meta});
-    best_json = {{"params", values}, {"nmse", best}, {"model", id}, {"point", best_point}};
-  }
-  out.metrics = {{"points", P}, {"seeds", c.seeds}, {"trials", P * c.seeds}, {"mode", c.free_run ? "free" : "teacher_forced"},
-                 {"best", best_json}};
-  // a plot: the test NMSE of each point by rank
-  Json ranks = Json::array(), means = Json::array();
-  for (const auto& e : board)
-    if (std::isfinite(e["nmse"]["mean"].get<double>())) ranks.push_back(e["rank"]), means.push_back(e["nmse"]["mean"]);
-  out.result = {{"kind", "sweep"}, {"metrics", out.metrics}, {"leaderboard", board},
-                {"arrays", {{"leaderboard", {{"x", ranks}, {"y", means}, {"title", "test NMSE of each point, best first"},
-                                              {"x_label", "rank"}, {"y_label", "test NMSE (mean over seeds)"}, {"log_y", true}}}}}};
   return out;
 }
 

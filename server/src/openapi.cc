@@ -103,6 +103,12 @@ Json openapi_document() {
           {"409", error_response("not finished yet")},
           {"410", error_response("failed or cancelled: there is no result")}},
          job_params);
+  paths["/v1/jobs/{id}/partial"]["get"] =
+      op("A running job's result so far: a sweep's leaderboard of the trials done, updated after each batch",
+         {{"200", json_response("the partial result ({\"partial\": true, \"trials_done\", \"trials\", \"leaderboard\"})",
+                                {{"type", "object"}})},
+          {"404", error_response("unknown id, or the job is not running or has published nothing yet")}},
+         job_params);
 
   auto resource = [&](const std::string& name, const std::string& item, const std::string& what, bool paged) {
     paths["/v1/" + name]["get"] = op("List " + what, {{"200", json_response("a page", list_of(item))}},

@@ -65,7 +65,7 @@ const std::vector<std::pair<std::string, std::regex>>& route_patterns() {
       {"GET", std::regex("/v1/openapi\\.json")},
       {"GET POST", std::regex("/v1/jobs")},
       {"GET DELETE", std::regex("/v1/jobs/[^/]+")},
-      {"GET", std::regex("/v1/jobs/[^/]+/result")},
+      {"GET", std::regex("/v1/jobs/[^/]+/(result|partial)")},
       {"GET POST", std::regex("/v1/datasets")},
       {"POST", std::regex("/v1/datasets/tasks")},
       {"GET DELETE", std::regex("/v1/datasets/[^/]+")},
@@ -190,6 +190,25 @@ void Service::Impl::routes() {
     Json o = job_json(j);
     o["cancel_requested"] = true;
     send_json(res, j.state == JobState::kCancelled ? 200 : 202, o);
+  }));
+  // a running job's result so far (a sweep's leaderboard of the trials done)
+  http.Get(R"(/v1/jobs/([^/]+)/partial)", wrap([this](const Request& req, Response& res) {
+    Query q(req, {});
+    JobRecord j = find_job(req.matches[1]);
+    auto doc = j.state == JobState::kRunning ? jobs.partial(j.id) : std::nullopt;
+    if (!doc) {
+      const bool done = j.state == JobState::kSucceeded;
+      send_json(res, 404,
+                {{"error", {{"code", "not_found"},
+                            {"message", done ? "the job has finished: its whole result is at /v1/jobs/" + j.id + "/result"
+                                             : std::string("the job is ") + job_state_name(j.state) +
+                                                   " and has no partial result (sweeps publish one after each batch of trials)"},
+                            {"field", "id"}}},
+                 {"state", job_state_name(j.state)}});
+      return;
+    }
+    res.status = 200;
+    res.set_content(*doc, kJsonType);
   }));
   http.Get(R"(/v1/jobs/([^/]+)/result)", wrap([this](const Request& req, Response& res) {
     Query q(req, {});

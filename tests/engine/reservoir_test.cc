@@ -55,6 +55,31 @@ TEST(Reservoir, DeterministicForASeedDifferentAcrossSeeds) {
   EXPECT_FALSE(a.bias == c.bias);
 }
 
+// The unscaled radius of an earlier build with the same UnscaledKey gives the same weights bit for
+// bit at another spectral radius, leak rate or scale; a key field changed changes the radius.
+TEST(Reservoir, KnownUnscaledRadiusGivesTheSameWeights) {
+  ReservoirParams p = small_params();
+  p.size = 300;
+  const Reservoir first = build_reservoir(p);
+  ASSERT_GT(first.unscaled_radius, 0.0);
+  for (double rho : {0.5, 1.3}) {
+    ReservoirParams q = p;
+    q.spectral_radius = rho;
+    q.leak_rate = 0.3;
+    q.input.scale = 2.0;
+    ASSERT_FALSE(UnscaledKey(q) < UnscaledKey(p) || UnscaledKey(p) < UnscaledKey(q));
+    const Reservoir full = build_reservoir(q), cached = build_reservoir(q, first.unscaled_radius);
+    EXPECT_TRUE(same_weights(full, cached)) << rho;
+    EXPECT_EQ(full.unscaled_radius, cached.unscaled_radius);
+  }
+  ReservoirParams other = p;
+  other.seed += 1;
+  EXPECT_TRUE(UnscaledKey(p) < UnscaledKey(other) || UnscaledKey(other) < UnscaledKey(p));
+  EXPECT_NE(build_reservoir(other).unscaled_radius, first.unscaled_radius);
+  // a wrong radius shows: the scaled weights differ
+  EXPECT_FALSE(same_weights(build_reservoir(p, first.unscaled_radius * 1.01), first));
+}
+
 TEST(Reservoir, MatricesIndependentOfEachOthersSizes) {
   ReservoirParams p = small_params();
   Reservoir a = build_reservoir(p);

@@ -1,6 +1,8 @@
 // Users' datasets through the service: POST /v1/datasets (CSV, .npy, .npz), content-addressed
 // ids, download, delete, and train / evaluate / dream on a table of columns.
 #include <cmath>
+#include <functional>
+#include <thread>
 #include <sstream>
 
 #include "rcnav/core/npy.h"
@@ -282,10 +284,12 @@ TEST(TaskDatasets, EachTaskIsTheEnginesSeriesWithItsRolesAndMetrics) {
     const std::size_t C = c.columns.size();
     for (int t = 0; t < c.d.length; t += 37) {
       std::size_t col = 0;
-      if (!c.inputs.empty())
+      if (!c.inputs.empty()) {
         for (int i = 0; i < c.d.inputs; ++i) EXPECT_EQ(v[t * C + col++], c.d.u[t * c.d.inputs + i]) << c.spec << " row " << t;
-      if (c.inputs != c.outputs)
+      }
+      if (c.inputs != c.outputs) {
         for (int o = 0; o < c.d.outputs; ++o) EXPECT_EQ(v[t * C + col++], c.d.y[t * c.d.outputs + o]) << c.spec << " row " << t;
+      }
     }
     // the same spec: the same id
     EXPECT_EQ(task_dataset(s, c.spec, 200)["id"], id);
@@ -353,6 +357,12 @@ Json sweep_body(const std::string& ds) {
           {"test_end", 1900}, {"mode", "free"}, {"warmup", 50}};
 }
 
+// a leaderboard without its one measured (non-deterministic) number, the trials' wall time
+Json without_wall_time(Json board) {
+  for (Json& e : board) e["cost"].erase("wall_seconds");
+  return board;
+}
+
 // A sweep's every trial is what a train job and a free evaluate of the same reservoir give, its
 // leaderboard is sorted and the same for any thread count, and its best model is stored.
 TEST(Sweeps, TrialsMatchTrainAndEvaluateJobsAndTheBoardIsThreadIndependent) {
@@ -398,7 +408,201 @@ TEST(Sweeps, TrialsMatchTrainAndEvaluateJobsAndTheBoardIsThreadIndependent) {
   EXPECT_EQ(mg1, mg);
   Json job1 = s1.wait_for(s1.submit(sweep_body(mg1)));
   ASSERT_EQ(job1["state"], "succeeded") << job1.dump();
-  EXPECT_EQ(s1.get_json("/v1/jobs/" + job1["id"].get<std::string>() + "/result")["leaderboard"], board);
+  EXPECT_EQ(without_wall_time(s1.get_json("/v1/jobs/" + job1["id"].get<std::string>() + "/result")["leaderboard"]),
+            without_wall_time(board));
+  // one point per batched call: the same board
+  Json one_by_one = sweep_body(mg1);
+  one_by_one["batch_points"] = 1;
+  Json job2 = s1.wait_for(s1.submit(one_by_one));
+  ASSERT_EQ(job2["state"], "succeeded") << job2.dump();
+  EXPECT_EQ(without_wall_time(s1.get_json("/v1/jobs/" + job2["id"].get<std::string>() + "/result")["leaderboard"]),
+            without_wall_time(board));
+}
+
+// Two scores in one sweep, the free run over a horizon: each trial's one-step NMSE is a teacher-forced
+// evaluate's on the test rows, its free-run NMSE and valid time a free evaluate's on the warm-up and
+// horizon rows; a range is the list of its values; the board ranks by the first score.
+TEST(Sweeps, ScoresHorizonsAndRangesMatchEvaluateJobs) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json body = sweep_body(mg);
+  body.erase("mode");
+  body["scores"] = {"free_run_nmse", "one_step_nmse", "free_run_valid_time"};
+  body["horizon"] = 120;
+  body["grid"] = {{"spectral_radius", {{"from", 0.6}, {"to", 0.95}, {"num", 2}}}, {"leak_rate", {0.5, 1.0}}};
+  Json job = s.wait_for(s.submit(body));
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  EXPECT_EQ(job["metrics"]["scores"], body["scores"]);
+  EXPECT_EQ(job["metrics"]["parameters"], Json({"leak_rate", "spectral_radius"}));
+  const Json board = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result")["leaderboard"];
+  ASSERT_EQ(board.size(), 4u);
+  for (std::size_t i = 1; i < board.size(); ++i)
+    EXPECT_LE(board[i - 1]["metrics"]["free_run_nmse"]["mean"].get<double>(), board[i]["metrics"]["free_run_nmse"]["mean"].get<double>());
+  for (const Json& e : board) {
+    const double sr = e["params"]["spectral_radius"].get<double>();
+    EXPECT_TRUE(sr == 0.6 || sr == 0.95) << sr;
+    Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"spectral_radius", sr}, {"leak_rate", e["params"]["leak_rate"]}};
+    Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
+                                  {"reservoir", res}, {"washout", 50}, {"end", 1500},
+                                  {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
+    ASSERT_EQ(t["state"], "succeeded") << t.dump();
+    Json tf = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg},
+                                   {"mode", "teacher_forced"}, {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
+    Json fr = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg},
+                                   {"mode", "free"}, {"begin", 1500}, {"end", 1500 + 50 + 120 + 1}, {"warmup", 50}}));
+    ASSERT_EQ(tf["state"], "succeeded") << tf.dump();
+    ASSERT_EQ(fr["state"], "succeeded") << fr.dump();
+    EXPECT_EQ(tf["metrics"]["nmse"].get<double>(), e["metrics"]["one_step_nmse"]["per_seed"][0].get<double>()) << e.dump();
+    EXPECT_EQ(fr["metrics"]["nmse"].get<double>(), e["metrics"]["free_run_nmse"]["per_seed"][0].get<double>()) << e.dump();
+    EXPECT_EQ(fr["metrics"]["samples"].get<int>(), 120);
+    // the task's valid time, which a free evaluate on a task dataset reports
+    EXPECT_EQ(fr["metrics"]["task"]["valid_time"]["rows"].get<double>(),
+              e["metrics"]["free_run_valid_time"]["per_seed"][0].get<double>()) << fr.dump();
+    EXPECT_EQ(e["nmse"]["score"], "free_run_nmse");
+  }
+  // ranked by the valid time instead: highest first
+  body["scores"] = {"free_run_valid_time"};
+  Json job2 = s.wait_for(s.submit(body));
+  ASSERT_EQ(job2["state"], "succeeded") << job2.dump();
+  const Json board2 = s.get_json("/v1/jobs/" + job2["id"].get<std::string>() + "/result")["leaderboard"];
+  for (std::size_t i = 1; i < board2.size(); ++i)
+    EXPECT_GE(board2[i - 1]["metrics"]["free_run_valid_time"]["mean"].get<double>(),
+              board2[i]["metrics"]["free_run_valid_time"]["mean"].get<double>());
+  EXPECT_FALSE(board2[0].contains("nmse"));
+}
+
+// A random search draws its points from the seed: the same request gives the same points, each in its
+// range (log-uniform for a log range, one of the values for a list); another search_seed, others.
+TEST(Sweeps, RandomSearchIsSeededAndInsideItsRanges) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json body = sweep_body(mg);
+  body["search"] = "random";
+  body["samples"] = 6;
+  body["seeds"] = 1;
+  body["search_seed"] = 11;
+  body["grid"] = {{"spectral_radius", {{"from", 0.5}, {"to", 1.2}}},
+                  {"state_noise", {{"from", 1e-6}, {"to", 1e-2}, {"log", true}}},
+                  {"leak_rate", {0.3, 0.6, 1.0}}};
+  auto points = [&](const Json& b) {
+    Json job = s.wait_for(s.submit(b));
+    EXPECT_EQ(job["state"], "succeeded") << job.dump();
+    Json board = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result")["leaderboard"];
+    std::vector<Json> p(board.size());
+    for (const Json& e : board) p.at(e["point"].get<std::size_t>()) = e["params"];
+    return p;
+  };
+  const std::vector<Json> a = points(body), a2 = points(body);
+  ASSERT_EQ(a.size(), 6u);
+  EXPECT_EQ(a, a2);
+  int low_decades = 0;
+  for (const Json& p : a) {
+    const double sr = p["spectral_radius"].get<double>(), sn = p["state_noise"].get<double>(), lr = p["leak_rate"].get<double>();
+    EXPECT_GE(sr, 0.5);
+    EXPECT_LE(sr, 1.2);
+    EXPECT_GE(sn, 1e-6);
+    EXPECT_LE(sn, 1e-2);
+    if (sn < 1e-4) ++low_decades;  // log-uniform: half the draws below 1e-4 on average (uniform: 1 %)
+    EXPECT_TRUE(lr == 0.3 || lr == 0.6 || lr == 1.0) << lr;
+  }
+  EXPECT_GE(low_decades, 1);
+  body["search_seed"] = 12;
+  EXPECT_NE(points(body), a);
+}
+
+// Mistakes in a sweep's search space or scores are refused before it runs, naming the field.
+TEST(Sweeps, ScoreAndSpaceMistakesAreRefusedNamingTheField) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  auto with = [&](const std::function<void(Json&)>& f) {
+    Json b = sweep_body(mg);
+    f(b);
+    return s.post("/v1/jobs", b.dump());
+  };
+  expect_error(with([](Json& b) { b["grid"] = {{"input.scale", {0.5, 1}}}; }), 422, "unprocessable", "grid.input.scale");
+  expect_error(with([](Json& b) {
+                 b["reservoir"]["feedback"] = false;
+                 b["mode"] = "teacher_forced";
+                 b["grid"] = {{"feedback_weights.scale", {0.5, 1}}};
+               }),
+               422, "unprocessable", "grid.feedback_weights.scale");
+  expect_error(with([](Json& b) {
+                 b["readout"] = {{"cv", {{"lambdas", {1e-6, 1e-4}}, {"folds", 2}}}};
+                 b["grid"] = {{"readout.ridge.lambda", {1e-6, 1e-4}}};
+               }),
+               422, "unprocessable", "grid.readout.ridge.lambda");
+  expect_error(with([](Json& b) { b["grid"] = {{"readout.ridge.lambda", {1e-6, 0}}}; }), 400, "invalid_argument",
+               "grid.readout.ridge.lambda[1]");
+  expect_error(with([](Json& b) { b["grid"] = {{"leak_rate", {{"from", 0.1}, {"to", 1}}}}; }), 400, "invalid_argument",
+               "grid.leak_rate.num");
+  expect_error(with([](Json& b) { b["grid"] = {{"leak_rate", {{"from", 1}, {"to", 0.1}, {"num", 3}}}}; }), 400,
+               "invalid_argument", "grid.leak_rate.to");
+  expect_error(with([](Json& b) { b["grid"] = {{"state_noise", {{"from", 0}, {"to", 0.1}, {"log", true}}}}; b["search"] = "random"; b["samples"] = 2; }),
+               400, "invalid_argument", "grid.state_noise.from");
+  expect_error(with([](Json& b) { b["grid"] = {{"size", {40, 40.5}}}; }), 400, "invalid_argument", "grid.size[1]");
+  expect_error(with([](Json& b) { b["search"] = "random"; }), 400, "invalid_argument", "samples");
+  expect_error(with([](Json& b) { b["samples"] = 3; }), 400, "invalid_argument", "samples");
+  expect_error(with([](Json& b) { b["search"] = "bayes"; }), 400, "invalid_argument", "search");
+  expect_error(with([](Json& b) { b["scores"] = {"nmse"}; }), 400, "invalid_argument", "scores");
+  expect_error(with([](Json& b) { b.erase("mode"); b["scores"] = {"one_step_nmse", "one_step_nmse"}; }), 400,
+               "invalid_argument", "scores[1]");
+  expect_error(with([](Json& b) { b.erase("mode"); b["scores"] = {"one_step_nmse", "bad"}; }), 400, "invalid_argument",
+               "scores[1]");
+  expect_error(with([](Json& b) { b["horizon"] = 400; }), 400, "invalid_argument", "horizon");
+  expect_error(with([](Json& b) { b["mode"] = "teacher_forced"; b["horizon"] = 10; }), 400, "invalid_argument", "horizon");
+  expect_error(with([](Json& b) { b["batch_points"] = -1; }), 400, "invalid_argument", "batch_points");
+  expect_error(with([](Json& b) { b["search"] = "random"; b["samples"] = 5000; }), 422, "limit_exceeded", "samples");
+}
+
+// While a sweep runs, GET /v1/jobs/{id}/partial has the leaderboard of the trials done so far; a
+// finished or queued job has none (404 naming where to look).
+TEST(Sweeps, PartialLeaderboardWhileItRuns) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 3000}, {"seed", 2}})["id"];
+  Json big = sweep_body(mg);
+  big["reservoir"]["size"] = 150;
+  big["end"] = 2500;
+  big["test_end"] = 3000;
+  big["batch_points"] = 1;
+  big["grid"] = {{"spectral_radius", {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}}, {"leak_rate", {0.4, 0.7, 1.0}}};
+  const std::string id = s.submit(big);
+  Json partial;
+  for (int i = 0; i < 3000; ++i) {
+    auto r = s.client->Get(("/v1/jobs/" + id + "/partial").c_str());
+    ASSERT_TRUE(r);
+    if (r->status == 200) {
+      Json p = Json::parse(r->body);
+      if (p["trials_done"].get<int>() >= 4 && p["trials_done"].get<int>() < 36) {
+        partial = p;
+        break;
+      }
+    } else {
+      ASSERT_EQ(r->status, 404) << r->body;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(partial.is_object()) << "no partial leaderboard seen while the sweep ran";
+  EXPECT_EQ(partial["trials"], 36);
+  EXPECT_TRUE(partial["partial"].get<bool>());
+  EXPECT_EQ(partial["leaderboard"].size() * 2, partial["trials_done"].get<std::size_t>());
+  Json job = s.wait_for(id, "", 120);
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  // the partial board's entries are the final board's
+  const Json board = s.get_json("/v1/jobs/" + id + "/result")["leaderboard"];
+  for (const Json& e : partial["leaderboard"]) {
+    bool found = false;
+    for (const Json& f : board)
+      if (f["point"] == e["point"]) {
+        found = true;
+        EXPECT_EQ(f["metrics"], e["metrics"]);
+      }
+    EXPECT_TRUE(found) << e.dump();
+  }
+  expect_error(s.client->Get(("/v1/jobs/" + id + "/partial").c_str()), 404, "not_found", "id", "/result");
 }
 
 TEST(Sweeps, BadGridsAreRefusedNamingTheFieldAndASweepCanBeCancelled) {

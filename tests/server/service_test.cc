@@ -357,7 +357,7 @@ TEST(Service, ResourceRoutesListTheBundledFiles) {
 const std::vector<std::pair<std::string, std::string>> kRoutes = {
     {"get", "/healthz"},          {"get", "/metrics"},          {"get", "/v1/openapi.json"},
     {"post", "/v1/jobs"},         {"get", "/v1/jobs"},          {"get", "/v1/jobs/{id}"},
-    {"delete", "/v1/jobs/{id}"},  {"get", "/v1/jobs/{id}/result"},
+    {"delete", "/v1/jobs/{id}"},  {"get", "/v1/jobs/{id}/result"}, {"get", "/v1/jobs/{id}/partial"},
     {"get", "/v1/environments"},  {"get", "/v1/environments/{id}"},
     {"get", "/v1/experiments"},   {"get", "/v1/experiments/{id}"},
     {"get", "/v1/datasets"},      {"get", "/v1/datasets/{id}"},

@@ -260,7 +260,9 @@ double spectral_radius(const Eigen::SparseMatrix<double, Eigen::RowMajor, int>& 
               "the Arnoldi iteration for the spectral radius of Wres did not converge");
 }
 
-Reservoir build_reservoir(const ReservoirParams& params) {
+namespace {
+
+Reservoir build(const ReservoirParams& params, const double* known_radius) {
   params.validate();
   Reservoir r;
   r.params = params;
@@ -305,7 +307,7 @@ Reservoir build_reservoir(const ReservoirParams& params) {
   // bits of an Arnoldi result depend on the BLAS/ISA in use, the rounded value does not (except
   // when the exact value lies within ~1e-16 of a rounding boundary), so the weights come out
   // bit-identical on every machine.
-  r.unscaled_radius = spectral_radius(r.w_res);
+  r.unscaled_radius = known_radius ? *known_radius : spectral_radius(r.w_res);
   if (params.spectral_radius > 0.0) {
     const double rounded = round_significant(r.unscaled_radius);
     if (!(rounded > 0.0))
@@ -325,6 +327,13 @@ Reservoir build_reservoir(const ReservoirParams& params) {
     r.bias[i] = params.bias + (params.bias_scale > 0.0 ? params.bias_scale * u : 0.0);
   }
   return r;
+}
+
+}  // namespace
+
+Reservoir build_reservoir(const ReservoirParams& params) { return build(params, nullptr); }
+Reservoir build_reservoir(const ReservoirParams& params, double unscaled_radius) {
+  return build(params, &unscaled_radius);
 }
 
 }  // namespace rcnav::esn

@@ -19,6 +19,7 @@
 // bit-identical weights on any machine and any thread count.
 #pragma once
 
+#include <compare>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -90,6 +91,22 @@ struct Reservoir {
 
 // Builds the weights from the parameters (validates them first). Deterministic for the seed.
 Reservoir build_reservoir(const ReservoirParams& params);
+// The same, given Wres's spectral radius before scaling (Reservoir::unscaled_radius of an earlier
+// build with the same size, connectivity, distribution and seed: Wres before scaling depends on
+// nothing else, see UnscaledKey): the same bits without the Arnoldi iteration (a sweep over the
+// spectral radius, leak rate or scales builds each seed's Wres once per shape, not once per point).
+Reservoir build_reservoir(const ReservoirParams& params, double unscaled_radius);
+
+// What Wres before scaling depends on (the key of a cache of unscaled radii).
+struct UnscaledKey {
+  int size = 0;
+  double connectivity = 0;
+  ReservoirParams::Distribution distribution{};
+  std::uint64_t seed = 0;
+  explicit UnscaledKey(const ReservoirParams& p)
+      : size(p.size), connectivity(p.connectivity), distribution(p.distribution), seed(p.seed) {}
+  auto operator<=>(const UnscaledKey&) const = default;
+};
 
 // Largest |eigenvalue| of a sparse square matrix. Up to kDenseRadiusMax rows: every eigenvalue of
 // the dense matrix (Eigen's Hessenberg QR; it costs more than Arnoldi from N ≈ 150 on). Larger: an implicitly restarted Arnoldi method

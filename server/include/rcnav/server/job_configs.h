@@ -125,22 +125,62 @@ JobOutput run(const DreamJob& c, const JobEnv& env);
 // trains a readout on the training rows (λ by the readout's CV, the train job's default) and
 // scores it on held-out rows; the result is a leaderboard (every point's parameters, the test
 // NMSE as mean ± std over the seeds), the best point, and its first seed's model stored.
+// One searched field of a sweep: a list of values, or a range {"from", "to", "num", "log"}
+// (a grid takes its num values, linear or log-spaced; a random search draws from it: uniformly, or
+// log-uniformly with "log": true, or among its num values when num is given).
+struct SweepDim {
+  std::string key;             // a field of sweep_field_names()
+  std::vector<double> values;  // the list, or a range's num values (empty: a continuous range)
+  bool range = false;
+  double from = 0, to = 0;
+  int num = 0;
+  bool log = false;
+  Json to_json() const;        // the list, or the range object
+  bool operator==(const SweepDim&) const = default;
+};
+
+// The fields a sweep may vary: the reservoir's "size", "spectral_radius", "leak_rate",
+// "connectivity", "bias", "bias_scale", "state_noise", "input.scale", "feedback_weights.scale",
+// and the readout's "readout.ridge.lambda" (with "readout": {"cv": null}).
+const std::vector<std::string>& sweep_field_names();
+
+// sweep: trials = points of a search space x replicate seeds, each a train job and a test on
+// held-out rows, scored and ranked; the best point's model is stored. Trials run batched: the
+// reservoirs of several points in one esn::train / esn::evaluate call (batch_points points at a
+// time), each seed's Wres built once per shape (build_reservoir with the cached unscaled radius);
+// the dataset is loaded once. Every number is what a train job and an evaluate job of the trial
+// give, for any thread count and batch size.
 struct SweepJob {
   static constexpr const char* kName = "sweep";
-  TrainJob base;  // dataset, inputs, outputs, reservoir (the grid's base), readout, washout, begin, end
-  std::vector<std::pair<std::string, std::vector<double>>> grid;  // reservoir field -> values, in key order
+  TrainJob base;  // dataset, inputs, outputs, reservoir (the space's base), readout, washout, begin, end
+  std::vector<SweepDim> space;        // "grid": {field: list | range}, in key order
+  bool random = false;                // "search": "grid" (every point) | "random" (samples points)
+  int samples = 0;                    // random: points drawn
+  std::uint64_t search_seed = 1;      // random: the draws' seed
   int seeds = 3;                      // reservoir.seed + 0 .. seeds - 1 per point
   std::int64_t test_begin = 0, test_end = 0;  // held-out rows [the training end, all rows)
-  bool free_run = false;              // "mode": "teacher_forced" (one step ahead) | "free"
+  // "scores": what each trial's test measures, the first ranks: "one_step_nmse" (teacher forced),
+  // "free_run_nmse" and "free_run_valid_time" (steps before the normalised error exceeds 0.4; higher
+  // ranks first). "mode": "teacher_forced" / "free" is the same as ["one_step_nmse"] / ["free_run_nmse"].
+  std::vector<std::string> scores{"one_step_nmse"};
+  int horizon = 0;                    // free-run steps scored after the warm-up (0: to the test rows' end)
   int warmup = 100;                   // leading teacher-forced test rows that are not scored
+  // "batch_points": points per batched call (0, the default: about 40 reservoirs, fewer when their
+  // memory would pass half the job memory limit); it changes the memory, never a number
+  int batch_points_request = 0;
+  // derived (not in the JSON)
+  std::vector<std::vector<double>> point_values;  // points x space: each point's values
+  int batch_points = 1;               // points per batched call
 
   static SweepJob from_json(const Json& body, const JobContext& ctx);
   Json to_json() const;
   Cost cost() const;
   bool operator==(const SweepJob& o) const;
-  std::int64_t points() const;        // grid points (the product of the value counts)
-  // the reservoir of point p (its values in key order, the last key fastest) and seed s
+  std::int64_t points() const { return static_cast<std::int64_t>(point_values.size()); }
+  // the reservoir of point p and seed s ({field: value} of the point in *values)
   esn::ReservoirParams params(std::int64_t p, int s, Json* values = nullptr) const;
+  // the readout of point p (the base's, with readout.ridge.lambda when the space varies it)
+  esn::TrainOptions readout(std::int64_t p) const;
 };
 JobOutput run(const SweepJob& c, const JobEnv& env);
 

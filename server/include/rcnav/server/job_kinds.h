@@ -39,8 +39,14 @@ struct JobEnv {
   std::atomic<std::int64_t>* reservoir_steps = nullptr;  // counter of reservoir steps (x runs)
   std::atomic<std::int64_t>* sim_steps = nullptr;        // counter of robot steps
 
+  // a running job's partial result so far (a sweep's leaderboard): GET /v1/jobs/{id}/partial
+  std::function<void(const Json& doc)> partial;
+
   void report(std::string_view stage, double f) const {
     if (progress) progress(stage, f);
+  }
+  void publish(const Json& doc) const {
+    if (partial) partial(doc);
   }
   void check_cancel() const;  // Error(kCancelled) when the flag is set
 };

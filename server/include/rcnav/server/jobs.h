@@ -72,6 +72,9 @@ class JobManager {
   JobRecord submit(const PreparedJob& job);
   // The job with live progress; nullopt when unknown.
   std::optional<JobRecord> get(const std::string& id);
+  // A running job's latest partial result (JobEnv::publish, serialised); nullopt when the job is
+  // not running or has published none.
+  std::optional<std::string> partial(const std::string& id);
   // Cancels a queued job at once, a running one at its next step (the returned record shows the
   // state at the time of the call). Error(kNotFound) when unknown; AlreadyFinished when terminal.
   JobRecord cancel(const std::string& id);
@@ -105,6 +108,7 @@ class JobManager {
     std::atomic<bool> timed_out{false};  // cancel came from the monitor (--max-job-seconds)
     bool abandoned = false;    // shutdown re-queued it in the store and stopped waiting
     double last_flush = 0;     // last progress write to the store
+    std::shared_ptr<const std::string> partial;  // JobEnv::publish's latest document
   };
   void worker_loop(int w);
   void run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx);
