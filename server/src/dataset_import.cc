@@ -1,4 +1,5 @@
 // Importing a user's dataset file into the store (dataset_import.h).
+#include <cmath>
 #include "rcnav/server/dataset_import.h"
 
 #include <openssl/evp.h>
@@ -100,7 +101,7 @@ ImportedDataset import_dataset(Store& store, std::string_view bytes, const Datas
 }
 
 Json table_meta(const data::Table& t, const DatasetImport& o) {
-  return {{"kind", "table"},
+  Json meta = {{"kind", "table"},
           {"columns", t.columns},
           {"rows", t.rows},
           {"steps", t.rows},  // what the model jobs read as the row count
@@ -110,6 +111,25 @@ Json table_meta(const data::Table& t, const DatasetImport& o) {
           {"outputs", o.outputs},
           {"sequence", o.sequence.empty() ? Json() : Json(o.sequence)},
           {"name", printable(o.name, 200)}};
+  if (!o.sequence.empty()) {
+    // the first row of every sequence: a new one starts where the id column changes value
+    const int col = t.find(o.sequence);
+    std::vector<std::int64_t> starts;
+    for (std::size_t r = 0; r < t.rows; ++r) {
+      const double v = t.values[r * t.cols() + static_cast<std::size_t>(col)];
+      if (std::isnan(v))
+        throw Error("sequence", "column '" + printable(o.sequence, 60) + "' row " + std::to_string(r) + " is not a number (a sequence id must be)");
+      if (r == 0 || !(v == t.values[(r - 1) * t.cols() + static_cast<std::size_t>(col)])) {
+        if (starts.size() == kMaxSequences)
+          throw Error(ErrorCode::kLimit, "sequence",
+                      "column '" + printable(o.sequence, 60) + "' starts more than " + std::to_string(kMaxSequences) +
+                          " sequences (a new one wherever its value changes)");
+        starts.push_back(static_cast<std::int64_t>(r));
+      }
+    }
+    meta["sequence_starts"] = starts;
+  }
+  return meta;
 }
 
 ImportedDataset store_table(Store& store, const data::Table& t, Json meta, const Json& unhashed) {

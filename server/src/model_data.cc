@@ -88,6 +88,49 @@ LoadedRows load_rows(Store& store, const std::string& dataset_id, const std::vec
   return l;
 }
 
+std::vector<std::int64_t> sequence_starts_of(const ArtifactRecord& dataset) {
+  return dataset.meta.value("sequence_starts", std::vector<std::int64_t>{});
+}
+
+std::vector<std::pair<int, int>> sequence_segments(const std::vector<std::int64_t>& starts, std::int64_t begin,
+                                                   std::int64_t end) {
+  std::vector<std::pair<int, int>> seg;
+  std::int64_t a = begin;
+  for (std::int64_t s : starts)
+    if (s > begin && s < end) {
+      seg.emplace_back(static_cast<int>(a - begin), static_cast<int>(s - begin));
+      a = s;
+    }
+  seg.emplace_back(static_cast<int>(a - begin), static_cast<int>(end - begin));
+  return seg;
+}
+
+void check_segments(const std::vector<std::int64_t>& starts, std::int64_t begin, std::int64_t end, int leading,
+                    const std::string& field) {
+  const auto seg = sequence_segments(starts, begin, end);
+  if (seg.size() < 2) return;  // one run: the caller's own check
+  for (std::size_t i = 0; i < seg.size(); ++i)
+    if (seg[i].second - seg[i].first <= leading + 1)
+      throw Error(field, "the rows [" + std::to_string(begin) + ", " + std::to_string(end) + ") hold " +
+                             std::to_string(seg.size()) + " sequences and sequence " + std::to_string(i) + " (rows " +
+                             std::to_string(begin + seg[i].first) + " .. " + std::to_string(begin + seg[i].second - 1) +
+                             ") has " + std::to_string(seg[i].second - seg[i].first) + " rows: each needs more than " +
+                             field + " + 1");
+}
+
+Eigen::MatrixXd stack_rows(const std::vector<Eigen::MatrixXd>& parts, std::size_t first, std::size_t count) {
+  if (count == 1) return parts.at(first);
+  Eigen::Index rows = 0;
+  for (std::size_t i = first; i < first + count; ++i) rows += parts.at(i).rows();
+  Eigen::MatrixXd m(rows, parts.at(first).cols());
+  Eigen::Index r = 0;
+  for (std::size_t i = first; i < first + count; ++i) {
+    m.middleRows(r, parts[i].rows()) = parts[i];
+    r += parts[i].rows();
+  }
+  return m;
+}
+
 Json columns_json(const Eigen::MatrixXd& m, const std::vector<std::string>& names) {
   Json o = Json::object();
   for (Eigen::Index c = 0; c < m.cols(); ++c) {

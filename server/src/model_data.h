@@ -65,8 +65,23 @@ Json metrics_json(const esn::ErrorMetrics& m, const std::vector<std::string>& na
 // rows [begin, end) of a request: "begin" [0], "end" [all rows]; Error naming the field
 void read_row_range(JsonReader& r, std::int64_t rows, std::int64_t& begin, std::int64_t& end);
 
+// The first rows of a table dataset's sequences (meta "sequence_starts"; empty without a sequence column).
+std::vector<std::int64_t> sequence_starts_of(const ArtifactRecord& dataset);
+// Rows [a, b), relative to `begin`, of each sequence within the rows [begin, end): one segment of all
+// of them without sequences.
+std::vector<std::pair<int, int>> sequence_segments(const std::vector<std::int64_t>& starts, std::int64_t begin,
+                                                   std::int64_t end);
+// Error(field) unless each segment of [begin, end) has more than `leading` + 1 rows (`what`: the
+// leading rows' name, e.g. "washout").
+void check_segments(const std::vector<std::int64_t>& starts, std::int64_t begin, std::int64_t end, int leading,
+                    const std::string& field);
+// The rows of several matrices one after the other (the predictions of a job's runs).
+Eigen::MatrixXd stack_rows(const std::vector<Eigen::MatrixXd>& parts, std::size_t first, std::size_t count);
+
 // A train job's training runs over seq: without a λ grid one run over all rows and the fixed λ;
-// with one, the rows cut into cv.folds contiguous segments (one run each, its own washout).
+// with one, the rows cut into cv.folds contiguous segments (one run each, its own washout). A table
+// with sequences: one run per sequence (each its own washout), whole sequences per fold (contiguous
+// groups; Error naming readout.cv.folds when there are fewer sequences than folds).
 std::vector<esn::TrainingRun> training_runs(const TrainJob& c, const esn::SequenceView& seq);
 // The stored meta of a model trained as c says on the rows l with the chosen λ (a train job's
 // model; a sweep's best model adds its point)

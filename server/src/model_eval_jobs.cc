@@ -43,6 +43,7 @@ StoredModel read_model_and_dataset(JsonReader& r, Store& store, std::string& mod
                                m.environment + "'");
   m.table_dataset = is_table_dataset(ds);
   m.task = ds.meta.value("task", Json());
+  m.sequence_starts = sequence_starts_of(ds);
   if (m.table_dataset) {  // the model's columns, by name
     table_columns_of(ds, m.inputs, "dataset");
     table_columns_of(ds, m.outputs, "dataset");
@@ -97,6 +98,7 @@ EvaluateJob EvaluateJob::from_json(const Json& body, const JobContext& ctx) {
   read_row_range(r, c.stored.dataset_rows, c.begin, c.end);
   r.finish();
   if (c.warmup < 0 || c.warmup >= c.end - c.begin - 1) throw Error("warmup", "must be in [0, rows - 1)");
+  check_segments(c.stored.sequence_starts, c.begin, c.end, c.warmup, "warmup");
   check_limit("broken_sensors", static_cast<double>(c.broken_sensors.size()), data::kSensors, "sensors");
   for (std::size_t i = 0; i < c.broken_sensors.size(); ++i)
     if (c.broken_sensors[i] < 0 || c.broken_sensors[i] >= data::kSensors)
@@ -118,20 +120,31 @@ JobOutput run(const EvaluateJob& c, const JobEnv& env) {
   LoadedRows l = load_rows(*env.store, c.dataset, c.stored.inputs, c.stored.outputs, c.begin, c.end, c.broken_sensors);
   env.check_cancel();
   env.report("evaluate", 0.2);
-  esn::EvalRun run;
-  run.seq = {l.u.rows ? l.u.data.data() : nullptr, l.y.data.data(), static_cast<int>(l.y.rows)};
-  run.warmup = c.warmup;
-  run.mode = c.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
-  run.run_id = 1;
-  run.noise = c.state_noise;
-  esn::EvalResult er = esn::evaluate(*env.ctx, {&model.reservoir}, {&model.readout}, {run}).at(0);
-  if (env.reservoir_steps) env.reservoir_steps->fetch_add(static_cast<std::int64_t>(l.y.rows) - 1);
+  // one run per sequence of the rows (one run without sequences), the predictions one after the other
+  std::vector<esn::EvalRun> runs;
+  for (const auto& [a, b] : sequence_segments(c.stored.sequence_starts, c.begin, c.end)) {
+    esn::EvalRun run;
+    run.seq = {l.u.rows ? l.u.data.data() : nullptr, l.y.data.data(), static_cast<int>(l.y.rows)};
+    run.t_begin = a;
+    run.t_end = b - 1;
+    run.warmup = c.warmup;
+    run.mode = c.free_run ? esn::RunMode::kFree : esn::RunMode::kTeacherForced;
+    run.run_id = 1 + static_cast<std::uint64_t>(runs.size());
+    run.noise = c.state_noise;
+    runs.push_back(run);
+  }
+  esn::EvalResult er = esn::evaluate(*env.ctx, {&model.reservoir}, {&model.readout}, runs).at(0);
+  if (runs.size() > 1) {
+    er.predictions = {stack_rows(er.predictions, 0, runs.size())};
+    er.desired = {stack_rows(er.desired, 0, runs.size())};
+  }
   const auto& names = c.stored.output_columns;
   JobOutput out;
   out.metrics = metrics_json(er.metrics, names);
   out.metrics["mode"] = c.free_run ? "free" : "teacher_forced";
   out.metrics["broken_sensors"] = c.broken_sensors;
   out.metrics["state_noise"] = c.state_noise;
+  out.metrics["sequences"] = runs.size();
   // free run: the row (after the warm-up) where the prediction diverged, null when it did not
   if (c.free_run) out.metrics["diverged_at"] = diverged_json(esn::divergence_row(er.predictions.at(0), er.desired.at(0)));
   Json arrays = {{"predicted", columns_json(er.predictions.at(0), names)},
@@ -169,6 +182,11 @@ DreamJob DreamJob::from_json(const Json& body, const JobContext& ctx) {
   const std::int64_t rows = c.stored.dataset_rows;
   if (c.prefix + c.steps > rows - 1)
     throw Error("steps", "prefix + steps must be at most " + std::to_string(rows - 1) + " (the dataset's rows - 1)");
+  // a dream continues one sequence: its rows 0 .. prefix + steps must not cross into the next
+  for (std::int64_t s : c.stored.sequence_starts)
+    if (s > 0 && s <= c.prefix + c.steps)
+      throw Error("steps", "the dream's rows 0 .. " + std::to_string(c.prefix + c.steps) + " cross the start of the dataset's next sequence at row " +
+                               std::to_string(s) + ": prefix + steps must be below it");
   return c;
 }
 

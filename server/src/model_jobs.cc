@@ -69,6 +69,7 @@ TrainJob TrainJob::from_json(const Json& body, const JobContext& ctx) {
   c.dataset_rows = ds.meta.at("steps").get<std::int64_t>();
   c.environment = ds.meta.at("environment").get<std::string>();
   c.dataset_row_bytes = loaded_row_bytes(ds);
+  c.sequence_starts = sequence_starts_of(ds);
   const bool table = is_table_dataset(ds);
   if (table) {  // a user's dataset: columns by name, the roles given at upload by default
     c.inputs = ds.meta.value("inputs", std::vector<std::string>{});
@@ -115,7 +116,12 @@ TrainJob TrainJob::from_json(const Json& body, const JobContext& ctx) {
   r.finish();
   const std::int64_t rows = c.end - c.begin;
   if (c.washout < 0 || c.washout >= rows - 1) throw Error("washout", "must be in [0, rows - 1)");
-  if (!c.readout.cv.lambdas.empty() && rows / c.readout.cv.folds <= c.washout + 1)
+  const std::size_t sequences = sequence_segments(c.sequence_starts, c.begin, c.end).size();
+  check_segments(c.sequence_starts, c.begin, c.end, c.washout, "washout");
+  if (sequences > 1 && !c.readout.cv.lambdas.empty() && static_cast<std::size_t>(c.readout.cv.folds) > sequences)
+    throw Error("readout.cv.folds", "the rows hold " + std::to_string(sequences) + " sequences, fewer than the " +
+                                        std::to_string(c.readout.cv.folds) + " folds (a fold takes whole sequences)");
+  if (sequences == 1 && !c.readout.cv.lambdas.empty() && rows / c.readout.cv.folds <= c.washout + 1)
     throw Error("readout.cv.folds", "each of the folds (contiguous segments of the rows) must be longer than washout + 1");
   check_limit("end", static_cast<double>(rows), static_cast<double>(lim.max_steps), "rows (end - begin)");
   return c;
@@ -136,11 +142,27 @@ bool TrainJob::operator==(const TrainJob& o) const {
          reservoir.to_json() == o.reservoir.to_json() && readout_to_json(readout) == readout_to_json(o.readout) &&
          washout == o.washout && begin == o.begin && end == o.end && environment == o.environment &&
          dataset_rows == o.dataset_rows && dataset_row_bytes == o.dataset_row_bytes && input_columns == o.input_columns &&
-         output_columns == o.output_columns;
+         output_columns == o.output_columns && sequence_starts == o.sequence_starts;
 }
 
 std::vector<esn::TrainingRun> training_runs(const TrainJob& c, const esn::SequenceView& seq) {
   std::vector<esn::TrainingRun> runs;
+  const auto seg = sequence_segments(c.sequence_starts, c.begin, c.end);
+  if (seg.size() > 1) {  // one run per sequence; a fold takes a contiguous group of whole sequences
+    const bool cv = !c.readout.cv.lambdas.empty();
+    const std::size_t S = seg.size(), k = cv ? static_cast<std::size_t>(c.readout.cv.folds) : 1;
+    for (std::size_t i = 0; i < S; ++i) {
+      esn::TrainingRun run;
+      run.seq = seq;
+      run.t_begin = seg[i].first;
+      run.t_end = seg[i].second - 1;  // the last step predicts the sequence's last row
+      run.washout = c.washout;
+      run.fold = cv ? static_cast<int>(i * k / S) : 0;
+      run.run_id = static_cast<std::uint64_t>(i);
+      runs.push_back(run);
+    }
+    return runs;
+  }
   if (c.readout.cv.lambdas.empty()) {
     esn::TrainingRun run;
     run.seq = seq;

@@ -319,6 +319,7 @@ SweepJob SweepJob::from_json(const Json& body, const JobContext& ctx) {
     throw Error("horizon", "the test rows [" + std::to_string(c.test_begin) + ", " + std::to_string(c.test_end) +
                                ") hold " + std::to_string(c.test_end - c.test_begin - c.warmup - 1) +
                                " steps after the warm-up, fewer than the horizon");
+  check_segments(c.base.sequence_starts, c.test_begin, c.test_end, c.warmup + c.horizon, c.horizon > 0 ? "horizon" : "warmup");
   const bool free = std::any_of(c.scores.begin(), c.scores.end(), is_free_score);
   if (free && !c.base.reservoir.feedback && !c.base.readout.features.output)
     throw Error(ErrorCode::kUnprocessable, has_mode ? "mode" : "scores",
@@ -405,22 +406,28 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   const std::vector<esn::TrainingRun> runs = training_runs(b, seq);
   const bool one_step = std::find(c.scores.begin(), c.scores.end(), "one_step_nmse") != c.scores.end();
   const bool free = std::any_of(c.scores.begin(), c.scores.end(), is_free_score);
-  // the test runs: teacher forced over the test rows, free over the warm-up and the horizon
+  // the test runs, one per sequence of the test rows: teacher forced over the rows, free over the
+  // warm-up and the horizon; runs [0, S) one step, then [free_first, free_first + S) free
+  const auto segments = sequence_segments(b.sequence_starts, c.test_begin, c.test_end);
+  const std::size_t S = segments.size();
   std::vector<esn::EvalRun> eval_runs;
-  auto add_run = [&](esn::RunMode mode, int t_end) {
-    esn::EvalRun er;
-    er.seq = test;
-    er.warmup = c.warmup;
-    er.mode = mode;
-    er.run_id = 1;
-    er.t_end = t_end;
-    eval_runs.push_back(er);
+  std::int64_t test_steps = 0;
+  auto add_runs = [&](esn::RunMode mode, bool horizon) {
+    for (const auto& [a, e] : segments) {
+      esn::EvalRun er;
+      er.seq = test;
+      er.t_begin = a;
+      er.t_end = horizon ? a + c.warmup + c.horizon : e - 1;
+      er.warmup = c.warmup;
+      er.mode = mode;
+      er.run_id = 1 + static_cast<std::uint64_t>(eval_runs.size() % S);
+      eval_runs.push_back(er);
+      test_steps += er.t_end - a + 1;
+    }
   };
-  if (one_step) add_run(esn::RunMode::kTeacherForced, -1);
-  if (free) add_run(esn::RunMode::kFree, c.horizon > 0 ? c.warmup + c.horizon : -1);
-  const std::size_t free_run = one_step ? 1 : 0;
-  const std::int64_t test_steps = (one_step ? test.length : 0) + (free ? (c.horizon > 0 ? c.warmup + c.horizon : test.length) : 0);
-
+  if (one_step) add_runs(esn::RunMode::kTeacherForced, false);
+  if (free) add_runs(esn::RunMode::kFree, c.horizon > 0);
+  const std::size_t free_first = one_step ? S : 0;
   const std::int64_t P = c.points(), trials = P * c.seeds;
   std::map<esn::UnscaledKey, double> radius;  // each seed's Wres radius, once per shape
   Json board = Json::array();
@@ -489,13 +496,21 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       for (int s = 0; s < c.seeds; ++s) {
         const std::size_t k = static_cast<std::size_t>((p - p0) * c.seeds + s);
         const esn::EvalResult& e = ev[k];
-        if (one_step) per_seed["one_step_nmse"].push_back(esn::compute_errors(e.predictions[0], e.desired[0]).nmse_mean);
-        for (const std::string& sc : c.scores) {
-          if (sc == "free_run_nmse")
-            per_seed[sc].push_back(esn::compute_errors(e.predictions[free_run], e.desired[free_run]).nmse_mean);
-          if (sc == "free_run_valid_time") {
-            const data::ChannelMatrix::RowMajor pr = e.predictions[free_run], de = e.desired[free_run];
-            per_seed[sc].push_back(esn::valid_time(pr.data(), de.data(), static_cast<int>(pr.rows()), static_cast<int>(pr.cols())));
+        if (one_step)
+          per_seed["one_step_nmse"].push_back(
+              esn::compute_errors(stack_rows(e.predictions, 0, S), stack_rows(e.desired, 0, S)).nmse_mean);
+        if (free) {
+          const Eigen::MatrixXd fp = stack_rows(e.predictions, free_first, S), fd = stack_rows(e.desired, free_first, S);
+          for (const std::string& sc : c.scores) {
+            if (sc == "free_run_nmse") per_seed[sc].push_back(esn::compute_errors(fp, fd).nmse_mean);
+            if (sc == "free_run_valid_time") {  // the mean over the sequences' free runs
+              double vt = 0;
+              for (std::size_t q = 0; q < S; ++q) {
+                const data::ChannelMatrix::RowMajor pr = e.predictions[free_first + q], de = e.desired[free_first + q];
+                vt += esn::valid_time(pr.data(), de.data(), static_cast<int>(pr.rows()), static_cast<int>(pr.cols()));
+              }
+              per_seed[sc].push_back(vt / static_cast<double>(S));
+            }
           }
         }
         lambdas.push_back(tr[k].readout.lambda);

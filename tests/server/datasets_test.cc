@@ -641,3 +641,103 @@ TEST(Sweeps, BadGridsAreRefusedNamingTheFieldAndASweepCanBeCancelled) {
 
 }  // namespace
 }  // namespace rcnav::server::testing
+
+namespace rcnav::server::testing {
+namespace {
+
+// three sequences of a sine (ids 7, 7, ..., 3, ..., 9: a new one wherever the id changes), each a
+// different phase: joined end to end they jump at the boundaries
+std::string episodes_csv(const std::vector<int>& lengths) {
+  std::ostringstream s;
+  s << "ep,u,y\n";
+  s.precision(17);
+  const int ids[] = {7, 3, 9, 4};
+  for (std::size_t e = 0; e < lengths.size(); ++e)
+    for (int t = 0; t < lengths[e]; ++t) {
+      const double ph = 1.3 * static_cast<double>(e);
+      s << ids[e % 4] << "," << std::sin(0.07 * t + ph) << "," << std::sin(0.07 * (t + 1) + ph) << "\n";
+    }
+  return s.str();
+}
+
+// A table's sequence column cuts training and tests into runs: every sequence starts from the zero
+// state with its own washout (training = the engine's train on those runs, built here by hand), CV
+// folds take whole sequences, an evaluate of all rows predicts a sequence as an evaluate of its rows
+// alone does, and a dream may not cross into the next sequence.
+TEST(Datasets, SequencesAreSeparateRunsInTrainingEvaluationAndDreams) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::vector<int> len = {400, 350, 450};
+  auto r = upload(s, "?sequence=ep&inputs=u&outputs=y", episodes_csv(len));
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const Json ds = Json::parse(r->body);
+  EXPECT_EQ(ds["meta"]["sequence_starts"], Json({0, 400, 750}));
+  const std::string id = ds["id"];
+  const Json reservoir = {{"size", 30}, {"seed", 5}};
+  for (const bool cv : {false, true}) {
+    Json body = {{"kind", "train"}, {"dataset", id}, {"reservoir", reservoir}, {"washout", 20},
+                 {"readout", cv ? Json{{"cv", {{"lambdas", {1e-8, 1e-4, 1e-1}}, {"folds", 3}}}} : Json{{"cv", nullptr}}}};
+    Json job = s.wait_for(s.submit(body));
+    ASSERT_EQ(job["state"], "succeeded") << job.dump();
+    // the reference: the engine's train on one run per sequence
+    const data::Table t = data::parse_table(episodes_csv(len), data::TableFormat::kCsv, {});
+    const data::ChannelMatrix u = data::table_columns(t, {"u"}, 0, t.rows, "u"), y = data::table_columns(t, {"y"}, 0, t.rows, "y");
+    esn::ReservoirParams p = esn::ReservoirParams::from_json(reservoir, "r");
+    p.inputs = 1;
+    p.outputs = 1;
+    const esn::Reservoir res = esn::build_reservoir(p);
+    std::vector<esn::TrainingRun> runs;
+    int a = 0;
+    for (std::size_t e = 0; e < len.size(); ++e) {
+      esn::TrainingRun run;
+      run.seq = {u.data.data(), y.data.data(), static_cast<int>(t.rows)};
+      run.t_begin = a;
+      run.t_end = a + len[e] - 1;
+      run.washout = 20;
+      run.fold = static_cast<int>(e);
+      run.run_id = e;
+      runs.push_back(run);
+      a += len[e];
+    }
+    esn::TrainOptions o = esn::ReadoutOptions::from_json(body["readout"], "readout");
+    const esn::TrainedReadout ref = esn::train(ExecutionContext::default_context(), {&res}, runs, o).at(0);
+    EXPECT_EQ(job["metrics"]["train_nmse"].get<double>(), ref.train_nmse) << cv;
+    EXPECT_EQ(job["metrics"]["lambda"].get<double>(), ref.readout.lambda) << cv;
+    EXPECT_EQ(job["metrics"]["samples"].get<std::int64_t>(), 400 + 350 + 450 - 3 * (20 + 1)) << cv;
+    if (!cv) continue;
+    // evaluate all rows; the second sequence's predictions are an evaluate of its rows alone
+    const std::string model = job["metrics"]["model"];
+    Json all = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", id}, {"warmup", 10}}));
+    Json one = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", id}, {"warmup", 10},
+                                    {"begin", 400}, {"end", 750}}));
+    ASSERT_EQ(all["state"], "succeeded") << all.dump();
+    ASSERT_EQ(one["state"], "succeeded") << one.dump();
+    EXPECT_EQ(all["metrics"]["sequences"], 3);
+    EXPECT_EQ(one["metrics"]["sequences"], 1);
+    const Json pa = s.get_json("/v1/jobs/" + all["id"].get<std::string>() + "/result")["arrays"]["predicted"]["y"];
+    const Json po = s.get_json("/v1/jobs/" + one["id"].get<std::string>() + "/result")["arrays"]["predicted"]["y"];
+    ASSERT_EQ(pa.size(), static_cast<std::size_t>((len[0] - 11) + (len[1] - 11) + (len[2] - 11)));
+    ASSERT_EQ(po.size(), static_cast<std::size_t>(len[1] - 11));
+    for (std::size_t i = 0; i < po.size(); ++i) EXPECT_EQ(pa[static_cast<std::size_t>(len[0] - 11) + i], po[i]) << i;
+  }
+  // mistakes: more folds than sequences, a sequence shorter than the washout, a dream across a boundary
+  auto post = [&](const Json& b) { return s.post("/v1/jobs", b.dump()); };
+  expect_error(post({{"kind", "train"}, {"dataset", id}, {"reservoir", reservoir}, {"washout", 20},
+                     {"readout", {{"cv", {{"lambdas", {1e-8, 1e-4}}, {"folds", 4}}}}}}),
+               400, "invalid_argument", "readout.cv.folds", "3 sequences");
+  expect_error(post({{"kind", "train"}, {"dataset", id}, {"reservoir", reservoir}, {"washout", 360}, {"readout", {{"cv", nullptr}}}}),
+               400, "invalid_argument", "washout", "sequence 1");
+  Json fb = s.wait_for(s.submit({{"kind", "train"}, {"dataset", id}, {"reservoir", {{"size", 30}, {"feedback", true}}},
+                                 {"inputs", Json::array()}, {"readout", {{"cv", nullptr}}}}));
+  ASSERT_EQ(fb["state"], "succeeded") << fb.dump();
+  expect_error(post({{"kind", "dream"}, {"model", fb["metrics"]["model"]}, {"dataset", id}, {"prefix", 300}, {"steps", 200}}),
+               400, "invalid_argument", "steps", "row 400");
+  Json ok = s.wait_for(s.submit({{"kind", "dream"}, {"model", fb["metrics"]["model"]}, {"dataset", id}, {"prefix", 300}, {"steps", 99}}));
+  EXPECT_EQ(ok["state"], "succeeded") << ok.dump();
+  // a sequence id that is not a number (the table reader refuses it first)
+  expect_error(upload(s, "?sequence=ep", "ep,y\n1,2\nnan,3\n"), 400, "invalid_argument", "body", "column 'ep'");
+}
+
+}  // namespace
+}  // namespace rcnav::server::testing

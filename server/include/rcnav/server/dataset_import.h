@@ -13,6 +13,9 @@
 
 namespace rcnav::server {
 
+// sequences a table may hold (a new one wherever its sequence column changes value)
+inline constexpr std::size_t kMaxSequences = 100000;
+
 struct DatasetImport {
   std::optional<data::TableFormat> format;  // sniffed from the first bytes when absent
   std::vector<std::string> columns;         // names of a .npy's columns

@@ -62,6 +62,7 @@ struct TrainJob {
   std::int64_t dataset_rows = 0;
   double dataset_row_bytes = 0;  // memory a loaded row takes (a robot run's channels, or a table's columns)
   std::vector<std::string> input_columns, output_columns;
+  std::vector<std::int64_t> sequence_starts;  // a table's sequences (their first rows; empty: one sequence)
 
   static TrainJob from_json(const Json& body, const JobContext& ctx);
   Json to_json() const;
@@ -82,6 +83,7 @@ struct StoredModel {
   double dataset_row_bytes = 0;              // memory a loaded row of it takes
   bool table_dataset = false;                // the dataset is a user's table of columns
   Json task;                                 // a task dataset's spec and usual metrics (null otherwise)
+  std::vector<std::int64_t> sequence_starts; // the dataset's sequences (their first rows; empty: one)
   bool operator==(const StoredModel& o) const;
 };
 
