@@ -16,6 +16,7 @@
 #include "rcnav/sim/environment.h"
 #include "http_pool.h"
 #include "rcnav/core/text.h"
+#include "mapped_file.h"
 #include "service_impl.h"
 
 namespace rcnav::server {
@@ -285,10 +286,14 @@ void Service::Impl::routes() {
       check_limit("outputs", static_cast<double>(o.outputs.size()), opt.limits.max_channels, "columns");
       if (jobs.health().degraded() || store.free_bytes() < static_cast<std::uint64_t>(opt.min_free_bytes))
         throw HttpError(507, "storage_full", "the data directory's device is (nearly) full: no dataset can be stored", "body");
-      const std::string body = read_body(reader, res, opt.limits.max_dataset_bytes);
+      // the body goes to a temporary file beside the datasets as it streams (a leftover is removed at
+      // the next start), then is parsed from the file's mapped pages: no heap copy of the upload
+      const RemoveOnExit spool{(fs::path(store.data_dir()) / "datasets" / (new_id("upload") + ".tmp")).string()};
+      spool_body(reader, res, opt.limits.max_dataset_bytes, spool.path);
+      const MappedFile body(spool.path);
       data::TableReadOptions caps;
       caps.max_values = std::max<std::size_t>(1, opt.limits.max_dataset_bytes / 2);  // a value is >= 2 bytes of CSV
-      ImportedDataset d = import_dataset(store, body, o, caps);
+      ImportedDataset d = import_dataset(store, body.bytes(), o, caps);
       res.set_header("Location", "/v1/datasets/" + d.artifact.id);
       Json j = artifact_json("datasets", d.artifact);
       j["created"] = d.created;

@@ -157,6 +157,33 @@ std::string Service::Impl::read_body(const httplib::ContentReader& reader, Respo
   return body;
 }
 
+void Service::Impl::spool_body(const httplib::ContentReader& reader, Response& res, std::size_t cap,
+                               const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw HttpError(507, "storage_full", "cannot write the upload to the data directory: " + std::string(std::strerror(errno)), "body");
+  std::size_t written = 0;
+  bool too_big = false, write_failed = false;
+  bool ok = reader([&](const char* data, std::size_t n) {
+    if (written + n > cap) {
+      too_big = true;  // stop reading: a chunked body is capped while it streams
+      return false;
+    }
+    if (std::fwrite(data, 1, n, f) != n) {
+      write_failed = true;
+      return false;
+    }
+    written += n;
+    return true;
+  });
+  if (std::fclose(f) != 0) write_failed = true;
+  if (too_big || !ok) res.set_header("Connection", "close");  // the rest of the body is not read
+  if (too_big)
+    throw HttpError(413, "payload_too_large", "the body exceeds the limit of " + std::to_string(cap) + " bytes", "body");
+  if (write_failed)
+    throw HttpError(507, "storage_full", "the upload could not be written to the data directory (device full?)", "body");
+  if (!ok) throw HttpError(400, "bad_request", "the body could not be read (cut short or badly chunked)", "body");
+}
+
 namespace {
 
 // SO_REUSEADDR only (cpp-httplib's default adds SO_REUSEPORT, with which a second server binds

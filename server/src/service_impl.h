@@ -81,6 +81,8 @@ struct Service::Impl {
   httplib::Server::HandlerResponse guard(const Request& req, Response& res);
   // a body read while it streams, at most `cap` bytes (0: limits.max_body_bytes; HttpError 413 above)
   std::string read_body(const httplib::ContentReader& reader, Response& res, std::size_t cap = 0);
+  // the body written to `path` as it streams, up to cap bytes (413 above; 507 when it cannot be written)
+  void spool_body(const httplib::ContentReader& reader, Response& res, std::size_t cap, const std::string& path);
   // POST /v1/datasets: a file, not JSON, under limits.max_dataset_bytes
   bool is_dataset_upload(const Request& req) const;
   std::size_t body_limit(const Request& req) const;

@@ -1,6 +1,7 @@
 // Users' datasets through the service: POST /v1/datasets (CSV, .npy, .npz), content-addressed
 // ids, download, delete, and train / evaluate / dream on a table of columns.
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <thread>
 #include <sstream>
@@ -122,6 +123,17 @@ TEST(Datasets, BadFilesAndRequestsGetA4xxNamingWhere) {
   expect_error(upload(s, "", std::string("\x93NUMPY\x01\x00\x10\x00{'descr': '<f8'}", 24), "application/octet-stream"), 400,
                "invalid_argument", "body");
   EXPECT_EQ(s.get_json("/v1/datasets")["total"], 0);
+  // every upload was spooled to a temporary file beside the datasets and removed: none is left,
+  // refused or stored (the stored one is its id's .npz)
+  auto files = [&] {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir.str() + "/datasets")) names.push_back(e.path().filename().string());
+    return names;
+  };
+  EXPECT_TRUE(files().empty()) << files().size();
+  auto ok = upload(s, "", "a,b\n1,2\n3,4\n");
+  ASSERT_EQ(ok->status, 201) << ok->body;
+  EXPECT_EQ(files(), std::vector<std::string>{Json::parse(ok->body)["id"].get<std::string>() + ".npz"});
   // the server is still up
   s.get_json("/healthz");
 }
