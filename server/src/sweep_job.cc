@@ -100,9 +100,10 @@ SweepDim read_dim(const std::string& key, const Json& v, bool random) {
     if (d.num < 1) throw Error(field + ".num", "must be >= 1");
     check_limit(field + ".num", d.num, kMaxSweepValues, "values");
     for (int i = 0; i < d.num; ++i) {
-      const double f = d.num == 1 ? 0.0 : static_cast<double>(i) / (d.num - 1);
-      const double x = d.log ? std::exp(std::log(d.from) + f * (std::log(d.to) - std::log(d.from))) : d.from + f * (d.to - d.from);
-      d.values.push_back(as_field_value(key, i == d.num - 1 ? d.to : x));
+      // weighted ends (from (n-1-i) + to i) / (n-1): 0.3 .. 1 in 3 gives 0.65, not 0.6499999999999999
+      const double n1 = d.num - 1, w0 = d.num == 1 ? 1.0 : (n1 - i) / n1, w1 = d.num == 1 ? 0.0 : i / n1;
+      const double x = d.log ? std::exp(w0 * std::log(d.from) + w1 * std::log(d.to)) : w0 * d.from + w1 * d.to;
+      d.values.push_back(as_field_value(key, i == 0 ? d.from : i == d.num - 1 ? d.to : x));
     }
   }
   return d;
