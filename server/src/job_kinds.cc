@@ -116,8 +116,11 @@ const std::vector<JobKind>& job_kinds() {
             Json grid = {{"type", "object"},
                          {"description", "field -> a list of values or a range {from, to, num, log}: size, spectral_radius, "
                                          "leak_rate, connectivity, bias, bias_scale, state_noise, input.scale, "
-                                         "feedback_weights.scale, readout.ridge.lambda"},
-                         {"additionalProperties", {{"oneOf", {{{"type", "array"}, {"items", type("number")}}, range}}}}};
+                                         "feedback_weights.scale, readout.ridge.lambda; or a list of names: input.kind, "
+                                         "feedback_weights.kind, distribution, activation"},
+                         {"additionalProperties",
+                          {{"oneOf", {Json{{"type", "array"}, {"items", type("number")}},
+                                      Json{{"type", "array"}, {"items", type("string")}}, range}}}}};
             Json score = {{"type", "string"}, {"enum", {"one_step_nmse", "free_run_nmse", "free_run_valid_time"}}};
             return Json{{"dataset", type("string")}, {"inputs", strings()}, {"outputs", strings()},
                         {"reservoir", type("object")}, {"readout", type("object")}, {"washout", type("integer")},

@@ -34,8 +34,23 @@ const std::vector<std::pair<std::string, std::vector<std::string>>>& reservoir_f
       {"state_noise", {"state_noise"}},
       {"input.scale", {"input", "scale"}},
       {"feedback_weights.scale", {"feedback_weights", "scale"}},
+      {"input.kind", {"input", "kind"}},
+      {"feedback_weights.kind", {"feedback_weights", "kind"}},
+      {"distribution", {"distribution"}},
+      {"activation", {"activation"}},
   };
   return f;
+}
+
+// the fields whose values are names (a list of strings; the reservoir reader checks each name)
+bool is_categorical(const std::string& key) {
+  return key == "input.kind" || key == "feedback_weights.kind" || key == "distribution" || key == "activation";
+}
+
+void set_label(Json& j, const std::vector<std::string>& path, const std::string& v) {
+  Json* at = &j;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) at = &(*at)[path[i]];
+  (*at)[path.back()] = v;
 }
 
 constexpr int kMaxSweepValues = 50;
@@ -70,6 +85,16 @@ SweepDim read_dim(const std::string& key, const Json& v, bool random) {
   const std::string field = "grid." + key;
   SweepDim d;
   d.key = key;
+  if (is_categorical(key)) {
+    if (!v.is_array() || v.empty()) throw Error(field, "must be a non-empty list of names, e.g. [\"ternary\", \"uniform\"]");
+    check_limit(field, static_cast<double>(v.size()), kMaxSweepValues, "values");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (!v[i].is_string()) throw Error(index_field(field, i), "must be a name (a string)");
+      d.labels.push_back(v[i].get<std::string>());
+      d.values.push_back(static_cast<double>(i));
+    }
+    return d;
+  }
   if (v.is_array()) {
     if (v.empty()) throw Error(field, "must be a non-empty list of numbers or a range {\"from\", \"to\", \"num\", \"log\"}");
     check_limit(field, static_cast<double>(v.size()), kMaxSweepValues, "values");
@@ -163,6 +188,7 @@ const std::vector<std::string>& sweep_field_names() {
 }
 
 Json SweepDim::to_json() const {
+  if (!labels.empty()) return labels;
   if (!range) return values;
   Json j = {{"from", from}, {"to", to}, {"log", log}};
   if (num > 0) j["num"] = num;
@@ -174,8 +200,15 @@ esn::ReservoirParams SweepJob::params(std::int64_t p, int s, Json* values) const
   Json chosen = Json::object();
   const auto& pv = point_values.at(static_cast<std::size_t>(p));
   for (std::size_t i = 0; i < space.size(); ++i) {
-    chosen[space[i].key] = pv[i];
-    if (const auto* path = path_of(space[i].key)) set_path(j, *path, pv[i]);
+    const SweepDim& d = space[i];
+    if (!d.labels.empty()) {
+      const std::string& label = d.labels.at(static_cast<std::size_t>(pv[i]));
+      chosen[d.key] = label;
+      set_label(j, *path_of(d.key), label);
+      continue;
+    }
+    chosen[d.key] = pv[i];
+    if (const auto* path = path_of(d.key)) set_path(j, *path, pv[i]);
   }
   j["seed"] = base.reservoir.seed + static_cast<std::uint64_t>(s);
   if (values) *values = chosen;
@@ -249,12 +282,12 @@ SweepJob SweepJob::from_json(const Json& body, const JobContext& ctx) {
   std::sort(c.space.begin(), c.space.end(), [](const SweepDim& a, const SweepDim& b) { return a.key < b.key; });
   // fields that change nothing for these trials are a mistake, not a slow no-op
   for (const SweepDim& d : c.space) {
-    if (d.key == "input.scale" && c.base.reservoir.inputs == 0)
-      throw Error(ErrorCode::kUnprocessable, "grid.input.scale",
-                  "the trials have no inputs (\"inputs\": []), so the input scale changes nothing; a generative model's drive is its feedback: feedback_weights.scale");
-    if (d.key == "feedback_weights.scale" && !c.base.reservoir.feedback)
-      throw Error(ErrorCode::kUnprocessable, "grid.feedback_weights.scale",
-                  "the reservoir has no output feedback (\"reservoir\": {\"feedback\": false}), so the feedback scale changes nothing");
+    if ((d.key == "input.scale" || d.key == "input.kind") && c.base.reservoir.inputs == 0)
+      throw Error(ErrorCode::kUnprocessable, "grid." + d.key,
+                  "the trials have no inputs (\"inputs\": []), so the input weights change nothing; a generative model's drive is its feedback: feedback_weights");
+    if ((d.key == "feedback_weights.scale" || d.key == "feedback_weights.kind") && !c.base.reservoir.feedback)
+      throw Error(ErrorCode::kUnprocessable, "grid." + d.key,
+                  "the reservoir has no output feedback (\"reservoir\": {\"feedback\": false}), so the feedback weights change nothing");
     if (d.key == kLambdaKey && !c.base.readout.cv.lambdas.empty())
       throw Error(ErrorCode::kUnprocessable, "grid.readout.ridge.lambda",
                   "λ is chosen by cross-validation inside each trial (readout.cv); give \"readout\": {\"cv\": null} to sweep a fixed λ");
@@ -293,7 +326,8 @@ SweepJob SweepJob::from_json(const Json& body, const JobContext& ctx) {
       try {
         if (const auto* path = path_of(d.key)) {
           Json j = c.base.reservoir.to_json();
-          set_path(j, *path, as_field_value(d.key, check[i]));
+          if (!d.labels.empty()) set_label(j, *path, d.labels[i]);
+          else set_path(j, *path, as_field_value(d.key, check[i]));
           esn::ReservoirParams p = esn::ReservoirParams::from_json(j, "reservoir");
           p.validate("reservoir");
           check_limit("size", p.size, ctx.limits.max_reservoir_size, "units");

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <thread>
+#include <set>
 #include <sstream>
 
 #include "rcnav/core/npy.h"
@@ -484,6 +485,34 @@ TEST(Sweeps, ScoresHorizonsAndRangesMatchEvaluateJobs) {
   EXPECT_FALSE(board2[0].contains("nmse"));
 }
 
+// The laws are fields a sweep varies by name: each trial is the train job of that law.
+TEST(Sweeps, LawsAreSweptByName) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json body = sweep_body(mg);
+  body["seeds"] = 1;
+  body["grid"] = {{"distribution", {"uniform", "normal"}}, {"feedback_weights.kind", {"ternary", "uniform"}}};
+  Json job = s.wait_for(s.submit(body));
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  const Json board = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result")["leaderboard"];
+  ASSERT_EQ(board.size(), 4u);
+  std::set<std::string> seen;
+  for (const Json& e : board) {
+    seen.insert(e["params"]["distribution"].get<std::string>() + "/" + e["params"]["feedback_weights.kind"].get<std::string>());
+    Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"distribution", e["params"]["distribution"]},
+                {"feedback_weights", {{"kind", e["params"]["feedback_weights.kind"]}}}};
+    Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
+                                  {"reservoir", res}, {"washout", 50}, {"end", 1500},
+                                  {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
+    ASSERT_EQ(t["state"], "succeeded") << t.dump();
+    Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
+                                   {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
+    EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
+  }
+  EXPECT_EQ(seen.size(), 4u);
+}
+
 // A random search draws its points from the seed: the same request gives the same points, each in its
 // range (log-uniform for a log range, one of the values for a list); another search_seed, others.
 TEST(Sweeps, RandomSearchIsSeededAndInsideItsRanges) {
@@ -566,6 +595,11 @@ TEST(Sweeps, ScoreAndSpaceMistakesAreRefusedNamingTheField) {
   expect_error(with([](Json& b) { b["horizon"] = 400; }), 400, "invalid_argument", "horizon");
   expect_error(with([](Json& b) { b["mode"] = "teacher_forced"; b["horizon"] = 10; }), 400, "invalid_argument", "horizon");
   expect_error(with([](Json& b) { b["batch_points"] = -1; }), 400, "invalid_argument", "batch_points");
+  expect_error(with([](Json& b) { b["grid"] = {{"distribution", {"uniform", "gaussian"}}}; }), 400, "invalid_argument",
+               "grid.distribution[1]");
+  expect_error(with([](Json& b) { b["grid"] = {{"feedback_weights.kind", {1, 2}}}; }), 400, "invalid_argument",
+               "grid.feedback_weights.kind[0]");
+  expect_error(with([](Json& b) { b["grid"] = {{"input.kind", {"uniform"}}}; }), 422, "unprocessable", "grid.input.kind");
   expect_error(with([](Json& b) { b["search"] = "random"; b["samples"] = 5000; }), 422, "limit_exceeded", "samples");
 }
 

@@ -132,7 +132,9 @@ JobOutput run(const DreamJob& c, const JobEnv& env);
 // log-uniformly with "log": true, or among its num values when num is given).
 struct SweepDim {
   std::string key;             // a field of sweep_field_names()
-  std::vector<double> values;  // the list, or a range's num values (empty: a continuous range)
+  std::vector<double> values;  // the list, or a range's num values (empty: a continuous range); a
+                               // categorical field's values are indices into `labels`
+  std::vector<std::string> labels;  // a categorical field's list of names (e.g. "ternary", "uniform")
   bool range = false;
   double from = 0, to = 0;
   int num = 0;
@@ -143,6 +145,7 @@ struct SweepDim {
 
 // The fields a sweep may vary: the reservoir's "size", "spectral_radius", "leak_rate",
 // "connectivity", "bias", "bias_scale", "state_noise", "input.scale", "feedback_weights.scale",
+// the laws "input.kind", "feedback_weights.kind", "distribution" and "activation" (lists of names),
 // and the readout's "readout.ridge.lambda" (with "readout": {"cv": null}).
 const std::vector<std::string>& sweep_field_names();
 
