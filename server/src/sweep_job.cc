@@ -165,12 +165,13 @@ Json number(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
 // the board order: the ranking score's mean, best first, a non-finite mean last, ties by point
 void sort_board(Json& board, const std::string& score) {
   const bool up = higher_is_better(score);
-  std::stable_sort(board.begin(), board.end(), [&](const Json& a, const Json& b) {
+  std::sort(board.begin(), board.end(), [&](const Json& a, const Json& b) {
     const Json& x = a["metrics"][score]["mean"];
     const Json& y = b["metrics"][score]["mean"];
     if (x.is_null() != y.is_null()) return y.is_null();
-    if (x.is_null()) return false;
-    return up ? x.get<double>() > y.get<double>() : x.get<double>() < y.get<double>();
+    if (!x.is_null() && x.get<double>() != y.get<double>())
+      return up ? x.get<double>() > y.get<double>() : x.get<double>() < y.get<double>();
+    return a["point"].get<std::int64_t>() < b["point"].get<std::int64_t>();
   });
   for (std::size_t i = 0; i < board.size(); ++i) board[i]["rank"] = i + 1;
 }
@@ -470,28 +471,44 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   double best = std::numeric_limits<double>::quiet_NaN();
   std::int64_t best_point = -1;
   std::optional<esn::Model> best_model;
-  auto better = [&](double x) {
+  // the best point: the best mean of the ranking score, ties to the lower point (the same for any batching)
+  auto better = [&](double x, std::int64_t p) {
     if (!std::isfinite(x)) return false;
     if (!std::isfinite(best)) return true;
+    if (x == best) return p < best_point;
     return higher_is_better(rank_by) ? x > best : x < best;
   };
-  for (std::int64_t p0 = 0; p0 < P;) {
+  // the batches: the points of one readout λ (in the order λ first appears), batch_points at a time
+  std::vector<std::vector<std::int64_t>> batches;
+  {
+    std::vector<std::pair<double, std::vector<std::int64_t>>> by_lambda;
+    for (std::int64_t p = 0; p < P; ++p) {
+      const double lam = c.readout(p).ridge.lambda;
+      auto it = std::find_if(by_lambda.begin(), by_lambda.end(), [&](const auto& g) { return g.first == lam; });
+      if (it == by_lambda.end()) by_lambda.push_back({lam, {p}});
+      else it->second.push_back(p);
+    }
+    for (const auto& [lam, pts] : by_lambda)
+      for (std::size_t i = 0; i < pts.size(); i += static_cast<std::size_t>(c.batch_points))
+        batches.emplace_back(pts.begin() + static_cast<std::ptrdiff_t>(i),
+                             pts.begin() + static_cast<std::ptrdiff_t>(std::min(pts.size(), i + static_cast<std::size_t>(c.batch_points))));
+  }
+  std::int64_t done = 0;
+  for (const std::vector<std::int64_t>& batch : batches) {
     env.check_cancel();
-    // a batch: up to batch_points consecutive points with the same readout (one esn::train call)
-    const esn::TrainOptions readout = c.readout(p0);
-    std::int64_t p1 = p0 + 1;
-    while (p1 < P && p1 - p0 < c.batch_points && c.readout(p1).ridge.lambda == readout.ridge.lambda) ++p1;
-    env.report("trials " + std::to_string(p0 * c.seeds + 1) + "-" + std::to_string(p1 * c.seeds) + " of " +
+    const esn::TrainOptions readout = c.readout(batch.front());
+    const std::int64_t np = static_cast<std::int64_t>(batch.size());
+    env.report("trials " + std::to_string(done * c.seeds + 1) + "-" + std::to_string((done + np) * c.seeds) + " of " +
                    std::to_string(trials),
-               0.02 + 0.93 * static_cast<double>(p0) / static_cast<double>(P));
+               0.02 + 0.93 * static_cast<double>(done) / static_cast<double>(P));
     const auto t0 = Clock::now();
-    const std::size_t K = static_cast<std::size_t>((p1 - p0) * c.seeds);
+    const std::size_t K = static_cast<std::size_t>(np * c.seeds);
     std::vector<esn::ReservoirParams> params(K);
-    std::vector<Json> values(static_cast<std::size_t>(p1 - p0));
+    std::vector<Json> values(batch.size());
     for (std::size_t k = 0; k < K; ++k) {
-      const std::int64_t p = p0 + static_cast<std::int64_t>(k) / c.seeds;
+      const std::size_t i = k / static_cast<std::size_t>(c.seeds);
       const int s = static_cast<int>(k % static_cast<std::size_t>(c.seeds));
-      params[k] = c.params(p, s, s == 0 ? &values[static_cast<std::size_t>(p - p0)] : nullptr);
+      params[k] = c.params(batch[i], s, s == 0 ? &values[i] : nullptr);
     }
     // the reservoirs, in parallel: first one per shape not seen yet (its radius computed), then the rest
     std::vector<esn::Reservoir> res(K);
@@ -524,12 +541,13 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     double batch_units = 0;
     for (const auto& pr : params) batch_units += pr.size;
-    for (std::int64_t p = p0; p < p1; ++p) {
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      const std::int64_t p = batch[i];
       std::map<std::string, std::vector<double>> per_seed;
       std::vector<double> lambdas;
       double units = 0;
       for (int s = 0; s < c.seeds; ++s) {
-        const std::size_t k = static_cast<std::size_t>((p - p0) * c.seeds + s);
+        const std::size_t k = i * static_cast<std::size_t>(c.seeds) + static_cast<std::size_t>(s);
         const esn::EvalResult& e = ev[k];
         if (one_step)
           per_seed["one_step_nmse"].push_back(
@@ -558,7 +576,7 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
         for (double x : per_seed[sc]) ps.push_back(number(x));
         metrics[sc] = {{"mean", number(st.mean)}, {"std", number(st.sd)}, {"n", c.seeds}, {"per_seed", ps}};
       }
-      Json entry = {{"point", p}, {"params", values[static_cast<std::size_t>(p - p0)]}, {"metrics", metrics},
+      Json entry = {{"point", p}, {"params", values[i]}, {"metrics", metrics},
                     {"lambda_per_seed", lambdas},
                     {"cost", {{"reservoir_steps", static_cast<std::int64_t>(c.seeds) * (seq.length + test_steps)},
                               {"unit_steps", units * static_cast<double>(seq.length + test_steps)},
@@ -571,19 +589,19 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
           break;
         }
       const double m = stats(per_seed[rank_by]).mean;
-      if (better(m)) {
+      if (better(m, p)) {
         best = m;
         best_point = p;
-        best_model = esn::Model{std::move(res[static_cast<std::size_t>((p - p0) * c.seeds)]),
-                                tr[static_cast<std::size_t>((p - p0) * c.seeds)].readout, {}, {}};
+        const std::size_t k0 = i * static_cast<std::size_t>(c.seeds);
+        best_model = esn::Model{std::move(res[k0]), tr[k0].readout, {}, {}};
       }
       board.push_back(std::move(entry));
     }
-    p0 = p1;
+    done += np;
     // the leaderboard so far, readable while the sweep runs (GET /v1/jobs/{id}/partial)
     Json partial = board;
     sort_board(partial, rank_by);
-    env.publish({{"kind", "sweep"}, {"partial", true}, {"trials_done", p0 * c.seeds}, {"trials", trials},
+    env.publish({{"kind", "sweep"}, {"partial", true}, {"trials_done", done * c.seeds}, {"trials", trials},
                  {"scores", c.scores}, {"leaderboard", partial}});
   }
   sort_board(board, rank_by);

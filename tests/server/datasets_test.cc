@@ -485,6 +485,36 @@ TEST(Sweeps, ScoresHorizonsAndRangesMatchEvaluateJobs) {
   EXPECT_FALSE(board2[0].contains("nmse"));
 }
 
+// A fixed λ is a field of the space: each trial's λ is its point's, trials are batched by λ, and the
+// board is the same one point at a time.
+TEST(Sweeps, FixedLambdaIsSweptAndBatchedByLambda) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json body = sweep_body(mg);
+  body["grid"] = {{"leak_rate", {0.5, 1.0}}, {"readout.ridge.lambda", {1e-6, 1e-3}}, {"spectral_radius", {0.7, 0.9}}};
+  Json job = s.wait_for(s.submit(body));
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  const Json board = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result")["leaderboard"];
+  ASSERT_EQ(board.size(), 8u);
+  for (const Json& e : board)
+    for (const Json& l : e["lambda_per_seed"]) EXPECT_EQ(l, e["params"]["readout.ridge.lambda"]) << e.dump();
+  const Json& e = board[3];
+  Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"spectral_radius", e["params"]["spectral_radius"]},
+              {"leak_rate", e["params"]["leak_rate"]}};
+  Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
+                                {"reservoir", res}, {"washout", 50}, {"end", 1500},
+                                {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", e["params"]["readout.ridge.lambda"]}}}}}}));
+  Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
+                                 {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
+  EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
+  body["batch_points"] = 1;
+  Json job1 = s.wait_for(s.submit(body));
+  EXPECT_EQ(without_wall_time(s.get_json("/v1/jobs/" + job1["id"].get<std::string>() + "/result")["leaderboard"]),
+            without_wall_time(board));
+  EXPECT_EQ(job1["metrics"]["best"]["params"], job["metrics"]["best"]["params"]);
+}
+
 // The laws are fields a sweep varies by name: each trial is the train job of that law.
 TEST(Sweeps, LawsAreSweptByName) {
   TempDir dir;
