@@ -7,6 +7,7 @@ option(RCNAV_BUILD_TESTS "build the GoogleTest suites" ON)
 option(RCNAV_BUILD_BENCH "build the Google Benchmark suites" ON)
 set(RCNAV_SANITIZE "" CACHE STRING "sanitizers for every target, e.g. \"address;undefined\" (empty: none)")
 option(RCNAV_FUZZ "build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
+option(RCNAV_PYTHON "build the Python package's engine module (python/, pybind11)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
@@ -65,6 +66,9 @@ add_subdirectory(engine)      # rcnav_core, rcnav_engine (never depends on the o
 add_subdirectory(simulator)   # rcnav_sim (uses rcnav_core only)
 add_subdirectory(experiments) # rcnav_exp (uses the engine and the simulator)
 add_subdirectory(server)      # the rcnav program (uses the experiments)
+if(RCNAV_PYTHON AND NOT RCNAV_FUZZ AND NOT RCNAV_SANITIZE)
+  add_subdirectory(python)    # rcnav._rcnav (uses the server's local jobs and the engine)
+endif()
 
 if(RCNAV_BUILD_TESTS OR RCNAV_FUZZ)
   enable_testing()

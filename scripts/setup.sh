@@ -10,6 +10,8 @@ PACKAGES=(
   nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev libssl-dev
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
+  # the Python package (python/): the engine bindings, their tests, pip install from the source
+  pybind11-dev python3-dev python3-pytest python3-venv python3-pip
   # the peers' Python drivers of the side-by-side benchmarks (bench/peers_e4.sh)
   python3-dill python3-tqdm
   chromium wrk nodejs

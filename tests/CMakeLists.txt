@@ -42,3 +42,13 @@ add_test(NAME package_consumer
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_consumer.sh ${PROJECT_BINARY_DIR} ${CMAKE_GENERATOR}
                  ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_COMPILER_LAUNCHER}")
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
+
+# The Python package (python/): its pytest suite (python/tests: the engine bindings against a
+# numpy ESN, the REST client against this rcnav binary) on the build tree's package, with Debian's
+# Python and pytest (scripts/setup.sh). The sanitizer and fuzz builds have no extension.
+if(TARGET _rcnav)
+  add_test(NAME python_package
+           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${RCNAV_PYTHON_DIR} RCNAV_BIN=$<TARGET_FILE:rcnav>
+                   PYTHONDONTWRITEBYTECODE=1 ${RCNAV_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_package PROPERTIES TIMEOUT 300)
+endif()

@@ -1,0 +1,230 @@
+"""rcnav.ESN: an Echo State Network on rcnav's C++ engine, for numpy arrays.
+
+Time alignment: ``Y[t]`` is the target of step ``t``. Step ``t`` reads the input ``X[t]`` and,
+with ``feedback=True``, the output of the previous step ``Y[t-1]`` (0 before the first row) when
+teacher-forced, or the model's own previous prediction when it runs free. ``fit(X, Y)``,
+``run(X, Y)`` (teacher forcing) and ``run(X)`` / ``generate(n)`` (free run) all follow it.
+
+Parameter names and defaults are the JSON configs' (``reservoir`` and ``readout`` blocks of a
+train job, docs/server.md): the engine reads them, so the defaults live in one place
+(``rcnav.ESN().params`` shows them).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _rcnav
+from .errors import ConfigError
+
+ArrayLike = Union[np.ndarray, Sequence[Sequence[float]]]
+Data = Union[None, ArrayLike, List[ArrayLike]]
+
+# flat Python names for nested reservoir fields (the sweep's field names with "_" for ".")
+_ALIASES = {"input_scale": ("input", "scale"), "input_scaling": ("input", "scale"),
+            "input_kind": ("input", "kind"), "feedback_scale": ("feedback_weights", "scale"),
+            "feedback_kind": ("feedback_weights", "kind")}
+_READOUT_KEYS = ("precision", "features", "ridge", "cv", "free_run_steps", "free_run_training")
+
+
+def _threads(threads: Optional[int]) -> int:
+    return 0 if threads is None else int(threads)
+
+
+def _as_2d(a: Any, name: str) -> np.ndarray:
+    """A 2-D C-contiguous array without a copy when it already is one (1-D -> one column)."""
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "fiub":
+        raise ConfigError(f"{name}: must be a numeric array, got dtype {arr.dtype}")
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2:
+        raise ConfigError(f"{name}: must be 1-D or 2-D (rows x columns), got {arr.ndim}-D")
+    if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+        arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return arr
+
+
+def _is_list_of_arrays(d: Any) -> bool:
+    """A batch of sequences (a list of arrays, as ReservoirPy takes them), not one nested list."""
+    return isinstance(d, (list, tuple)) and len(d) > 0 and all(isinstance(s, np.ndarray) for s in d)
+
+
+def _sequences(d: Data, name: str) -> List[np.ndarray]:
+    if d is None:
+        return []
+    if _is_list_of_arrays(d):
+        return [_as_2d(s, f"{name}[{i}]") for i, s in enumerate(d)]
+    return [_as_2d(d, name)]
+
+
+def reservoir_json(**kw: Any) -> Dict[str, Any]:
+    """The reservoir block of a config from keyword arguments (aliases such as ``input_scale``
+    become their nested field); unknown names are left for the engine to refuse."""
+    res: Dict[str, Any] = {}
+    for k, v in kw.items():
+        if v is None:
+            continue
+        if k in _ALIASES:
+            a, b = _ALIASES[k]
+            res.setdefault(a, {})[b] = v
+        else:
+            res[k] = v
+    return res
+
+
+class ESN:
+    """An Echo State Network: a sparse random reservoir and a ridge readout, fitted and run by
+    rcnav's C++ engine (the same numbers as the job service's train, evaluate and dream jobs).
+
+    Keyword arguments are the reservoir's JSON fields — ``size`` [400], ``spectral_radius``
+    [0.9], ``leak_rate`` [1.0], ``connectivity`` [0.1], ``distribution``, ``bias``,
+    ``bias_scale``, ``state_noise`` (training only), ``activation``, ``feedback`` [False],
+    ``input`` / ``feedback_weights`` (``{"kind", "scale", "p_minus", "p_plus"}``; or the flat
+    ``input_scale`` / ``feedback_scale``), ``seed`` [1] — and the readout's: ``ridge`` (a λ, or
+    ``{"lambda", "penalise_bias", "backend"}``), ``cv`` (``{"lambdas" | "lambda_min",
+    "lambda_max", "lambda_count", "folds"}``: λ by k-fold CV; None [the default]: the fixed λ),
+    ``features`` (``{"state", "input", "output", "bias"}``), ``precision`` (``"double"`` |
+    ``"float"``). ``threads``: the engine's threads (None: all cores; results do not depend on it).
+    A bad value raises :class:`rcnav.ConfigError` (a ``ValueError``) naming the field.
+    """
+
+    def __init__(self, threads: Optional[int] = None, **kw: Any) -> None:
+        readout: Dict[str, Any] = {}
+        for k in _READOUT_KEYS:
+            if k in kw:
+                readout[k] = kw.pop(k)
+        if isinstance(readout.get("ridge"), (int, float)):
+            readout["ridge"] = {"lambda": float(readout["ridge"])}
+        readout.setdefault("cv", None)
+        self._threads = _threads(threads)
+        self._engine = _rcnav.Engine(json.dumps(reservoir_json(**kw)), json.dumps(readout), self._threads)
+        self.info: Dict[str, Any] = {}
+
+    @classmethod
+    def _wrap(cls, engine: Any, threads: int) -> "ESN":
+        self = cls.__new__(cls)
+        self._threads = threads
+        self._engine = engine
+        self.info = {}
+        return self
+
+    # ---- what it is ----------------------------------------------------------------------
+    @property
+    def params(self) -> Dict[str, Any]:
+        """The reservoir's canonical parameters (every field, defaults included)."""
+        return json.loads(self._engine.reservoir_json())
+
+    @property
+    def readout(self) -> Dict[str, Any]:
+        """The readout options (canonical)."""
+        return json.loads(self._engine.readout_json())
+
+    @property
+    def fitted(self) -> bool:
+        """Whether fit() (or rcnav.load) gave it a readout."""
+        return bool(self._engine.fitted)
+
+    @property
+    def w_out(self) -> np.ndarray:
+        """The readout weights, outputs x features."""
+        return self._engine.w_out()
+
+    # ---- training and running ------------------------------------------------------------
+    def fit(self, X: Data, Y: Union[ArrayLike, List[ArrayLike]], warmup: int = 0,
+            ridge: Optional[float] = None, cv: Optional[Dict[str, Any]] = None) -> "ESN":
+        """Fits the readout by ridge regression on the teacher-forced states.
+
+        X: inputs, rows x inputs (or a list of sequences; None: no inputs, e.g. a generator with
+        ``feedback=True``). Y: targets, rows x outputs (or a list). ``warmup``: leading rows of
+        each sequence whose states are not used (the washout). ``ridge`` / ``cv`` override the
+        constructor's readout for this fit. Each sequence starts from the zero state. Afterwards
+        the state is the one at the end of the last sequence, so ``generate`` continues it.
+        """
+        if ridge is not None or cv is not None:
+            r = self.readout
+            if ridge is not None:
+                r["ridge"]["lambda"] = float(ridge)
+                r["cv"] = None
+            if cv is not None:
+                r["cv"] = cv
+            self._engine = _rcnav.Engine(json.dumps({k: v for k, v in self.params.items() if k not in ("inputs", "outputs")}),
+                                         json.dumps(r), self._threads)
+        ys = _sequences(Y, "Y")
+        xs = _sequences(X, "X")
+        self.info = dict(self._engine.fit(xs, ys, int(warmup)))
+        return self
+
+    def run(self, X: Data = None, Y: Optional[Union[ArrayLike, List[ArrayLike]]] = None, steps: int = 0,
+            reset: bool = False) -> Union[np.ndarray, List[np.ndarray]]:
+        """Predictions, rows x outputs (``pred[t]`` is the model's ``Y[t]``).
+
+        With Y: teacher forcing (the fed-back output of step t is ``Y[t-1]``); without: a free run
+        (its own predictions fed back), over the rows of X, or ``steps`` rows without inputs. A
+        single sequence continues from the current state (``reset=True``: from zero) and leaves
+        the state at its end; a list of sequences runs each from the zero state, all in one
+        batched call, and returns a list.
+        """
+        many = _is_list_of_arrays(Y if Y is not None else X)
+        ys = _sequences(Y, "Y") if Y is not None else []
+        xs = _sequences(X, "X")
+        if reset:
+            self._engine.reset()
+        out = self._engine.run(xs, ys, int(steps), not many)
+        return out if many else out[0]
+
+    def generate(self, n_steps: int, warmup: Optional[ArrayLike] = None, inputs: Optional[ArrayLike] = None,
+                 warmup_inputs: Optional[ArrayLike] = None, reset: bool = False) -> np.ndarray:
+        """The "dream": ``n_steps`` outputs of a free run, rows x outputs.
+
+        ``warmup``: outputs to teacher-force first (rows x outputs, with ``warmup_inputs`` when the
+        model has inputs), from the current state (``reset=True``: from zero); the free run then
+        starts from there. ``inputs``: the inputs of the generated steps (n_steps x inputs) when the
+        model has any. Without a warm-up it continues the current state (after fit: the end of the
+        training data).
+        """
+        if reset:
+            self._engine.reset()
+        if warmup is not None:
+            self.run(warmup_inputs, warmup)
+        return self.run(inputs, None, steps=int(n_steps))
+
+    # ---- state ---------------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """The reservoir state x (a copy)."""
+        return self._engine.state()
+
+    @state.setter
+    def state(self, x: ArrayLike) -> None:
+        self._engine.set_state(np.asarray(x, dtype=np.float64), None)
+
+    @property
+    def last_output(self) -> np.ndarray:
+        """The output fed back at the next step (a copy)."""
+        return self._engine.last_output()
+
+    def reset(self) -> "ESN":
+        """Zero state and zero fed-back output."""
+        self._engine.reset()
+        return self
+
+    # ---- files ---------------------------------------------------------------------------
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Writes the model directory (the server's model format, docs/model-format.md), with the
+        current state."""
+        self._engine.save(os.fspath(path))
+
+    def __repr__(self) -> str:
+        p = self.params
+        return (f"rcnav.ESN(size={p['size']}, spectral_radius={p['spectral_radius']}, leak_rate={p['leak_rate']}, "
+                f"feedback={p['feedback']}, seed={p['seed']}, fitted={self.fitted})")
+
+
+def load(path: Union[str, os.PathLike], threads: Optional[int] = None) -> ESN:
+    """A model directory written by ESN.save or stored by the job service (models/<id>)."""
+    return ESN._wrap(_rcnav.load(os.fspath(path), _threads(threads)), _threads(threads))

@@ -1,0 +1,451 @@
+// python/src/module.cc — rcnav._rcnav, the engine for numpy users (pybind11). The Python layer
+// (python/rcnav/*.py) shapes the arguments; this module does the work with the GIL released.
+//
+// Time alignment of fit / run / generate (docs/python.md): Y[t] is the target of step t, whose
+// input is X[t] and whose fed-back output is Y[t-1] (0 before the first row; teacher forcing) or
+// the model's own previous prediction (free run). The engine's run predicts y_d(t+1) at step t from
+// u(t) and y(t), so a sequence goes to it as u = X (T rows) and y_d = [y_prev; Y] (T + 1 rows) over
+// the steps 0 .. T-1: X is read in place (the engine reads u(t) only for the steps it runs), Y is
+// copied once behind its leading row, and the predictions are written straight into the numpy
+// array returned.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rcnav/core/context.h"
+#include "rcnav/core/error.h"
+#include "rcnav/core/json_read.h"
+#include "rcnav/data/table.h"
+#include "rcnav/esn/model_io.h"
+#include "rcnav/esn/reservoir.h"
+#include "rcnav/esn/run.h"
+#include "rcnav/esn/trainer.h"
+#include "rcnav/server/dataset_import.h"
+#include "rcnav/server/local_jobs.h"
+#include "rcnav/server/store.h"
+#include "rcnav/server/task_datasets.h"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+using rcnav::Error;
+using rcnav::ErrorCode;
+using rcnav::Json;
+namespace esn = rcnav::esn;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// a 2-D C-contiguous float64 view of a numpy array (float32 or strided ones are converted once)
+struct Rows {
+  Array a;
+  const double* data = nullptr;
+  int rows = 0, cols = 0;
+};
+Rows rows_of(const py::object& o, const std::string& field) {
+  Rows r;
+  r.a = Array::ensure(o);
+  if (!r.a) throw Error(field, "must be a numeric array");
+  if (r.a.ndim() != 2) throw Error(field, "must be 2-D (rows x columns), got " + std::to_string(r.a.ndim()) + "-D");
+  if (r.a.shape(0) > (1 << 30) || r.a.shape(1) > 100000) throw Error(ErrorCode::kLimit, field, "is too large");
+  r.rows = static_cast<int>(r.a.shape(0));
+  r.cols = static_cast<int>(r.a.shape(1));
+  r.data = r.a.data();
+  return r;
+}
+
+rcnav::ExecutionContext& context(int threads) {
+  static std::optional<rcnav::ExecutionContext> ctx;
+  static int made = -1;
+  if (!ctx || made != threads) {
+    ctx.reset();
+    ctx.emplace(threads);
+    made = threads;
+  }
+  return *ctx;
+}
+
+// y_d = [first; Y]: (T + 1) x O
+std::vector<double> shifted(const Rows& y, const double* first) {
+  std::vector<double> v(static_cast<std::size_t>(y.rows + 1) * y.cols, 0.0);
+  if (first)
+    for (int o = 0; o < y.cols; ++o) v[o] = first[o];
+  std::copy(y.data, y.data + static_cast<std::size_t>(y.rows) * y.cols, v.begin() + y.cols);
+  return v;
+}
+
+class Esn {
+ public:
+  Esn(const std::string& reservoir_json, const std::string& readout_json, int threads) : threads_(threads) {
+    base_ = rcnav::parse_json(reservoir_json, "reservoir");
+    if (!base_.is_object()) throw Error("reservoir", "expected an object");
+    for (const char* k : {"inputs", "outputs"})
+      if (base_.contains(k)) throw Error(std::string("reservoir.") + k, "is set from the data at fit; do not give it");
+    esn::ReservoirParams p = esn::ReservoirParams::from_json(base_, "reservoir");
+    p.validate("reservoir");
+    readout_ = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_json, "readout"), "readout");
+    readout_.validate("readout");
+  }
+  explicit Esn(esn::Model m, int threads) : threads_(threads) {
+    base_ = m.reservoir.params.to_json();
+    base_.erase("inputs");
+    base_.erase("outputs");
+    readout_.features = m.readout.features;
+    readout_.ridge.lambda = m.readout.lambda;
+    readout_.cv.lambdas.clear();
+    x_ = m.state.size() ? m.state : Eigen::VectorXd::Zero(m.reservoir.size());
+    y_ = m.output.size() ? m.output : Eigen::VectorXd::Zero(m.reservoir.params.outputs);
+    model_ = std::move(m);
+  }
+
+  bool fitted() const { return model_.has_value(); }
+  std::string reservoir_json() const {
+    if (model_) return model_->reservoir.params.to_json().dump();
+    return esn::ReservoirParams::from_json(base_, "reservoir").to_json().dump();
+  }
+  std::string readout_json() const { return readout_.to_json().dump(); }
+  int inputs() const { return model_ ? model_->reservoir.params.inputs : -1; }
+  int outputs() const { return model_ ? model_->reservoir.params.outputs : -1; }
+
+  py::dict fit(const std::vector<py::object>& xs, const std::vector<py::object>& ys, int washout) {
+    if (ys.empty()) throw Error("Y", "needs at least one sequence");
+    if (!xs.empty() && xs.size() != ys.size())
+      throw Error("X", "has " + std::to_string(xs.size()) + " sequences, Y has " + std::to_string(ys.size()));
+    std::vector<Rows> X, Y;
+    for (std::size_t i = 0; i < ys.size(); ++i) {
+      const std::string sfx = ys.size() > 1 ? "[" + std::to_string(i) + "]" : "";
+      Y.push_back(rows_of(ys[i], "Y" + sfx));
+      if (!xs.empty()) X.push_back(rows_of(xs[i], "X" + sfx));
+      if (!X.empty() && X.back().rows != Y.back().rows)
+        throw Error("X" + sfx, "has " + std::to_string(X.back().rows) + " rows, Y" + sfx + " has " + std::to_string(Y.back().rows));
+      if (Y.back().cols != Y[0].cols) throw Error("Y" + sfx, "has another number of columns than Y[0]");
+      if (!X.empty() && X.back().cols != X[0].cols) throw Error("X" + sfx, "has another number of columns than X[0]");
+      if (Y.back().rows <= washout + 1)
+        throw Error("washout", "sequence " + std::to_string(i) + " has " + std::to_string(Y.back().rows) +
+                                   " rows, not more than warmup + 1");
+    }
+    if (washout < 0) throw Error("warmup", "must be >= 0");
+    esn::ReservoirParams p = esn::ReservoirParams::from_json(base_, "reservoir");
+    p.inputs = X.empty() ? 0 : X[0].cols;
+    p.outputs = Y[0].cols;
+    p.validate("reservoir");
+    std::vector<std::vector<double>> ybuf;
+    for (const Rows& y : Y) ybuf.push_back(shifted(y, nullptr));
+    const bool cv = !readout_.cv.lambdas.empty();
+    const std::size_t S = Y.size(), k = cv ? static_cast<std::size_t>(readout_.cv.folds) : 1;
+    if (cv && S > 1 && S < k)
+      throw Error("cv.folds", std::to_string(S) + " sequences are fewer than the " + std::to_string(k) + " folds (a fold takes whole sequences)");
+    std::vector<esn::TrainingRun> runs;
+    for (std::size_t i = 0; i < S; ++i) {
+      const esn::SequenceView seq{X.empty() ? nullptr : X[i].data, ybuf[i].data(), Y[i].rows + 1};
+      if (cv && S == 1) {  // one sequence: k contiguous segments, each a run from the zero state
+        for (std::size_t f = 0; f < k; ++f) {
+          esn::TrainingRun r;
+          r.seq = seq;
+          r.t_begin = static_cast<int>(static_cast<std::int64_t>(Y[i].rows) * f / k);
+          r.t_end = static_cast<int>(static_cast<std::int64_t>(Y[i].rows) * (f + 1) / k);
+          if (r.t_end - r.t_begin <= washout + 1)
+            throw Error("cv.folds", "each of the folds (contiguous segments of the rows) must be longer than warmup + 1");
+          r.washout = washout;
+          r.fold = static_cast<int>(f);
+          r.run_id = f;
+          runs.push_back(r);
+        }
+      } else {
+        esn::TrainingRun r;
+        r.seq = seq;
+        r.t_end = Y[i].rows;
+        r.washout = washout;
+        r.fold = cv ? static_cast<int>(i * k / S) : 0;
+        r.run_id = i;
+        runs.push_back(r);
+      }
+    }
+    esn::TrainedReadout tr;
+    esn::Model m;
+    Eigen::VectorXd state(p.size);
+    {
+      py::gil_scoped_release nogil;
+      m.reservoir = esn::build_reservoir(p);
+      esn::TrainOptions o = readout_;
+      o.keep_final_states = true;
+      tr = esn::train(context(threads_), {&m.reservoir}, runs, o).at(0);
+      const std::size_t last = S - 1;
+      if (cv && S == 1) {  // the state at the end of the whole sequence, not of its last fold
+        esn::RunSpec r;
+        r.seq = {X.empty() ? nullptr : X[last].data, ybuf[last].data(), Y[last].rows + 1};
+        r.t_end = Y[last].rows;
+        r.emit_features = false;
+        r.final_state = state.data();
+        esn::RunOptions ro;
+        ro.precision = readout_.precision;
+        ro.features = readout_.features;
+        esn::run_reservoir(m.reservoir, {r}, ro, context(threads_));
+      } else {
+        state = tr.final_states.back();
+      }
+    }
+    m.readout = tr.readout;
+    model_ = std::move(m);
+    x_ = state;
+    y_ = Eigen::Map<const Eigen::VectorXd>(Y.back().data + static_cast<std::size_t>(Y.back().rows - 1) * Y.back().cols, Y.back().cols);
+    py::dict info;
+    info["lambda"] = tr.readout.lambda;
+    info["train_nmse"] = tr.train_nmse;
+    info["samples"] = tr.samples;
+    info["cross_validated"] = tr.cross_validated;
+    info["jitter"] = tr.jitter;
+    if (tr.cross_validated) {
+      info["cv_lambdas"] = tr.cv.lambdas;
+      info["cv_nmse"] = tr.cv.mean_nmse;
+    }
+    return info;
+  }
+
+  // Teacher-forced (ys given) or free runs of the sequences; continue: the single sequence starts
+  // from the current state (and fed-back output), else every sequence from the zero state.
+  std::vector<py::array_t<double>> run(const std::vector<py::object>& xs, const std::vector<py::object>& ys, int steps,
+                                       bool cont) {
+    need_fitted("run");
+    const esn::ReservoirParams& p = model_->reservoir.params;
+    const bool teacher = !ys.empty();
+    const std::size_t S = teacher ? ys.size() : std::max<std::size_t>(xs.size(), 1);
+    if (p.inputs > 0 && xs.size() != S)
+      throw Error("X", "the model has " + std::to_string(p.inputs) + " inputs: give X for every sequence");
+    if (p.inputs == 0 && !xs.empty()) throw Error("X", "the model was fitted without inputs");
+    std::vector<Rows> X, Y;
+    std::vector<std::vector<double>> ybuf(S);
+    std::vector<int> T(S);
+    for (std::size_t i = 0; i < S; ++i) {
+      const std::string sfx = S > 1 ? "[" + std::to_string(i) + "]" : "";
+      if (!xs.empty()) {
+        X.push_back(rows_of(xs[i], "X" + sfx));
+        if (X.back().cols != p.inputs)
+          throw Error("X" + sfx, "has " + std::to_string(X.back().cols) + " columns; the model has " + std::to_string(p.inputs) + " inputs");
+      }
+      if (teacher) {
+        Y.push_back(rows_of(ys[i], "Y" + sfx));
+        if (Y.back().cols != p.outputs)
+          throw Error("Y" + sfx, "has " + std::to_string(Y.back().cols) + " columns; the model has " + std::to_string(p.outputs) + " outputs");
+        if (!X.empty() && X.back().rows != Y.back().rows)
+          throw Error("X" + sfx, "has " + std::to_string(X.back().rows) + " rows, Y" + sfx + " has " + std::to_string(Y.back().rows));
+        T[i] = Y.back().rows;
+        ybuf[i] = shifted(Y.back(), cont ? y_.data() : nullptr);
+      } else {
+        T[i] = X.empty() ? steps : X.back().rows;
+        ybuf[i].assign(static_cast<std::size_t>(T[i] + 1) * p.outputs, 0.0);  // not read in a free run (y0)
+        if (cont)
+          for (int o = 0; o < p.outputs; ++o) ybuf[i][o] = y_[o];
+      }
+      if (T[i] < 1) throw Error(X.empty() && !teacher ? "steps" : "X", "must have at least one row");
+    }
+    if (!teacher && p.outputs > 0 && !p.feedback && !model_->readout.features.output && p.inputs == 0)
+      throw Error(ErrorCode::kUnprocessable, "Y",
+                  "a free run of a model without inputs and without output feedback predicts a constant; give Y (teacher forcing) or fit with feedback=True");
+    std::vector<py::array_t<double>> out;
+    std::vector<esn::RunSpec> specs(S);
+    std::vector<Eigen::VectorXd> finals(S, Eigen::VectorXd(p.size));
+    std::vector<Eigen::VectorXd> last_out(S, Eigen::VectorXd(p.outputs));
+    const Eigen::VectorXd zero_y = Eigen::VectorXd::Zero(p.outputs);
+    for (std::size_t i = 0; i < S; ++i) {
+      out.emplace_back(std::vector<py::ssize_t>{T[i], p.outputs});
+      esn::RunSpec& r = specs[i];
+      r.seq = {X.empty() ? nullptr : X[i].data, ybuf[i].data(), T[i] + 1};
+      r.t_end = T[i];
+      r.mode = teacher ? esn::RunMode::kTeacherForced : esn::RunMode::kFree;
+      r.x0 = cont ? x_.data() : nullptr;
+      r.y0 = teacher ? nullptr : (cont ? y_.data() : zero_y.data());
+      r.readout = &model_->readout;
+      r.emit_features = false;
+      r.predictions = out.back().mutable_data();
+      r.final_state = finals[i].data();
+      r.final_output = last_out[i].data();
+    }
+    {
+      py::gil_scoped_release nogil;
+      esn::RunOptions ro;
+      ro.precision = readout_.precision;
+      ro.features = model_->readout.features;
+      esn::run_reservoir(model_->reservoir, specs, ro, context(threads_));
+    }
+    if (cont && S == 1) {
+      x_ = finals[0];
+      y_ = teacher ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(Y[0].data + static_cast<std::size_t>(T[0] - 1) * p.outputs, p.outputs))
+                   : last_out[0];
+    }
+    return out;
+  }
+
+  py::array_t<double> state() const {
+    py::array_t<double> a(x_.size());
+    std::copy(x_.data(), x_.data() + x_.size(), a.mutable_data());
+    return a;
+  }
+  py::array_t<double> last_output() const {
+    py::array_t<double> a(y_.size());
+    std::copy(y_.data(), y_.data() + y_.size(), a.mutable_data());
+    return a;
+  }
+  void set_state(const py::object& x, const py::object& y) {
+    need_fitted("state");
+    Array a = Array::ensure(x);
+    if (!a || a.ndim() != 1 || a.shape(0) != model_->reservoir.size())
+      throw Error("state", "must be a 1-D array of the reservoir's " + std::to_string(model_->reservoir.size()) + " units");
+    x_ = Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
+    if (!y.is_none()) {
+      Array b = Array::ensure(y);
+      if (!b || b.ndim() != 1 || b.shape(0) != model_->reservoir.params.outputs)
+        throw Error("output", "must be a 1-D array of the model's " + std::to_string(model_->reservoir.params.outputs) + " outputs");
+      y_ = Eigen::Map<const Eigen::VectorXd>(b.data(), b.shape(0));
+    }
+  }
+  void reset() {
+    if (!model_) return;
+    x_ = Eigen::VectorXd::Zero(model_->reservoir.size());
+    y_ = Eigen::VectorXd::Zero(model_->reservoir.params.outputs);
+  }
+  void save(const std::string& path) const {
+    need_fitted("save");
+    esn::Model m{model_->reservoir, model_->readout, x_, y_};
+    esn::save_model(m, path);
+  }
+  py::array_t<double> w_out() const {
+    need_fitted("w_out");
+    const Eigen::MatrixXd& w = model_->readout.w_out;
+    py::array_t<double> a(std::vector<py::ssize_t>{w.rows(), w.cols()});
+    for (Eigen::Index i = 0; i < w.rows(); ++i)
+      for (Eigen::Index j = 0; j < w.cols(); ++j) a.mutable_at(i, j) = w(i, j);
+    return a;
+  }
+
+ private:
+  void need_fitted(const char* what) const {
+    if (!model_) throw Error(ErrorCode::kUnprocessable, what, "the ESN is not fitted yet: call fit(X, Y) first");
+  }
+  Json base_;
+  esn::ReadoutOptions readout_;
+  std::optional<esn::Model> model_;
+  Eigen::VectorXd x_, y_;
+  int threads_ = 0;
+};
+
+// a table of named columns from a 2-D array
+rcnav::data::Table table_of(const std::vector<std::string>& columns, const py::object& values) {
+  Rows r = rows_of(values, "data");
+  if (static_cast<std::size_t>(r.cols) != columns.size()) throw Error("data", "has another number of columns than names");
+  rcnav::data::Table t;
+  t.columns = columns;
+  t.rows = static_cast<std::size_t>(r.rows);
+  t.source = "npy";
+  t.values.assign(r.data, r.data + static_cast<std::size_t>(r.rows) * r.cols);
+  return t;
+}
+
+// A temporary data directory, removed with everything in it.
+struct TempDataDir {
+  std::string path;
+  TempDataDir() {
+    const char* base = std::getenv("TMPDIR");
+    std::string tmpl = std::string(base && *base ? base : "/tmp") + "/rcnav-py-XXXXXX";
+    if (!mkdtemp(tmpl.data())) throw Error(ErrorCode::kIo, "sweep", "cannot make a temporary directory");
+    path = tmpl;
+  }
+  ~TempDataDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// runs a sweep request on a table in a temporary store; returns (result JSON, best model or None)
+py::tuple sweep(const std::string& request, const std::vector<std::string>& columns, const py::object& values,
+                const std::vector<std::string>& inputs, const std::vector<std::string>& outputs,
+                const std::string& task_json, const py::object& progress, int threads) {
+  TempDataDir dir;
+  Json body = rcnav::parse_json(request, "request");
+  std::string id;
+  {
+    rcnav::server::Store store(dir.path);
+    rcnav::server::DatasetImport roles;
+    roles.inputs = inputs;
+    roles.outputs = outputs;
+    rcnav::data::Table t = table_of(columns, values);
+    Json meta = rcnav::server::table_meta(t, roles);
+    if (!task_json.empty()) meta["task"] = rcnav::parse_json(task_json, "task");
+    id = rcnav::server::store_table(store, t, meta).artifact.id;
+  }
+  body["dataset"] = id;
+  rcnav::server::LocalJob job;
+  job.body = body;
+  std::function<void(std::string_view, double)> report;
+  if (!progress.is_none())
+    report = [&progress](std::string_view stage, double f) {
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C stops the sweep
+      progress(std::string(stage), f);
+    };
+  else
+    report = [](std::string_view, double) {
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    };
+  rcnav::server::LocalJobResult res;
+  {
+    py::gil_scoped_release nogil;
+    res = rcnav::server::run_local_job(dir.path, job, context(threads), report);
+  }
+  py::object best = py::none();
+  const Json& b = res.metrics.value("best", Json());
+  if (b.is_object() && b.contains("model"))
+    best = py::cast(Esn(esn::load_model(rcnav::server::local_model_path(dir.path, b["model"].get<std::string>())), threads));
+  return py::make_tuple(res.result.dump(), best);
+}
+
+py::tuple task_table(const std::string& spec) {
+  rcnav::server::TaskTable t = rcnav::server::make_task_table(rcnav::parse_json(spec, "spec"), rcnav::server::Limits{});
+  py::array_t<double> v(std::vector<py::ssize_t>{static_cast<py::ssize_t>(t.table.rows), static_cast<py::ssize_t>(t.table.cols())});
+  std::copy(t.table.values.begin(), t.table.values.end(), v.mutable_data());
+  return py::make_tuple(t.table.columns, v, t.roles.inputs, t.roles.outputs, t.task.dump());
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_rcnav, m) {
+  m.doc() = "rcnav's engine (C++): use the rcnav package (rcnav.ESN, rcnav.sweep, rcnav.datasets)";
+  // rcnav::Error -> rcnav.errors.ConfigError (a ValueError) with .field and .code
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const Error& e) {
+      py::gil_scoped_acquire gil;
+      py::object cls = py::module_::import("rcnav.errors").attr("ConfigError");
+      py::object exc = cls(e.field().empty() ? e.message() : e.field() + ": " + e.message());
+      exc.attr("field") = e.field();
+      exc.attr("code") = rcnav::error_code_name(e.code());
+      PyErr_SetObject(cls.ptr(), exc.ptr());
+    }
+  });
+  py::class_<Esn>(m, "Engine")
+      .def(py::init<const std::string&, const std::string&, int>(), py::arg("reservoir"), py::arg("readout"), py::arg("threads"))
+      .def_property_readonly("fitted", &Esn::fitted)
+      .def_property_readonly("inputs", &Esn::inputs)
+      .def_property_readonly("outputs", &Esn::outputs)
+      .def("reservoir_json", &Esn::reservoir_json)
+      .def("readout_json", &Esn::readout_json)
+      .def("fit", &Esn::fit)
+      .def("run", &Esn::run)
+      .def("state", &Esn::state)
+      .def("last_output", &Esn::last_output)
+      .def("set_state", &Esn::set_state)
+      .def("reset", &Esn::reset)
+      .def("save", &Esn::save)
+      .def("w_out", &Esn::w_out);
+  m.def("load", [](const std::string& path, int threads) { return Esn(esn::load_model(path), threads); });
+  m.def("sweep", &sweep);
+  m.def("task_table", &task_table);
+}

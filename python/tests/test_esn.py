@@ -1,0 +1,215 @@
+"""rcnav.ESN, rcnav.sweep and rcnav.datasets against an ESN written in plain numpy.
+
+The reference reads the reservoir's weights from the model directory ESN.save writes (the
+server's model format), fits its own ridge readout (bias unpenalised) and runs the equations of
+the documented alignment: x(t) = (1-a) x(t-1) + a tanh(W x(t-1) + Win X[t] + Wfb y(t-1) + b),
+z(t) = [x(t); X[t]; y(t-1); 1] (the readout's features), prediction of Y[t] = Wout z(t), with
+y(t-1) = Y[t-1] (teacher forcing, 0 before the first row) or the previous prediction (free run).
+"""
+import json
+import os
+
+import numpy as np
+import pytest
+
+rcnav = pytest.importorskip("rcnav")
+try:
+    rcnav.ESN
+except ImportError as e:  # the extension is not built: these tests need it
+    pytest.skip(str(e), allow_module_level=True)
+
+
+def load_weights(d):
+    m = json.load(open(os.path.join(d, "model.json")))
+    L = lambda n: np.load(os.path.join(d, n + ".npy"))
+    n = m["reservoir"]["size"]
+    W = np.zeros((n, n))
+    indptr, indices, data = L("w_res_indptr"), L("w_res_indices"), L("w_res_data")
+    for i in range(n):
+        W[i, indices[indptr[i]:indptr[i + 1]]] = data[indptr[i]:indptr[i + 1]]
+    return m, W, L("w_in"), L("w_fb"), L("bias")
+
+
+class NumpyESN:
+    def __init__(self, d):
+        self.m, self.W, self.Win, self.Wfb, self.b = load_weights(d)
+        self.a = self.m["reservoir"]["leak_rate"]
+        self.f = self.m["readout"]["features"]
+
+    def z(self, x, u, yp):
+        f = self.f
+        return np.concatenate([x if f["state"] else [], u if f["input"] else [], yp if f["output"] else [],
+                               [1.0] if f["bias"] else []])
+
+    def states(self, X, Y, x=None, yp=None, wout=None, free_from=None):
+        """Features per step (teacher forcing; with wout and free_from: free from that step on)."""
+        T = Y.shape[0] if Y is not None else X.shape[0]
+        O = self.Wfb.shape[1] if self.Wfb.shape[1] else (Y.shape[1] if Y is not None else wout.shape[0])
+        x = np.zeros(self.W.shape[0]) if x is None else x.copy()
+        yp = np.zeros(O) if yp is None else yp.copy()
+        Z, P = [], []
+        for t in range(T):
+            u = X[t] if X is not None else np.zeros(0)
+            fb = self.Wfb @ yp if self.Wfb.shape[1] else 0.0
+            x = (1 - self.a) * x + self.a * np.tanh(self.W @ x + self.Win @ u + fb + self.b)
+            z = self.z(x, u, yp)
+            Z.append(z)
+            if wout is not None:
+                P.append(wout @ z)
+            free = free_from is not None and t >= free_from
+            yp = P[-1] if free else Y[t]
+        return np.array(Z), (np.array(P) if P else None), x
+
+    def fit(self, Xs, Ys, warmup, lam):
+        G = R = 0
+        for X, Y in zip(Xs, Ys):
+            Z, _, _ = self.states(X, Y)
+            G = G + Z[warmup:].T @ Z[warmup:]
+            R = R + Z[warmup:].T @ Y[warmup:]
+        D = np.eye(G.shape[0])
+        if self.f["bias"]:
+            D[-1, -1] = 0.0
+        return np.linalg.solve(G + lam * D, R).T
+
+
+def rel(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.fixture(scope="module")
+def narma():
+    d = rcnav.datasets.narma(order=10, length=2500, seed=4)
+    return d.X, d.Y
+
+
+def test_fit_run_and_generate_match_numpy(tmp_path, narma):
+    X, Y = narma
+    esn = rcnav.ESN(size=60, spectral_radius=0.9, leak_rate=0.7, feedback=True, seed=3, ridge=1e-4,
+                    features={"output": True})
+    esn.fit(X[:1500], Y[:1500], warmup=50)
+    esn.save(tmp_path / "m")
+    ref = NumpyESN(str(tmp_path / "m"))
+    w = ref.fit([X[:1500]], [Y[:1500]], 50, 1e-4)
+    assert rel(esn.w_out, w) < 1e-8
+    # teacher-forced and free predictions on new rows, from the zero state
+    mine_tf = esn.run(X[1500:2000], Y[1500:2000], reset=True)
+    _, ref_tf, _ = ref.states(X[1500:2000], Y[1500:2000], wout=esn.w_out)
+    assert mine_tf.shape == (500, 1)
+    assert rel(mine_tf, ref_tf) < 1e-9
+    mine_free = esn.run(X[1500:2000], reset=True)
+    _, ref_free, _ = ref.states(X[1500:2000], Y[1500:2000], wout=esn.w_out, free_from=0)
+    assert rel(mine_free, ref_free) < 1e-6
+    # the control: the same free run fed the teacher's outputs instead differs (feedback matters)
+    assert rel(mine_free, ref_tf) > 1e-3
+    # a generation after a warm-up continues the warm-up's state
+    gen = esn.generate(200, warmup=Y[2000:2100], warmup_inputs=X[2000:2100], inputs=X[2100:2300], reset=True)
+    _, ref_gen, _ = ref.states(X[2000:2300], Y[2000:2300], wout=esn.w_out, free_from=100)
+    assert rel(gen, ref_gen[100:]) < 1e-6
+
+
+def test_a_generator_dreams_mackey_glass_like_numpy(tmp_path):
+    y = rcnav.datasets.mackey_glass(length=2600, seed=2).columns["x"]
+    esn = rcnav.ESN(size=100, spectral_radius=1.1, leak_rate=0.5, feedback=True, seed=5, ridge=1e-6)
+    esn.fit(None, y[:2000], warmup=100)
+    after_fit = esn.state
+    dream = esn.generate(300)  # continues the end of the training rows
+    esn.save(tmp_path / "g")
+    ref = NumpyESN(str(tmp_path / "g"))
+    _, _, x_end = ref.states(None, y[:2000].reshape(-1, 1))
+    assert rel(after_fit, x_end) < 1e-9
+    _, ref_dream, _ = ref.states(None, y[1999:2300].reshape(-1, 1), x=x_end, yp=y[1999:2000],
+                                 wout=esn.w_out, free_from=0)
+    assert rel(dream, ref_dream[:300]) < 1e-6
+    nmse = np.mean((dream[:, 0] - y[2000:2300]) ** 2) / np.var(y[2000:2300])
+    assert nmse < 0.5  # it generates the series, not noise
+
+
+def test_cv_and_batches_of_sequences(narma):
+    X, Y = narma
+    esn = rcnav.ESN(size=40, seed=2, cv={"lambdas": [1e-8, 1e-4, 1e-1], "folds": 3})
+    seqs_x, seqs_y = [X[:600], X[600:1300], X[1300:2000]], [Y[:600], Y[600:1300], Y[1300:2000]]
+    esn.fit(seqs_x, seqs_y, warmup=30)
+    assert esn.info["cross_validated"]
+    assert esn.info["lambda"] in (1e-8, 1e-4, 1e-1)
+    assert len(esn.info["cv_nmse"]) == 3
+    outs = esn.run([X[2000:2200], X[2200:2500]], [Y[2000:2200], Y[2200:2500]])
+    assert [o.shape for o in outs] == [(200, 1), (300, 1)]
+    one = esn.run(X[2200:2500], Y[2200:2500], reset=True)
+    np.testing.assert_array_equal(outs[1], one)  # each sequence of a batch from the zero state
+
+
+def test_save_load_round_trip_and_thread_independence(tmp_path, narma):
+    X, Y = narma
+    a = rcnav.ESN(size=50, seed=9, ridge=1e-5, threads=1).fit(X[:1000], Y[:1000], warmup=20)
+    b = rcnav.ESN(size=50, seed=9, ridge=1e-5, threads=2).fit(X[:1000], Y[:1000], warmup=20)
+    np.testing.assert_array_equal(a.w_out, b.w_out)
+    a.save(tmp_path / "m")
+    c = rcnav.load(tmp_path / "m")
+    np.testing.assert_array_equal(c.w_out, a.w_out)
+    np.testing.assert_array_equal(c.state, a.state)
+    np.testing.assert_array_equal(c.run(X[1000:1100], Y[1000:1100]), a.run(X[1000:1100], Y[1000:1100]))
+    assert c.params == a.params
+
+
+def test_errors_name_the_field(narma):
+    X, Y = narma
+    with pytest.raises(rcnav.ConfigError) as e:
+        rcnav.ESN(size=0)
+    assert e.value.field == "reservoir.size" and isinstance(e.value, ValueError)
+    with pytest.raises(rcnav.ConfigError) as e:
+        rcnav.ESN(spectral_radius=0.9, leak_rate=1.5)
+    assert e.value.field == "reservoir.leak_rate"
+    with pytest.raises(rcnav.ConfigError) as e:
+        rcnav.ESN(colour=3)
+    assert "colour" in e.value.field
+    esn = rcnav.ESN(size=20)
+    with pytest.raises(rcnav.ConfigError) as e:
+        esn.run(X[:10], Y[:10])
+    assert e.value.code == "unprocessable"
+    with pytest.raises(rcnav.ConfigError) as e:
+        esn.fit(X[:100], Y[:90])
+    assert e.value.field == "X"
+    esn.fit(X[:300], Y[:300], warmup=10)
+    with pytest.raises(rcnav.ConfigError) as e:
+        esn.run(np.zeros((10, 3)), Y[:10])
+    assert e.value.field == "X"
+    with pytest.raises(rcnav.ConfigError):
+        esn.fit(X[:100], Y[:100], warmup=200)
+
+
+def test_sweep_trials_are_fits_of_their_point_and_the_board_is_sorted(narma):
+    X, Y = narma
+    seen = []
+    board = rcnav.sweep({"spectral_radius": [0.5, 0.95], "leak_rate": [0.5, 1.0]}, (X[:2000], Y[:2000]),
+                        metrics=["one_step_nmse"], seeds=2, reservoir={"size": 40, "seed": 3},
+                        readout={"cv": None, "ridge": {"lambda": 1e-5}}, warmup=50, test_warmup=50, train=1500,
+                        progress=lambda stage, f: seen.append(f))
+    assert len(board) == 4 and board.parameters == ["leak_rate", "spectral_radius"]
+    means = board.array["one_step_nmse_mean"]
+    assert np.all(np.diff(means) >= 0)
+    assert seen and seen == sorted(seen)
+    # a trial by hand: fit the point's ESN on the training rows, run the test rows from zero
+    row = board.array[1]
+    for s in range(2):
+        esn = rcnav.ESN(size=40, seed=3 + s, spectral_radius=row["spectral_radius"], leak_rate=row["leak_rate"], ridge=1e-5)
+        esn.fit(X[:1500], Y[:1500], warmup=50)
+        p = esn.run(X[1500:2000], Y[1500:2000], reset=True)[50:]
+        want = Y[1550:2000]
+        nmse = float(np.mean((p - want) ** 2) / np.var(want))
+        assert abs(nmse - board.result["leaderboard"][1]["metrics"]["one_step_nmse"]["per_seed"][s]) <= 1e-12 * nmse
+    best = board.best["model"]
+    assert isinstance(best, rcnav.ESN) and best.fitted
+    assert board.best["params"] == {k: board.array[0][k].item() for k in board.parameters}
+
+
+def test_datasets_are_the_services_task_datasets():
+    d = rcnav.datasets.memory_capacity(max_delay=5, length=300, seed=2)
+    assert d.inputs == ["u"] and d.outputs == [f"y_{k}" for k in range(1, 6)]
+    u = d.columns["u"]
+    # y_k(t+1) = u(t-k): the task's own definition, checked on the columns
+    for k in range(1, 6):
+        np.testing.assert_array_equal(d.columns[f"y_{k}"][k + 1:], u[:-k - 1])
+    assert rcnav.datasets.mackey_glass(length=50, seed=1).rows == 50
+    with pytest.raises(rcnav.ConfigError) as e:
+        rcnav.datasets.task("mackey_glass", length=10, colour=1)
+    assert e.value.field == "colour"
