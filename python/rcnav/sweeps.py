@@ -85,14 +85,22 @@ class Leaderboard:
         return "\n".join(lines)
 
 
-def _table(data: Any, train: Union[int, float]) -> Tuple[List[str], np.ndarray, List[str], List[str], Dict[str, Any], str]:
+def _table(data: Any, train: Union[int, float], inputs: Optional[List[str]], outputs: Optional[List[str]]
+           ) -> Tuple[List[str], np.ndarray, List[str], List[str], Dict[str, Any], str]:
     """(columns, values, inputs, outputs, rows of the request, task json) of the data."""
     if isinstance(data, Dataset):
-        names = list(dict.fromkeys(data.inputs + data.outputs))
+        ins = list(data.inputs if inputs is None else inputs)
+        outs = list(data.outputs if outputs is None else outputs)
+        for n in ins + outs:
+            if n not in data.columns:
+                raise ConfigError(f"inputs/outputs: the dataset has no column {n!r} (it has {list(data.columns)})")
+        names = list(dict.fromkeys(ins + outs))
         values = data.array(names)
         rows = data.rows
         n = int(round(train * rows)) if isinstance(train, float) else int(train)
-        return names, values, data.inputs, data.outputs, {"end": n, "test_begin": n, "test_end": rows}, json.dumps(data.task)
+        return names, values, ins, outs, {"end": n, "test_begin": n, "test_end": rows}, json.dumps(data.task)
+    if inputs is not None or outputs is not None:
+        raise ConfigError("inputs/outputs: name a Dataset's columns; (X, Y) arrays are inputs and outputs already")
     if isinstance(data, (tuple, list)) and len(data) == 2:
         X = None if data[0] is None else _as_2d(data[0], "data[0] (X)")
         Y = _as_2d(data[1], "data[1] (Y)")
@@ -120,6 +128,7 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
           warmup: int = 100, test_warmup: int = 100, horizon: int = 0, train: Union[int, float] = 0.8,
           search: str = "grid", samples: Optional[int] = None, search_seed: Optional[int] = None,
           batch_points: int = 0, progress: Optional[Callable[[str, float], None]] = None,
+          inputs: Optional[List[str]] = None, outputs: Optional[List[str]] = None,
           threads: Optional[int] = None) -> Leaderboard:
     """Runs every point of ``space`` x ``seeds`` replicate seeds and ranks them by the first metric.
 
@@ -128,7 +137,8 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
         ``connectivity``, ``bias``, ``bias_scale``, ``state_noise``, ``input.scale``,
         ``feedback_weights.scale``, ``input.kind``, ``feedback_weights.kind``, ``distribution``,
         ``activation``, ``readout.ridge.lambda``).
-    data: a :class:`rcnav.datasets.Dataset` (its roles; the rows as the job service reads them) or
+    data: a :class:`rcnav.datasets.Dataset` (its roles, or ``inputs`` / ``outputs`` naming its
+        columns, e.g. ``inputs=[]`` for a generator; the rows as the job service reads them) or
         ``(X, Y)`` arrays (X may be None) aligned as :class:`rcnav.ESN` aligns them.
     metrics: ``one_step_nmse``, ``free_run_nmse``, ``free_run_valid_time`` (the first ranks).
     reservoir / readout: the base blocks (the job's JSON; readout default: the engine's, λ by
@@ -139,7 +149,7 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
     progress: called as progress(stage, fraction) while it runs; Ctrl-C stops the sweep.
     Returns a :class:`Leaderboard`; results are the same for any ``threads``.
     """
-    columns, values, inputs, outputs, rows, task = _table(data, train)
+    columns, values, inputs, outputs, rows, task = _table(data, train, inputs, outputs)
     req: Dict[str, Any] = {"kind": "sweep", "inputs": inputs, "outputs": outputs, "reservoir": dict(reservoir or {}),
                            "washout": int(warmup), "grid": space, "seeds": int(seeds), "scores": list(metrics),
                            "warmup": int(test_warmup), "search": search}

@@ -8,6 +8,8 @@ y(t-1) = Y[t-1] (teacher forcing, 0 before the first row) or the previous predic
 """
 import json
 import os
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,15 +21,13 @@ except ImportError as e:  # the extension is not built: these tests need it
     pytest.skip(str(e), allow_module_level=True)
 
 
+# the model-format reader of tests/numpy_reference.py (the repository's numpy reference)
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
+from numpy_reference import load_model  # noqa: E402
+
+
 def load_weights(d):
-    m = json.load(open(os.path.join(d, "model.json")))
-    L = lambda n: np.load(os.path.join(d, n + ".npy"))
-    n = m["reservoir"]["size"]
-    W = np.zeros((n, n))
-    indptr, indices, data = L("w_res_indptr"), L("w_res_indices"), L("w_res_data")
-    for i in range(n):
-        W[i, indices[indptr[i]:indptr[i + 1]]] = data[indptr[i]:indptr[i + 1]]
-    return m, W, L("w_in"), L("w_fb"), L("bias")
+    return load_model(d)[:5]
 
 
 class NumpyESN:
@@ -213,3 +213,28 @@ def test_datasets_are_the_services_task_datasets():
     with pytest.raises(rcnav.ConfigError) as e:
         rcnav.datasets.task("mackey_glass", length=10, colour=1)
     assert e.value.field == "colour"
+
+
+def test_a_sweep_on_a_task_dataset_is_the_services_sweep(tmp_path):
+    """rcnav.sweep on a Dataset gives the leaderboard `rcnav sweep` gives on the same task dataset."""
+    import subprocess
+    binary = os.environ.get("RCNAV_BIN", "")
+    if not binary or not os.path.exists(binary):
+        pytest.skip("RCNAV_BIN (the rcnav program) is not given")
+    data = str(tmp_path / "data")
+    ds = subprocess.run([binary, "dataset", "task", "mackey_glass", "--length", "1500", "--seed", "3", "--data-dir", data],
+                        check=True, capture_output=True, text=True).stdout.split()[0]
+    space = {"spectral_radius": [0.8, 1.1], "leak_rate": [0.5, 1.0]}
+    req = {"kind": "sweep", "dataset": ds, "inputs": [], "outputs": ["x"], "reservoir": {"size": 40, "seed": 2, "feedback": True},
+           "washout": 50, "end": 1200, "readout": {"cv": None, "ridge": {"lambda": 1e-6}}, "grid": space, "seeds": 2,
+           "scores": ["free_run_nmse", "one_step_nmse"], "horizon": 100, "warmup": 50}
+    (tmp_path / "sweep.json").write_text(json.dumps(req))
+    subprocess.run([binary, "sweep", str(tmp_path / "sweep.json"), "--data-dir", data, "--quiet", "--out", str(tmp_path / "r.json")],
+                   check=True, capture_output=True)
+    theirs = json.loads((tmp_path / "r.json").read_text())["leaderboard"]
+    mine = rcnav.sweep(space, rcnav.datasets.mackey_glass(length=1500, seed=3), inputs=[], outputs=["x"],
+                       metrics=["free_run_nmse", "one_step_nmse"], horizon=100, seeds=2,
+                       reservoir={"size": 40, "seed": 2, "feedback": True}, readout={"cv": None, "ridge": {"lambda": 1e-6}},
+                       warmup=50, test_warmup=50, train=1200).result["leaderboard"]
+    strip = lambda b: [{k: v for k, v in e.items() if k != "cost"} for e in b]
+    assert strip(mine) == strip(theirs)
