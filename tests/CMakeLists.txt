@@ -49,6 +49,6 @@ set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
 if(TARGET _rcnav)
   add_test(NAME python_package
            COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${RCNAV_PYTHON_DIR} RCNAV_BIN=$<TARGET_FILE:rcnav>
-                   PYTHONDONTWRITEBYTECODE=1 ${RCNAV_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+                   PYTHONDONTWRITEBYTECODE=1 RCNAV_REQUIRE_ENGINE=1 ${RCNAV_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
   set_tests_properties(python_package PROPERTIES TIMEOUT 300)
 endif()

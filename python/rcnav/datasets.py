@@ -4,20 +4,21 @@ docs/datasets.md), so a result in Python and one from the service can be compare
 number.
 
 Each function returns a :class:`Dataset`: named columns, the task's roles (``inputs`` /
-``outputs``) and its spec (``task``: the usual metrics, the sample interval).
+``outputs``) and its spec (``task``: the usual metrics, the sample interval); :func:`robot` runs
+the robot simulator and returns one per robot.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
 from . import _rcnav
 
-__all__ = ["Dataset", "mackey_glass", "lorenz63", "narma", "memory_capacity", "sine", "task"]
+__all__ = ["Dataset", "mackey_glass", "lorenz63", "narma", "memory_capacity", "sine", "task", "robot"]
 
 
 @dataclass
@@ -88,3 +89,27 @@ def memory_capacity(max_delay: int = 40, length: int = 10000, seed: int = 1) -> 
 def sine(length: int = 10000, period: float = 50) -> Dataset:
     """A sine of ``period`` rows, column ``y`` (output only: a generator)."""
     return task("sine", length=length, period=period)
+
+
+def robot(environment: str, steps: int = 20000, seed: int = 1, robots: int = 1, episodes: int = 0,
+          sensor_noise: bool = False, channels: Optional[List[str]] = None,
+          inputs: Sequence[str] = ("distance", "colour"), outputs: Sequence[str] = ("x_norm", "y_norm"),
+          threads: Optional[int] = None) -> List[Dataset]:
+    """Robots of the batched simulator in a bundled environment (``e1`` .. ``e5``, ...: the simulate
+    job's fields, docs/server.md), one :class:`Dataset` per robot: the columns of ``channels``
+    (data channels, docs/datasets.md; default: the inputs' and outputs'), with the roles of a train
+    job's defaults (the 17 distance and colour sensors -> the normalised position: localisation)."""
+    req = {"environment": environment, "steps": int(steps), "seed": int(seed), "robots": int(robots),
+           "sensor_noise": bool(sensor_noise)}
+    if episodes:
+        req["episodes"] = int(episodes)
+    ins, outs = list(inputs), list(outputs)
+    chans = list(channels) if channels is not None else list(dict.fromkeys(ins + outs))
+    out = []
+    for cols, values in _rcnav.robot_tables(json.dumps(req), chans, 0 if threads is None else int(threads)):
+        cols = list(cols)
+        table = {c: np.ascontiguousarray(values[:, i]) for i, c in enumerate(cols)}
+        # a channel's columns (distance -> distance_0 .. distance_15)
+        pick = lambda names: [c for n in names for c in cols if c == n or c.startswith(n + "_")]
+        out.append(Dataset(table, pick(ins), pick(outs), {"environment": environment, "seed": int(seed)}))
+    return out

@@ -21,12 +21,15 @@
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
+#include "rcnav/data/dataset_io.h"
+#include "rcnav/data/preprocess.h"
 #include "rcnav/data/table.h"
 #include "rcnav/esn/model_io.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/server/dataset_import.h"
+#include "rcnav/server/job_configs.h"
 #include "rcnav/server/local_jobs.h"
 #include "rcnav/server/store.h"
 #include "rcnav/server/task_datasets.h"
@@ -406,6 +409,30 @@ py::tuple sweep(const std::string& request, const std::vector<std::string>& colu
   return py::make_tuple(res.result.dump(), best);
 }
 
+// robots of a simulate request in a bundled environment -> per robot (columns, values) of the channels
+py::list robot_tables(const std::string& request, const std::vector<std::string>& channels, int threads) {
+  TempDataDir dir;
+  rcnav::server::LocalJob job;
+  job.body = rcnav::parse_json(request, "request");
+  job.body["kind"] = "simulate";
+  rcnav::server::LocalJobResult res;
+  {
+    py::gil_scoped_release nogil;
+    res = rcnav::server::run_local_job(dir.path, job, context(threads), [](std::string_view, double) {});
+  }
+  const std::string env = job.body.at("environment").get<std::string>();
+  const rcnav::data::ChannelMatrixOptions o = rcnav::server::channel_options(env);
+  py::list out;
+  for (const Json& id : res.result.at("datasets")) {
+    const rcnav::data::Dataset ds = rcnav::data::read_dataset((fs::path(dir.path) / "datasets" / (id.get<std::string>() + ".npz")).string());
+    const rcnav::data::ChannelMatrix m = rcnav::data::channel_matrix(ds, channels, o, 0, ds.steps());
+    py::array_t<double> v(std::vector<py::ssize_t>{static_cast<py::ssize_t>(m.rows), static_cast<py::ssize_t>(m.cols)});
+    std::copy(m.data.begin(), m.data.end(), v.mutable_data());
+    out.append(py::make_tuple(m.column_names, v));
+  }
+  return out;
+}
+
 py::tuple task_table(const std::string& spec) {
   rcnav::server::TaskTable t = rcnav::server::make_task_table(rcnav::parse_json(spec, "spec"), rcnav::server::Limits{});
   py::array_t<double> v(std::vector<py::ssize_t>{static_cast<py::ssize_t>(t.table.rows), static_cast<py::ssize_t>(t.table.cols())});
@@ -448,4 +475,5 @@ PYBIND11_MODULE(_rcnav, m) {
   m.def("load", [](const std::string& path, int threads) { return Esn(esn::load_model(path), threads); });
   m.def("sweep", &sweep);
   m.def("task_table", &task_table);
+  m.def("robot_tables", &robot_tables);
 }

@@ -30,7 +30,11 @@ import pytest
 HERE = Path(__file__).resolve().parent
 PYTHON_DIR = HERE.parent
 REPO = PYTHON_DIR.parent
-sys.path.insert(0, str(PYTHON_DIR))
+import importlib.util  # noqa: E402
+
+# the package of PYTHONPATH (a build's, with the engine) when there is one, else the source tree's
+if importlib.util.find_spec("rcnav") is None:
+    sys.path.insert(0, str(PYTHON_DIR))
 
 import rcnav  # noqa: E402
 from rcnav import errors  # noqa: E402

@@ -17,7 +17,9 @@ import pytest
 rcnav = pytest.importorskip("rcnav")
 try:
     rcnav.ESN
-except ImportError as e:  # the extension is not built: these tests need it
+except ImportError as e:  # the extension is not built: these tests need it (ctest requires it)
+    if os.environ.get("RCNAV_REQUIRE_ENGINE"):
+        raise
     pytest.skip(str(e), allow_module_level=True)
 
 

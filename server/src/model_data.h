@@ -30,8 +30,6 @@ double loaded_row_bytes(const ArtifactRecord& dataset);
 std::vector<std::string> table_columns_of(const ArtifactRecord& dataset, const std::vector<std::string>& names,
                                           const std::string& field);
 
-// channel_matrix options of an environment: x_norm / y_norm over its box, one-hot widths from it
-data::ChannelMatrixOptions channel_options(const std::string& environment);
 Json pose_json(const data::PoseTransform& p);
 
 // A stored dataset and its input / output matrices over rows [begin, end). A table dataset's

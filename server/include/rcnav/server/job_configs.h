@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "rcnav/data/preprocess.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/trainer.h"
 #include "rcnav/exp/experiment.h"
@@ -227,6 +228,9 @@ void check_free_run_training_limits(const esn::FreeRunTrainingOptions& o, const 
 // Error(kLimit) naming "config.<field>".
 void check_experiment_limits(const exp::Experiment& e, const Limits& limits);
 
+// data::channel_matrix options of a bundled environment: x_norm / y_norm over its box, the
+// one-hot widths of its locations and targets
+data::ChannelMatrixOptions channel_options(const std::string& environment);
 // Columns of the channels (data::channel_columns with the environment's pose box and label
 // widths); Error naming "field[i]" on an unknown channel.
 std::vector<std::string> channel_columns_of(const std::vector<std::string>& channels, const std::string& environment,
