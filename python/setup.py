@@ -22,6 +22,8 @@ class CMakeBuild(build_ext):
                "-DRCNAV_BUILD_BENCH=OFF", "-DRCNAV_PYTHON=ON", f"-DPython_EXECUTABLE={sys.executable}"]
         if shutil.which("ninja"):
             cfg += ["-G", "Ninja"]
+        if shutil.which("ccache"):
+            cfg += ["-DCMAKE_CXX_COMPILER_LAUNCHER=ccache", "-DCMAKE_C_COMPILER_LAUNCHER=ccache"]
         subprocess.run(cfg, check=True)
         subprocess.run(["cmake", "--build", str(build), "--target", "_rcnav", "--parallel"], check=True)
         built = next((build / "python" / "rcnav").glob("_rcnav*.so"))
