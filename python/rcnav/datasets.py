@@ -23,7 +23,9 @@ __all__ = ["Dataset", "mackey_glass", "lorenz63", "narma", "memory_capacity", "s
 
 @dataclass
 class Dataset:
-    """A table of named columns with roles.
+    """A table of named columns with roles (row t: a step's inputs; row t+1: its targets, as the
+    job service reads a table). ``columns`` are the raw rows; ``X`` / ``Y`` are aligned for
+    :class:`rcnav.ESN` (``Y[t]`` the target of ``X[t]``).
 
     Attributes:
         columns: column name -> 1-D float64 array (all of one length).
@@ -47,13 +49,17 @@ class Dataset:
 
     @property
     def X(self) -> np.ndarray:
-        """The input columns (rows x inputs)."""
-        return self.array(self.inputs)
+        """The inputs aligned for :class:`rcnav.ESN`: rows 0 .. T-2 of the input columns
+        ((T-1) x inputs; ``Y[t]`` is their target)."""
+        return self.array(self.inputs)[:-1]
 
     @property
     def Y(self) -> np.ndarray:
-        """The output columns (rows x outputs)."""
-        return self.array(self.outputs)
+        """The targets aligned for :class:`rcnav.ESN`: rows 1 .. T-1 of the output columns
+        ((T-1) x outputs). The table's row t holds a step's input and row t+1 its target (as the job
+        service reads it), so ``fit(d.X, d.Y)`` learns the task: Mackey-Glass one step ahead,
+        NARMA's y(t+1) from u(t), the memory task's u(t-k) in column y_k."""
+        return self.array(self.outputs)[1:]
 
 
 def task(name: str, **spec: Any) -> Dataset:

@@ -12,7 +12,10 @@ train job, docs/server.md): the engine reads them, so the defaults live in one p
 
 from __future__ import annotations
 
+import copy
 import json
+import math
+import numbers
 import os
 from typing import Any, Dict, List, Optional, Sequence, Union
 
@@ -32,7 +35,39 @@ _READOUT_KEYS = ("precision", "features", "ridge", "cv", "free_run_steps", "free
 
 
 def _threads(threads: Optional[int]) -> int:
-    return 0 if threads is None else int(threads)
+    if threads is None:
+        return 0
+    if not isinstance(threads, numbers.Integral) or threads < 1:
+        raise ConfigError(f"threads: must be a whole number >= 1 (or None: all cores), got {threads!r}")
+    return int(threads)
+
+
+def _count(v: Any, name: str, lo: int, hi: int) -> int:
+    """A whole number in [lo, hi], or ConfigError naming it."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        raise ConfigError(f"{name}: must be a whole number, got {v!r}")
+    if not lo <= int(v) <= hi:
+        raise ConfigError(f"{name}: must be in [{lo}, {hi}], got {int(v)}")
+    return int(v)
+
+
+def _plain(v: Any, path: str) -> Any:
+    """JSON-ready copy of a config value: numpy scalars and arrays as Python numbers and lists;
+    NaN or infinity is a ConfigError naming the field."""
+    if isinstance(v, dict):
+        return {k: _plain(x, f"{path}.{k}" if path else str(k)) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x, f"{path}[{i}]") for i, x in enumerate(list(v))]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ConfigError(f"{path}: must be finite, got {v}")
+    return v
+
+
+def dumps(v: Any, path: str = "") -> str:
+    """The engine's JSON of a config value (see _plain)."""
+    return json.dumps(_plain(v, path))
 
 
 def _as_2d(a: Any, name: str) -> np.ndarray:
@@ -66,14 +101,15 @@ def reservoir_json(**kw: Any) -> Dict[str, Any]:
     """The reservoir block of a config from keyword arguments (aliases such as ``input_scale``
     become their nested field); unknown names are left for the engine to refuse."""
     res: Dict[str, Any] = {}
+    for k, v in kw.items():  # nested blocks first, then the flat aliases into them
+        if v is not None and k not in _ALIASES:
+            res[k] = copy.deepcopy(v)
     for k, v in kw.items():
-        if v is None:
-            continue
-        if k in _ALIASES:
+        if v is not None and k in _ALIASES:
             a, b = _ALIASES[k]
-            res.setdefault(a, {})[b] = v
-        else:
-            res[k] = v
+            if not isinstance(res.setdefault(a, {}), dict):
+                raise ConfigError(f"reservoir.{a}: must be an object to take {k}")
+            res[a][b] = v
     return res
 
 
@@ -102,7 +138,7 @@ class ESN:
             readout["ridge"] = {"lambda": float(readout["ridge"])}
         readout.setdefault("cv", None)
         self._threads = _threads(threads)
-        self._engine = _rcnav.Engine(json.dumps(reservoir_json(**kw)), json.dumps(readout), self._threads)
+        self._engine = _rcnav.Engine(dumps(reservoir_json(**kw), "reservoir"), dumps(readout, "readout"), self._threads)
         self.info: Dict[str, Any] = {}
 
     @classmethod
@@ -145,18 +181,21 @@ class ESN:
         constructor's readout for this fit. Each sequence starts from the zero state. Afterwards
         the state is the one at the end of the last sequence, so ``generate`` continues it.
         """
-        if ridge is not None or cv is not None:
+        override = ""
+        if ridge is not None and cv is not None:
+            raise ConfigError("ridge, cv: give one (a fixed λ, or λ chosen by cross-validation)")
+        if ridge is not None or cv is not None:  # for this fit only
             r = self.readout
             if ridge is not None:
-                r["ridge"]["lambda"] = float(ridge)
+                r["ridge"]["lambda"] = ridge
                 r["cv"] = None
-            if cv is not None:
+            else:
                 r["cv"] = cv
-            self._engine = _rcnav.Engine(json.dumps({k: v for k, v in self.params.items() if k not in ("inputs", "outputs")}),
-                                         json.dumps(r), self._threads)
+            override = dumps(r, "readout")
+        warmup = _count(warmup, "warmup", 0, 2**31 - 2)
         ys = _sequences(Y, "Y")
         xs = _sequences(X, "X")
-        self.info = dict(self._engine.fit(xs, ys, int(warmup)))
+        self.info = dict(self._engine.fit(xs, ys, warmup, override))
         return self
 
     def run(self, X: Data = None, Y: Optional[Union[ArrayLike, List[ArrayLike]]] = None, steps: int = 0,
@@ -172,9 +211,10 @@ class ESN:
         many = _is_list_of_arrays(Y if Y is not None else X)
         ys = _sequences(Y, "Y") if Y is not None else []
         xs = _sequences(X, "X")
+        steps = _count(steps, "steps", 0, 100_000_000)
         if reset:
             self._engine.reset()
-        out = self._engine.run(xs, ys, int(steps), not many)
+        out = self._engine.run(xs, ys, steps, not many)
         return out if many else out[0]
 
     def generate(self, n_steps: int, warmup: Optional[ArrayLike] = None, inputs: Optional[ArrayLike] = None,
@@ -187,11 +227,19 @@ class ESN:
         model has any. Without a warm-up it continues the current state (after fit: the end of the
         training data).
         """
+        n_steps = _count(n_steps, "n_steps", 1, 100_000_000)
+        if inputs is not None and np.asarray(inputs).shape[0] != n_steps:
+            raise ConfigError(f"inputs: has {np.asarray(inputs).shape[0]} rows, n_steps is {n_steps} (one input row per generated step)")
+        if warmup is not None and np.asarray(warmup).shape[0] == 0:
+            raise ConfigError("warmup: has no rows (give None for no warm-up)")
         if reset:
             self._engine.reset()
         if warmup is not None:
-            self.run(warmup_inputs, warmup)
-        return self.run(inputs, None, steps=int(n_steps))
+            try:
+                self.run(warmup_inputs, warmup)
+            except ConfigError as e:  # name the arguments of this call
+                raise ConfigError(str(e).replace("X", "warmup_inputs", 1).replace("Y", "warmup", 1)) from None
+        return self.run(inputs, None, steps=0 if inputs is not None else n_steps)
 
     # ---- state ---------------------------------------------------------------------------
     @property
@@ -201,12 +249,26 @@ class ESN:
 
     @state.setter
     def state(self, x: ArrayLike) -> None:
+        """Sets x (N values). A model with feedback also needs the output it feeds back next:
+        restore both with ``set_state(x, last_output)``."""
         self._engine.set_state(np.asarray(x, dtype=np.float64), None)
 
     @property
     def last_output(self) -> np.ndarray:
-        """The output fed back at the next step (a copy)."""
+        """The output fed back at the next step (a copy): the last target of a teacher-forced call,
+        the last prediction of a free one."""
         return self._engine.last_output()
+
+    @last_output.setter
+    def last_output(self, y: ArrayLike) -> None:
+        self._engine.set_state(self.state, np.asarray(y, dtype=np.float64))
+
+    def set_state(self, x: ArrayLike, last_output: Optional[ArrayLike] = None) -> "ESN":
+        """Restores a snapshot: the state x and (for a model with feedback) the output fed back next
+        (``snapshot = (esn.state, esn.last_output)``; ``esn.set_state(*snapshot)``)."""
+        self._engine.set_state(np.asarray(x, dtype=np.float64),
+                               None if last_output is None else np.asarray(last_output, dtype=np.float64))
+        return self
 
     def reset(self) -> "ESN":
         """Zero state and zero fed-back output."""
@@ -217,7 +279,10 @@ class ESN:
     def save(self, path: Union[str, os.PathLike]) -> None:
         """Writes the model directory (the server's model format, docs/model-format.md), with the
         current state."""
-        self._engine.save(os.fspath(path))
+        try:
+            self._engine.save(os.fspath(path))
+        except ConfigError as e:
+            raise OSError(f"cannot save the model to {os.fspath(path)!r}: {e}") from None
 
     def __repr__(self) -> str:
         p = self.params
@@ -227,4 +292,8 @@ class ESN:
 
 def load(path: Union[str, os.PathLike], threads: Optional[int] = None) -> ESN:
     """A model directory written by ESN.save or stored by the job service (models/<id>)."""
-    return ESN._wrap(_rcnav.load(os.fspath(path), _threads(threads)), _threads(threads))
+    try:
+        engine = _rcnav.load(os.fspath(path), _threads(threads))
+    except ConfigError as e:
+        raise OSError(f"cannot load a model from {os.fspath(path)!r}: {e}") from None
+    return ESN._wrap(engine, _threads(threads))

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _rcnav
 from .datasets import Dataset
-from .esn import ESN, _as_2d, _threads
+from .esn import ESN, _as_2d, _threads, dumps
 from .errors import ConfigError
 
 __all__ = ["sweep", "Leaderboard"]
@@ -70,7 +70,11 @@ class Leaderboard:
 
     def to_pandas(self) -> Any:
         """The leaderboard as a pandas DataFrame (pandas must be importable)."""
-        import pandas as pd  # optional dependency
+        try:
+            import pandas as pd  # optional dependency
+        except ImportError:
+            raise ImportError("Leaderboard.to_pandas needs pandas (Debian: python3-pandas); "
+                              "Leaderboard.array is the same table as a numpy structured array") from None
 
         return pd.DataFrame.from_records(self.array)
 
@@ -149,6 +153,8 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
     progress: called as progress(stage, fraction) while it runs; Ctrl-C stops the sweep.
     Returns a :class:`Leaderboard`; results are the same for any ``threads``.
     """
+    if isinstance(metrics, str):
+        metrics = [metrics]
     columns, values, inputs, outputs, rows, task = _table(data, train, inputs, outputs)
     req: Dict[str, Any] = {"kind": "sweep", "inputs": inputs, "outputs": outputs, "reservoir": dict(reservoir or {}),
                            "washout": int(warmup), "grid": space, "seeds": int(seeds), "scores": list(metrics),
@@ -164,5 +170,5 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
         req["search_seed"] = int(search_seed)
     if batch_points:
         req["batch_points"] = int(batch_points)
-    text, best = _rcnav.sweep(json.dumps(req), columns, values, inputs, outputs, task, progress, _threads(threads))
+    text, best = _rcnav.sweep(dumps(req), columns, values, inputs, outputs, task, progress, _threads(threads))
     return Leaderboard(json.loads(text), None if best is None else ESN._wrap(best, _threads(threads)))

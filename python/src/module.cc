@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
@@ -63,6 +64,17 @@ Rows rows_of(const py::object& o, const std::string& field) {
   return r;
 }
 
+// Error naming field[row] at the first NaN or infinity (the engine would spread it into every state)
+void check_finite(const Rows& r, const std::string& field) {
+  const std::size_t n = static_cast<std::size_t>(r.rows) * static_cast<std::size_t>(r.cols);
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(r.data[i]))
+      throw Error(field + "[" + std::to_string(i / static_cast<std::size_t>(r.cols)) + "]",
+                  "is not finite (NaN or infinity in column " + std::to_string(i % static_cast<std::size_t>(r.cols)) + ")");
+}
+
+constexpr long long kMaxSteps = 100'000'000;  // rows a free run without inputs may generate
+
 rcnav::ExecutionContext& context(int threads) {
   static std::optional<rcnav::ExecutionContext> ctx;
   static int made = -1;
@@ -102,6 +114,7 @@ class Esn {
     readout_.features = m.readout.features;
     readout_.ridge.lambda = m.readout.lambda;
     readout_.cv.lambdas.clear();
+    precision_ = readout_.precision;
     x_ = m.state.size() ? m.state : Eigen::VectorXd::Zero(m.reservoir.size());
     y_ = m.output.size() ? m.output : Eigen::VectorXd::Zero(m.reservoir.params.outputs);
     model_ = std::move(m);
@@ -116,7 +129,13 @@ class Esn {
   int inputs() const { return model_ ? model_->reservoir.params.inputs : -1; }
   int outputs() const { return model_ ? model_->reservoir.params.outputs : -1; }
 
-  py::dict fit(const std::vector<py::object>& xs, const std::vector<py::object>& ys, int washout) {
+  py::dict fit(const std::vector<py::object>& xs, const std::vector<py::object>& ys, int washout,
+               const std::string& readout_override) {
+    esn::ReadoutOptions readout = readout_;
+    if (!readout_override.empty()) {
+      readout = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_override, "readout"), "readout");
+      readout.validate("readout");
+    }
     if (ys.empty()) throw Error("Y", "needs at least one sequence");
     if (!xs.empty() && xs.size() != ys.size())
       throw Error("X", "has " + std::to_string(xs.size()) + " sequences, Y has " + std::to_string(ys.size()));
@@ -124,7 +143,11 @@ class Esn {
     for (std::size_t i = 0; i < ys.size(); ++i) {
       const std::string sfx = ys.size() > 1 ? "[" + std::to_string(i) + "]" : "";
       Y.push_back(rows_of(ys[i], "Y" + sfx));
-      if (!xs.empty()) X.push_back(rows_of(xs[i], "X" + sfx));
+      check_finite(Y.back(), "Y" + sfx);
+      if (!xs.empty()) {
+        X.push_back(rows_of(xs[i], "X" + sfx));
+        check_finite(X.back(), "X" + sfx);
+      }
       if (!X.empty() && X.back().rows != Y.back().rows)
         throw Error("X" + sfx, "has " + std::to_string(X.back().rows) + " rows, Y" + sfx + " has " + std::to_string(Y.back().rows));
       if (Y.back().cols != Y[0].cols) throw Error("Y" + sfx, "has another number of columns than Y[0]");
@@ -138,10 +161,13 @@ class Esn {
     p.inputs = X.empty() ? 0 : X[0].cols;
     p.outputs = Y[0].cols;
     p.validate("reservoir");
+    if (p.inputs == 0 && !p.feedback && !readout.features.output)
+      throw Error(ErrorCode::kUnprocessable, "X",
+                  "no inputs and no output feedback: the reservoir would see nothing of the data (give X, or feedback=True for a generator)");
     std::vector<std::vector<double>> ybuf;
     for (const Rows& y : Y) ybuf.push_back(shifted(y, nullptr));
-    const bool cv = !readout_.cv.lambdas.empty();
-    const std::size_t S = Y.size(), k = cv ? static_cast<std::size_t>(readout_.cv.folds) : 1;
+    const bool cv = !readout.cv.lambdas.empty();
+    const std::size_t S = Y.size(), k = cv ? static_cast<std::size_t>(readout.cv.folds) : 1;
     if (cv && S > 1 && S < k)
       throw Error("cv.folds", std::to_string(S) + " sequences are fewer than the " + std::to_string(k) + " folds (a fold takes whole sequences)");
     std::vector<esn::TrainingRun> runs;
@@ -176,7 +202,7 @@ class Esn {
     {
       py::gil_scoped_release nogil;
       m.reservoir = esn::build_reservoir(p);
-      esn::TrainOptions o = readout_;
+      esn::TrainOptions o = readout;
       o.keep_final_states = true;
       tr = esn::train(context(threads_), {&m.reservoir}, runs, o).at(0);
       const std::size_t last = S - 1;
@@ -187,8 +213,8 @@ class Esn {
         r.emit_features = false;
         r.final_state = state.data();
         esn::RunOptions ro;
-        ro.precision = readout_.precision;
-        ro.features = readout_.features;
+        ro.precision = readout.precision;
+        ro.features = readout.features;
         esn::run_reservoir(m.reservoir, {r}, ro, context(threads_));
       } else {
         state = tr.final_states.back();
@@ -196,6 +222,7 @@ class Esn {
     }
     m.readout = tr.readout;
     model_ = std::move(m);
+    precision_ = readout.precision;
     x_ = state;
     y_ = Eigen::Map<const Eigen::VectorXd>(Y.back().data + static_cast<std::size_t>(Y.back().rows - 1) * Y.back().cols, Y.back().cols);
     py::dict info;
@@ -213,7 +240,7 @@ class Esn {
 
   // Teacher-forced (ys given) or free runs of the sequences; continue: the single sequence starts
   // from the current state (and fed-back output), else every sequence from the zero state.
-  std::vector<py::array_t<double>> run(const std::vector<py::object>& xs, const std::vector<py::object>& ys, int steps,
+  std::vector<py::array_t<double>> run(const std::vector<py::object>& xs, const std::vector<py::object>& ys, long long steps,
                                        bool cont) {
     need_fitted("run");
     const esn::ReservoirParams& p = model_->reservoir.params;
@@ -229,11 +256,13 @@ class Esn {
       const std::string sfx = S > 1 ? "[" + std::to_string(i) + "]" : "";
       if (!xs.empty()) {
         X.push_back(rows_of(xs[i], "X" + sfx));
+        check_finite(X.back(), "X" + sfx);
         if (X.back().cols != p.inputs)
           throw Error("X" + sfx, "has " + std::to_string(X.back().cols) + " columns; the model has " + std::to_string(p.inputs) + " inputs");
       }
       if (teacher) {
         Y.push_back(rows_of(ys[i], "Y" + sfx));
+        check_finite(Y.back(), "Y" + sfx);
         if (Y.back().cols != p.outputs)
           throw Error("Y" + sfx, "has " + std::to_string(Y.back().cols) + " columns; the model has " + std::to_string(p.outputs) + " outputs");
         if (!X.empty() && X.back().rows != Y.back().rows)
@@ -241,7 +270,10 @@ class Esn {
         T[i] = Y.back().rows;
         ybuf[i] = shifted(Y.back(), cont ? y_.data() : nullptr);
       } else {
-        T[i] = X.empty() ? steps : X.back().rows;
+        if (X.empty() && (steps < 1 || steps > kMaxSteps))
+          throw Error(steps < 1 ? ErrorCode::kInvalidArgument : ErrorCode::kLimit, "n_steps",
+                      "must be in [1, " + std::to_string(kMaxSteps) + "], got " + std::to_string(steps));
+        T[i] = X.empty() ? static_cast<int>(steps) : X.back().rows;
         ybuf[i].assign(static_cast<std::size_t>(T[i] + 1) * p.outputs, 0.0);  // not read in a free run (y0)
         if (cont)
           for (int o = 0; o < p.outputs; ++o) ybuf[i][o] = y_[o];
@@ -273,7 +305,7 @@ class Esn {
     {
       py::gil_scoped_release nogil;
       esn::RunOptions ro;
-      ro.precision = readout_.precision;
+      ro.precision = precision_;
       ro.features = model_->readout.features;
       esn::run_reservoir(model_->reservoir, specs, ro, context(threads_));
     }
@@ -300,13 +332,17 @@ class Esn {
     Array a = Array::ensure(x);
     if (!a || a.ndim() != 1 || a.shape(0) != model_->reservoir.size())
       throw Error("state", "must be a 1-D array of the reservoir's " + std::to_string(model_->reservoir.size()) + " units");
-    x_ = Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
+    for (py::ssize_t i = 0; i < a.shape(0); ++i)
+      if (!std::isfinite(a.data()[i])) throw Error("state[" + std::to_string(i) + "]", "is not finite");
     if (!y.is_none()) {
       Array b = Array::ensure(y);
       if (!b || b.ndim() != 1 || b.shape(0) != model_->reservoir.params.outputs)
         throw Error("output", "must be a 1-D array of the model's " + std::to_string(model_->reservoir.params.outputs) + " outputs");
+      for (py::ssize_t i = 0; i < b.shape(0); ++i)
+        if (!std::isfinite(b.data()[i])) throw Error("output[" + std::to_string(i) + "]", "is not finite");
       y_ = Eigen::Map<const Eigen::VectorXd>(b.data(), b.shape(0));
     }
+    x_ = Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
   }
   void reset() {
     if (!model_) return;
@@ -335,6 +371,7 @@ class Esn {
   esn::ReadoutOptions readout_;
   std::optional<esn::Model> model_;
   Eigen::VectorXd x_, y_;
+  esn::Precision precision_ = esn::Precision::kDouble;  // the runs' state precision (the fit's readout)
   int threads_ = 0;
 };
 

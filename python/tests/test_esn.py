@@ -80,7 +80,7 @@ def rel(a, b):
 
 @pytest.fixture(scope="module")
 def narma():
-    d = rcnav.datasets.narma(order=10, length=2500, seed=4)
+    d = rcnav.datasets.narma(order=10, length=2501, seed=4)  # X, Y: 2500 aligned rows
     return d.X, d.Y
 
 
@@ -240,3 +240,68 @@ def test_a_sweep_on_a_task_dataset_is_the_services_sweep(tmp_path):
                        warmup=50, test_warmup=50, train=1200).result["leaderboard"]
     strip = lambda b: [{k: v for k, v in e.items() if k != "cost"} for e in b]
     assert strip(mine) == strip(theirs)
+
+
+def test_mistakes_a_new_user_makes_get_clear_errors_and_never_wrong_numbers(narma):
+    X, Y = narma
+    y = rcnav.datasets.mackey_glass(length=1200, seed=1).columns["x"]
+    g = rcnav.ESN(size=50, feedback=True, ridge=1e-6, threads=1).fit(None, y[:800], warmup=50)
+    for bad in (-1, 0, 2**31, 10**12, 1.5):
+        with pytest.raises(rcnav.ConfigError) as e:
+            g.generate(bad)
+        assert e.value.args[0].startswith("n_steps"), e.value
+    # NaN in the data: refused naming the row, the state untouched
+    s0 = g.state
+    with pytest.raises(rcnav.ConfigError) as e:
+        g.run(None, np.array([0.5, np.nan, 0.5]))
+    assert e.value.field == "Y[1]"
+    np.testing.assert_array_equal(g.state, s0)
+    with pytest.raises(rcnav.ConfigError):
+        g.state = np.full(50, np.nan)
+    # a snapshot of a model with feedback is its state and the output it feeds back next
+    snap = (g.state, g.last_output)
+    d1 = g.generate(100)
+    g.run(None, y[800:900])
+    g.set_state(*snap)
+    np.testing.assert_array_equal(g.generate(100), d1)
+    # a fit's ridge= is for that fit only; ridge and cv together are refused
+    e = rcnav.ESN(size=30, ridge=1e-6, threads=1)
+    assert e.fit(X[:500], Y[:500], ridge=1e-3).info["lambda"] == 1e-3
+    assert e.fit(X[:500], Y[:500]).info["lambda"] == 1e-6
+    with pytest.raises(rcnav.ConfigError):
+        e.fit(X[:500], Y[:500], ridge=1e-4, cv={"lambdas": [1e-4, 1e-2]})
+    with pytest.raises(rcnav.ConfigError) as err:
+        e.fit(X[:500], Y[:500], warmup=None)
+    assert err.value.args[0].startswith("warmup")
+    # a model with inputs generates one step per input row
+    f = rcnav.ESN(size=30, feedback=True, ridge=1e-6).fit(X[:500], Y[:500], warmup=20)
+    with pytest.raises(rcnav.ConfigError) as err:
+        f.generate(100, inputs=X[500:550])
+    assert err.value.args[0].startswith("inputs")
+    # nothing to learn from: no inputs and no feedback
+    with pytest.raises(rcnav.ConfigError) as err:
+        rcnav.ESN(size=20).fit(None, y[:300])
+    assert err.value.code == "unprocessable"
+    # the caller's dicts are not changed; numpy scalars are numbers; NaN is named
+    d = {"scale": 0.3}
+    assert rcnav.ESN(input=d, input_scale=0.5).params["input"]["scale"] == 0.5 and d == {"scale": 0.3}
+    assert rcnav.ESN(size=np.int64(40), spectral_radius=np.float32(0.5)).params["size"] == 40
+    with pytest.raises(rcnav.ConfigError) as err:
+        rcnav.ESN(spectral_radius=float("nan"))
+    assert "spectral_radius" in err.value.args[0]
+    # files: OSError naming the path
+    with pytest.raises(OSError) as err:
+        rcnav.load("/nonexistent/model")
+    assert "/nonexistent/model" in str(err.value)
+
+
+def test_a_sweep_ranks_a_diverging_point_last_and_takes_numpy_values(narma):
+    X, Y = narma
+    board = rcnav.sweep({"activation": ["tanh", "identity"], "spectral_radius": np.array([0.9, 3.0])}, (X[:1500], Y[:1500]),
+                        metrics="one_step_nmse", seeds=1, reservoir={"size": 30}, readout={"cv": None, "ridge": {"lambda": 1e-6}},
+                        warmup=50, test_warmup=50, train=1000)
+    last = board.array[-1]
+    assert last["activation"] == "identity" and last["spectral_radius"] == 3.0
+    assert np.isnan(last["one_step_nmse_mean"])
+    assert np.all(np.isfinite(board.array["one_step_nmse_mean"][:-1]))
+    assert "failures" in board.result["leaderboard"][-1]

@@ -532,11 +532,31 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
     for (const auto& r : res) ptrs.push_back(&r);
     esn::TrainOptions opts = readout;
     opts.cancel = env.cancel;
-    std::vector<esn::TrainedReadout> tr = esn::train(*env.ctx, ptrs, runs, opts);
+    // a trial whose training fails numerically (states that diverge: non-finite Gram sums) is
+    // scored non-finite and ranked last, not the end of the sweep: the batch is trained again one
+    // reservoir at a time (each trial's numbers do not depend on its batch)
+    std::vector<esn::TrainedReadout> tr(K);
+    std::vector<std::string> failure(K);
+    try {
+      tr = esn::train(*env.ctx, ptrs, runs, opts);
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kNumerical) throw;
+      for (std::size_t k = 0; k < K; ++k) {
+        try {
+          tr[k] = esn::train(*env.ctx, {ptrs[k]}, runs, opts).at(0);
+        } catch (const Error& e1) {
+          if (e1.code() != ErrorCode::kNumerical) throw;
+          failure[k] = e1.message();
+        }
+      }
+    }
     env.check_cancel();
+    std::vector<const esn::Reservoir*> ok_res;
     std::vector<const esn::Readout*> ro;
-    for (const auto& x : tr) ro.push_back(&x.readout);
-    std::vector<esn::EvalResult> ev = esn::evaluate(*env.ctx, ptrs, ro, eval_runs);
+    std::vector<std::size_t> ok_index(K, K);
+    for (std::size_t k = 0; k < K; ++k)
+      if (failure[k].empty()) ok_index[k] = ok_res.size(), ok_res.push_back(ptrs[k]), ro.push_back(&tr[k].readout);
+    std::vector<esn::EvalResult> ok_ev = ok_res.empty() ? std::vector<esn::EvalResult>{} : esn::evaluate(*env.ctx, ok_res, ro, eval_runs);
     if (env.reservoir_steps) env.reservoir_steps->fetch_add(static_cast<std::int64_t>(K) * (seq.length + test_steps));
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     double batch_units = 0;
@@ -545,10 +565,18 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       const std::int64_t p = batch[i];
       std::map<std::string, std::vector<double>> per_seed;
       std::vector<double> lambdas;
+      Json failures = Json::array();
       double units = 0;
       for (int s = 0; s < c.seeds; ++s) {
         const std::size_t k = i * static_cast<std::size_t>(c.seeds) + static_cast<std::size_t>(s);
-        const esn::EvalResult& e = ev[k];
+        units += params[k].size;
+        if (!failure[k].empty()) {
+          for (const std::string& sc : c.scores) per_seed[sc].push_back(std::numeric_limits<double>::quiet_NaN());
+          lambdas.push_back(std::numeric_limits<double>::quiet_NaN());
+          failures.push_back({{"seed", s}, {"message", failure[k]}});
+          continue;
+        }
+        const esn::EvalResult& e = ok_ev[ok_index[k]];
         if (one_step)
           per_seed["one_step_nmse"].push_back(
               esn::compute_errors(stack_rows(e.predictions, 0, S), stack_rows(e.desired, 0, S)).nmse_mean);
@@ -567,7 +595,6 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
           }
         }
         lambdas.push_back(tr[k].readout.lambda);
-        units += params[k].size;
       }
       Json metrics = Json::object();
       for (const std::string& sc : c.scores) {
@@ -581,6 +608,7 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
                     {"cost", {{"reservoir_steps", static_cast<std::int64_t>(c.seeds) * (seq.length + test_steps)},
                               {"unit_steps", units * static_cast<double>(seq.length + test_steps)},
                               {"wall_seconds", seconds * units / batch_units}}}};
+      if (!failures.empty()) entry["failures"] = failures;  // seeds whose training failed (scored non-finite)
       // "nmse": the first NMSE score (the one the CLI prints)
       for (const std::string& sc : c.scores)
         if (sc != "free_run_valid_time") {

@@ -515,6 +515,37 @@ TEST(Sweeps, FixedLambdaIsSweptAndBatchedByLambda) {
   EXPECT_EQ(job1["metrics"]["best"]["params"], job["metrics"]["best"]["params"]);
 }
 
+// A trial whose states diverge (a linear reservoir above radius 1: non-finite Gram sums) is scored
+// non-finite and ranked last with its failure stated; the other trials are what they are alone.
+TEST(Sweeps, ADivergingTrialIsRankedLastNotTheEndOfTheSweep) {
+  TempDir dir;
+  TestServer s(test_options(dir.str()));
+  const std::string mg = task_dataset(s, {{"task", "mackey_glass"}, {"length", 2000}, {"seed", 2}})["id"];
+  Json body = sweep_body(mg);
+  body["seeds"] = 1;
+  body["grid"] = {{"activation", {"tanh", "identity"}}, {"spectral_radius", {0.9, 3.0}}};
+  Json job = s.wait_for(s.submit(body));
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  const Json board = s.get_json("/v1/jobs/" + job["id"].get<std::string>() + "/result")["leaderboard"];
+  ASSERT_EQ(board.size(), 4u);
+  const Json& last = board[3];
+  EXPECT_EQ(last["params"]["activation"], "identity");
+  EXPECT_EQ(last["params"]["spectral_radius"], 3.0);
+  EXPECT_TRUE(last["metrics"]["free_run_nmse"]["mean"].is_null()) << last.dump();
+  ASSERT_TRUE(last.contains("failures")) << last.dump();
+  EXPECT_NE(last["failures"][0]["message"].get<std::string>().find("non-finite"), std::string::npos);
+  // the others: the same numbers as a sweep without the diverging point
+  Json clean = body;
+  clean["grid"] = {{"activation", {"tanh"}}, {"spectral_radius", {0.9, 3.0}}};
+  Json job2 = s.wait_for(s.submit(clean));
+  const Json board2 = s.get_json("/v1/jobs/" + job2["id"].get<std::string>() + "/result")["leaderboard"];
+  for (const Json& e : board2)
+    for (const Json& f : board)
+      if (f["params"]["activation"] == "tanh" && f["params"]["spectral_radius"] == e["params"]["spectral_radius"])
+        EXPECT_EQ(f["metrics"], e["metrics"]);
+  EXPECT_FALSE(board[0].contains("failures"));
+}
+
 // The laws are fields a sweep varies by name: each trial is the train job of that law.
 TEST(Sweeps, LawsAreSweptByName) {
   TempDir dir;
