@@ -2,20 +2,15 @@
 the docs cannot rot: each block's asserts hold and the printed lines shown as `# ->` comments in
 the docs are what the run prints."""
 import io
-import os
 import re
 from contextlib import redirect_stdout
 from pathlib import Path
 
 import pytest
 
-rcnav = pytest.importorskip("rcnav")
-try:
-    rcnav.ESN
-except ImportError as e:  # the extension is not built: these tests need it (ctest requires it)
-    if os.environ.get("RCNAV_REQUIRE_ENGINE"):
-        raise
-    pytest.skip(str(e), allow_module_level=True)
+from _engine import engine
+
+rcnav = engine()
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "python.md"
 

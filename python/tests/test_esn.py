@@ -14,13 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-rcnav = pytest.importorskip("rcnav")
-try:
-    rcnav.ESN
-except ImportError as e:  # the extension is not built: these tests need it (ctest requires it)
-    if os.environ.get("RCNAV_REQUIRE_ENGINE"):
-        raise
-    pytest.skip(str(e), allow_module_level=True)
+from _engine import engine
+
+rcnav = engine()
 
 
 # the model-format reader of tests/numpy_reference.py (the repository's numpy reference)

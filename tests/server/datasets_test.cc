@@ -376,6 +376,23 @@ Json without_wall_time(Json board) {
   return board;
 }
 
+// A trial of sweep_body by hand: the train job of `reservoir` on its rows [0, 1500) with λ (its
+// model's id), then an evaluate of that model on rows [1500, end) with its warm-up (the job's metrics)
+std::string train_by_hand(TestServer& s, const std::string& mg, const Json& reservoir, const Json& lambda = 1e-6) {
+  Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
+                                {"reservoir", reservoir}, {"washout", 50}, {"end", 1500},
+                                {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", lambda}}}}}}));
+  EXPECT_EQ(t["state"], "succeeded") << t.dump();
+  return t["metrics"].value("model", "");
+}
+Json evaluate_by_hand(TestServer& s, const std::string& mg, const std::string& model, const std::string& mode,
+                      std::int64_t end = 1900) {
+  Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", model}, {"dataset", mg}, {"mode", mode},
+                                 {"begin", 1500}, {"end", end}, {"warmup", 50}}));
+  EXPECT_EQ(ev["state"], "succeeded") << ev.dump();
+  return ev["metrics"];
+}
+
 // A sweep's every trial is what a train job and a free evaluate of the same reservoir give, its
 // leaderboard is sorted and the same for any thread count, and its best model is stored.
 TEST(Sweeps, TrialsMatchTrainAndEvaluateJobsAndTheBoardIsThreadIndependent) {
@@ -397,14 +414,8 @@ TEST(Sweeps, TrialsMatchTrainAndEvaluateJobsAndTheBoardIsThreadIndependent) {
     for (int seed = 0; seed < 2; ++seed) {
       Json res = {{"size", 40}, {"seed", 3 + seed}, {"feedback", true}, {"spectral_radius", e["params"]["spectral_radius"]},
                   {"leak_rate", e["params"]["leak_rate"]}};
-      Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
-                                    {"reservoir", res}, {"washout", 50}, {"end", 1500},
-                                    {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
-      ASSERT_EQ(t["state"], "succeeded") << t.dump();
-      Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
-                                     {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
-      ASSERT_EQ(ev["state"], "succeeded") << ev.dump();
-      EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][seed].get<double>()) << e.dump();
+      const Json ev = evaluate_by_hand(s, mg, train_by_hand(s, mg, res), "free");
+      EXPECT_EQ(ev["nmse"].get<double>(), e["nmse_per_seed"][seed].get<double>()) << e.dump();
     }
   }
   // the best model is stored, with the point it came from
@@ -456,21 +467,14 @@ TEST(Sweeps, ScoresHorizonsAndRangesMatchEvaluateJobs) {
     const double sr = e["params"]["spectral_radius"].get<double>();
     EXPECT_TRUE(sr == 0.6 || sr == 0.95) << sr;
     Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"spectral_radius", sr}, {"leak_rate", e["params"]["leak_rate"]}};
-    Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
-                                  {"reservoir", res}, {"washout", 50}, {"end", 1500},
-                                  {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
-    ASSERT_EQ(t["state"], "succeeded") << t.dump();
-    Json tf = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg},
-                                   {"mode", "teacher_forced"}, {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
-    Json fr = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg},
-                                   {"mode", "free"}, {"begin", 1500}, {"end", 1500 + 50 + 120 + 1}, {"warmup", 50}}));
-    ASSERT_EQ(tf["state"], "succeeded") << tf.dump();
-    ASSERT_EQ(fr["state"], "succeeded") << fr.dump();
-    EXPECT_EQ(tf["metrics"]["nmse"].get<double>(), e["metrics"]["one_step_nmse"]["per_seed"][0].get<double>()) << e.dump();
-    EXPECT_EQ(fr["metrics"]["nmse"].get<double>(), e["metrics"]["free_run_nmse"]["per_seed"][0].get<double>()) << e.dump();
-    EXPECT_EQ(fr["metrics"]["samples"].get<int>(), 120);
+    const std::string model = train_by_hand(s, mg, res);
+    const Json tf = evaluate_by_hand(s, mg, model, "teacher_forced");
+    const Json fr = evaluate_by_hand(s, mg, model, "free", 1500 + 50 + 120 + 1);
+    EXPECT_EQ(tf["nmse"].get<double>(), e["metrics"]["one_step_nmse"]["per_seed"][0].get<double>()) << e.dump();
+    EXPECT_EQ(fr["nmse"].get<double>(), e["metrics"]["free_run_nmse"]["per_seed"][0].get<double>()) << e.dump();
+    EXPECT_EQ(fr["samples"].get<int>(), 120);
     // the task's valid time, which a free evaluate on a task dataset reports
-    EXPECT_EQ(fr["metrics"]["task"]["valid_time"]["rows"].get<double>(),
+    EXPECT_EQ(fr["task"]["valid_time"]["rows"].get<double>(),
               e["metrics"]["free_run_valid_time"]["per_seed"][0].get<double>()) << fr.dump();
     EXPECT_EQ(e["nmse"]["score"], "free_run_nmse");
   }
@@ -502,12 +506,8 @@ TEST(Sweeps, FixedLambdaIsSweptAndBatchedByLambda) {
   const Json& e = board[3];
   Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"spectral_radius", e["params"]["spectral_radius"]},
               {"leak_rate", e["params"]["leak_rate"]}};
-  Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
-                                {"reservoir", res}, {"washout", 50}, {"end", 1500},
-                                {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", e["params"]["readout.ridge.lambda"]}}}}}}));
-  Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
-                                 {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
-  EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
+  const Json ev = evaluate_by_hand(s, mg, train_by_hand(s, mg, res, e["params"]["readout.ridge.lambda"]), "free");
+  EXPECT_EQ(ev["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
   body["batch_points"] = 1;
   Json job1 = s.wait_for(s.submit(body));
   EXPECT_EQ(without_wall_time(s.get_json("/v1/jobs/" + job1["id"].get<std::string>() + "/result")["leaderboard"]),
@@ -563,13 +563,8 @@ TEST(Sweeps, LawsAreSweptByName) {
     seen.insert(e["params"]["distribution"].get<std::string>() + "/" + e["params"]["feedback_weights.kind"].get<std::string>());
     Json res = {{"size", 40}, {"seed", 3}, {"feedback", true}, {"distribution", e["params"]["distribution"]},
                 {"feedback_weights", {{"kind", e["params"]["feedback_weights.kind"]}}}};
-    Json t = s.wait_for(s.submit({{"kind", "train"}, {"dataset", mg}, {"inputs", Json::array()}, {"outputs", {"x"}},
-                                  {"reservoir", res}, {"washout", 50}, {"end", 1500},
-                                  {"readout", {{"cv", nullptr}, {"ridge", {{"lambda", 1e-6}}}}}}));
-    ASSERT_EQ(t["state"], "succeeded") << t.dump();
-    Json ev = s.wait_for(s.submit({{"kind", "evaluate"}, {"model", t["metrics"]["model"]}, {"dataset", mg}, {"mode", "free"},
-                                   {"begin", 1500}, {"end", 1900}, {"warmup", 50}}));
-    EXPECT_EQ(ev["metrics"]["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
+    const Json ev = evaluate_by_hand(s, mg, train_by_hand(s, mg, res), "free");
+    EXPECT_EQ(ev["nmse"].get<double>(), e["nmse_per_seed"][0].get<double>()) << e.dump();
   }
   EXPECT_EQ(seen.size(), 4u);
 }
