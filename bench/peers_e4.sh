@@ -26,22 +26,11 @@ PY=/usr/bin/python3
 for f in reservoirpy-0.4.2.tar.gz joblib-1.5.3.tar.gz drivers/rpy04_bench.py drivers/np_esn.py; do
   [ -e "$PEERS/$f" ] || { echo "peers_e4: $PEERS/$f missing" >&2; exit 2; }
 done
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-tar -xzf "$PEERS/reservoirpy-0.4.2.tar.gz" -C "$TMP"
-tar -xzf "$PEERS/joblib-1.5.3.tar.gz" -C "$TMP"
-"$PY" -m compileall -q "$TMP" >/dev/null || true
-D=$(cd "$PEERS/drivers" && pwd)
-PP="$D/compat04:$D:$TMP"  # the tarballs hold the packages reservoirpy/ and joblib/
+HERE=$(cd "$(dirname "$0")" && pwd)
+. "$HERE/peers_lib.sh"
+peers_unpack
 
-timed() {  # name command...: prints "name seconds" (bash's microsecond clock)
-  local name=$1
-  shift
-  local t0=$EPOCHREALTIME
-  "$@" >"$TMP/$name.out" 2>&1 || { echo "peers_e4: $name failed:" >&2; tail -5 "$TMP/$name.out" >&2; exit 1; }
-  local t1=$EPOCHREALTIME
-  "$PY" -c "import sys; print(sys.argv[1], round(float(sys.argv[3]) - float(sys.argv[2]), 3))" "$name" "$t0" "$t1"
-}
+timed() { peers_timed "$1" "$TMP/$1.out" "${@:2}"; }  # name command...: "name seconds"
 
 : >"$TMP/times"
 for r in $(seq 1 "$ROUNDS"); do

@@ -67,13 +67,9 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 for f in reservoirpy-0.4.2.tar.gz joblib-1.5.3.tar.gz drivers/compat04/sitecustomize.py drivers/rpy04_compat.py; do
   [ -e "$PEERS/$f" ] || { echo "peers_sweep: $PEERS/$f missing" >&2; exit 2; }
 done
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-tar -xzf "$PEERS/reservoirpy-0.4.2.tar.gz" -C "$TMP"
-tar -xzf "$PEERS/joblib-1.5.3.tar.gz" -C "$TMP"
-"$PY" -m compileall -q "$TMP" >/dev/null || true
-D=$(cd "$PEERS/drivers" && pwd)
-PP="$D/compat04:$D:$TMP"  # the shim, then the tarballs' reservoirpy/ and joblib/
+
+. "$HERE/peers_lib.sh"
+peers_unpack
 
 DATA="$TMP/data"
 DS=$("$RCNAV" dataset task mackey_glass --length 6000 --seed 1 --data-dir "$DATA" | awk '{print $1; exit}')
@@ -111,14 +107,7 @@ fi
 TRIALS=$("$PY" -c "import json,sys; s=json.load(open(sys.argv[1])); import math; print(math.prod(len(v) for v in s['grid'].values()) * s['seeds'])" "$TMP/spec.json")
 echo "sweep: $TRIALS trials (grid $GRID, $SEEDS seeds), $ROUNDS rounds; $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
 
-timed() {  # name command...: prints "name seconds" (bash's microsecond clock), keeps the output
-  local name=$1
-  shift
-  local t0=$EPOCHREALTIME
-  "$@" >"$TMP/$name.out" 2>&1 || { echo "peers_sweep: $name failed:" >&2; tail -5 "$TMP/$name.out" >&2; exit 1; }
-  local t1=$EPOCHREALTIME
-  "$PY" -c "import sys; print(sys.argv[1], round(float(sys.argv[3]) - float(sys.argv[2]), 3))" "$name" "$t0" "$t1"
-}
+timed() { peers_timed "$1" "$TMP/$1.out" "${@:2}"; }  # name command...: "name seconds", the output kept
 
 : >"$TMP/times"
 for r in $(seq 1 "$ROUNDS"); do

@@ -66,13 +66,9 @@ SWEEP_FLAGS=()
 if [ "$QUICK" = 1 ]; then
   ROUNDS=1; REP_RCNAV=2; REP_RPY=2; SWEEP_FLAGS=(--quick)
 fi
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
-tar -xzf "$PEERS/reservoirpy-0.4.2.tar.gz" -C "$TMP"
-tar -xzf "$PEERS/joblib-1.5.3.tar.gz" -C "$TMP"
-"$PY" -m compileall -q "$TMP" "$HERE/python" "$HERE/peers" >/dev/null || true
-D=$(cd "$PEERS/drivers" && pwd)
-PP="$D/compat04:$D:$TMP"  # the shim, then the tarballs' reservoirpy/ and joblib/
+
+. "$HERE/peers_lib.sh"
+peers_unpack "$HERE/python" "$HERE/peers"
 
 # the series both fit benchmarks read, and the sweep's spec (its series in rcnav's dataset-file layout)
 PYTHONPATH="$RPP" "$PY" "$HERE/python/mg_fit_generate.py" --repeats 1 --save-series "$TMP/mg.npy" >"$TMP/probe.out"
@@ -80,14 +76,7 @@ PYTHONPATH="$RPP" "$PY" "$HERE/python/mg_sweep48.py" --write-spec "$TMP/sweep" -
 echo "python_peers: $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); rcnav from $RPP"
 echo "  fit + generate: N = 500, 10000 + 1000 steps ($REP_RCNAV / $REP_RPY repetitions per process); sweep: $(cut -d' ' -f2- "$TMP/spec.out"), N = $SIZE; $ROUNDS rounds"
 
-timed() {  # name round command...: prints "name seconds" (bash's microsecond clock), keeps the output
-  local name=$1 r=$2
-  shift 2
-  local t0=$EPOCHREALTIME
-  "$@" >"$TMP/$name.$r.out" 2>&1 || { echo "python_peers: $name failed:" >&2; tail -5 "$TMP/$name.$r.out" >&2; exit 1; }
-  local t1=$EPOCHREALTIME
-  "$PY" -c "import sys; print(sys.argv[1], sys.argv[2], round(float(sys.argv[4]) - float(sys.argv[3]), 3))" "$name" "$r" "$t0" "$t1"
-}
+timed() { peers_timed "$1 $2" "$TMP/$1.$2.out" "${@:3}"; }  # name round command...: "name round seconds"
 
 : >"$TMP/times"
 for r in $(seq 1 "$ROUNDS"); do
