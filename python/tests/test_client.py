@@ -134,9 +134,11 @@ def write_series(path: Path, rows: int = 600) -> Path:
 
 
 def long_sweep(dataset: str) -> Dict[str, Any]:
-    """A sweep of 2000 trials (several seconds on one thread), cancelled or timed out by the tests."""
+    """A sweep of 2000 trials of N = 200 (about 10 s on 2 threads, 5x the 2 s time limit of
+    token_server), cancelled or timed out by the tests. At N = 50 the batched sweep took 2.1 s and
+    sometimes finished inside that limit."""
     return {"kind": "sweep", "dataset": dataset, "inputs": [], "outputs": ["y"],
-            "reservoir": {"size": 50, "seed": 1, "feedback": True}, "washout": 50, "end": 1000,
+            "reservoir": {"size": 200, "seed": 1, "feedback": True}, "washout": 50, "end": 1000,
             "readout": {"cv": None},
             "grid": {"spectral_radius": {"from": 0.5, "to": 1.2, "num": 50},
                      "leak_rate": {"from": 0.1, "to": 1.0, "num": 40}}, "seeds": 1}
