@@ -18,6 +18,11 @@ PACKAGES=(
   # the fuzz and sanitizer runs (scripts/fuzz.sh, scripts/test_sanitizers.sh): clang 14 with
   # libFuzzer and the sanitizer runtimes, and ccache for their extra build directories
   clang libclang-rt-14-dev ccache
+  # scale-out (issue 16): Open MPI for `mpirun -np P rcnav sweep|reproduce` and the sweep launcher
+  libopenmpi-dev openmpi-bin
+  # the container image's build and run test (tests/container.sh): Podman with a base image made
+  # from Debian's mirror by debootstrap, run by runc (docker/README.md)
+  podman debootstrap runc
 )
 
 missing=()
