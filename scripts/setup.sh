@@ -4,26 +4,42 @@
 # packages that dpkg does not report as installed.
 set -euo pipefail
 
-PACKAGES=(
-  build-essential cmake ninja-build pkg-config git curl ca-certificates
+# Two groups, each package once. BUILD_PACKAGES: what building the `rcnav` program needs (and
+# nodejs for the web page's npm packages below). DEV_PACKAGES: the rest of a developer machine
+# and CI: the tests, benchmarks, Python package, browser test, fuzz/sanitizer runs, container test.
+# RCNAV_SETUP=build installs the first group only (the container image's build stage when it skips
+# the tests, docker/Dockerfile with RCNAV_SKIP_TESTS=1: the image is built by CI, whose tests
+# already ran outside it); unset or RCNAV_SETUP=all installs both.
+BUILD_PACKAGES=(
+  build-essential cmake ninja-build pkg-config ca-certificates
   libeigen3-dev libspectra-dev libopenblas-dev liblapacke-dev libsuitesparse-dev
   nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev zlib1g-dev libssl-dev
+  nodejs
+  # scale-out (issue 16): Open MPI for `mpirun -np P rcnav sweep|reproduce` and the sweep launcher
+  # (the build links it when found, so the image's rcnav has it too)
+  libopenmpi-dev openmpi-bin
+)
+DEV_PACKAGES=(
+  git curl
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
   # the Python package (python/): the engine bindings, their tests, pip install from the source
   pybind11-dev python3-dev python3-pytest python3-venv python3-pip
   # the peers' Python drivers of the side-by-side benchmarks (bench/peers_e4.sh)
   python3-dill python3-tqdm
-  chromium wrk nodejs
+  chromium wrk
   # the fuzz and sanitizer runs (scripts/fuzz.sh, scripts/test_sanitizers.sh): clang 14 with
   # libFuzzer and the sanitizer runtimes, and ccache for their extra build directories
   clang libclang-rt-14-dev ccache
-  # scale-out (issue 16): Open MPI for `mpirun -np P rcnav sweep|reproduce` and the sweep launcher
-  libopenmpi-dev openmpi-bin
   # the container image's build and run test (tests/container.sh): Podman with a base image made
   # from Debian's mirror by debootstrap, run by runc (docker/README.md)
   podman debootstrap runc
 )
+case "${RCNAV_SETUP:-all}" in
+  all) PACKAGES=("${BUILD_PACKAGES[@]}" "${DEV_PACKAGES[@]}") ;;
+  build) PACKAGES=("${BUILD_PACKAGES[@]}") ;;
+  *) echo "setup: RCNAV_SETUP is 'all' (default) or 'build', not '${RCNAV_SETUP}'" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${PACKAGES[@]}"; do
