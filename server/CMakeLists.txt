@@ -10,6 +10,10 @@ target_link_libraries(rcnav_server PUBLIC rcnav::exp rcnav::engine rcnav::sim Pk
 file(GLOB RCNAV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 add_executable(rcnav ${RCNAV_CLI_SOURCES})
 target_link_libraries(rcnav PRIVATE rcnav::server rcnav::exp rcnav::engine rcnav::sim)
+if(RCNAV_MPI)
+  target_link_libraries(rcnav PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(rcnav PRIVATE RCNAV_MPI)
+endif()
 # the web page `rcnav serve` serves by default: web/ in the build tree, the installed copy otherwise
 target_compile_definitions(rcnav PRIVATE RCNAV_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
   RCNAV_WEB_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}/${RCNAV_INSTALL_DATADIR}/web")

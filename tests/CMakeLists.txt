@@ -32,6 +32,12 @@ add_test(NAME server_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile.sh
 # a sweep's trials against an ESN written in plain numpy from the stored models (Debian's python3-numpy)
 add_test(NAME numpy_reference COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/numpy_reference.py $<TARGET_FILE:rcnav>)
 set_tests_properties(server_hostile PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# MPI runs (tests/mpi.sh): sweeps and reproductions on 2 ranks byte for byte against one process,
+# a failing and a killed rank, a resumed run; serial (2 ranks on the 2 cores)
+if(RCNAV_MPI)
+  add_test(NAME mpi_runs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi.sh $<TARGET_FILE:rcnav> ${CMAKE_CURRENT_BINARY_DIR}/mpi_runs)
+  set_tests_properties(mpi_runs PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+endif()
 find_program(RCNAV_NODE node)
 add_test(NAME web_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web_browser.sh $<TARGET_FILE:rcnav> "${RCNAV_NODE}")
 set_tests_properties(web_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)

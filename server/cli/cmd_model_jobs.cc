@@ -2,6 +2,7 @@
 // run in this process against a data directory (rcnav/server/local_jobs.h), on a dataset id or
 // a file of the user's own (imported first, as `rcnav dataset import` does).
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include "progress.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
+#include "launched_farm.h"
 #include "rcnav/server/local_jobs.h"
 
 namespace {
@@ -204,7 +206,9 @@ RCNAV_COMMAND(dream, "let a stored model with feedback generate from a dataset's
 namespace {
 
 const std::string kSweepUsage = std::string(
-    "usage: rcnav sweep CONFIG.json [--data DATA] [--out RESULT.json] [--top N] [--data-dir DIR]\n\n"
+    "usage: rcnav sweep CONFIG.json [--data DATA] [--out DIR | --out RESULT.json] [--top N] [--data-dir DIR]\n"
+    "       rcnav sweep --resume DIR [--data-dir DIR]\n"
+    "       mpirun -np P rcnav sweep CONFIG.json --out DIR ...     (over MPI ranks: docs/scaling.md)\n\n"
     "Runs a sweep job (docs/server.md, \"sweep\") from its request in CONFIG.json, e.g.\n"
     "  {\"kind\": \"sweep\", \"dataset\": \"ds_...\", \"inputs\": [], \"outputs\": [\"x\"],\n"
     "   \"reservoir\": {\"size\": 200, \"feedback\": true}, \"end\": 4000,\n"
@@ -216,28 +220,96 @@ const std::string kSweepUsage = std::string(
     "best rows (each score, mean ± std over the seeds; the first ranks) and the best point's\n"
     "stored model.\n\n"
     "  --top N           rows of the leaderboard printed (default 10)\n"
-    "  --out FILE        also write the whole result document\n") + kCommon;
+    "  --out RESULT.json also write the whole result document (as GET /v1/jobs/{id}/result)\n"
+    "  --out DIR         (a path not ending in .json) write the folder of a sweep run:\n"
+    "                      config.json   the request as run (the dataset by id)\n"
+    "                      journal.jsonl the finished batches, appended as they finish\n"
+    "                      result.json   the result document without the two numbers of this run\n"
+    "                                    alone (the stored model's id, each point's wall_seconds):\n"
+    "                                    the same bytes for any number of ranks and threads\n"
+    "                      model/        the best point's model (rcnav/esn/model_io.h)\n"
+    "                      run.json      the model's id in the store, the ranks, and each batch's\n"
+    "                                    rank and seconds\n"
+    "  --resume DIR      go on with an interrupted `--out DIR` run: its finished batches are taken\n"
+    "                    from DIR/journal.jsonl, the rest computed; the same final bytes\n") + kCommon;
+
+// "...json": the result document alone; anything else: the folder of a sweep run
+bool is_json_path(const std::string& p) { return p.size() >= 5 && p.compare(p.size() - 5, 5, ".json") == 0; }
+
+void write_text_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  f.close();
+  if (!f) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot write " + path.string());
+}
+
+// The sweep's result without what only this run has (the stored model's id, wall seconds):
+// result.json of a `--out DIR` run; the rest is returned for run.json.
+Json split_run_facts(Json& result) {
+  Json facts = Json::object();
+  Json& best = result["metrics"]["best"];
+  if (best.is_object() && best.contains("model")) {
+    facts["model"] = best["model"];
+    best.erase("model");
+  }
+  Json seconds = Json::object();
+  for (Json& e : result["leaderboard"]) {
+    seconds[std::to_string(e["point"].get<long long>())] = e["cost"]["wall_seconds"];
+    e["cost"].erase("wall_seconds");
+  }
+  facts["point_wall_seconds"] = seconds;
+  return facts;
+}
 
 int run_sweep(rcnav::cli::Args& args) {
+  namespace fs = std::filesystem;
   Run r = common(args);
   rcnav::server::LocalJob job;
   job.data = args.str("data", "");
-  const std::string out = args.str("out", "");
+  const std::string resume = args.str("resume", "");
+  const std::string out = args.str("out", resume);
   const long long top = args.integer("top", 10);
   args.finish();
-  if (args.positional().size() != 1) throw Error("CONFIG", "give one JSON file with the sweep request");
-  std::ifstream f(args.positional()[0]);
-  if (!f) throw Error(rcnav::ErrorCode::kNotFound, "CONFIG", "cannot open " + args.positional()[0]);
+  if (!resume.empty() && out != resume) throw Error("--out", "a resumed run writes to its own folder (--resume DIR)");
+  rcnav::Farm* farm = rcnav::cli::launched_farm();
+  rcnav::ExecutionContext ctx(r.threads);
+  if (farm && !farm->coordinator()) {  // another rank: its share of the batches, nothing printed
+    rcnav::server::serve_local_job(*farm, ctx);
+    return 0;
+  }
+  const bool folder = !out.empty() && !is_json_path(out);
+  if (!resume.empty()) {
+    if (args.positional().size() > 1) throw Error("CONFIG", "give at most one JSON file with the sweep request");
+    if (!job.data.empty()) throw Error("--data", "a resumed run takes its dataset from DIR/config.json");
+  } else if (args.positional().size() != 1) {
+    throw Error("CONFIG", "give one JSON file with the sweep request");
+  }
+  const std::string config = args.positional().empty() ? (fs::path(resume) / "config.json").string() : args.positional()[0];
+  std::ifstream f(config);
+  if (!f) throw Error(rcnav::ErrorCode::kNotFound, "CONFIG", "cannot open " + config);
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   job.body = rcnav::parse_json(text, "CONFIG");
   if (!job.body.is_object()) throw Error("CONFIG", "expected a JSON object (a sweep request)");
   if (!job.body.contains("kind")) job.body["kind"] = "sweep";
   if (job.body["kind"] != "sweep") throw Error("CONFIG.kind", "must be \"sweep\"");
-  rcnav::ExecutionContext ctx(r.threads);
+  if (farm && !folder) throw Error("--out", "an MPI run writes a folder: give --out DIR");
+  if (folder) {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot create " + out + ": " + ec.message());
+    job.journal = (fs::path(out) / "journal.jsonl").string();
+    job.resume = !resume.empty();
+  }
+  job.farm = farm;
+  const auto t0 = std::chrono::steady_clock::now();
   rcnav::cli::ProgressLine progress(!r.quiet);
-  auto res = rcnav::server::run_local_job(r.dir, std::move(job), ctx,
-                                          [&](std::string_view stage, double x) { progress.update(stage, x); });
+  auto res = rcnav::server::run_local_job(r.dir, std::move(job), ctx, [&](std::string_view stage, double x) {
+    progress.update(stage, x);
+  }, {}, folder && resume.empty() ? std::function<void(const Json&)>([&](const Json& body) {
+    write_text_file(fs::path(out) / "config.json", rcnav::dump_json(body) + "\n");
+  }) : nullptr);
   progress.finish();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (res.imported) std::printf("dataset %s imported\n", res.dataset.c_str());
   // one column per score (mean ± std over the seeds), then the point's parameters
   const Json& scores = res.metrics.at("scores");
@@ -259,7 +331,28 @@ int run_sweep(rcnav::cli::Args& args) {
   }
   const Json& best = res.metrics.at("best");
   if (!best.is_null()) std::printf("best model: %s\n", best["model"].get<std::string>().c_str());
-  write_result(out, res.result);
+  if (!folder) {
+    write_result(out, res.result);
+    return 0;
+  }
+  Json result = res.result;
+  Json facts = split_run_facts(result);
+  write_text_file(fs::path(out) / "result.json", rcnav::dump_json(result) + "\n");
+  std::error_code ec;
+  fs::remove_all(fs::path(out) / "model", ec);
+  if (facts.contains("model")) {
+    fs::copy(rcnav::server::local_model_path(r.dir, facts["model"].get<std::string>()), fs::path(out) / "model",
+             fs::copy_options::recursive, ec);
+    if (ec) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot copy the best model into " + out + ": " + ec.message());
+  }
+  Json units = Json::array();
+  for (const rcnav::UnitRecord& u : res.units) units.push_back({{"unit", u.unit}, {"rank", u.rank}, {"seconds", u.seconds}});
+  facts["ranks"] = farm ? farm->ranks() : 1;
+  facts["threads_per_rank"] = ctx.threads();
+  facts["wall_seconds"] = wall;
+  facts["units"] = units;  // in the order they finished; rank -1: taken from the journal
+  write_text_file(fs::path(out) / "run.json", rcnav::dump_json(facts) + "\n");
+  std::printf("sweep run: %s (result.json, model/, run.json)\n", out.c_str());
   return 0;
 }
 

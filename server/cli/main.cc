@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "command.h"
+#include "launched_farm.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/memory.h"
 #include "rcnav/sim/environment.h"
@@ -147,14 +148,20 @@ int main(int argc, char** argv) {
       return 0;
     }
   }
+  // under mpirun, an error on any rank ends every rank (none waits for one that stopped)
+  auto fail = [](const char* what) {
+    rcnav::Farm* f = active_farm();
+    if (f && f->ranks() > 1) {
+      std::fprintf(stderr, "error (rank %d of %d): %s\n", f->rank(), f->ranks(), what);
+      f->abort(1);
+    }
+    std::fprintf(stderr, "error: %s\n", what);
+    return 1;
+  };
   try {
     Args args(rest);
     return it->second.run(args);
-  } catch (const rcnav::Error& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
+    return fail(e.what());
   }
 }

@@ -1,7 +1,10 @@
 // A job request run in this process against a data directory (rcnav/server/local_jobs.h).
 #include "rcnav/server/local_jobs.h"
 
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "rcnav/core/error.h"
 #include "rcnav/server/job_kinds.h"
@@ -9,8 +12,21 @@
 
 namespace rcnav::server {
 
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::uint8_t> read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorCode::kIo, "dataset", "cannot read " + path);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
 LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, ExecutionContext& ctx,
-                             const std::function<void(std::string_view, double)>& progress, const Limits& limits) {
+                             const std::function<void(std::string_view, double)>& progress, const Limits& limits,
+                             const std::function<void(const Json&)>& on_request) {
   DataDirLock lock(data_dir);
   Store store(data_dir);
   LocalJobResult out;
@@ -31,19 +47,73 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
     }
     job.body["dataset"] = out.dataset;
   }
+  if (job.farm && job.farm->ranks() > 1) {
+    // the request and its dataset (row and file) for the other ranks (serve_local_job)
+    Json doc = {{"request", job.body}};
+    const std::string id = job.body.value("dataset", "");
+    if (auto rec = store.get_artifact("datasets", id)) {
+      doc["dataset"] = {{"id", rec->id}, {"job_id", rec->job_id}, {"created_at", rec->created_at}, {"meta", rec->meta},
+                        {"file", Json::binary(read_bytes(store.dataset_path(id)))}};
+    }
+    job.farm->share(doc);
+  }
   PreparedJob p = prepare_job(job.body, limits, store);
+  if (on_request) on_request(job.body);
   std::atomic<bool> cancel{false};
+  Farm here;
   JobEnv env;
   env.store = &store;
   env.ctx = &ctx;
   env.cancel = &cancel;
   env.progress = progress;
   env.job_id = new_id("cli");
+  env.farm = job.farm ? job.farm : &here;
+  env.journal = job.journal;
+  env.resume = job.resume;
   JobOutput o = p.request->run(env);
   out.job_id = env.job_id;
+  out.units = env.farm->records();
   out.metrics = o.metrics;
   out.result = o.result;
   return out;
+}
+
+void serve_local_job(Farm& farm, ExecutionContext& ctx, const Limits& limits) {
+  Json doc;
+  farm.share(doc);
+  std::error_code ec;
+  const fs::path base = fs::temp_directory_path(ec);
+  std::string tmpl = ((ec ? fs::path("/tmp") : base) / "rcnav-rank-XXXXXX").string();
+  if (!mkdtemp(tmpl.data()))
+    throw Error(ErrorCode::kIo, "TMPDIR", "rank " + std::to_string(farm.rank()) + " cannot make a temporary folder " + tmpl);
+  struct Remove {
+    std::string dir;
+    ~Remove() {
+      std::error_code e;
+      fs::remove_all(dir, e);
+    }
+  } remove{tmpl};
+  Store store(tmpl);
+  if (doc.contains("dataset")) {
+    const Json& d = doc["dataset"];
+    const std::string id = d["id"].get<std::string>();
+    const auto& bytes = d["file"].get_binary();
+    store.write_file(store.dataset_path(id), [&](const std::string& tmp) {
+      std::ofstream out(tmp, std::ios::binary);
+      out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      if (!out) throw Error(ErrorCode::kIo, "TMPDIR", "rank " + std::to_string(farm.rank()) + " cannot write " + tmp);
+    });
+    store.insert_artifact("datasets", {id, d["job_id"].get<std::string>(), d["created_at"].get<double>(), d["meta"]});
+  }
+  PreparedJob p = prepare_job(doc["request"], limits, store);
+  std::atomic<bool> cancel{false};
+  JobEnv env;
+  env.store = &store;
+  env.ctx = &ctx;
+  env.cancel = &cancel;
+  env.job_id = "rank";
+  env.farm = &farm;
+  p.request->run(env);
 }
 
 std::string local_model_path(const std::string& data_dir, const std::string& model_id) {

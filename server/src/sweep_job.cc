@@ -14,6 +14,7 @@
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/tasks.h"
 #include "rcnav/esn/trainer.h"
+#include "rcnav/core/farm.h"
 #include "rcnav/server/job_configs.h"
 
 namespace rcnav::server {
@@ -465,20 +466,45 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   if (free) add_runs(esn::RunMode::kFree, c.horizon > 0);
   const std::size_t free_first = one_step ? S : 0;
   const std::int64_t P = c.points(), trials = P * c.seeds;
-  std::map<esn::UnscaledKey, double> radius;  // each seed's Wres radius, once per shape
+  // the reservoirs of a batch, in parallel: first one per shape not seen yet (its radius
+  // computed), then the rest with each seed's Wres radius computed once per shape (per process)
+  std::map<esn::UnscaledKey, double> radius;
+  auto build_batch = [&](const std::vector<esn::ReservoirParams>& params) {
+    const std::size_t K = params.size();
+    std::vector<esn::Reservoir> res(K);
+    std::vector<std::size_t> first, rest;
+    std::map<esn::UnscaledKey, std::size_t> claimed;
+    for (std::size_t k = 0; k < K; ++k) {
+      const esn::UnscaledKey key(params[k]);
+      if (radius.count(key) || claimed.count(key)) rest.push_back(k);
+      else claimed[key] = k, first.push_back(k);
+    }
+    env.ctx->parallel_for(first.size(), [&](std::size_t i) { res[first[i]] = esn::build_reservoir(params[first[i]]); });
+    for (std::size_t k : first) radius[esn::UnscaledKey(params[k])] = res[k].unscaled_radius;
+    env.ctx->parallel_for(rest.size(), [&](std::size_t i) {
+      const std::size_t k = rest[i];
+      res[k] = esn::build_reservoir(params[k], radius.at(esn::UnscaledKey(params[k])));
+    });
+    return res;
+  };
   Json board = Json::array();
   const std::string& rank_by = c.scores.front();
-  double best = std::numeric_limits<double>::quiet_NaN();
-  std::int64_t best_point = -1;
-  std::optional<esn::Model> best_model;
-  // the best point: the best mean of the ranking score, ties to the lower point (the same for any batching)
-  auto better = [&](double x, std::int64_t p) {
-    if (!std::isfinite(x)) return false;
-    if (!std::isfinite(best)) return true;
-    if (x == best) return p < best_point;
-    return higher_is_better(rank_by) ? x > best : x < best;
-  };
-  // the batches: the points of one readout λ (in the order λ first appears), batch_points at a time
+  // the batches: the points of one readout λ (in the order λ first appears), batch_points at a
+  // time; over several MPI ranks (and no batch_points asked for) smaller, so that each rank has
+  // about four to take (the numbers do not depend on the batching)
+  Farm here;
+  Farm& farm = env.farm ? *env.farm : here;
+  // (a resumed run keeps the split of the run it resumes, over any number of ranks)
+  Json split = farm.ranks() > 1 && c.batch_points_request == 0 ? farm.ranks() : 1;
+  if (farm.coordinator() && env.resume && !env.journal.empty()) {
+    const Json head = UnitJournal::header_of(env.journal);
+    if (head.contains("ranks_split") && head["ranks_split"].is_number_integer()) split = head["ranks_split"];
+  }
+  farm.share(split);
+  const int split_ranks = std::max(1, split.get<int>());
+  std::size_t per_batch = static_cast<std::size_t>(c.batch_points);
+  if (split_ranks > 1)
+    per_batch = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(static_cast<double>(P) / (4.0 * split_ranks))), 1, per_batch);
   std::vector<std::vector<std::int64_t>> batches;
   {
     std::vector<std::pair<double, std::vector<std::int64_t>>> by_lambda;
@@ -489,18 +515,26 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       else it->second.push_back(p);
     }
     for (const auto& [lam, pts] : by_lambda)
-      for (std::size_t i = 0; i < pts.size(); i += static_cast<std::size_t>(c.batch_points))
+      for (std::size_t i = 0; i < pts.size(); i += per_batch)
         batches.emplace_back(pts.begin() + static_cast<std::ptrdiff_t>(i),
-                             pts.begin() + static_cast<std::ptrdiff_t>(std::min(pts.size(), i + static_cast<std::size_t>(c.batch_points))));
+                             pts.begin() + static_cast<std::ptrdiff_t>(std::min(pts.size(), i + per_batch)));
   }
-  std::int64_t done = 0;
-  for (const std::vector<std::int64_t>& batch : batches) {
+  // the units handed out (to MPI ranks, or run here one after the other): one batch each
+  std::vector<FarmUnit> units;
+  for (std::size_t bi = 0; bi < batches.size(); ++bi) {
+    const std::vector<std::int64_t>& batch = batches[bi];
+    double cost = 0;
+    for (std::int64_t p : batch) cost += c.params(p, 0).size;
+    units.push_back({"batch " + std::to_string(bi) + ": " + std::to_string(batch.size()) + " points from point " +
+                         std::to_string(batch.front()),
+                     cost * c.seeds});
+  }
+  // one batch: its points' leaderboard entries (the same numbers whatever the batching)
+  auto compute = [&](std::size_t bi) -> Json {
+    const std::vector<std::int64_t>& batch = batches[bi];
     env.check_cancel();
     const esn::TrainOptions readout = c.readout(batch.front());
     const std::int64_t np = static_cast<std::int64_t>(batch.size());
-    env.report("trials " + std::to_string(done * c.seeds + 1) + "-" + std::to_string((done + np) * c.seeds) + " of " +
-                   std::to_string(trials),
-               0.02 + 0.93 * static_cast<double>(done) / static_cast<double>(P));
     const auto t0 = Clock::now();
     const std::size_t K = static_cast<std::size_t>(np * c.seeds);
     std::vector<esn::ReservoirParams> params(K);
@@ -510,23 +544,7 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       const int s = static_cast<int>(k % static_cast<std::size_t>(c.seeds));
       params[k] = c.params(batch[i], s, s == 0 ? &values[i] : nullptr);
     }
-    // the reservoirs, in parallel: first one per shape not seen yet (its radius computed), then the rest
-    std::vector<esn::Reservoir> res(K);
-    std::vector<std::size_t> first, rest;
-    {
-      std::map<esn::UnscaledKey, std::size_t> claimed;
-      for (std::size_t k = 0; k < K; ++k) {
-        const esn::UnscaledKey key(params[k]);
-        if (radius.count(key) || claimed.count(key)) rest.push_back(k);
-        else claimed[key] = k, first.push_back(k);
-      }
-    }
-    env.ctx->parallel_for(first.size(), [&](std::size_t i) { res[first[i]] = esn::build_reservoir(params[first[i]]); });
-    for (std::size_t k : first) radius[esn::UnscaledKey(params[k])] = res[k].unscaled_radius;
-    env.ctx->parallel_for(rest.size(), [&](std::size_t i) {
-      const std::size_t k = rest[i];
-      res[k] = esn::build_reservoir(params[k], radius.at(esn::UnscaledKey(params[k])));
-    });
+    std::vector<esn::Reservoir> res = build_batch(params);
     env.check_cancel();
     std::vector<const esn::Reservoir*> ptrs;
     for (const auto& r : res) ptrs.push_back(&r);
@@ -561,15 +579,16 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     double batch_units = 0;
     for (const auto& pr : params) batch_units += pr.size;
+    Json entries = Json::array();
     for (std::size_t i = 0; i < batch.size(); ++i) {
       const std::int64_t p = batch[i];
       std::map<std::string, std::vector<double>> per_seed;
       std::vector<double> lambdas;
       Json failures = Json::array();
-      double units = 0;
+      double units_p = 0;
       for (int s = 0; s < c.seeds; ++s) {
         const std::size_t k = i * static_cast<std::size_t>(c.seeds) + static_cast<std::size_t>(s);
-        units += params[k].size;
+        units_p += params[k].size;
         if (!failure[k].empty()) {
           for (const std::string& sc : c.scores) per_seed[sc].push_back(std::numeric_limits<double>::quiet_NaN());
           lambdas.push_back(std::numeric_limits<double>::quiet_NaN());
@@ -606,8 +625,8 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       Json entry = {{"point", p}, {"params", values[i]}, {"metrics", metrics},
                     {"lambda_per_seed", lambdas},
                     {"cost", {{"reservoir_steps", static_cast<std::int64_t>(c.seeds) * (seq.length + test_steps)},
-                              {"unit_steps", units * static_cast<double>(seq.length + test_steps)},
-                              {"wall_seconds", seconds * units / batch_units}}}};
+                              {"unit_steps", units_p * static_cast<double>(seq.length + test_steps)},
+                              {"wall_seconds", seconds * units_p / batch_units}}}};
       if (!failures.empty()) entry["failures"] = failures;  // seeds whose training failed (scored non-finite)
       // "nmse": the first NMSE score (the one the CLI prints)
       for (const std::string& sc : c.scores)
@@ -616,23 +635,47 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
           entry["nmse_per_seed"] = metrics[sc]["per_seed"];
           break;
         }
-      const double m = stats(per_seed[rank_by]).mean;
-      if (better(m, p)) {
-        best = m;
-        best_point = p;
-        const std::size_t k0 = i * static_cast<std::size_t>(c.seeds);
-        best_model = esn::Model{std::move(res[k0]), tr[k0].readout, {}, {}};
-      }
-      board.push_back(std::move(entry));
+      entries.push_back(std::move(entry));
     }
-    done += np;
+    return entries;
+  };
+  std::int64_t done = 0;
+  auto finished = [&](std::size_t bi, Json entries, const UnitRecord&) {
+    for (Json& e : entries) board.push_back(std::move(e));
+    done += static_cast<std::int64_t>(batches[bi].size());
+    env.report("trials: " + std::to_string(done * c.seeds) + " of " + std::to_string(trials) + " done",
+               0.02 + 0.93 * static_cast<double>(done) / static_cast<double>(P));
     // the leaderboard so far, readable while the sweep runs (GET /v1/jobs/{id}/partial)
     Json partial = board;
     sort_board(partial, rank_by);
     env.publish({{"kind", "sweep"}, {"partial", true}, {"trials_done", done * c.seeds}, {"trials", trials},
                  {"scores", c.scores}, {"leaderboard", partial}});
+  };
+  env.report("trials: 0 of " + std::to_string(trials) + " done", 0.02);
+  std::unique_ptr<UnitJournal> journal;
+  if (farm.coordinator() && !env.journal.empty()) {
+    Json labels = Json::array();
+    for (const FarmUnit& u : units) labels.push_back(u.label);
+    journal = std::make_unique<UnitJournal>(env.journal, Json{{"kind", "sweep"}, {"request", c.to_json()}, {"ranks_split", split_ranks}, {"units", labels}},
+                                            env.resume);
   }
+  run_units(farm, journal.get(), units, compute, finished);
+  if (!farm.coordinator()) return {};
+  // the best point (the board's first: the best mean of the ranking score, ties to the lower
+  // point) trained again alone, the same bits as in its batch, as the stored model
   sort_board(board, rank_by);
+  std::int64_t best_point = -1;
+  double best = std::numeric_limits<double>::quiet_NaN();
+  std::optional<esn::Model> best_model;
+  if (!board.empty() && !board[0]["metrics"][rank_by]["mean"].is_null()) {
+    best_point = board[0]["point"].get<std::int64_t>();
+    best = board[0]["metrics"][rank_by]["mean"].get<double>();
+    std::vector<esn::Reservoir> one = build_batch({c.params(best_point, 0)});
+    esn::TrainOptions opts = c.readout(best_point);
+    opts.cancel = env.cancel;
+    esn::TrainedReadout t = esn::train(*env.ctx, {&one[0]}, runs, opts).at(0);
+    best_model = esn::Model{std::move(one[0]), t.readout, {}, {}};
+  }
   env.report("store", 0.97);
   JobOutput out;
   Json best_json = Json();

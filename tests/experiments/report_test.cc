@@ -37,10 +37,16 @@ TEST(Reproduce, WritesReportFiguresAndResultsEqualToSeparateRuns) {
   std::string md = slurp(dir / "REPORT.md");
   EXPECT_NE(md.find("## localisation_e4"), std::string::npos);
   EXPECT_NE(md.find("## map_e4_targets_colour"), std::string::npos);
-  EXPECT_NE(md.find("Whole reproduction"), std::string::npos);
+  // the numbers only: this run's times are in TIMINGS.md and timings.json
+  EXPECT_EQ(md.find("Whole reproduction"), std::string::npos);
+  EXPECT_NE(slurp(dir / "TIMINGS.md").find("Whole reproduction"), std::string::npos);
+  EXPECT_TRUE(parse_json(slurp(dir / "timings.json"))["experiments"]["localisation_e4"]["timings"].contains("total_s"));
   for (const auto& r : results) {
     std::string name = r["name"].get<std::string>();
     EXPECT_TRUE(fs::exists(dir / "results" / (name + ".json")));
+    const Json stored = parse_json(slurp(dir / "results" / (name + ".json")));
+    EXPECT_FALSE(stored.contains("timings")) << name;
+    EXPECT_EQ(stored["metrics"], r["metrics"]) << name;
     // every figure the report links exists
     for (const auto& [stem, svg] : find_kind(r["kind"].get<std::string>()).figures(r)) {
       fs::path f = dir / "figures" / (name + "_" + stem + ".svg");

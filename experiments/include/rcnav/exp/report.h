@@ -1,16 +1,20 @@
 // rcnav/exp/report.h — `rcnav reproduce`: run every preset and write the reproduction report.
 //
 // Writes into a folder:
-//   REPORT.md                 every experiment's table next to the paper's numbers, the figures,
-//                             the per-experiment timings and the total time on this machine
-//   results/<name>.json       the full result documents (metrics, per-run values, arrays)
+//   REPORT.md                 every experiment's table next to the paper's numbers, the figures
+//   results/<name>.json       the full result documents (metrics, per-run values, arrays) without
+//                             their timings and thread count
 //   figures/<name>_<fig>.svg  the figures the report embeds
+//   TIMINGS.md, timings.json  this run's times: per experiment (and its MPI rank), the whole
+//   journal.jsonl             (with a journal) the finished experiments, for --resume
+// REPORT.md, results/ and figures/ are the same bytes for any number of threads and MPI ranks.
 #pragma once
 
 #include <functional>
 #include <string>
 #include <vector>
 
+#include "rcnav/core/farm.h"
 #include "rcnav/exp/experiment.h"
 
 namespace rcnav::exp {
@@ -22,16 +26,25 @@ struct ReproduceOptions {
   int max_runs = 0;                 // > 0: cap every experiment's "runs" (a quicker, smaller reproduction)
   // called with the parsed experiments before any of them runs (the CLI prints their estimates)
   std::function<void(const std::vector<Experiment>&)> on_parsed;
+  // an MPI run (rcnav/core/farm.h): the experiments go over the ranks (every rank calls
+  // reproduce(); rank 0 writes the folder); null: this process, side by side
+  Farm* farm = nullptr;
+  std::string journal;  // the finished experiments, appended (empty: none)
+  bool resume = false;  // take the journal's finished experiments instead of running them
 };
 
-// Runs the experiments and writes the folder; returns the result documents. rc.progress receives
+// Runs the experiments and writes the folder; returns the result documents (on rank 0; empty on
+// the other ranks). rc.progress receives
 // "<name>: <stage>" with the fraction of the whole reproduction.
 std::vector<Json> reproduce(const ReproduceOptions& options, const RunContext& rc);
 
-// The Markdown report for finished results (also used by reproduce()).
-// cpu_seconds < 0: not reported.
-std::string report_markdown(const std::vector<Json>& results, double total_seconds, int threads,
-                            double cpu_seconds = -1.0);
+// The Markdown report for finished results (also used by reproduce()): numbers only.
+std::string report_markdown(const std::vector<Json>& results);
+
+// TIMINGS.md: the run's times (each result's "timings"), where each experiment ran (from[i].rank;
+// -1: the journal), the whole wall time; cpu_seconds < 0: not reported.
+std::string timings_markdown(const std::vector<Json>& results, double total_seconds, int threads, int ranks,
+                             double cpu_seconds, const std::vector<UnitRecord>& from);
 
 // The section "The paper's findings on our simulator": each qualitative finding of the paper the
 // issue lists, with the published and our numbers and a verdict computed from them, for the

@@ -29,6 +29,12 @@
 
 namespace rcnav::server {
 
+}  // namespace rcnav::server
+namespace rcnav {
+class Farm;
+}  // namespace rcnav
+namespace rcnav::server {
+
 // What a running job may use.
 struct JobEnv {
   Store* store = nullptr;
@@ -41,6 +47,12 @@ struct JobEnv {
 
   // a running job's partial result so far (a sweep's leaderboard): GET /v1/jobs/{id}/partial
   std::function<void(const Json& doc)> partial;
+
+  // a sweep's units over the processes of an MPI run (rcnav/server/farm.h; null: this process
+  // alone), and the journal of its finished units (empty: none) — `rcnav sweep --out DIR`
+  Farm* farm = nullptr;
+  std::string journal;
+  bool resume = false;  // the journal's finished units are taken, not computed again
 
   void report(std::string_view stage, double f) const {
     if (progress) progress(stage, f);
