@@ -4,7 +4,9 @@
 #      (sweep: result.json and model/; reproduce: REPORT.md, results/, figures/);
 #   2. a rank whose unit throws ends the run with a message naming the rank and the unit;
 #   3. a rank that is killed ends the run (no hang) with the units in flight named, and the
-#      run resumed from its journal (--resume DIR) gives the same final bytes.
+#      run resumed from its journal (--resume DIR) gives the same final bytes;
+#   4. `rcnav serve --sweep-launcher 'mpirun -np 2'`: a sweep job's result equals the one-process
+#      run, its partial leaderboard shows while it runs, cancel ends the launched ranks.
 # usage: tests/mpi.sh RCNAV_BINARY WORK_DIR
 set -euo pipefail
 RCNAV=$1
@@ -78,6 +80,78 @@ set -e
 [ $rc -ne 0 ] && [ $rc -ne 124 ] || fail "a killed reproduction: exit code $rc"
 "${MPIRUN[@]}" "$RCNAV" reproduce --resume rep3 "${ONLY[@]}" --quiet --threads 1 > /dev/null
 same rep1 rep3 REPORT.md results figures
+
+echo "mpi test: the service hands sweep jobs to a two-rank launcher"
+mkdir srv && cp -r data/datasets data/rcnav.db srv/
+PORT=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$RCNAV" serve --data-dir srv --port "$PORT" --quiet --workers 1 \
+  --sweep-launcher "mpirun -np 2 --oversubscribe" > serve.log 2>&1 &
+SERVER=$!
+trap 'kill $SERVER 2>/dev/null || true' EXIT
+timeout 120 /usr/bin/python3 - "$PORT" "$WORK" <<'EOF' || { cat serve.log >&2; fail "the launched sweep jobs"; }
+import json, subprocess, sys, time, urllib.error, urllib.request
+port, work = sys.argv[1], sys.argv[2]
+base = f"http://127.0.0.1:{port}"
+def call(method, path, body=None):
+    req = urllib.request.Request(base + path, method=method, data=None if body is None else json.dumps(body).encode(),
+                                 headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+def wait(job, states, limit=100):
+    t0 = time.time()
+    while time.time() - t0 < limit:
+        st, j = call("GET", f"/v1/jobs/{job}")
+        if j["state"] in states:
+            return j
+        time.sleep(0.1)
+    raise SystemExit(f"job {job} not {states} after {limit} s: {j}")
+for _ in range(100):
+    try:
+        call("GET", "/healthz")
+        break
+    except Exception:
+        time.sleep(0.1)
+request = json.load(open("sweep.json"))
+st, j = call("POST", "/v1/jobs", request)
+assert st == 202, (st, j)
+done = wait(j["id"], ("succeeded", "failed"))
+assert done["state"] == "succeeded", done
+assert done["metrics"]["launched"]["ranks"] == 2, done["metrics"]
+st, res = call("GET", f"/v1/jobs/{j['id']}/result")
+model = res["metrics"]["best"].pop("model")
+assert call("GET", f"/v1/models/{model}")[0] == 200
+res["metrics"].pop("launched")
+res.pop("job", None)
+for e in res["leaderboard"]:
+    assert e["cost"].pop("wall_seconds") > 0
+assert res == json.load(open("one/result.json")), "the launched sweep differs from the one-process run"
+# cancel: a larger sweep, cancelled once its first batches are in; the launcher's processes end
+big = dict(request, reservoir={"size": 400, "feedback": True}, seeds=4,
+           grid={"spectral_radius": {"from": 0.5, "to": 1.2, "num": 10}, "leak_rate": {"from": 0.1, "to": 1, "num": 10}})
+st, j = call("POST", "/v1/jobs", big)
+assert st == 202, (st, j)
+t0 = time.time()
+while call("GET", f"/v1/jobs/{j['id']}/partial")[0] != 200:
+    assert time.time() - t0 < 60, "no partial leaderboard from the launched sweep"
+    time.sleep(0.1)
+st, part = call("GET", f"/v1/jobs/{j['id']}/partial")
+assert 0 < part["trials_done"] < part["trials"], part
+call("DELETE", f"/v1/jobs/{j['id']}")
+assert wait(j["id"], ("cancelled", "failed", "succeeded"), 30)["state"] == "cancelled"
+left = []
+for _ in range(100):
+    left = subprocess.run(["pgrep", "-f", f"{work}/srv/launched"], capture_output=True, text=True).stdout.split()
+    if not left:
+        break
+    time.sleep(0.1)
+assert not left, f"processes of the cancelled launch are left: {left}"
+print("mpi test: launched sweeps give the one-process result; cancel ends the ranks")
+EOF
+kill $SERVER 2>/dev/null && wait $SERVER 2>/dev/null || true
+trap - EXIT
 
 echo "mpi test: a resume of another request is refused"
 sed 's/"seeds": 2/"seeds": 3/' sweep.json > killed/config.json

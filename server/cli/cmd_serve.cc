@@ -63,6 +63,9 @@ const char* kUsage =
     "                       fails for good (default 3)\n"
     "  --min-free-disk B    new jobs get 507 while the data directory's device has fewer free bytes\n"
     "                       (default 1e8)\n"
+    "  --sweep-launcher CMD hand sweep jobs to CMD, which starts `rcnav sweep` over MPI ranks, e.g.\n"
+    "                       'mpirun -np 4 --hostfile H' or 'srun -N 4 --ntasks-per-node 1' (docs/scaling.md);\n"
+    "                       progress, partial results, cancel and the time limit work as in the worker\n"
     "  --quiet              no request / job log lines\n\n"
     "Bodies must be sent as 'Content-Type: application/json' (415 otherwise) with a Content-Length or\n"
     "chunked (411 otherwise). One server per data directory (locked; a second one exits naming the\n"
@@ -146,6 +149,13 @@ int serve_cmd(rcnav::cli::Args& args) {
   o.keep_alive_timeout_s = static_cast<int>(args.integer("keep-alive-timeout", o.keep_alive_timeout_s));
   o.allow_hosts = split_list(args.str("allow-host", ""));
   o.allow_origins = split_list(args.str("allow-origin", ""));
+  o.sweep_launcher = args.str("sweep-launcher", "");
+  {
+    std::error_code ec;
+    o.self_exe = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+    if (ec && !o.sweep_launcher.empty())
+      throw Error("--sweep-launcher", "cannot find this program's path (/proc/self/exe) to launch");
+  }
   bool quiet = args.flag("quiet");
   args.finish();
   if (!args.positional().empty()) throw Error(args.positional()[0], "unexpected argument");

@@ -347,6 +347,8 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
   env.job_id = a->rec.id;
   env.reservoir_steps = &reservoir_steps_;
   env.sim_steps = &sim_steps_;
+  env.sweep_launcher = opt_.sweep_launcher;
+  env.self_exe = opt_.self_exe;
   env.progress = [this, a](std::string_view stage, double f) {
     JobRecord snapshot;
     bool flush = false;

@@ -427,8 +427,14 @@ Cost SweepJob::cost() const {
   return c;
 }
 
+// launched_sweep.cc: the sweep run by `rcnav sweep` under the service's --sweep-launcher
+JobOutput run_launched_sweep(const SweepJob& c, const JobEnv& env, const std::vector<std::string>& scores,
+                             const std::function<void(Json&)>& sort);
+
 JobOutput run(const SweepJob& c, const JobEnv& env) {
   using Clock = std::chrono::steady_clock;
+  if (!env.sweep_launcher.empty() && !env.farm)
+    return run_launched_sweep(c, env, c.scores, [&](Json& board) { sort_board(board, c.scores.front()); });
   env.report("load", 0.0);
   const TrainJob& b = c.base;
   // one load of the rows both ranges need, two views of it

@@ -53,6 +53,8 @@ struct JobEnv {
   Farm* farm = nullptr;
   std::string journal;
   bool resume = false;  // the journal's finished units are taken, not computed again
+  // the service's --sweep-launcher (empty: none) and this program, which it launches
+  std::string sweep_launcher, self_exe;
 
   void report(std::string_view stage, double f) const {
     if (progress) progress(stage, f);

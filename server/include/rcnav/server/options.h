@@ -66,6 +66,10 @@ struct ServiceOptions {
   bool log_requests = true;        // one line per request on stderr
   bool log_jobs = true;            // one line per job transition on stderr
   Limits limits;
+  // a command line that runs `rcnav sweep` over MPI ranks (`mpirun -np 4 --hostfile H`, an
+  // `srun` line): sweep jobs are handed to it (docs/scaling.md); empty: they run in the worker
+  std::string sweep_launcher;
+  std::string self_exe;            // the rcnav program the launcher starts (/proc/self/exe)
 
   // throws rcnav::Error naming the option ("workers", "limits.max_steps", ...)
   void validate() const;
