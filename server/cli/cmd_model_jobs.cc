@@ -346,7 +346,7 @@ int run_sweep(rcnav::cli::Args& args) {
     if (ec) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot copy the best model into " + out + ": " + ec.message());
   }
   Json units = Json::array();
-  for (const rcnav::UnitRecord& u : res.units) units.push_back({{"unit", u.unit}, {"rank", u.rank}, {"seconds", u.seconds}});
+  for (const rcnav::UnitRecord& u : res.units) units.push_back({{"unit", u.unit}, {"rank", u.rank}, {"seconds", u.seconds}, {"message_bytes", u.bytes}});
   facts["ranks"] = farm ? farm->ranks() : 1;
   facts["threads_per_rank"] = ctx.threads();
   facts["wall_seconds"] = wall;

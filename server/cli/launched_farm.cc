@@ -249,7 +249,7 @@ class MpiFarm final : public Farm {
           local.detach();
           fail(0, l.unit, units, l.error);
         }
-        finished(l.unit, std::move(*l.result), {l.unit, 0, l.seconds});
+        finished(l.unit, std::move(*l.result), {l.unit, 0, l.seconds, 0});
       }
       if (stopped == size_ - 1 && local_done && mine.empty()) {
         std::lock_guard<std::mutex> lock(mu);
@@ -274,7 +274,7 @@ class MpiFarm final : public Farm {
         double secs;
         std::memcpy(&secs, b.data() + 8, 8);
         Json r = Json::from_cbor(b.begin() + 16, b.end());
-        finished(u, std::move(r), {u, from, secs});
+        finished(u, std::move(r), {u, from, secs, b.size()});
       }
       std::int64_t u;
       {

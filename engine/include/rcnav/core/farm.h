@@ -35,11 +35,13 @@ struct FarmUnit {
 };
 
 // Where a finished unit came from: the rank that computed it (-1: read back from the journal),
-// its compute time on that rank.
+// its compute time on that rank, and the bytes of the message that brought it to rank 0 (0 when
+// it did not cross processes).
 struct UnitRecord {
   std::size_t unit = 0;
   int rank = 0;
   double seconds = 0;
+  std::size_t bytes = 0;
 };
 
 using UnitCompute = std::function<Json(std::size_t unit)>;
