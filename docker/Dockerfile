@@ -22,7 +22,7 @@ COPY scripts/setup.sh scripts/setup.sh
 COPY web/package.json web/package-lock.json web/
 # without the tests only what building the rcnav program needs (RCNAV_SETUP=build, scripts/setup.sh)
 RUN if [ "$RCNAV_SKIP_TESTS" = 1 ]; then export RCNAV_SETUP=build; fi \
-    && apt-get update -qq && bash scripts/setup.sh && rm -rf /var/lib/apt/lists/*
+    && apt-get update -qq && bash scripts/setup.sh && apt-get clean && rm -rf /var/lib/apt/lists/*
 COPY . .
 # a generic x86-64 build (the image may run on another CPU than the one that built it); without the
 # tests only the rcnav executable (no test suites, Python module or benchmarks)
@@ -46,7 +46,7 @@ FROM debian:12-slim AS runtime
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
       libopenblas0-pthread liblapacke libcholmod3 libsqlite3-0 libcpp-httplib0.11 zlib1g libssl3 \
       libbrotli1 libgomp1 libopenmpi3 openmpi-bin ca-certificates curl \
-    && rm -rf /var/lib/apt/lists/* \
+    && apt-get clean && rm -rf /var/lib/apt/lists/* \
     && useradd --system --home /data --shell /usr/sbin/nologin rcnav \
     && mkdir -p /data && chown rcnav /data
 COPY --from=build /src/build/server/rcnav /usr/local/bin/rcnav

@@ -8,7 +8,8 @@
 #      and the host's CA bundle for npm behind a TLS-intercepting proxy;
 #   3. run with runc and host networking, the server bound to 127.0.0.1 on a free port;
 #      /healthz, the bundled data, a simulate job and a train job on a task dataset whose result's
-#      train_nmse is checked against the tutorial's number; SIGTERM must stop it within its grace.
+#      train_nmse is checked against the tutorial's number; with MPI, a 2-rank sweep inside it;
+#      SIGTERM must stop it within its grace.
 #
 # Every wait is bounded; the container and the temporary files are removed on exit. Prints the
 # base image time, the build time and the image size; non-zero with the reason (and the
@@ -101,7 +102,16 @@ Suites: bookworm-security
 Components: main
 Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
 EOF
-  rm -rf "$WORK/rootfs/var/lib/apt/lists/"* "$WORK/rootfs/var/cache/apt/archives/"*.deb
+  # apt as in the official image: no downloaded packages or package caches kept, no translations
+  cat > "$WORK/rootfs/etc/apt/apt.conf.d/docker-clean" <<'EOF'
+DPkg::Post-Invoke { "rm -f /var/cache/apt/archives/*.deb /var/cache/apt/archives/partial/*.deb /var/cache/apt/*.bin || true"; };
+APT::Update::Post-Invoke { "rm -f /var/cache/apt/archives/*.deb /var/cache/apt/archives/partial/*.deb /var/cache/apt/*.bin || true"; };
+Dir::Cache::pkgcache "";
+Dir::Cache::srcpkgcache "";
+EOF
+  echo 'Acquire::Languages "none";' > "$WORK/rootfs/etc/apt/apt.conf.d/docker-no-languages"
+  echo 'Apt::AutoRemove::SuggestsImportant "false";' > "$WORK/rootfs/etc/apt/apt.conf.d/docker-autoremove-suggests"
+  rm -rf "$WORK/rootfs/var/lib/apt/lists/"* "$WORK/rootfs/var/cache/apt/archives/"*.deb "$WORK/rootfs/var/cache/apt/"*.bin
   CHANGES=(--change 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' --change 'CMD ["bash"]')
   tar -C "$WORK/rootfs" -c . | podman import -q "${CHANGES[@]}" - "$BASE" > /dev/null ||
     fail "podman import of $BASE failed"
@@ -254,6 +264,28 @@ NMSE="$(jget "j['metrics']['train_nmse']")"
   fail "train job's train_nmse $NMSE, want 2.5045e-06 (within 0.1 %)"
 [ "$(jget "j['model']")" != "" ] || fail "train result names no model"
 say "simulate $SIM and train $TRAIN succeeded; train_nmse $NMSE (tutorial: 2.504520573597234e-06)"
+
+# Open MPI in the image (libopenmpi3, openmpi-bin): when rcnav links libmpi, a small sweep over
+# `mpirun -np 2` inside the container gives the result of one process (tests/mpi.sh checks the
+# MPI runs themselves in depth, outside)
+MPI_CHECK='set -euo pipefail
+cd "$(mktemp -d)"
+rcnav dataset task mackey_glass --length 2000 --seed 1 --data-dir data > ds.txt
+DS=$(grep -o "ds_[0-9a-f]*" ds.txt | head -1)
+printf "{\"kind\": \"sweep\", \"dataset\": \"%s\", \"inputs\": [], \"outputs\": [\"x\"], \"reservoir\": {\"size\": 60, \"feedback\": true},
+ \"end\": 1500, \"grid\": {\"spectral_radius\": [0.8, 0.9, 1.0, 1.1]}, \"seeds\": 1, \"batch_points\": 1}" "$DS" > sweep.json
+rcnav sweep sweep.json --data-dir data --out one --quiet --top 1
+mpirun -np 2 --oversubscribe rcnav sweep sweep.json --data-dir data --out two --quiet --top 1 --threads 1 < /dev/null
+cmp one/result.json two/result.json
+grep -q "\"ranks\":2" two/run.json || { echo "two/run.json: not 2 ranks: $(head -c 300 two/run.json)"; exit 1; }
+echo "mpi check done"'
+if timeout 30 podman exec "$NAME" sh -c 'ldd /usr/local/bin/rcnav | grep -q libmpi'; then
+  timeout 300 podman exec "$NAME" bash -c "$MPI_CHECK" > "$WORK/mpi.log" 2>&1 < /dev/null && grep -q '^mpi check done$' "$WORK/mpi.log" ||
+    { tail -30 "$WORK/mpi.log" >&2; fail "the 2-rank sweep inside the container (its output above)"; }
+  say "mpirun -np 2 rcnav sweep inside the container: the result of one process"
+else
+  say "rcnav does not link MPI (RCNAV_MPI off): no mpirun check"
+fi
 
 # ---- 4. stop on SIGTERM -------------------------------------------------------------------------
 t0=$(date +%s)
