@@ -7,7 +7,7 @@
 // (no more: it returns). A compute that throws sends kFailed (index, message): rank 0 prints which
 // rank failed on which unit and ends the run (MPI_Abort). A rank that dies is seen by the
 // launcher, which ends the others with SIGTERM: rank 0 then prints the units in flight on each
-// rank before it goes. Rank 0 polls (MPI_Iprobe) every 100 µs rather than spinning in MPI_Recv,
+// rank before it goes. Rank 0 polls (MPI_Iprobe) every 500 µs rather than spinning in MPI_Recv,
 // and so do the ranks waiting for their next unit, so that waiting takes no core from computing.
 #include "launched_farm.h"
 
@@ -76,7 +76,7 @@ extern "C" void on_stop_signal(int sig) {
   std::raise(sig);
 }
 
-void poll_pause() { std::this_thread::sleep_for(std::chrono::microseconds(100)); }
+void poll_pause() { std::this_thread::sleep_for(std::chrono::microseconds(500)); }
 
 void put_u64(std::string& b, std::uint64_t v) { b.append(reinterpret_cast<const char*>(&v), 8); }
 std::uint64_t get_u64(const std::string& b, std::size_t at) {

@@ -496,8 +496,11 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   Json board = Json::array();
   const std::string& rank_by = c.scores.front();
   // the batches: the points of one readout λ (in the order λ first appears), batch_points at a
-  // time; over several MPI ranks (and no batch_points asked for) smaller, so that each rank has
-  // about four to take (the numbers do not depend on the batching)
+  // time; over several MPI ranks (and no batch_points asked for) guided: each batch a share
+  // 1 / (2 ranks) of the points not yet in a batch, at most batch_points, so that the batches
+  // shrink towards the end (handed out largest first, the last ones small enough that the ranks
+  // finish together) while most points still run in large batches. The numbers do not depend on
+  // the batching.
   Farm here;
   Farm& farm = env.farm ? *env.farm : here;
   // (a resumed run keeps the split of the run it resumes, over any number of ranks)
@@ -508,9 +511,13 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   }
   farm.share(split);
   const int split_ranks = std::max(1, split.get<int>());
-  std::size_t per_batch = static_cast<std::size_t>(c.batch_points);
-  if (split_ranks > 1)
-    per_batch = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(static_cast<double>(P) / (4.0 * split_ranks))), 1, per_batch);
+  const std::size_t per_batch = static_cast<std::size_t>(c.batch_points);
+  std::size_t unbatched = static_cast<std::size_t>(P);
+  auto next_batch = [&] {
+    const std::size_t n = split_ranks > 1 ? std::clamp<std::size_t>((unbatched + 2 * split_ranks - 1) / (2 * split_ranks), 1, per_batch)
+                                          : per_batch;
+    return n;
+  };
   std::vector<std::vector<std::int64_t>> batches;
   {
     std::vector<std::pair<double, std::vector<std::int64_t>>> by_lambda;
@@ -521,9 +528,12 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       else it->second.push_back(p);
     }
     for (const auto& [lam, pts] : by_lambda)
-      for (std::size_t i = 0; i < pts.size(); i += per_batch)
-        batches.emplace_back(pts.begin() + static_cast<std::ptrdiff_t>(i),
-                             pts.begin() + static_cast<std::ptrdiff_t>(std::min(pts.size(), i + per_batch)));
+      for (std::size_t i = 0; i < pts.size();) {
+        const std::size_t n = std::min(pts.size() - i, next_batch());
+        batches.emplace_back(pts.begin() + static_cast<std::ptrdiff_t>(i), pts.begin() + static_cast<std::ptrdiff_t>(i + n));
+        i += n;
+        unbatched -= n;
+      }
   }
   // the units handed out (to MPI ranks, or run here one after the other): one batch each
   std::vector<FarmUnit> units;
@@ -651,7 +661,9 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
     done += static_cast<std::int64_t>(batches[bi].size());
     env.report("trials: " + std::to_string(done * c.seeds) + " of " + std::to_string(trials) + " done",
                0.02 + 0.93 * static_cast<double>(done) / static_cast<double>(P));
-    // the leaderboard so far, readable while the sweep runs (GET /v1/jobs/{id}/partial)
+    // the leaderboard so far, readable while the sweep runs (GET /v1/jobs/{id}/partial); not
+    // made when nobody reads it (a copy and sort of the board per batch: rank 0's time over MPI)
+    if (!env.partial) return;
     Json partial = board;
     sort_board(partial, rank_by);
     env.publish({{"kind", "sweep"}, {"partial", true}, {"trials_done", done * c.seeds}, {"trials", trials},
