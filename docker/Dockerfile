@@ -20,8 +20,9 @@ ARG NODE_EXTRA_CA_CERTS
 WORKDIR /src
 COPY scripts/setup.sh scripts/setup.sh
 COPY web/package.json web/package-lock.json web/
-# without the tests only what building the rcnav program needs (RCNAV_SETUP=build, scripts/setup.sh)
-RUN if [ "$RCNAV_SKIP_TESTS" = 1 ]; then export RCNAV_SETUP=build; fi \
+# what building and testing need, not the container test's tools (RCNAV_SETUP=test, scripts/setup.sh);
+# without the tests only what building the rcnav program needs (RCNAV_SETUP=build)
+RUN export RCNAV_SETUP=test; if [ "$RCNAV_SKIP_TESTS" = 1 ]; then RCNAV_SETUP=build; fi \
     && apt-get update -qq && bash scripts/setup.sh && apt-get clean && rm -rf /var/lib/apt/lists/*
 COPY . .
 # a generic x86-64 build (the image may run on another CPU than the one that built it); without the
@@ -42,7 +43,8 @@ RUN if [ "$RCNAV_SKIP_TESTS" != 1 ]; then ctest --test-dir build --output-on-fai
 FROM debian:12-slim AS runtime
 # the shared libraries rcnav links (the check below fails the build when one is missing); Open MPI's
 # library for a build with RCNAV_MPI, and openmpi-bin for `mpirun -np P rcnav sweep|reproduce` inside
-# one container (about 1 MB more); curl for the health check
+# one container (7 MB more, openssh-client included; Open MPI as a whole ~70 MB, docs/PERFORMANCE.md);
+# curl for the health check
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
       libopenblas0-pthread liblapacke libcholmod3 libsqlite3-0 libcpp-httplib0.11 zlib1g libssl3 \
       libbrotli1 libgomp1 libopenmpi3 openmpi-bin ca-certificates curl \

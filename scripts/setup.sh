@@ -4,12 +4,14 @@
 # packages that dpkg does not report as installed.
 set -euo pipefail
 
-# Two groups, each package once. BUILD_PACKAGES: what building the `rcnav` program needs (and
-# nodejs for the web page's npm packages below). DEV_PACKAGES: the rest of a developer machine
-# and CI: the tests, benchmarks, Python package, browser test, fuzz/sanitizer runs, container test.
-# RCNAV_SETUP=build installs the first group only (the container image's build stage when it skips
-# the tests, docker/Dockerfile with RCNAV_SKIP_TESTS=1: the image is built by CI, whose tests
-# already ran outside it); unset or RCNAV_SETUP=all installs both.
+# Three groups, each package once. BUILD_PACKAGES: what building the `rcnav` program needs (and
+# nodejs for the web page's npm packages below). TEST_PACKAGES: the tests, benchmarks, Python
+# package, browser test, fuzz and sanitizer runs. CONTAINER_PACKAGES: the container test's tools.
+# RCNAV_SETUP chooses (docker/Dockerfile's build stage uses the first two):
+#   all (default)  every group: a developer machine, CI;
+#   test           BUILD + TEST: the image's build stage when it runs the test suite;
+#   build          BUILD only: the image's build stage with RCNAV_SKIP_TESTS=1 (what CI builds,
+#                  its tests having run outside).
 BUILD_PACKAGES=(
   build-essential cmake ninja-build pkg-config ca-certificates
   libeigen3-dev libspectra-dev libopenblas-dev liblapacke-dev libsuitesparse-dev
@@ -19,7 +21,7 @@ BUILD_PACKAGES=(
   # (the build links it when found, so the image's rcnav has it too)
   libopenmpi-dev openmpi-bin
 )
-DEV_PACKAGES=(
+TEST_PACKAGES=(
   git curl
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
@@ -31,14 +33,17 @@ DEV_PACKAGES=(
   # the fuzz and sanitizer runs (scripts/fuzz.sh, scripts/test_sanitizers.sh): clang 14 with
   # libFuzzer and the sanitizer runtimes, and ccache for their extra build directories
   clang libclang-rt-14-dev ccache
+)
+CONTAINER_PACKAGES=(
   # the container image's build and run test (tests/container.sh): Podman with a base image made
   # from Debian's mirror by debootstrap, run by runc (docker/README.md)
   podman debootstrap runc
 )
 case "${RCNAV_SETUP:-all}" in
-  all) PACKAGES=("${BUILD_PACKAGES[@]}" "${DEV_PACKAGES[@]}") ;;
+  all) PACKAGES=("${BUILD_PACKAGES[@]}" "${TEST_PACKAGES[@]}" "${CONTAINER_PACKAGES[@]}") ;;
+  test) PACKAGES=("${BUILD_PACKAGES[@]}" "${TEST_PACKAGES[@]}") ;;
   build) PACKAGES=("${BUILD_PACKAGES[@]}") ;;
-  *) echo "setup: RCNAV_SETUP is 'all' (default) or 'build', not '${RCNAV_SETUP}'" >&2; exit 2 ;;
+  *) echo "setup: RCNAV_SETUP is 'all' (default), 'test' or 'build', not '${RCNAV_SETUP}'" >&2; exit 2 ;;
 esac
 
 missing=()
