@@ -119,6 +119,13 @@ std::vector<Json> reproduce(const ReproduceOptions& o, const RunContext& rc) {
   const PresetPlan plan{doc["order"].get<std::vector<std::string>>(), doc["start_first"].get<std::vector<std::string>>()};
   const std::vector<std::string>& names = plan.order;
   const Json& cfgs = doc["experiments"];
+  if (farm.coordinator() && o.resume && !fs::exists(o.journal))
+    throw Error(ErrorCode::kNotFound, "--resume", "no journal at " + o.journal + " to resume from");
+  if (farm.coordinator() && !o.resume)  // a killed run must not leave an older report looking complete
+    for (const char* old : {"REPORT.md", "TIMINGS.md", "timings.json"}) {
+      std::error_code ec;
+      fs::remove(fs::path(o.out_dir) / old, ec);
+    }
   if (farm.coordinator())
     for (const char* sub : {"results", "figures"}) {
       std::error_code ec;

@@ -207,7 +207,7 @@ namespace {
 
 const std::string kSweepUsage = std::string(
     "usage: rcnav sweep CONFIG.json [--data DATA] [--out DIR | --out RESULT.json] [--top N] [--data-dir DIR]\n"
-    "       rcnav sweep --resume DIR [--data-dir DIR]\n"
+    "       rcnav sweep --resume DIR [CONFIG.json] [--data-dir DIR]\n"
     "       mpirun -np P rcnav sweep CONFIG.json --out DIR ...     (over MPI ranks: docs/scaling.md)\n\n"
     "Runs a sweep job (docs/server.md, \"sweep\") from its request in CONFIG.json, e.g.\n"
     "  {\"kind\": \"sweep\", \"dataset\": \"ds_...\", \"inputs\": [], \"outputs\": [\"x\"],\n"
@@ -231,7 +231,9 @@ const std::string kSweepUsage = std::string(
     "                      run.json      the model's id in the store, the ranks, and each batch's\n"
     "                                    rank and seconds\n"
     "  --resume DIR      go on with an interrupted `--out DIR` run: its finished batches are taken\n"
-    "                    from DIR/journal.jsonl, the rest computed; the same final bytes\n") + kCommon;
+    "                    from DIR/journal.jsonl, the rest computed; the same final bytes\n"
+    "  --limits FILE     the limits to check the request against, a JSON object of the service's\n"
+    "                    limit names (what `rcnav serve --sweep-launcher` passes; default: its defaults)\n") + kCommon;
 
 // "...json": the result document alone; anything else: the folder of a sweep run
 bool is_json_path(const std::string& p) { return p.size() >= 5 && p.compare(p.size() - 5, 5, ".json") == 0; }
@@ -269,6 +271,7 @@ int run_sweep(rcnav::cli::Args& args) {
   const std::string resume = args.str("resume", "");
   const std::string out = args.str("out", resume);
   const long long top = args.integer("top", 10);
+  const std::string limits_file = args.str("limits", "");
   args.finish();
   if (!resume.empty() && out != resume) throw Error("--out", "a resumed run writes to its own folder (--resume DIR)");
   rcnav::Farm* farm = rcnav::cli::launched_farm();
@@ -276,6 +279,13 @@ int run_sweep(rcnav::cli::Args& args) {
   if (farm && !farm->coordinator()) {  // another rank: its share of the batches, nothing printed
     rcnav::server::serve_local_job(*farm, ctx);
     return 0;
+  }
+  rcnav::server::Limits limits;
+  if (!limits_file.empty()) {
+    std::ifstream lf(limits_file);
+    if (!lf) throw Error(rcnav::ErrorCode::kNotFound, "--limits", "cannot open " + limits_file);
+    std::string lt((std::istreambuf_iterator<char>(lf)), std::istreambuf_iterator<char>());
+    limits = rcnav::server::limits_from_json(rcnav::parse_json(lt, "--limits"));
   }
   const bool folder = !out.empty() && !is_json_path(out);
   if (!resume.empty()) {
@@ -299,13 +309,15 @@ int run_sweep(rcnav::cli::Args& args) {
     if (ec) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot create " + out + ": " + ec.message());
     job.journal = (fs::path(out) / "journal.jsonl").string();
     job.resume = !resume.empty();
+    if (!job.resume)  // an older run's results must not survive beside a new journal
+      for (const char* old : {"result.json", "run.json", "model"}) fs::remove_all(fs::path(out) / old, ec);
   }
   job.farm = farm;
   const auto t0 = std::chrono::steady_clock::now();
   rcnav::cli::ProgressLine progress(!r.quiet);
   auto res = rcnav::server::run_local_job(r.dir, std::move(job), ctx, [&](std::string_view stage, double x) {
     progress.update(stage, x);
-  }, {}, folder && resume.empty() ? std::function<void(const Json&)>([&](const Json& body) {
+  }, limits, folder && resume.empty() ? std::function<void(const Json&)>([&](const Json& body) {
     write_text_file(fs::path(out) / "config.json", rcnav::dump_json(body) + "\n");
   }) : nullptr);
   progress.finish();

@@ -26,6 +26,7 @@
 #include <thread>
 
 #include "rcnav/core/error.h"
+#include "rcnav/server/local_jobs.h"
 
 #ifdef RCNAV_MPI
 #include <mpi.h>
@@ -63,14 +64,16 @@ constexpr int kReady = 1, kUnit = 2, kResult = 3, kFailed = 4;
 
 // What rank 0 prints when the launcher stops it (another rank died): the units in flight,
 // prepared before each hand-out so that the signal handler only writes bytes.
-char g_inflight[8192];
-std::atomic<std::size_t> g_inflight_len{0};
+// Two buffers: describe() writes the one the handler does not read, then flips g_current.
+char g_inflight[2][8192];
+std::size_t g_inflight_len[2] = {0, 0};
+std::atomic<int> g_current{-1};  // -1: nothing in flight
 
 extern "C" void on_stop_signal(int sig) {
-  const std::size_t n = g_inflight_len.load();
-  const char* head = "\nrcnav: rank 0 stopped by the launcher (a rank ended without finishing). ";
+  const int b = g_current.load();
+  const char* head = "\nrcnav: rank 0 stopped by a signal (the launcher ends every rank when one of them ends). ";
   ssize_t w = ::write(2, head, std::strlen(head));
-  if (n > 0) w = ::write(2, g_inflight, n);
+  if (b >= 0) w = ::write(2, g_inflight[b], g_inflight_len[b]);
   (void)w;
   std::signal(sig, SIG_DFL);
   std::raise(sig);
@@ -92,6 +95,16 @@ class MpiFarm final : public Farm {
     MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    if (size_ == 1) {
+      // the launcher said several ranks, MPI says one: each process would run the whole job
+      MPI_Finalize();
+      throw Error("mpirun", "the launcher started several processes but MPI sees a world of 1 (srun without "
+                            "--mpi=pmix, or an MPI without the launcher's support): each would run the whole job");
+    }
+    if (provided < MPI_THREAD_FUNNELED) {
+      MPI_Finalize();
+      throw Error("mpirun", "this MPI does not provide MPI_THREAD_FUNNELED, which rank 0's compute thread needs");
+    }
   }
   ~MpiFarm() override { MPI_Finalize(); }
 
@@ -111,6 +124,7 @@ class MpiFarm final : public Farm {
   }
 
   void abort(int code) override {
+    server::remove_rank_folder();
     std::fflush(stdout);
     std::fflush(stderr);
     MPI_Abort(MPI_COMM_WORLD, code);
@@ -164,6 +178,7 @@ class MpiFarm final : public Farm {
       }
       MPI_Send(out.data(), static_cast<int>(out.size()), MPI_BYTE, 0, tag, MPI_COMM_WORLD);
       if (tag == kFailed) {
+        server::remove_rank_folder();
         // rank 0 ends the run; wait for it (polling) rather than race it to exit
         for (;;) receive(0, kUnit, nullptr, nullptr);
       }
@@ -197,10 +212,11 @@ class MpiFarm final : public Farm {
           s += " rank " + std::to_string(r) + " on unit " + std::to_string(inflight[static_cast<std::size_t>(r)]) + " (" +
                units[static_cast<std::size_t>(inflight[static_cast<std::size_t>(r)])].label + ");";
       s += " the units finished before are in the journal (--resume goes on from them).\n";
-      g_inflight_len = 0;
-      const std::size_t n = std::min(s.size(), sizeof g_inflight);
-      std::memcpy(g_inflight, s.data(), n);
-      g_inflight_len = n;
+      const int b = g_current.load() == 0 ? 1 : 0;
+      const std::size_t n = std::min(s.size(), sizeof g_inflight[b]);
+      std::memcpy(g_inflight[b], s.data(), n);
+      g_inflight_len[b] = n;
+      g_current = b;
     };
     auto take = [&](int rank) -> std::int64_t {  // under mu
       const std::int64_t u = next < order.size() ? static_cast<std::int64_t>(order[next++]) : -1;
@@ -292,7 +308,7 @@ class MpiFarm final : public Farm {
       abort(1);
     }
     local.join();
-    g_inflight_len = 0;
+    g_current = -1;
     std::signal(SIGTERM, old_term);
     std::signal(SIGINT, old_int);
   }

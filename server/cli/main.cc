@@ -7,6 +7,7 @@
 
 #include "command.h"
 #include "launched_farm.h"
+#include "rcnav/server/local_jobs.h"
 #include "rcnav/core/error.h"
 #include "rcnav/core/memory.h"
 #include "rcnav/sim/environment.h"
@@ -153,6 +154,7 @@ int main(int argc, char** argv) {
     rcnav::Farm* f = active_farm();
     if (f && f->ranks() > 1) {
       std::fprintf(stderr, "error (rank %d of %d): %s\n", f->rank(), f->ranks(), what);
+      rcnav::server::remove_rank_folder();
       f->abort(1);
     }
     std::fprintf(stderr, "error: %s\n", what);

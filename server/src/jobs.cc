@@ -98,6 +98,7 @@ void JobManager::start() {
   started_ = true;
   recover_running();
   recover_queued();
+  end_stale_launches(opt_.data_dir);  // sweeps launched by an earlier process (--sweep-launcher)
   if (int n = store_.remove_orphan_files(); n > 0 && opt_.log_jobs)
     std::fprintf(stderr, "store: removed %d temporary or orphan file(s) of interrupted jobs\n", n);
   stop_ = false;
@@ -349,6 +350,7 @@ void JobManager::run_one(const std::shared_ptr<Active>& a, ExecutionContext& ctx
   env.sim_steps = &sim_steps_;
   env.sweep_launcher = opt_.sweep_launcher;
   env.self_exe = opt_.self_exe;
+  env.limits = limits_to_json(opt_.limits);
   env.progress = [this, a](std::string_view stage, double f) {
     JobRecord snapshot;
     bool flush = false;

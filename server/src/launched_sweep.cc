@@ -1,12 +1,13 @@
 // A sweep job handed to a launcher (`rcnav serve --sweep-launcher 'mpirun -np 4 --hostfile H'`,
 // or an `srun` line): the job's request and dataset go into a folder of its own under the data
 // directory (launched/<job id>/: config.json and a private store data/), the launcher runs
-// `rcnav sweep config.json --data-dir data --out out` there (rcnav/core/farm.h: the batches over
+// `rcnav sweep config.json --data-dir data --out out --limits limits.json` there (rcnav/core/farm.h: the batches over
 // its ranks), and the job follows it: its progress and partial leaderboard from out/journal.jsonl,
 // cancel and the time limit as SIGTERM to the launcher's process group (SIGKILL 5 s later), a
 // failure as the launched run's own error line. On success the result is out/result.json with
 // each point's wall seconds from out/run.json, and the best model moves into the service's store.
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -16,6 +17,7 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "rcnav/core/error.h"
 #include "rcnav/server/job_configs.h"
@@ -79,13 +81,40 @@ struct JournalTail {
   }
 };
 
+// a launch of an earlier process of the service (killed, or restarted with the job re-queued):
+// its process group ended, its folder removed
+void end_stale_launch(const fs::path& work) {
+  std::ifstream in(work / "pgid");
+  long pgid = 0;
+  if (in >> pgid && pgid > 1) kill(static_cast<pid_t>(-pgid), SIGKILL);
+  std::error_code ec;
+  fs::remove_all(work, ec);
+}
+
+// the last lines of a launched run's stderr that say something (mpirun's rules of dashes left out)
+std::string tail_lines(const std::string& err, std::size_t keep) {
+  std::istringstream in(err);
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line))
+    if (!line.empty() && line.find_first_not_of("- ") != std::string::npos) lines.push_back(line);
+  std::string out;
+  for (std::size_t i = lines.size() > keep ? lines.size() - keep : 0; i < lines.size(); ++i) out += (out.empty() ? "" : " | ") + lines[i];
+  return out;
+}
+
 }  // namespace
+
+void end_stale_launches(const std::string& data_dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(data_dir) / "launched", ec)) end_stale_launch(e.path());
+}
 
 JobOutput run_launched_sweep(const SweepJob& c, const JobEnv& env, const std::vector<std::string>& scores,
                              const std::function<void(Json&)>& sort) {
-  const fs::path work = fs::path(env.store->data_dir()) / "launched" / env.job_id;
+  const fs::path work = fs::absolute(fs::path(env.store->data_dir()) / "launched" / env.job_id);
   std::error_code ec;
-  fs::remove_all(work, ec);
+  end_stale_launch(work);
   fs::create_directories(work / "data", ec);
   if (ec) throw Error(ErrorCode::kIo, "sweep_launcher", "cannot create " + work.string() + ": " + ec.message());
   struct Cleanup {
@@ -106,29 +135,41 @@ JobOutput run_launched_sweep(const SweepJob& c, const JobEnv& env, const std::ve
     sub.insert_artifact("datasets", *rec);
   }
   write_text(work / "config.json", dump_json(c.to_json()) + "\n");
-  const std::string cmd = env.sweep_launcher + " " + quote(env.self_exe) + " sweep " + quote((work / "config.json").string()) +
+  write_text(work / "limits.json", dump_json(env.limits) + "\n");  // the service's limits, not the defaults
+  const std::string cmd = "exec " + env.sweep_launcher + " " + quote(env.self_exe) + " sweep " + quote((work / "config.json").string()) +
                           " --data-dir " + quote((work / "data").string()) + " --out " + quote((work / "out").string()) +
-                          " --quiet --top 0 --threads " + std::to_string(env.ctx->threads());
+                          " --limits " + quote((work / "limits.json").string()) + " --quiet --top 0 --threads " +
+                          std::to_string(env.ctx->threads());
+  // everything the child needs, made before fork (the child of a threaded process may not allocate)
+  const std::string out_log = (work / "stdout.log").string(), err_log = (work / "stderr.log").string(), dir = work.string();
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw Error(ErrorCode::kIo, "sweep_launcher", "cannot start the launcher (fork failed)");
   if (pid == 0) {
-    setsid();  // its own process group: cancel reaches the launcher and everything it started
-    const int out = open((work / "stdout.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = open((work / "stderr.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    setpgid(0, 0);  // its own process group: cancel reaches the launcher and what it starts there
+    prctl(PR_SET_PDEATHSIG, SIGTERM);  // the service dying ends the launch
+    if (getppid() != parent) _exit(125);
+    const int out = open(out_log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = open(err_log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int in = open("/dev/null", O_RDONLY);
-    if (out < 0 || err < 0 || in < 0) _exit(126);
+    if (out < 0 || err < 0 || in < 0 || chdir(dir.c_str()) != 0) _exit(126);
     dup2(in, 0), dup2(out, 1), dup2(err, 2);
+    for (int fd = 3; fd < 1024; ++fd) close(fd);
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
+  setpgid(pid, pid);  // (also here: a cancel right after fork must reach the group)
+  write_text(work / "pgid", std::to_string(pid) + "\n");
   JournalTail tail;
   int status = 0;
   for (;;) {
     const pid_t w = waitpid(pid, &status, WNOHANG);
     if (w == pid) break;
     if (env.cancel && env.cancel->load()) {
+      // SIGTERM (mpirun passes it to its ranks), then SIGKILL: within a second, before the
+      // service's shutdown stops waiting for this worker
       kill(-pid, SIGTERM);
-      for (int i = 0; i < 50 && waitpid(pid, &status, WNOHANG) == 0; ++i)
+      for (int i = 0; i < 8 && waitpid(pid, &status, WNOHANG) == 0; ++i)
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       kill(-pid, SIGKILL);
       waitpid(pid, &status, 0);
@@ -150,9 +191,12 @@ JobOutput run_launched_sweep(const SweepJob& c, const JobEnv& env, const std::ve
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   if (code != 0 || !fs::exists(work / "out" / "result.json")) {
-    const std::string why = error_line(slurp(work / "stderr.log"));
+    const std::string err = slurp(work / "stderr.log");
+    const std::string why = error_line(err), tail = tail_lines(err, 12);
     throw Error(ErrorCode::kIo, "sweep_launcher",
-                "the launched sweep failed (exit code " + std::to_string(code) + ")" + (why.empty() ? "" : ": " + why));
+                code == 0 ? "the launcher exited 0 without a result (out/result.json); its stderr: " + tail
+                          : "the launched sweep failed (exit code " + std::to_string(code) + ")" +
+                                (why.empty() ? "" : ": " + why) + (tail.empty() || tail == why ? "" : "; its stderr ends: " + tail));
   }
   env.report("store", 0.97);
   Json result = parse_json(slurp(work / "out" / "result.json"), "result.json");

@@ -1,6 +1,11 @@
 // A job request run in this process against a data directory (rcnav/server/local_jobs.h).
 #include "rcnav/server/local_jobs.h"
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -49,7 +54,7 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
   }
   if (job.farm && job.farm->ranks() > 1) {
     // the request and its dataset (row and file) for the other ranks (serve_local_job)
-    Json doc = {{"request", job.body}};
+    Json doc = {{"request", job.body}, {"limits", limits_to_json(limits)}};
     const std::string id = job.body.value("dataset", "");
     if (auto rec = store.get_artifact("datasets", id)) {
       doc["dataset"] = {{"id", rec->id}, {"job_id", rec->job_id}, {"created_at", rec->created_at}, {"meta", rec->meta},
@@ -78,21 +83,41 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
   return out;
 }
 
-void serve_local_job(Farm& farm, ExecutionContext& ctx, const Limits& limits) {
+static std::string& rank_folder() {
+  static std::string dir;
+  return dir;
+}
+
+void remove_rank_folder() {
+  if (rank_folder().empty()) return;
+  std::error_code e;
+  fs::remove_all(rank_folder(), e);
+  rank_folder().clear();
+}
+
+void serve_local_job(Farm& farm, ExecutionContext& ctx) {
   Json doc;
   farm.share(doc);
+  const Limits limits = limits_from_json(doc["limits"]);  // the coordinator's
   std::error_code ec;
-  const fs::path base = fs::temp_directory_path(ec);
-  std::string tmpl = ((ec ? fs::path("/tmp") : base) / "rcnav-rank-XXXXXX").string();
+  const fs::path base = ec ? fs::path("/tmp") : fs::temp_directory_path(ec);
+  // folders of ranks that died without removing theirs (killed: no destructor ran)
+  for (const auto& e : fs::directory_iterator(base, ec)) {
+    const std::string name = e.path().filename().string();
+    long pid = 0;
+    if (name.rfind("rcnav-rank-", 0) == 0 && std::sscanf(name.c_str() + 11, "%ld-", &pid) == 1 && pid > 0 &&
+        kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+      std::error_code e2;
+      fs::remove_all(e.path(), e2);
+    }
+  }
+  std::string tmpl = (base / ("rcnav-rank-" + std::to_string(getpid()) + "-XXXXXX")).string();
   if (!mkdtemp(tmpl.data()))
     throw Error(ErrorCode::kIo, "TMPDIR", "rank " + std::to_string(farm.rank()) + " cannot make a temporary folder " + tmpl);
+  rank_folder() = tmpl;  // removed by remove_rank_folder() when an error ends the run
   struct Remove {
-    std::string dir;
-    ~Remove() {
-      std::error_code e;
-      fs::remove_all(dir, e);
-    }
-  } remove{tmpl};
+    ~Remove() { remove_rank_folder(); }
+  } remove;
   Store store(tmpl);
   if (doc.contains("dataset")) {
     const Json& d = doc["dataset"];

@@ -22,6 +22,32 @@ namespace rcnav::server {
 
 namespace fs = std::filesystem;
 
+#define RCNAV_LIMIT_FIELDS(X)                                                                      \
+  X(max_body_bytes) X(max_dataset_bytes) X(max_reservoir_size) X(max_steps) X(max_total_steps) X(max_runs) \
+  X(max_robots) X(max_free_run_rounds) X(max_list) X(max_job_work) X(max_job_memory) X(max_cv_lambdas)     \
+  X(max_cv_folds) X(max_channels) X(max_episodes) X(max_job_seconds)
+
+Json limits_to_json(const Limits& l) {
+  Json j = Json::object();
+#define RCNAV_PUT(f) j[#f] = l.f;
+  RCNAV_LIMIT_FIELDS(RCNAV_PUT)
+#undef RCNAV_PUT
+  return j;
+}
+
+Limits limits_from_json(const Json& j) {
+  Limits l;
+  JsonReader r(j, "limits");
+#define RCNAV_GET(f) r.get(#f, l.f);
+  RCNAV_LIMIT_FIELDS(RCNAV_GET)
+#undef RCNAV_GET
+  r.finish();
+  ServiceOptions o;
+  o.limits = l;
+  o.validate();
+  return l;
+}
+
 void ServiceOptions::validate() const {
   if (host.empty()) throw Error("host", "must not be empty");
   if (port < 0 || port > 65535) throw Error("port", "must be in [0, 65535]");

@@ -16,7 +16,7 @@ namespace rcnav {
 
 namespace {
 
-// Test hooks of the failure and resume tests (tests/mpi.sh), nothing else: RCNAV_FAULT_UNIT="U:how"
+// Test hooks of the failure and resume tests (tests/mpi.sh), nothing else (see run_units): RCNAV_FAULT_UNIT="U:how"
 // fails unit U on whichever rank computes it; RCNAV_FAULT_RANK="R:N:how" fails the N-th unit
 // (from 1) that rank R computes. how = throw (an Error) or kill (SIGKILL: a process that dies).
 void fault(const std::string& how, std::size_t unit, int rank) {
@@ -76,7 +76,8 @@ void Farm::run(const std::vector<FarmUnit>& units, const std::vector<bool>& skip
 }
 
 UnitJournal::UnitJournal(std::string path, const Json& header, bool resume) : path_(std::move(path)) {
-  const Json head = {{"journal", "rcnav units"}, {"header", header}};
+  // the version too: a resume after an upgrade would mix the numbers of two versions
+  const Json head = {{"journal", "rcnav units"}, {"version", RCNAV_VERSION}, {"header", header}};
   if (resume) {
     std::ifstream in(path_);
     if (!in) throw Error(ErrorCode::kNotFound, "--resume", "no journal at " + path_ + " to resume from");
@@ -157,6 +158,9 @@ void run_units(Farm& farm, UnitJournal* journal, const std::vector<FarmUnit>& un
   std::vector<bool> skip(units.size(), false);
   for (const Json& u : done) skip[u.get<std::size_t>()] = true;
   farm.records_.clear();
+  // the test hooks act only in runs that can be resumed or span ranks (rcnav sweep --out,
+  // rcnav reproduce, mpirun), never in a service worker's in-process sweep
+  const bool hooks = journal != nullptr || farm.ranks() > 1;
   if (farm.coordinator() && journal)
     for (const Json& u : done) {
       const std::size_t i = u.get<std::size_t>();
@@ -167,7 +171,7 @@ void run_units(Farm& farm, UnitJournal* journal, const std::vector<FarmUnit>& un
   farm.run(
       units, skip,
       [&](std::size_t i) {
-        maybe_fault(i, farm.rank());
+        if (hooks) maybe_fault(i, farm.rank());
         return compute(i);
       },
       [&](std::size_t i, Json r, const UnitRecord& from) {

@@ -8,7 +8,7 @@
 // must depend on nothing but its index: then the gathered results, put in unit order, are the
 // same bits for any number of ranks and any hand-out order.
 //
-// The MPI implementation lives in the rcnav program (server/cli/mpi_farm.cc, built with
+// The MPI implementation lives in the rcnav program (server/cli/launched_farm.cc, built with
 // RCNAV_MPI); the libraries only know this interface and the one-process farm, which runs the
 // units one after the other (each with all the context's threads) or, given `side_by_side`,
 // one per thread at once (each unit's parallel_for then serial on its thread).
@@ -60,8 +60,9 @@ class Farm {
   // Computes compute(i) for every unit i with !skip[i], each on one rank (a rank's calls come one
   // at a time, from one thread), and calls finished(i, result, from) on the coordinator for each,
   // in the order they finish. Non-coordinators return once no unit is left. A compute that
-  // throws ends the run: the coordinator throws Error("rank", "rank R failed on unit U (label):
-  // message").
+  // throws ends the run: here the Error is rethrown with "(in unit U, label)" added to its
+  // message; the MPI farm prints "error: rank R failed on unit U (label): message" and aborts
+  // every rank.
   virtual void run(const std::vector<FarmUnit>& units, const std::vector<bool>& skip, const UnitCompute& compute,
                    const UnitFinished& finished);
 
@@ -84,8 +85,8 @@ class Farm {
 // The finished units of a run, one JSON line each after a header line, appended and flushed as
 // they finish: DIR/journal.jsonl. Reopened with resume = true, it gives back the units already
 // finished (a half-written last line, from a killed process, is dropped) after checking that
-// its header equals this run's (Error("--resume", ...) otherwise: another request, another
-// dataset or another split into units).
+// its header (and rcnav's version) equals this run's (Error("--resume", ...) otherwise: another
+// request, another dataset, another split into units or another version).
 class UnitJournal {
  public:
   UnitJournal(std::string path, const Json& header, bool resume);

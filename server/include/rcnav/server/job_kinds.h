@@ -48,13 +48,14 @@ struct JobEnv {
   // a running job's partial result so far (a sweep's leaderboard): GET /v1/jobs/{id}/partial
   std::function<void(const Json& doc)> partial;
 
-  // a sweep's units over the processes of an MPI run (rcnav/server/farm.h; null: this process
+  // a sweep's units over the processes of an MPI run (rcnav/core/farm.h; null: this process
   // alone), and the journal of its finished units (empty: none) — `rcnav sweep --out DIR`
   Farm* farm = nullptr;
   std::string journal;
   bool resume = false;  // the journal's finished units are taken, not computed again
   // the service's --sweep-launcher (empty: none) and this program, which it launches
   std::string sweep_launcher, self_exe;
+  Json limits;  // the service's limits, which a launched sweep is given (limits_to_json)
 
   void report(std::string_view stage, double f) const {
     if (progress) progress(stage, f);

@@ -61,6 +61,10 @@ struct JobStats {
   int workers = 0, queue_capacity = 0;
 };
 
+// The folders and process groups of sweeps an earlier process of the service launched
+// (launched/<job>/ of the data directory; launched_sweep.cc): ended and removed at start-up.
+void end_stale_launches(const std::string& data_dir);
+
 class JobManager {
  public:
   JobManager(const ServiceOptions& options, Store& store);

@@ -42,10 +42,13 @@ LocalJobResult run_local_job(const std::string& data_dir, LocalJob job, Executio
                              const std::function<void(std::string_view, double)>& progress, const Limits& limits = {},
                              const std::function<void(const Json&)>& on_request = nullptr);
 
-// A rank other than the coordinator of an MPI run: receives the coordinator's request and
-// dataset (run_local_job above, with the same farm), keeps the dataset in a private temporary
-// data directory (removed on return) and computes its share of the units; stores nothing.
-void serve_local_job(Farm& farm, ExecutionContext& ctx, const Limits& limits = {});
+// A rank other than the coordinator of an MPI run: receives the coordinator's request, limits
+// and dataset (run_local_job above, with the same farm), keeps the dataset in a private
+// temporary data directory ($TMPDIR/rcnav-rank-<pid>-*, removed on return, by
+// remove_rank_folder() before an abort, or by a later rank when its process is gone) and
+// computes its share of the units; stores nothing.
+void serve_local_job(Farm& farm, ExecutionContext& ctx);
+void remove_rank_folder();
 
 // Where a stored model's directory is (the engine's model format, rcnav/esn/model_io.h)
 std::string local_model_path(const std::string& data_dir, const std::string& model_id);

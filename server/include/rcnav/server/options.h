@@ -38,6 +38,15 @@ struct Limits {
   double max_job_seconds = 3600;
 };
 
+// Limits as JSON, each field by its name ({"max_reservoir_size": 5000, ...}): what the service
+// passes to the sweeps it launches (rcnav sweep --limits FILE). from_json reads an object of
+// some of the fields (the rest keep their defaults); Error naming "limits.<field>" otherwise.
+}  // namespace rcnav::server
+#include "rcnav/core/json_read.h"
+namespace rcnav::server {
+Json limits_to_json(const Limits& l);
+Limits limits_from_json(const Json& j);
+
 // What happens at start-up to a job that was running when the previous process died.
 enum class InterruptedPolicy { kRequeue, kFail };
 
