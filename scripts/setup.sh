@@ -22,7 +22,7 @@ BUILD_PACKAGES=(
   libopenmpi-dev openmpi-bin
 )
 TEST_PACKAGES=(
-  git curl
+  git curl procps
   libbenchmark-dev libgtest-dev libgmock-dev
   python3 python3-numpy python3-scipy
   # the Python package (python/): the engine bindings, their tests, pip install from the source

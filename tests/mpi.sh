@@ -9,7 +9,7 @@
 #      run, its partial leaderboard shows while it runs, cancel ends the launched ranks.
 # usage: tests/mpi.sh RCNAV_BINARY WORK_DIR
 set -euo pipefail
-RCNAV=$1
+RCNAV=$(realpath "$1")
 WORK=$2
 rm -rf "$WORK" && mkdir -p "$WORK" && cd "$WORK"
 if [ "$(id -u)" -eq 0 ]; then  # CI runs as root: Open MPI refuses that unless told
