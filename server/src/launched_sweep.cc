@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -86,7 +87,12 @@ struct JournalTail {
 void end_stale_launch(const fs::path& work) {
   std::ifstream in(work / "pgid");
   long pgid = 0;
-  if (in >> pgid && pgid > 1) kill(static_cast<pid_t>(-pgid), SIGKILL);
+  if (in >> pgid && pgid > 1) {
+    // only when that process is still this launch (after a reboot the number may be another's)
+    std::string cmdline = slurp(fs::path("/proc") / std::to_string(pgid) / "cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.find(work.string()) != std::string::npos) kill(static_cast<pid_t>(-pgid), SIGKILL);
+  }
   std::error_code ec;
   fs::remove_all(work, ec);
 }
