@@ -57,7 +57,7 @@ ls "$RPP"/rcnav/_rcnav*.so >/dev/null 2>&1 || { echo "python_peers: no rcnav/_rc
 for f in reservoirpy-0.4.2.tar.gz joblib-1.5.3.tar.gz drivers/compat04/sitecustomize.py drivers/rpy04_compat.py; do
   [ -e "$PEERS/$f" ] || { echo "python_peers: $PEERS/$f missing" >&2; exit 2; }
 done
-for f in python/mg_fit_generate.py python/rpy_fit_generate.py python/mg_sweep48.py peers/mg_sweep_rpy.py peers/mg_sweep_common.py; do
+for f in python/mg_fit_generate.py python/rpy_fit_generate.py python/fit_generate_workload.py python/mg_sweep48.py peers/mg_sweep_rpy.py peers/mg_sweep_common.py; do
   [ -e "$HERE/$f" ] || { echo "python_peers: bench/$f missing" >&2; exit 2; }
 done
 REP_RCNAV=5

@@ -25,6 +25,8 @@ import argparse, json, os, statistics, sys, time
 
 t_start = time.perf_counter()
 import numpy as np
+
+from fit_generate_workload import add_workload_args
 import rcnav
 
 t_import = time.perf_counter() - t_start
@@ -38,13 +40,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--save-series")
-    ap.add_argument("--size", type=int, default=500)
-    ap.add_argument("--sr", type=float, default=1.1)
-    ap.add_argument("--lr", type=float, default=0.5)
-    ap.add_argument("--ridge", type=float, default=1e-6)
-    ap.add_argument("--train", type=int, default=10000)
-    ap.add_argument("--steps", type=int, default=1000)
-    ap.add_argument("--warmup", type=int, default=100)
+    add_workload_args(ap)
     ap.add_argument("--threads", type=int, default=None, help="engine threads (default: all cores)")
     ap.add_argument("--precision", choices=["double", "float"], default="double")
     a = ap.parse_args()

@@ -35,6 +35,8 @@ import argparse, json, os, statistics, sys, time
 t_start = time.perf_counter()
 import numpy as np
 
+from fit_generate_workload import add_workload_args
+
 try:  # the peers' compat shim (Debian 12's numpy has no Generator.spawn): a seed generator that has it
     import rpy04_compat
 
@@ -57,13 +59,7 @@ def main():
     ap.add_argument("series")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--gen", choices=["run", "step"], default="run")
-    ap.add_argument("--size", type=int, default=500)
-    ap.add_argument("--sr", type=float, default=1.1)
-    ap.add_argument("--lr", type=float, default=0.5)
-    ap.add_argument("--ridge", type=float, default=1e-6)
-    ap.add_argument("--train", type=int, default=10000)
-    ap.add_argument("--steps", type=int, default=1000)
-    ap.add_argument("--warmup", type=int, default=100)
+    add_workload_args(ap)
     a = ap.parse_args()
     if a.repeats < 1:
         raise SystemExit("rpy_fit_generate: --repeats must be >= 1")
