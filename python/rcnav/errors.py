@@ -20,6 +20,7 @@ for a failure on the server's side).
 
 from __future__ import annotations
 
+import re
 from typing import Any, Mapping, Optional
 
 __all__ = [
@@ -36,12 +37,31 @@ __all__ = [
 ]
 
 
+# "name: ...", "a.b[2]: ...", "ridge, cv: ..." -> the field(s) before the first ": "
+_FIELD = re.compile(r"^([A-Za-z_][\w.\[\]]*(?:, [A-Za-z_][\w.\[\]]*)*): ")
+
+
 class RcnavError(Exception):
     """Base class of every exception the rcnav package raises on purpose."""
 
 
 class ConfigError(RcnavError, ValueError):
-    """A bad argument or configuration given to the engine (raised by the engine bindings)."""
+    """A bad argument or configuration given to the engine or to a function of the package.
+
+    Attributes:
+        field: the argument or configuration field the error is about (``"space.leak_rate[0]"``,
+            ``"warmup"``, ``"X[3]"``): the text before the message's first ``": "``.
+        code: ``"invalid_argument"``, ``"limit"``, ``"unprocessable"``, ... (the engine's error
+            codes; ``"invalid_argument"`` for the checks made in Python).
+    """
+
+    def __init__(self, message: str = "", field: Optional[str] = None, code: str = "invalid_argument") -> None:
+        super().__init__(message)
+        if field is None:
+            m = _FIELD.match(message)
+            field = m.group(1) if m else ""
+        self.field = field
+        self.code = code
 
 
 class ServerError(RcnavError):

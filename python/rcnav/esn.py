@@ -17,6 +17,7 @@ import json
 import math
 import numbers
 import os
+import tempfile
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
@@ -71,7 +72,9 @@ def dumps(v: Any, path: str = "") -> str:
 
 
 def _as_2d(a: Any, name: str) -> np.ndarray:
-    """A 2-D C-contiguous array without a copy when it already is one (1-D -> one column)."""
+    """A 2-D C-contiguous array without a copy when it already is one, float64 or float32 (1-D ->
+    one column, a view); any other array is converted to float64 once. The engine reads it in
+    place."""
     arr = np.asarray(a)
     if arr.dtype.kind not in "fiub":
         raise ConfigError(f"{name}: must be a numeric array, got dtype {arr.dtype}")
@@ -79,9 +82,22 @@ def _as_2d(a: Any, name: str) -> np.ndarray:
         arr = arr.reshape(-1, 1)
     if arr.ndim != 2:
         raise ConfigError(f"{name}: must be 1-D or 2-D (rows x columns), got {arr.ndim}-D")
-    if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+    if arr.dtype not in (np.float64, np.float32) or not arr.dtype.isnative or not arr.flags.c_contiguous:
         arr = np.ascontiguousarray(arr, dtype=np.float64)
     return arr
+
+
+def _out_dtype(dtype: Any) -> int:
+    """The engine's code of an output dtype: -1 (None: that of the data), 0 float64, 1 float32."""
+    if dtype is None:
+        return -1
+    try:
+        d = np.dtype(dtype)
+    except TypeError:
+        raise ConfigError(f"dtype: must be float64 or float32 (or None), got {dtype!r}") from None
+    if d not in (np.float64, np.float32):
+        raise ConfigError(f"dtype: must be float64 or float32 (or None), got {d}")
+    return 0 if d == np.float64 else 1
 
 
 def _is_list_of_arrays(d: Any) -> bool:
@@ -199,7 +215,7 @@ class ESN:
         return self
 
     def run(self, X: Data = None, Y: Optional[Union[ArrayLike, List[ArrayLike]]] = None, steps: int = 0,
-            reset: bool = False) -> Union[np.ndarray, List[np.ndarray]]:
+            reset: bool = False, dtype: Any = None) -> Union[np.ndarray, List[np.ndarray]]:
         """Predictions, rows x outputs (``pred[t]`` is the model's ``Y[t]``).
 
         With Y: teacher forcing (the fed-back output of step t is ``Y[t-1]``); without: a free run
@@ -207,27 +223,37 @@ class ESN:
         single sequence continues from the current state (``reset=True``: from zero) and leaves
         the state at its end; a list of sequences runs each from the zero state, all in one
         batched call, and returns a list.
+
+        ``dtype``: of the predictions, ``np.float64`` or ``np.float32`` (None: float32 when the data
+        — Y when given, else X — is float32, else float64). The engine computes in double (or in
+        the fit's ``precision``) and writes the predictions straight into the arrays returned.
         """
         many = _is_list_of_arrays(Y if Y is not None else X)
         ys = _sequences(Y, "Y") if Y is not None else []
         xs = _sequences(X, "X")
         steps = _count(steps, "steps", 0, 100_000_000)
+        out_dtype = _out_dtype(dtype)
         if reset:
             self._engine.reset()
-        out = self._engine.run(xs, ys, steps, not many)
+        out = self._engine.run(xs, ys, steps, not many, out_dtype)
         return out if many else out[0]
 
     def generate(self, n_steps: int, warmup: Optional[ArrayLike] = None, inputs: Optional[ArrayLike] = None,
-                 warmup_inputs: Optional[ArrayLike] = None, reset: bool = False) -> np.ndarray:
+                 warmup_inputs: Optional[ArrayLike] = None, reset: bool = False, dtype: Any = None) -> np.ndarray:
         """The "dream": ``n_steps`` outputs of a free run, rows x outputs.
 
         ``warmup``: outputs to teacher-force first (rows x outputs, with ``warmup_inputs`` when the
         model has inputs), from the current state (``reset=True``: from zero); the free run then
         starts from there. ``inputs``: the inputs of the generated steps (n_steps x inputs) when the
         model has any. Without a warm-up it continues the current state (after fit: the end of the
-        training data).
+        training data). ``dtype``: of the outputs (None: float32 when ``inputs``, else ``warmup``,
+        is a float32 array, else float64).
         """
         n_steps = _count(n_steps, "n_steps", 1, 100_000_000)
+        if dtype is None:
+            given = inputs if inputs is not None else warmup
+            dtype = np.float32 if isinstance(given, np.ndarray) and given.dtype == np.float32 else np.float64
+        _out_dtype(dtype)
         if inputs is not None and np.asarray(inputs).shape[0] != n_steps:
             raise ConfigError(f"inputs: has {np.asarray(inputs).shape[0]} rows, n_steps is {n_steps} (one input row per generated step)")
         if warmup is not None and np.asarray(warmup).shape[0] == 0:
@@ -239,7 +265,7 @@ class ESN:
                 self.run(warmup_inputs, warmup)
             except ConfigError as e:  # name the arguments of this call
                 raise ConfigError(str(e).replace("X", "warmup_inputs", 1).replace("Y", "warmup", 1)) from None
-        return self.run(inputs, None, steps=0 if inputs is not None else n_steps)
+        return self.run(inputs, None, steps=0 if inputs is not None else n_steps, dtype=dtype)
 
     # ---- state ---------------------------------------------------------------------------
     @property
@@ -283,6 +309,41 @@ class ESN:
             self._engine.save(os.fspath(path))
         except ConfigError as e:
             raise OSError(f"cannot save the model to {os.fspath(path)!r}: {e}") from None
+
+    # ---- pickling (multiprocessing, joblib, copy.deepcopy) -----------------------------------
+    def __getstate__(self) -> Dict[str, Any]:
+        """A fitted ESN pickles as its model directory's files (what ``save`` writes, the current
+        state included), an unfitted one as its parameters."""
+        state: Dict[str, Any] = {"threads": self._threads, "info": copy.deepcopy(self.info)}
+        if self.fitted:
+            with tempfile.TemporaryDirectory(prefix="rcnav-pickle-") as d:
+                model = os.path.join(d, "model")
+                self._engine.save(model)
+                state["model_files"] = {name: open(os.path.join(model, name), "rb").read()
+                                        for name in sorted(os.listdir(model))}
+        else:
+            params = self.params
+            for k in ("inputs", "outputs"):
+                params.pop(k, None)
+            state["reservoir"] = json.dumps(params)
+            state["readout"] = self._engine.readout_json()
+        return state
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        self._threads = int(state["threads"])
+        self.info = state.get("info", {})
+        if "model_files" in state:
+            with tempfile.TemporaryDirectory(prefix="rcnav-pickle-") as d:
+                model = os.path.join(d, "model")
+                os.mkdir(model)
+                for name, data in state["model_files"].items():
+                    if os.path.basename(name) != name:
+                        raise ConfigError(f"model_files: {name!r} is not a file name")
+                    with open(os.path.join(model, name), "wb") as f:
+                        f.write(data)
+                self._engine = _rcnav.load(model, self._threads)
+        else:
+            self._engine = _rcnav.Engine(state["reservoir"], state["readout"], self._threads)
 
     def __repr__(self) -> str:
         p = self.params

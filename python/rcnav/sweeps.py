@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _rcnav
 from .datasets import Dataset
-from .esn import ESN, _as_2d, _threads, dumps
+from .esn import ESN, _as_2d, _count, _threads, dumps
 from .errors import ConfigError
 
 __all__ = ["sweep", "Leaderboard"]
@@ -127,6 +127,27 @@ def _table(data: Any, train: Union[int, float], inputs: Optional[List[str]], out
     raise ConfigError("data: must be an rcnav.datasets.Dataset or a pair (X, Y) of arrays (X may be None)")
 
 
+# the sweep job's request fields -> this function's arguments (the names the user typed)
+_ARGUMENTS = {"grid": "space", "scores": "metrics", "washout": "warmup", "warmup": "test_warmup",
+              "end": "train", "test_begin": "train", "test_end": "train", "begin": "train"}
+
+
+def _renamed(e: ConfigError) -> ConfigError:
+    """The engine's error about a request field, naming the argument of sweep() it came from
+    (``grid.leak_rate`` -> ``space.leak_rate``, ``washout`` -> ``warmup``); .field is renamed too."""
+    field = getattr(e, "field", "") or ""
+    head, sep, rest = field.partition(".")
+    bracket = head.find("[")
+    key = head if bracket < 0 else head[:bracket]
+    if key not in _ARGUMENTS:
+        return e
+    new_field = _ARGUMENTS[key] + head[len(key):] + sep + rest
+    text = str(e)
+    if text.startswith(field):
+        text = new_field + text[len(field):]
+    return ConfigError(text, field=new_field, code=getattr(e, "code", "invalid_argument"))
+
+
 def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_nmse",), seeds: int = 3,
           reservoir: Optional[Dict[str, Any]] = None, readout: Optional[Dict[str, Any]] = None,
           warmup: int = 100, test_warmup: int = 100, horizon: int = 0, train: Union[int, float] = 0.8,
@@ -156,6 +177,10 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
     if isinstance(metrics, str):
         metrics = [metrics]
     columns, values, inputs, outputs, rows, task = _table(data, train, inputs, outputs)
+    n_train = rows["end"] - rows.get("begin", 0)
+    n_test = rows["test_end"] - rows["test_begin"]
+    warmup = _count(warmup, "warmup", 0, max(n_train - 2, 0))
+    test_warmup = _count(test_warmup, "test_warmup", 0, max(n_test - 2, 0))
     req: Dict[str, Any] = {"kind": "sweep", "inputs": inputs, "outputs": outputs, "reservoir": dict(reservoir or {}),
                            "washout": int(warmup), "grid": space, "seeds": int(seeds), "scores": list(metrics),
                            "warmup": int(test_warmup), "search": search}
@@ -170,5 +195,8 @@ def sweep(space: Dict[str, Any], data: Any, metrics: Sequence[str] = ("one_step_
         req["search_seed"] = int(search_seed)
     if batch_points:
         req["batch_points"] = int(batch_points)
-    text, best = _rcnav.sweep(dumps(req), columns, values, inputs, outputs, task, progress, _threads(threads))
+    try:
+        text, best = _rcnav.sweep(dumps(req), columns, values, inputs, outputs, task, progress, _threads(threads))
+    except ConfigError as e:
+        raise _renamed(e) from None
     return Leaderboard(json.loads(text), None if best is None else ESN._wrap(best, _threads(threads)))

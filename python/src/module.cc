@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -46,21 +47,41 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-// a 2-D C-contiguous float64 view of a numpy array (float32 or strided ones are converted once)
+// bytes of data arrays converted before the engine read them (float64/float32 C-contiguous arrays
+// are read in place and add nothing); _rcnav.converted_bytes() for the tests
+std::atomic<long long> g_converted_bytes{0};
+
+// A 2-D view of a numpy array: C-contiguous float64 or float32 arrays are read in place (the engine
+// converts float32 values one at a time); any other array is converted to float64 once.
 struct Rows {
-  Array a;
-  const double* data = nullptr;
+  py::array a;  // keeps the data alive
+  const double* d64 = nullptr;
+  const float* d32 = nullptr;
   int rows = 0, cols = 0;
+  bool f32() const { return d32 != nullptr; }
+  double at(std::size_t i) const { return d32 != nullptr ? static_cast<double>(d32[i]) : d64[i]; }
 };
 Rows rows_of(const py::object& o, const std::string& field) {
   Rows r;
-  r.a = Array::ensure(o);
-  if (!r.a) throw Error(field, "must be a numeric array");
-  if (r.a.ndim() != 2) throw Error(field, "must be 2-D (rows x columns), got " + std::to_string(r.a.ndim()) + "-D");
-  if (r.a.shape(0) > (1 << 30) || r.a.shape(1) > 100000) throw Error(ErrorCode::kLimit, field, "is too large");
-  r.rows = static_cast<int>(r.a.shape(0));
-  r.cols = static_cast<int>(r.a.shape(1));
-  r.data = r.a.data();
+  py::array a = py::array::ensure(o);
+  if (!a) throw Error(field, "must be a numeric array");
+  if (a.ndim() != 2) throw Error(field, "must be 2-D (rows x columns), got " + std::to_string(a.ndim()) + "-D");
+  if (a.shape(0) > (1 << 30) || a.shape(1) > 100000) throw Error(ErrorCode::kLimit, field, "is too large");
+  const bool c_order = (a.flags() & py::array::c_style) != 0;
+  if (c_order && py::isinstance<py::array_t<float>>(a)) {
+    r.d32 = static_cast<const float*>(a.data());
+  } else if (c_order && py::isinstance<py::array_t<double>>(a)) {
+    r.d64 = static_cast<const double*>(a.data());
+  } else {
+    Array c = Array::ensure(a);
+    if (!c) throw Error(field, "must be a numeric array");
+    g_converted_bytes += static_cast<long long>(c.nbytes());
+    a = c;
+    r.d64 = c.data();
+  }
+  r.a = a;
+  r.rows = static_cast<int>(a.shape(0));
+  r.cols = static_cast<int>(a.shape(1));
   return r;
 }
 
@@ -68,9 +89,33 @@ Rows rows_of(const py::object& o, const std::string& field) {
 void check_finite(const Rows& r, const std::string& field) {
   const std::size_t n = static_cast<std::size_t>(r.rows) * static_cast<std::size_t>(r.cols);
   for (std::size_t i = 0; i < n; ++i)
-    if (!std::isfinite(r.data[i]))
+    if (!std::isfinite(r.at(i)))
       throw Error(field + "[" + std::to_string(i / static_cast<std::size_t>(r.cols)) + "]",
                   "is not finite (NaN or infinity in column " + std::to_string(i % static_cast<std::size_t>(r.cols)) + ")");
+}
+
+// The engine's view of a sequence: u = X (T rows) and y_d = [y_first; Y] (T + 1 rows), both read
+// in place (Y is null for a free run, which reads its y(0) from y0)
+esn::SequenceView view_of(const Rows* x, const Rows* y, const double* y_first, int steps) {
+  esn::SequenceView v;
+  if (x != nullptr) {
+    v.u = x->d64;
+    v.u_f32 = x->d32;
+  }
+  if (y != nullptr) {
+    v.y = y->d64;
+    v.y_f32 = y->d32;
+    v.y_first = y_first;
+  }
+  v.length = steps + 1;
+  return v;
+}
+
+// row `row` of a 2-D view as a vector
+Eigen::VectorXd row_of(const Rows& r, int row) {
+  Eigen::VectorXd v(r.cols);
+  for (int c = 0; c < r.cols; ++c) v(c) = r.at(static_cast<std::size_t>(row) * r.cols + c);
+  return v;
 }
 
 constexpr long long kMaxSteps = 100'000'000;  // rows a free run without inputs may generate
@@ -84,15 +129,6 @@ rcnav::ExecutionContext& context(int threads) {
     made = threads;
   }
   return *ctx;
-}
-
-// y_d = [first; Y]: (T + 1) x O
-std::vector<double> shifted(const Rows& y, const double* first) {
-  std::vector<double> v(static_cast<std::size_t>(y.rows + 1) * y.cols, 0.0);
-  if (first)
-    for (int o = 0; o < y.cols; ++o) v[o] = first[o];
-  std::copy(y.data, y.data + static_cast<std::size_t>(y.rows) * y.cols, v.begin() + y.cols);
-  return v;
 }
 
 class Esn {
@@ -164,15 +200,14 @@ class Esn {
     if (p.inputs == 0 && !p.feedback && !readout.features.output)
       throw Error(ErrorCode::kUnprocessable, "X",
                   "no inputs and no output feedback: the reservoir would see nothing of the data (give X, or feedback=True for a generator)");
-    std::vector<std::vector<double>> ybuf;
-    for (const Rows& y : Y) ybuf.push_back(shifted(y, nullptr));
+    const std::vector<double> zero_y(static_cast<std::size_t>(p.outputs), 0.0);  // y_d(0): nothing fed back yet
     const bool cv = !readout.cv.lambdas.empty();
     const std::size_t S = Y.size(), k = cv ? static_cast<std::size_t>(readout.cv.folds) : 1;
     if (cv && S > 1 && S < k)
       throw Error("cv.folds", std::to_string(S) + " sequences are fewer than the " + std::to_string(k) + " folds (a fold takes whole sequences)");
     std::vector<esn::TrainingRun> runs;
     for (std::size_t i = 0; i < S; ++i) {
-      const esn::SequenceView seq{X.empty() ? nullptr : X[i].data, ybuf[i].data(), Y[i].rows + 1};
+      const esn::SequenceView seq = view_of(X.empty() ? nullptr : &X[i], &Y[i], zero_y.data(), Y[i].rows);
       if (cv && S == 1) {  // one sequence: k contiguous segments, each a run from the zero state
         for (std::size_t f = 0; f < k; ++f) {
           esn::TrainingRun r;
@@ -208,7 +243,7 @@ class Esn {
       const std::size_t last = S - 1;
       if (cv && S == 1) {  // the state at the end of the whole sequence, not of its last fold
         esn::RunSpec r;
-        r.seq = {X.empty() ? nullptr : X[last].data, ybuf[last].data(), Y[last].rows + 1};
+        r.seq = view_of(X.empty() ? nullptr : &X[last], &Y[last], zero_y.data(), Y[last].rows);
         r.t_end = Y[last].rows;
         r.emit_features = false;
         r.final_state = state.data();
@@ -224,7 +259,7 @@ class Esn {
     model_ = std::move(m);
     precision_ = readout.precision;
     x_ = state;
-    y_ = Eigen::Map<const Eigen::VectorXd>(Y.back().data + static_cast<std::size_t>(Y.back().rows - 1) * Y.back().cols, Y.back().cols);
+    y_ = row_of(Y.back(), Y.back().rows - 1);
     py::dict info;
     info["lambda"] = tr.readout.lambda;
     info["train_nmse"] = tr.train_nmse;
@@ -240,8 +275,9 @@ class Esn {
 
   // Teacher-forced (ys given) or free runs of the sequences; continue: the single sequence starts
   // from the current state (and fed-back output), else every sequence from the zero state.
-  std::vector<py::array_t<double>> run(const std::vector<py::object>& xs, const std::vector<py::object>& ys, long long steps,
-                                       bool cont) {
+  // out_dtype: 0 float64, 1 float32, -1 that of the data (Y when teacher-forced, else X; float64 without)
+  std::vector<py::array> run(const std::vector<py::object>& xs, const std::vector<py::object>& ys, long long steps,
+                             bool cont, int out_dtype) {
     need_fitted("run");
     const esn::ReservoirParams& p = model_->reservoir.params;
     const bool teacher = !ys.empty();
@@ -250,7 +286,6 @@ class Esn {
       throw Error("X", "the model has " + std::to_string(p.inputs) + " inputs: give X for every sequence");
     if (p.inputs == 0 && !xs.empty()) throw Error("X", "the model was fitted without inputs");
     std::vector<Rows> X, Y;
-    std::vector<std::vector<double>> ybuf(S);
     std::vector<int> T(S);
     for (std::size_t i = 0; i < S; ++i) {
       const std::string sfx = S > 1 ? "[" + std::to_string(i) + "]" : "";
@@ -268,37 +303,43 @@ class Esn {
         if (!X.empty() && X.back().rows != Y.back().rows)
           throw Error("X" + sfx, "has " + std::to_string(X.back().rows) + " rows, Y" + sfx + " has " + std::to_string(Y.back().rows));
         T[i] = Y.back().rows;
-        ybuf[i] = shifted(Y.back(), cont ? y_.data() : nullptr);
       } else {
         if (X.empty() && (steps < 1 || steps > kMaxSteps))
           throw Error(steps < 1 ? ErrorCode::kInvalidArgument : ErrorCode::kLimit, "n_steps",
                       "must be in [1, " + std::to_string(kMaxSteps) + "], got " + std::to_string(steps));
         T[i] = X.empty() ? static_cast<int>(steps) : X.back().rows;
-        ybuf[i].assign(static_cast<std::size_t>(T[i] + 1) * p.outputs, 0.0);  // not read in a free run (y0)
-        if (cont)
-          for (int o = 0; o < p.outputs; ++o) ybuf[i][o] = y_[o];
       }
       if (T[i] < 1) throw Error(X.empty() && !teacher ? "steps" : "X", "must have at least one row");
     }
     if (!teacher && p.outputs > 0 && !p.feedback && !model_->readout.features.output && p.inputs == 0)
       throw Error(ErrorCode::kUnprocessable, "Y",
                   "a free run of a model without inputs and without output feedback predicts a constant; give Y (teacher forcing) or fit with feedback=True");
-    std::vector<py::array_t<double>> out;
+    if (out_dtype < -1 || out_dtype > 1) throw Error("dtype", "must be float64 or float32");
+    std::vector<py::array> out;
     std::vector<esn::RunSpec> specs(S);
     std::vector<Eigen::VectorXd> finals(S, Eigen::VectorXd(p.size));
     std::vector<Eigen::VectorXd> last_out(S, Eigen::VectorXd(p.outputs));
     const Eigen::VectorXd zero_y = Eigen::VectorXd::Zero(p.outputs);
     for (std::size_t i = 0; i < S; ++i) {
-      out.emplace_back(std::vector<py::ssize_t>{T[i], p.outputs});
+      const bool f32 = out_dtype == 1 || (out_dtype == -1 && (teacher ? Y[i].f32() : !X.empty() && X[i].f32()));
+      const std::vector<py::ssize_t> shape{T[i], p.outputs};
       esn::RunSpec& r = specs[i];
-      r.seq = {X.empty() ? nullptr : X[i].data, ybuf[i].data(), T[i] + 1};
+      if (f32) {  // the engine writes the predictions straight into the arrays returned
+        py::array_t<float> a(shape);
+        r.predictions_f32 = a.mutable_data();
+        out.push_back(a);
+      } else {
+        py::array_t<double> a(shape);
+        r.predictions = a.mutable_data();
+        out.push_back(a);
+      }
+      r.seq = view_of(X.empty() ? nullptr : &X[i], teacher ? &Y[i] : nullptr, cont ? y_.data() : zero_y.data(), T[i]);
       r.t_end = T[i];
       r.mode = teacher ? esn::RunMode::kTeacherForced : esn::RunMode::kFree;
       r.x0 = cont ? x_.data() : nullptr;
       r.y0 = teacher ? nullptr : (cont ? y_.data() : zero_y.data());
       r.readout = &model_->readout;
       r.emit_features = false;
-      r.predictions = out.back().mutable_data();
       r.final_state = finals[i].data();
       r.final_output = last_out[i].data();
     }
@@ -311,8 +352,7 @@ class Esn {
     }
     if (cont && S == 1) {
       x_ = finals[0];
-      y_ = teacher ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(Y[0].data + static_cast<std::size_t>(T[0] - 1) * p.outputs, p.outputs))
-                   : last_out[0];
+      y_ = teacher ? row_of(Y[0], T[0] - 1) : last_out[0];
     }
     return out;
   }
@@ -383,7 +423,9 @@ rcnav::data::Table table_of(const std::vector<std::string>& columns, const py::o
   t.columns = columns;
   t.rows = static_cast<std::size_t>(r.rows);
   t.source = "npy";
-  t.values.assign(r.data, r.data + static_cast<std::size_t>(r.rows) * r.cols);
+  const std::size_t n = static_cast<std::size_t>(r.rows) * static_cast<std::size_t>(r.cols);
+  t.values.resize(n);
+  for (std::size_t i = 0; i < n; ++i) t.values[i] = r.at(i);
   return t;
 }
 
@@ -511,6 +553,8 @@ PYBIND11_MODULE(_rcnav, m) {
       .def("w_out", &Esn::w_out);
   m.def("load", [](const std::string& path, int threads) { return Esn(esn::load_model(path), threads); });
   m.def("sweep", &sweep);
+  m.def("converted_bytes", [] { return g_converted_bytes.load(); },
+        "bytes of data arrays converted to float64 before the engine read them (C-contiguous float64/float32 add none)");
   m.def("task_table", &task_table);
   m.def("robot_tables", &robot_tables);
 }

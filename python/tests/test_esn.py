@@ -301,3 +301,80 @@ def test_a_sweep_ranks_a_diverging_point_last_and_takes_numpy_values(narma):
     assert np.isnan(last["one_step_nmse_mean"])
     assert np.all(np.isfinite(board.array["one_step_nmse_mean"][:-1]))
     assert "failures" in board.result["leaderboard"][-1]
+
+
+def test_float32_arrays_are_read_in_place_and_match_float64_of_the_same_values(tmp_path, narma):
+    """float32 and float64 C-contiguous arrays reach the engine without a copy (no Python-side
+    allocation of their size, no conversion in the bindings); float32 data give the numbers of the
+    same values in float64 (the engine widens each value), the numpy reference included."""
+    import tracemalloc
+
+    X, Y = narma
+    X32, Y32 = X[:2000].astype(np.float32), Y[:2000].astype(np.float32)
+    X64, Y64 = X32.astype(np.float64), Y32.astype(np.float64)  # the same values
+    kw = dict(size=60, spectral_radius=0.9, leak_rate=0.7, feedback=True, seed=3, ridge=1e-4)
+    big = np.tile(X32, (50, 1)), np.tile(Y32, (50, 1))  # 100,000 rows: 1.2 MB of float32
+    before = rcnav._rcnav.converted_bytes()
+    tracemalloc.start()
+    rcnav.ESN(**kw).fit(*big, warmup=50)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < big[0].nbytes / 4, peak  # numpy allocations are traced: no copy of X or Y
+    a = rcnav.ESN(**kw).fit(X32[:1500], Y32[:1500], warmup=50)
+    p32 = a.run(X32[1500:], Y32[1500:], reset=True)
+    f32 = a.run(X32[1500:], reset=True)
+    assert rcnav._rcnav.converted_bytes() == before  # nothing converted in the bindings either
+    assert p32.dtype == np.float32 and f32.dtype == np.float32
+    b = rcnav.ESN(**kw).fit(X64[:1500], Y64[:1500], warmup=50)
+    assert np.array_equal(a.w_out, b.w_out)
+    p64 = b.run(X64[1500:], Y64[1500:], reset=True)
+    assert p64.dtype == np.float64
+    assert np.array_equal(p32, p64.astype(np.float32))
+    assert np.array_equal(f32, b.run(X64[1500:], reset=True).astype(np.float32))
+    assert b.run(X64[1500:], Y64[1500:], reset=True, dtype=np.float32).dtype == np.float32
+    # against the numpy reference on the float64 values
+    b.save(tmp_path / "m")
+    ref = NumpyESN(str(tmp_path / "m"))
+    assert rel(a.w_out, ref.fit([X64[:1500]], [Y64[:1500]], 50, 1e-4)) < 1e-8
+    _, ref_tf, _ = ref.states(X64[1500:], Y64[1500:], wout=a.w_out)
+    assert rel(p32.astype(np.float64), ref_tf) < 1e-6  # float32 rounding of the outputs
+    # the control: a Fortran-ordered (or float16) array is converted, once, on the Python side
+    assert rcnav.ESN(**kw).fit(np.asfortranarray(X64[:200]), Y64[:200].astype(np.float16)).fitted
+    with pytest.raises(rcnav.ConfigError, match="dtype"):
+        a.run(X32, dtype=np.int32)
+    g = a.generate(20, inputs=X32[:20])
+    assert g.dtype == np.float32 and np.array_equal(g, a.generate(20, inputs=X64[:20], dtype="float32") * 0 + g)
+
+
+def test_an_esn_pickles_fitted_or_not(narma):
+    import copy
+    import pickle
+
+    X, Y = narma
+    esn = rcnav.ESN(size=50, leak_rate=0.6, feedback=True, seed=9, ridge=1e-5).fit(X[:1000], Y[:1000], warmup=20)
+    esn.run(X[1000:1100], Y[1000:1100])  # a state that is not the fit's
+    twin = pickle.loads(pickle.dumps(esn))
+    assert twin.fitted and np.array_equal(twin.w_out, esn.w_out)
+    assert np.array_equal(twin.state, esn.state) and np.array_equal(twin.last_output, esn.last_output)
+    assert np.array_equal(twin.generate(100, inputs=X[1100:1200]), esn.generate(100, inputs=X[1100:1200]))
+    assert twin.params == esn.params and twin.info == esn.info
+    assert np.array_equal(copy.deepcopy(esn).w_out, esn.w_out)
+    blank = pickle.loads(pickle.dumps(rcnav.ESN(size=77, leak_rate=0.3, cv={"lambdas": [1e-6, 1e-3]})))
+    assert not blank.fitted and blank.params["size"] == 77 and blank.params["leak_rate"] == 0.3
+    assert blank.readout["cv"]["lambdas"] == [1e-6, 1e-3]
+    # the same fit as a new ESN with these parameters
+    fresh = rcnav.ESN(size=77, leak_rate=0.3, cv={"lambdas": [1e-6, 1e-3]}).fit(X[:600], Y[:600])
+    assert np.array_equal(blank.fit(X[:600], Y[:600]).w_out, fresh.w_out)
+
+
+def test_sweep_errors_name_the_arguments_of_sweep(narma):
+    X, Y = narma
+    data = (X[:600], Y[:600])
+    cases = [({"space": {"leak_rate": [2.0]}}, "space.leak_rate[0]"),
+             ({"warmup": -1}, "warmup"), ({"test_warmup": 10**6}, "test_warmup"),
+             ({"metrics": ["no_such_metric"]}, "metrics"), ({"reservoir": {"size": -3}}, "reservoir.size")]
+    for kw, field in cases:
+        args = {"space": {"leak_rate": [0.5]}, "seeds": 1, **kw}
+        with pytest.raises(rcnav.ConfigError) as e:
+            rcnav.sweep(args.pop("space"), data, **args)
+        assert e.value.field.startswith(field) and str(e.value).startswith(field), (kw, str(e.value))

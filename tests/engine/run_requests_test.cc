@@ -165,5 +165,77 @@ TEST(Run, CancelFlagStopsTheRun) {
   EXPECT_NO_THROW(run_reservoir(res, {r}, opt, ExecutionContext::default_context()));
 }
 
+// ---- float32 storage and a separate first row (the Python bindings read numpy arrays in place) ----
+
+TEST(Run, FloatStorageAndASeparateFirstRowGiveTheNumbersOfTheSameValuesInDouble) {
+  const ReservoirParams p = base_params(11);
+  const Reservoir res = build_reservoir(p);
+  Seq seq = make_seq(make_key(3), 50, p.inputs, p.outputs);
+  for (double& v : seq.u) v = static_cast<float>(v);  // values a float holds exactly
+  for (double& v : seq.y) v = static_cast<float>(v);
+  const std::vector<float> u32(seq.u.begin(), seq.u.end());
+  const std::vector<float> y32_tail(seq.y.begin() + p.outputs, seq.y.end());  // y_d(1 ..)
+  const std::vector<double> y_first(seq.y.begin(), seq.y.begin() + p.outputs);
+  const Readout ro = make_readout(make_key(4), FeatureSpec{true, true, true, true}, p);
+  static const std::uint8_t forced[2] = {0, 1};
+  ExecutionContext ctx(2);
+  for (RunMode mode : {RunMode::kTeacherForced, RunMode::kFree, RunMode::kMixed}) {
+    Outputs a, b;
+    std::vector<float> pred32(static_cast<std::size_t>(49 - 3) * p.outputs, NAN);
+    Collector col;
+    std::vector<RunSpec> runs(2);
+    for (int i = 0; i < 2; ++i) {
+      RunSpec& r = runs[i];
+      r.run_id = 7;  // the same noise in both
+      r.t_begin = 3;
+      r.washout = 4;
+      r.noise = true;
+      r.mode = mode;
+      r.readout = &ro;
+      if (mode == RunMode::kMixed) r.forced = forced;
+      if (i == 0) {
+        r.seq = seq.view();
+      } else {
+        r.seq.u_f32 = u32.data();
+        r.seq.y_f32 = y32_tail.data();
+        r.seq.y_first = y_first.data();
+        r.seq.length = seq.length;
+      }
+      attach_outputs(r, p, i == 0 ? a : b);
+      col.outs[{0, i}] = i == 0 ? &a : &b;
+    }
+    runs[1].predictions = nullptr;
+    runs[1].predictions_f32 = pred32.data();
+    RunOptions opt;
+    opt.features = FeatureSpec{true, true, true, true};
+    opt.sink = col.sink();
+    run_reservoir(res, runs, opt, ctx);
+    const std::string what = "mode " + std::to_string(static_cast<int>(mode));
+    expect_same_bits(b.states, a.states, what + " states");
+    expect_same_bits(b.final_output, a.final_output, what + " final output");
+    ASSERT_EQ(a.features.size(), b.features.size());
+    ASSERT_EQ(a.features.size(), 49u - 3u - 4u);
+    for (std::size_t i = 0; i < a.features.size(); ++i) {
+      expect_same_bits(b.features[i], a.features[i], what + " features");
+      expect_same_bits(b.targets[i], a.targets[i], what + " targets");
+    }
+    for (std::size_t i = 0; i < pred32.size(); ++i)
+      ASSERT_EQ(pred32[i], static_cast<float>(a.predictions[i])) << what << " prediction " << i;
+  }
+  // the reference ESN agrees with the double run (the storage is what the test is about)
+  RunSpec r;
+  r.seq = seq.view();
+  r.readout = &ro;
+  Outputs o;
+  attach_outputs(r, p, o);
+  run_reservoir(res, {r}, RunOptions{}, ctx);
+  expect_matches_reference(res, r, o, FeatureSpec{}, false, 1e-10, "double storage");
+  // both storages of one array is a mistake
+  RunSpec bad;
+  bad.seq = seq.view();
+  bad.seq.u_f32 = u32.data();
+  EXPECT_THROW(run_reservoir(res, {bad}, RunOptions{}, ctx), Error);
+}
+
 }  // namespace
 }  // namespace rcnav::esn

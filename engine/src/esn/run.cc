@@ -85,8 +85,8 @@ class FeatureEmitter {
     if (copy_) std::memcpy(frow, z, static_cast<std::size_t>(cols_) * sizeof(S));
     else for (int c = 0; c < cols_; ++c) frow[c] = z[static_cast<std::size_t>(rows_[c]) * nb_ + b];
     double* trow = tbuf_[b].data() + static_cast<std::size_t>(count_[b]) * no_;
-    const double* y = runs_[b].seq.y;
-    for (int o = 0; o < no_; ++o) trow[o] = y[static_cast<std::size_t>(t + 1) * no_ + o];
+    const SequenceView& seq = runs_[b].seq;
+    for (int o = 0; o < no_; ++o) trow[o] = seq.y_at(static_cast<std::size_t>(t + 1), o, no_);
     ++count_[b];
     if (count_[b] * static_cast<std::size_t>(cols_) == fbuf_[b].size() || last) flush(b);
   }
@@ -167,11 +167,11 @@ class ReservoirRun {
       const int t = r.t_begin;
       if (r.x0 != nullptr)
         for (int j = 0; j < n_; ++j) at(cur_, j, b) = static_cast<S>(r.x0[j]);
-      for (int j = 0; j < ni_; ++j) at(cur_, u_row_ + j, b) = static_cast<S>(r.seq.u[static_cast<std::size_t>(t) * ni_ + j]);
+      for (int j = 0; j < ni_; ++j) at(cur_, u_row_ + j, b) = static_cast<S>(r.seq.u_at(static_cast<std::size_t>(t), j, ni_));
       for (int o = 0; o < no_; ++o) {
         const bool forced = r.mode == RunMode::kTeacherForced ||
                             (r.mode == RunMode::kMixed && r.forced[o] != 0) || r.y0 == nullptr;
-        const double v = forced ? r.seq.y[static_cast<std::size_t>(t) * no_ + o] : r.y0[o];
+        const double v = forced ? r.seq.y_at(static_cast<std::size_t>(t), o, no_) : r.y0[o];
         at(cur_, y_row_ + o, b) = static_cast<S>(v);
       }
       at(cur_, one_row_, b) = S(1);
@@ -231,6 +231,9 @@ class ReservoirRun {
         for (int j = 0; j < n_; ++j) r.washout_state[j] = static_cast<double>(z(j));
       if (r.predictions != nullptr)
         for (int o = 0; o < no_; ++o) r.predictions[static_cast<std::size_t>(s) * no_ + o] = yhat_[o * nb_ + b];
+      if (r.predictions_f32 != nullptr)
+        for (int o = 0; o < no_; ++o)
+          r.predictions_f32[static_cast<std::size_t>(s) * no_ + o] = static_cast<float>(yhat_[o * nb_ + b]);
       if (st.emit && s >= r.washout) features_.add(b, t, next_.data(), last);
       if (last) {
         if (r.final_state != nullptr)
@@ -242,10 +245,10 @@ class ReservoirRun {
         continue;
       }
       for (int j = 0; j < ni_; ++j)
-        at(next_, u_row_ + j, b) = static_cast<S>(r.seq.u[static_cast<std::size_t>(t + 1) * ni_ + j]);
+        at(next_, u_row_ + j, b) = static_cast<S>(r.seq.u_at(static_cast<std::size_t>(t + 1), j, ni_));
       for (int o = 0; o < no_; ++o) {
         const bool forced = r.mode == RunMode::kTeacherForced || (r.mode == RunMode::kMixed && r.forced[o] != 0);
-        const double v = forced ? r.seq.y[static_cast<std::size_t>(t + 1) * no_ + o] : yhat_[o * nb_ + b];
+        const double v = forced ? r.seq.y_at(static_cast<std::size_t>(t + 1), o, no_) : yhat_[o * nb_ + b];
         at(next_, y_row_ + o, b) = static_cast<S>(v);
       }
     }

@@ -26,16 +26,22 @@ void validate_run(const Reservoir& res, const RunSpec& r, const RunOptions& opt,
   if (r.washout < 0) throw Error(f("washout"), "must be >= 0");
   if (r.washout_state != nullptr && (r.washout < 1 || r.washout > t_end - r.t_begin))
     throw Error(f("washout_state"), "needs 1 <= washout <= steps of the run");
-  if (p.inputs > 0 && r.seq.u == nullptr) throw Error(f("seq.u"), "the reservoir has inputs but u is null");
+  if (p.inputs > 0 && !r.seq.has_u()) throw Error(f("seq.u"), "the reservoir has inputs but u is null");
   const bool emits = opt.sink && r.emit_features;
   bool needs_y = r.mode != RunMode::kFree || emits || r.y0 == nullptr;
-  if (needs_y && r.seq.y == nullptr)
+  if (needs_y && !r.seq.has_y())
     throw Error(f("seq.y"), "desired outputs are required (teacher forcing, features or y0 == null)");
+  if ((r.seq.u != nullptr && r.seq.u_f32 != nullptr) || (r.seq.y != nullptr && r.seq.y_f32 != nullptr))
+    throw Error(f("seq"), "give u or u_f32, y or y_f32, not both");
+  if (r.seq.y_first != nullptr && !r.seq.has_y() && r.seq.length > 1)
+    throw Error(f("seq.y_first"), "y_first goes with the rows y_d(1..) in y or y_f32");
+  if (r.predictions != nullptr && r.predictions_f32 != nullptr)
+    throw Error(f("predictions_f32"), "give predictions or predictions_f32, not both");
   if (r.mode == RunMode::kTeacherForced && r.y0 != nullptr)
     throw Error(f("y0"), "teacher-forced runs take y(t_begin) from the data; y0 must be null");
   if (r.mode == RunMode::kMixed && r.forced == nullptr) throw Error(f("forced"), "mixed runs need a mask");
   if (r.mode != RunMode::kMixed && r.forced != nullptr) throw Error(f("forced"), "only mixed runs take a mask");
-  const bool needs_readout = r.mode != RunMode::kTeacherForced || r.predictions != nullptr ||
+  const bool needs_readout = r.mode != RunMode::kTeacherForced || r.predictions != nullptr || r.predictions_f32 != nullptr ||
                              r.final_output != nullptr;
   if (needs_readout && r.readout == nullptr)
     throw Error(f("readout"), "free/mixed runs and predictions need a readout");

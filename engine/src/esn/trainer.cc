@@ -386,17 +386,19 @@ CandidateValidator free_run_validator(ReservoirTraining& t) {
     std::vector<Moments> fold_moments(t.groups, Moments(m));
     mse.setZero();
     std::vector<std::int64_t> count(cands.size(), 0);
+    std::vector<double> yd(static_cast<std::size_t>(m));
     for (std::size_t i = 0; i < specs.size(); ++i) {
       const int c = who[i].first, fold = cands[c].fold;
       const int steps = specs[i].t_end - specs[i].t_begin;
       for (int s = 0; s < steps; ++s) {
-        const double* yd = specs[i].seq.y + static_cast<std::size_t>(specs[i].t_begin + s + 1) * m;
+        const std::size_t t = static_cast<std::size_t>(specs[i].t_begin + s + 1);
         for (int o = 0; o < m; ++o) {
-          const double d = pred[i][static_cast<std::size_t>(s) * m + o] - yd[o];
+          yd[static_cast<std::size_t>(o)] = specs[i].seq.y_at(t, o, m);
+          const double d = pred[i][static_cast<std::size_t>(s) * m + o] - yd[static_cast<std::size_t>(o)];
           mse(c, o) += d * d;
         }
         // the scored targets of a fold are the same for every λ: count them once
-        if (cands[c].lambda_index == 0) fold_moments[fold].add(yd, m);
+        if (cands[c].lambda_index == 0) fold_moments[fold].add(yd.data(), m);
       }
       count[c] += steps;
     }
@@ -604,7 +606,7 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
       for (int i = 0; i < steps; ++i)
         for (int o = 0; o < m; ++o) {
           p(i, o) = scratch[k][r][static_cast<std::size_t>(i) * m + o];
-          d(i, o) = s.seq.y[static_cast<std::size_t>(s.t_begin + i + 1) * m + o];
+          d(i, o) = s.seq.y_at(static_cast<std::size_t>(s.t_begin + i + 1), o, m);
         }
       all_p.middleRows(row, steps) = p;
       all_d.middleRows(row, steps) = d;

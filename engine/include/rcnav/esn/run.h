@@ -72,12 +72,35 @@ inline bool training_noise(const ReservoirParams& p, RunMode mode) {
   return mode == RunMode::kTeacherForced || p.noise_in_free_run;
 }
 
-// A read-only view of one sequence.
+// A read-only view of one sequence. Its arrays are float64 (u, y) or float32 (u_f32, y_f32: at
+// most one of each pair), read in place and converted to double one value at a time; a caller
+// whose y_d(0) is not stored in front of the others (Python's Y[t] = y_d(t+1)) gives it as
+// y_first, and y / y_f32 then hold the rows y_d(1) .. y_d(T-1).
 struct SequenceView {
   const double* u = nullptr;  // T x inputs, row-major (null allowed when inputs == 0)
   const double* y = nullptr;  // T x outputs, row-major, the desired outputs y_d (null allowed only
                               // for free runs with y0 and no features)
   int length = 0;             // T
+  const float* u_f32 = nullptr;      // instead of u
+  const float* y_f32 = nullptr;      // instead of y
+  const double* y_first = nullptr;   // outputs: y_d(0); y / y_f32 start at y_d(1)
+
+  bool has_u() const { return u != nullptr || u_f32 != nullptr; }
+  bool has_y() const { return y != nullptr || y_f32 != nullptr; }
+  // u(t)[j] of a sequence with `inputs` columns
+  double u_at(std::size_t t, int j, int inputs) const {
+    const std::size_t i = t * static_cast<std::size_t>(inputs) + static_cast<std::size_t>(j);
+    return u_f32 != nullptr ? static_cast<double>(u_f32[i]) : u[i];
+  }
+  // y_d(t)[o] of a sequence with `outputs` columns
+  double y_at(std::size_t t, int o, int outputs) const {
+    if (y_first != nullptr) {
+      if (t == 0) return y_first[o];
+      --t;
+    }
+    const std::size_t i = t * static_cast<std::size_t>(outputs) + static_cast<std::size_t>(o);
+    return y_f32 != nullptr ? static_cast<double>(y_f32[i]) : y[i];
+  }
 };
 
 // One run = one column of a reservoir's batch.
@@ -97,6 +120,7 @@ struct RunSpec {
 
   // outputs (caller-owned; null = not wanted). Row s is step t_begin + s.
   double* predictions = nullptr;   // (t_end - t_begin) x outputs: yhat(t+1); needs readout
+  float* predictions_f32 = nullptr;  // the same rounded to float (instead of predictions)
   double* states = nullptr;        // (t_end - t_begin) x N: x(t+1)
   double* final_state = nullptr;   // N: x(t_end)
   double* washout_state = nullptr;  // N: x(t_begin + washout), where the features start; washout >= 1
