@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -395,6 +397,47 @@ TEST(Trainer, IdenticalForOneAndTwoThreads) {
         for (int r = 0; r < 4; ++r) EXPECT_EQ(a[k].final_states[r], b[k].final_states[r]);
       }
     }
+}
+
+TEST(Trainer, OneReservoirsGramOnASecondThreadGivesTheSameBits) {
+  // one reservoir on 2 threads: the Gram accumulates beside the harvest (GramPipeline, from 4
+  // blocks of rows on); on 1 thread inline. Long runs and small blocks so the queue fills and the
+  // producer adds blocks itself too; CV folds and noise on.
+  const Seq a = make_seq(3000, 21), b = make_seq(2500, 22);
+  const Reservoir res = make_reservoir(30, 23);
+  std::vector<TrainingRun> runs(2);
+  runs[0].seq = a.view();
+  runs[0].washout = 20;
+  runs[0].fold = 0;
+  runs[0].run_id = 1;
+  runs[1].seq = b.view();
+  runs[1].washout = 20;
+  runs[1].fold = 1;
+  runs[1].run_id = 2;
+  for (Precision prec : {Precision::kDouble, Precision::kFloat})
+    for (int block_rows : {16, 256}) {
+      TrainOptions o;
+      o.precision = prec;
+      o.block_rows = block_rows;
+      o.cv.folds = 2;
+      o.cv.lambdas = {1e-6, 1e-3};
+      o.keep_final_states = true;
+      ExecutionContext one(1), two(2);
+      const TrainedReadout x = train(one, {&res}, runs, o).at(0), y = train(two, {&res}, runs, o).at(0);
+      EXPECT_EQ(x.readout.w_out, y.readout.w_out) << block_rows;
+      EXPECT_EQ(x.cv.mse, y.cv.mse);
+      EXPECT_EQ(x.train_nmse, y.train_nmse);
+      EXPECT_EQ(x.samples, y.samples);
+      EXPECT_EQ(x.samples, 3000 - 1 - 20 + 2500 - 1 - 20);
+      for (int r = 0; r < 2; ++r) EXPECT_EQ(x.final_states[r], y.final_states[r]);
+    }
+  // cancelled midway: the error, and no thread left behind (the test would hang or crash)
+  std::atomic<bool> cancel{true};
+  TrainOptions o;
+  o.block_rows = 16;
+  o.cancel = &cancel;
+  ExecutionContext two(2);
+  EXPECT_THROW(train(two, {&res}, runs, o), Error);
 }
 
 TEST(Trainer, FloatStatesAreCloseToDouble) {

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cstdint>
+
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -66,6 +69,25 @@ TEST(Vmath, TanhIsOddAndInPlaceSafe) {
   double three = 3.0, t3 = 0.0;
   tanh(&three, &t3, 1);
   EXPECT_EQ(y[0], -t3);
+}
+
+TEST(Vmath, TanhIsThePureFunctionOfEachElementWhateverTheSplit) {
+  // the 16-element blocks and the element-by-element tail give the same bits: an array's values do
+  // not depend on where it starts, on its length or on in-place use
+  const std::vector<double> x = grid();
+  std::vector<double> whole(x.size());
+  tanh(x.data(), whole.data(), x.size());
+  for (std::size_t i = 0; i < x.size(); i += 7) {
+    double one = 0;
+    tanh(&x[i], &one, 1);
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(one), std::bit_cast<std::uint64_t>(whole[i])) << "x = " << x[i];
+  }
+  for (std::size_t off : {1u, 5u, 15u, 17u}) {
+    std::vector<double> part(x.begin() + off, x.end());
+    tanh(part.data(), part.data(), part.size());  // in place, shifted against the blocks
+    for (std::size_t i = 0; i < part.size(); ++i)
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(part[i]), std::bit_cast<std::uint64_t>(whole[i + off])) << off << " " << i;
+  }
 }
 
 TEST(Vmath, NormalMatchesDefinition) {

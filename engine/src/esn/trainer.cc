@@ -2,9 +2,15 @@
 #include "rcnav/esn/trainer.h"
 
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
@@ -164,6 +170,136 @@ RunOptions gram_sink_options(const TrainOptions& o, GramAccumulator& acc, GroupO
   return ro;
 }
 
+// The Gram accumulation of one reservoir's harvest on a second thread (train() with a single
+// reservoir and an idle worker, e.g. one fit from Python or a train job): the run's sink copies
+// each feature block into a bounded queue and returns; the helper thread adds the blocks to the
+// accumulator in the order they were made — the same add() calls as the inline sink, so the same
+// bits. When the queue is full the producer adds the oldest block itself, so nothing waits on the
+// helper. The harvest and the Gram then overlap instead of following each other.
+class GramPipeline {
+ public:
+  explicit GramPipeline(GramAccumulator& acc) : acc_(acc), helper_([this] { consume(); }) {}
+  GramPipeline(const GramPipeline&) = delete;
+  GramPipeline& operator=(const GramPipeline&) = delete;
+  ~GramPipeline() {  // the harvest threw (cancelled): the blocks left are dropped
+    if (!helper_.joinable()) return;
+    try {
+      stop(/*abandon=*/true);
+    } catch (...) {  // the harvest's own error is the one in flight
+    }
+  }
+
+  void push(const FeatureBlock& b, int group) {
+    Block blk = spare();
+    blk.prec = b.precision;
+    blk.rows = b.rows;
+    blk.cols = b.cols;
+    blk.group = group;
+    const std::size_t nf = static_cast<std::size_t>(b.rows) * static_cast<std::size_t>(b.cols);
+    for (int i = 0; i < b.rows; ++i) {  // packed (stride = cols)
+      const std::size_t at = static_cast<std::size_t>(i) * static_cast<std::size_t>(b.cols);
+      if (b.precision == Precision::kFloat) {
+        blk.f32.resize(nf);
+        std::copy_n(b.features_f32 + static_cast<std::size_t>(i) * b.stride, b.cols, blk.f32.data() + at);
+      } else {
+        blk.f64.resize(nf);
+        std::copy_n(b.features_f64 + static_cast<std::size_t>(i) * b.stride, b.cols, blk.f64.data() + at);
+      }
+    }
+    const int m = acc_.outputs();
+    blk.y.assign(b.targets, b.targets + static_cast<std::size_t>(b.rows) * m);
+    std::size_t queued = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      queue_.push_back(std::move(blk));
+      queued = queue_.size();
+    }
+    cv_.notify_one();
+    for (; queued > kMaxQueued; --queued) add_next();
+  }
+
+  // Adds what is left, joins the helper; rethrows its exception.
+  void finish() { stop(/*abandon=*/false); }
+
+ private:
+  static constexpr std::size_t kMaxQueued = 4;
+  struct Block {
+    Precision prec = Precision::kDouble;
+    std::vector<double> f64, y;
+    std::vector<float> f32;
+    int rows = 0, cols = 0, group = 0;
+  };
+
+  Block spare() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (pool_.empty()) return Block{};
+    Block b = std::move(pool_.back());
+    pool_.pop_back();
+    return b;
+  }
+
+  // pops the oldest block and adds it (adds are serialised by add_mu_, so blocks go in in order);
+  // false when there was none
+  bool add_next() {
+    std::lock_guard<std::mutex> adding(add_mu_);
+    Block b;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (queue_.empty()) return false;
+      b = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    if (!abandon_.load(std::memory_order_relaxed)) {
+      const int m = acc_.outputs();
+      if (b.prec == Precision::kFloat) acc_.add(b.f32.data(), b.cols, b.y.data(), m, b.rows, b.group);
+      else acc_.add(b.f64.data(), b.cols, b.y.data(), m, b.rows, b.group);
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    pool_.push_back(std::move(b));
+    return true;
+  }
+
+  void consume() {
+    try {
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(mu_);
+          cv_.wait(lock, [this] { return !queue_.empty() || closed_; });
+          if (queue_.empty() && closed_) return;
+        }
+        add_next();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu_);
+      error_ = std::current_exception();
+      closed_ = true;
+    }
+  }
+
+  void stop(bool abandon) {
+    if (abandon) abandon_ = true;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      closed_ = true;
+    }
+    cv_.notify_all();
+    helper_.join();
+    while (add_next()) {
+    }
+    if (error_) std::rethrow_exception(error_);
+  }
+
+  GramAccumulator& acc_;
+  std::mutex mu_, add_mu_;
+  std::condition_variable cv_;
+  std::deque<Block> queue_;
+  std::vector<Block> pool_;
+  bool closed_ = false;
+  std::atomic<bool> abandon_{false};
+  std::exception_ptr error_;
+  std::thread helper_;  // last: started once the rest is built
+};
+
 // The free-run training rounds of one reservoir (trainer.h), from the fitted readout `rr` and the
 // teacher-forced Gram statistics `tf` (finished; x(t+1) of every step of run r in tf_states[r]).
 // `scratch` accumulates one round's rows. Returns the last solve; adds the rows used to *rows.
@@ -277,7 +413,7 @@ struct ReservoirTraining {
 // for free-run CV, the state where a held-out run's features start (zeros without washout). With
 // state noise they come from a noise-free teacher-forced column of each run after the main ones
 // (to t_end, or only through the washout); without, from the main run itself (the same numbers).
-void harvest(ReservoirTraining& t, TrainedReadout& out) {
+void harvest(ReservoirTraining& t, TrainedReadout& out, bool pipelined) {
   const TrainOptions& options = t.options;
   const int nr = static_cast<int>(t.runs.size());
   const bool rounds = options.free_run_training.rounds > 0;
@@ -314,7 +450,17 @@ void harvest(ReservoirTraining& t, TrainedReadout& out) {
   harvest.insert(harvest.end(), clean.begin(), clean.end());
   const bool use_cv = t.use_cv;
   const std::vector<TrainingRun>& runs = t.runs;
-  const RunOptions ro = gram_sink_options(options, t.acc, [&](int b) { return use_cv ? runs[b].fold : 0; });
+  auto group_of = [&](int b) { return use_cv ? runs[b].fold : 0; };
+  RunOptions ro = gram_sink_options(options, t.acc, group_of);
+  std::int64_t rows = 0;  // feature rows the harvest makes
+  for (const TrainingRun& run : runs) rows += resolved_end(run.seq, run.t_end) - run.t_begin - run.washout;
+  if (pipelined && rows >= 4LL * options.block_rows) {
+    GramPipeline pipe(t.acc);
+    ro.sink = [&pipe, group_of](const FeatureBlock& b) { pipe.push(b, group_of(b.run)); };
+    run_reservoir(t.res, harvest, ro, t.ctx);
+    pipe.finish();
+    return;
+  }
   run_reservoir(t.res, harvest, ro, t.ctx);  // nested inside this item: runs serially on this thread
 }
 
@@ -478,6 +624,8 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
   // Likewise the ridge solver and the F x F statistics of CV and free-run training (ReadoutWorkspace).
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
   std::vector<ReadoutWorkspace> readout_ws(ctx.threads());
+  // one reservoir and an idle worker: its harvest and its Gram run side by side (GramPipeline)
+  const bool pipelined = nk == 1 && ctx.threads() >= 2;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
     const int k = static_cast<int>(ki);
     const Reservoir& res = *reservoirs[k];
@@ -489,7 +637,7 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
                         use_cv, free_run_cv, index_field("reservoirs", k), *acc, readout_ws[worker], frt_workspace[worker], warm[k], {}};
     TrainedReadout& tr = out[k];
 
-    harvest(t, tr);                // 1. teacher-forced harvest into the Gram statistics
+    harvest(t, tr, pipelined);     // 1. teacher-forced harvest into the Gram statistics
     acc->finish();
     RidgeResult rr = fit(t, tr);   // 2. CV and ridge
     // 3. free-run training rounds (trainer.h)

@@ -5,6 +5,7 @@
 #include <array>
 #include <bit>
 #include <cstring>
+#include <type_traits>
 #include <utility>
 
 #include <Eigen/Core>
@@ -49,23 +50,77 @@ inline void horner(double s, double& p, double& q, std::integer_sequence<int, I.
   ((p = p * s + Cf.num[K - 2 - I], q = q * s + Cf.den[K - 2 - I]), ...);
 }
 
+// One element: the clamp, Horner's rule on P and Q, the division and the clamp to [-1, 1].
+template <const auto& Cf>
+inline double tanh_one(double v, double clamp) {
+  constexpr int K = static_cast<int>(Cf.num.size());
+  v = v > clamp ? clamp : v;
+  v = v < -clamp ? -clamp : v;
+  const double s = v * v;
+  double p = Cf.num[K - 1], q = Cf.den[K - 1];
+  horner<Cf>(s, p, q, std::make_integer_sequence<int, K - 1>{});
+  double r = v * p / q;
+  // the rounding of P/Q can overshoot 1 by an ulp next to the clamp
+  r = r > 1.0 ? 1.0 : r;
+  r = r < -1.0 ? -1.0 : r;
+  return r;
+}
+
+// Horner's rule is a chain of dependent multiplies and adds (13 steps, without FMA contraction:
+// -ffp-contract=off keeps every ISA's bits the same), so one SIMD vector at a time waits on their
+// latency (about 10 cycles per element measured). tanh_block evaluates 16 elements as 4
+// independent 4-lane vectors (GCC vector extensions: SSE pairs without AVX), step by step over
+// all four, so the chains overlap; every element still goes through the operations of
+// tanh_one in the same order (the same bits).
+using V4 = double __attribute__((vector_size(32)));
+inline constexpr std::size_t kBlock = 16;
+
+template <const auto& Cf, int... I>
+inline void horner4(const V4& s0, const V4& s1, const V4& s2, const V4& s3, V4& p0, V4& p1, V4& p2, V4& p3,
+                    V4& q0, V4& q1, V4& q2, V4& q3, std::integer_sequence<int, I...>) {
+  constexpr int K = static_cast<int>(Cf.num.size());
+  ((p0 = p0 * s0 + Cf.num[K - 2 - I], p1 = p1 * s1 + Cf.num[K - 2 - I], p2 = p2 * s2 + Cf.num[K - 2 - I],
+    p3 = p3 * s3 + Cf.num[K - 2 - I], q0 = q0 * s0 + Cf.den[K - 2 - I], q1 = q1 * s1 + Cf.den[K - 2 - I],
+    q2 = q2 * s2 + Cf.den[K - 2 - I], q3 = q3 * s3 + Cf.den[K - 2 - I]),
+   ...);
+}
+
+inline V4 load4(const double* x) {
+  V4 v;
+  std::memcpy(&v, x, sizeof(V4));
+  return v;
+}
+
+inline V4 clamp4(V4 v, const V4& lo, const V4& hi) {
+  v = v > hi ? hi : v;
+  return v < lo ? lo : v;
+}
+
+template <const auto& Cf>
+inline void tanh_block(const double* __restrict x, double* __restrict y, double clamp) {
+  constexpr int K = static_cast<int>(Cf.num.size());
+  const V4 hi = {clamp, clamp, clamp, clamp}, lo = -hi, one = {1.0, 1.0, 1.0, 1.0}, m_one = -one;
+  const V4 v0 = clamp4(load4(x), lo, hi), v1 = clamp4(load4(x + 4), lo, hi);
+  const V4 v2 = clamp4(load4(x + 8), lo, hi), v3 = clamp4(load4(x + 12), lo, hi);
+  const V4 s0 = v0 * v0, s1 = v1 * v1, s2 = v2 * v2, s3 = v3 * v3;
+  V4 p0 = V4{} + Cf.num[K - 1], p1 = p0, p2 = p0, p3 = p0;
+  V4 q0 = V4{} + Cf.den[K - 1], q1 = q0, q2 = q0, q3 = q0;
+  horner4<Cf>(s0, s1, s2, s3, p0, p1, p2, p3, q0, q1, q2, q3, std::make_integer_sequence<int, K - 1>{});
+  const V4 r0 = clamp4(v0 * p0 / q0, m_one, one), r1 = clamp4(v1 * p1 / q1, m_one, one);
+  const V4 r2 = clamp4(v2 * p2 / q2, m_one, one), r3 = clamp4(v3 * p3 / q3, m_one, one);
+  std::memcpy(y, &r0, sizeof(V4));
+  std::memcpy(y + 4, &r1, sizeof(V4));
+  std::memcpy(y + 8, &r2, sizeof(V4));
+  std::memcpy(y + 12, &r3, sizeof(V4));
+}
+
 // T: input/output type (double; float uses Eigen's kernel below). Cf is a TanhCf constant.
 template <class T, const auto& Cf>
 inline void tanh_kernel(const T* __restrict x, T* __restrict y, std::size_t n, double clamp) {
-  constexpr int K = static_cast<int>(Cf.num.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    double v = static_cast<double>(x[i]);
-    v = v > clamp ? clamp : v;
-    v = v < -clamp ? -clamp : v;
-    const double s = v * v;
-    double p = Cf.num[K - 1], q = Cf.den[K - 1];
-    horner<Cf>(s, p, q, std::make_integer_sequence<int, K - 1>{});
-    double r = v * p / q;
-    // the rounding of P/Q can overshoot 1 by an ulp next to the clamp
-    r = r > 1.0 ? 1.0 : r;
-    r = r < -1.0 ? -1.0 : r;
-    y[i] = static_cast<T>(r);
-  }
+  std::size_t i = 0;
+  if constexpr (std::is_same_v<T, double>)
+    for (; i + kBlock <= n; i += kBlock) tanh_block<Cf>(x + i, y + i, clamp);
+  for (; i < n; ++i) y[i] = static_cast<T>(tanh_one<Cf>(static_cast<double>(x[i]), clamp));
 }
 
 // in place (x == y) goes through this copy-free path; __restrict above is for distinct arrays
