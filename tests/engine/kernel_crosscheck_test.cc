@@ -44,9 +44,18 @@ const Shape kShapes[] = {
 };
 const int kBatchSizes[] = {1, 2, 3, 4, 5, 8, 9, 16, 24, 33};
 
-enum class Modes { kMixedBatch, kAllFree, kAllTeacherForced };
+// kSharedReadout: the mixed batch with one Readout shared by every run (the broadcast prediction
+// sums, readout_shared); kSharedCopies: the same weights, a copy per run (readout_batch)
+enum class Modes { kMixedBatch, kAllFree, kAllTeacherForced, kSharedReadout, kSharedCopies };
 const char* modes_name(Modes m) {
-  return m == Modes::kMixedBatch ? "teacher-forced/free/mixed" : m == Modes::kAllFree ? "all free" : "all teacher-forced";
+  switch (m) {
+    case Modes::kMixedBatch: return "teacher-forced/free/mixed";
+    case Modes::kAllFree: return "all free";
+    case Modes::kAllTeacherForced: return "all teacher-forced";
+    case Modes::kSharedReadout: return "mixed, one shared readout";
+    case Modes::kSharedCopies: return "mixed, a copy of one readout per run";
+  }
+  return "";
 }
 
 // one reservoir's batch of nb runs and everything it writes
@@ -75,7 +84,9 @@ std::unique_ptr<Batch> make_batch(const Reservoir& res, int nb, Modes modes) {
   const int length = 24;
   for (int b = 0; b < nb; ++b) {
     bt.seqs.push_back(make_seq(make_key(21, b), length, p.inputs, p.outputs));
-    bt.readouts.push_back(make_readout(make_key(22, b), FeatureSpec{true, true, b % 2 == 0, b % 3 != 1}, p));
+    const bool one = modes == Modes::kSharedReadout || modes == Modes::kSharedCopies;
+    if (!one) bt.readouts.push_back(make_readout(make_key(22, b), FeatureSpec{true, true, b % 2 == 0, b % 3 != 1}, p));
+    else if (modes == Modes::kSharedCopies || b == 0) bt.readouts.push_back(make_readout(make_key(22, 0), FeatureSpec{true, true, true, true}, p));
     RunSpec r;
     r.seq = bt.seqs.back().view();
     r.run_id = 500 + b;
@@ -170,9 +181,34 @@ TEST_P(KernelCrossCheck, SameBitsAsPortable) {
   const std::vector<int> sizes(std::begin(kBatchSizes), std::end(kBatchSizes));
   for (const Shape& s : kShapes) {
     const Reservoir res = build_reservoir(shape_params(s, 7 + static_cast<std::uint64_t>(s.size)));
-    expect_set_matches_portable(isa, res, sizes, {Modes::kMixedBatch, Modes::kAllFree, Modes::kAllTeacherForced},
+    expect_set_matches_portable(isa, res, sizes,
+                                {Modes::kMixedBatch, Modes::kAllFree, Modes::kAllTeacherForced, Modes::kSharedReadout},
                                 prec, s.name());
     if (HasFailure()) return;
+  }
+}
+
+// one Readout shared by a batch's runs (broadcast weights) gives the bits of a copy per run
+// (the chunked layout), in every set this CPU runs, portable included
+TEST(KernelReadout, ASharedReadoutGivesTheBitsOfACopyPerRun) {
+  ExecutionContext ctx(1);
+  for (KernelIsa isa : kAllKernelIsas) {
+    if (!why_not_run(isa).empty()) continue;
+    for (Precision prec : {Precision::kDouble, Precision::kFloat})
+      for (const Shape& s : kShapes) {
+        const Reservoir res = build_reservoir(shape_params(s, 11 + static_cast<std::uint64_t>(s.size)));
+        for (int nb : {2, 3, 8, 9, 17}) {
+          const std::unique_ptr<Batch> shared = run_with(isa, res, nb, Modes::kSharedReadout, prec, ctx);
+          const std::unique_ptr<Batch> copies = run_with(isa, res, nb, Modes::kSharedCopies, prec, ctx);
+          ASSERT_EQ(shared->readouts.size(), 1u);
+          ASSERT_EQ(copies->readouts.size(), static_cast<std::size_t>(nb));
+          for (int b = 0; b < nb; ++b)
+            expect_identical(shared->outs[b], copies->outs[b],
+                             std::string(kernel_isa_name(isa)) + " " + s.name() + " B=" + std::to_string(nb) + " run " +
+                                 std::to_string(b));
+          if (HasFailure()) return;
+        }
+      }
   }
 }
 

@@ -50,5 +50,7 @@ template <class S>
 void readout_single(const S* z, const double* w, int rows, int outputs, double* yhat);
 template <class S>
 void readout_batch(const S* z, const double* w, int rows, int outputs, int nb, double* yhat);
+template <class S>
+void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, double* yhat);
 
 }  // namespace rcnav::esn::kernels::avx512

@@ -33,7 +33,36 @@ inline void readout_chunk(const S* z, const double* w, int rows, int outputs, in
   for (int g = 0; g < G; ++g) _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o0 + g) * nb + b0, mk, acc[g]);
 }
 
+// the same for runs sharing one readout (one-run layout): each weight broadcast over the chunk
+template <class S, int G>
+inline void readout_shared_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0,
+                                 double* yhat) {
+  const int m = imin(8, nb - b0);
+  const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
+  __m512d acc[G];
+#pragma GCC unroll 8
+  for (int g = 0; g < G; ++g) acc[g] = _mm512_setzero_pd();
+  for (int j = 0; j < rows; ++j) {
+    const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
+    const double* wj = w + static_cast<std::size_t>(j) * outputs + o0;
+    __m512d zv;
+    if constexpr (std::is_same_v<S, float>) zv = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(mk, zj));
+    else zv = _mm512_maskz_loadu_pd(mk, zj);
+#pragma GCC unroll 8
+    for (int g = 0; g < G; ++g) acc[g] = _mm512_add_pd(acc[g], _mm512_mul_pd(_mm512_set1_pd(wj[g]), zv));
+  }
+#pragma GCC unroll 8
+  for (int g = 0; g < G; ++g) _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o0 + g) * nb + b0, mk, acc[g]);
+}
+
 }  // namespace
+
+template <class S>
+void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
+  for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
+    readout_shared_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+  });
+}
 
 // all outputs of nb > 1 runs (chunked weights): per chunk of 8 runs, up to 8 outputs per pass
 template <class S>
@@ -56,6 +85,8 @@ void readout_single(const S* z, const double* w, int rows, int outputs, double* 
 
 template void readout_batch<float>(const float*, const double*, int, int, int, double*);
 template void readout_batch<double>(const double*, const double*, int, int, int, double*);
+template void readout_shared<float>(const float*, const double*, int, int, int, double*);
+template void readout_shared<double>(const double*, const double*, int, int, int, double*);
 template void readout_single<float>(const float*, const double*, int, int, double*);
 template void readout_single<double>(const double*, const double*, int, int, double*);
 

@@ -226,7 +226,7 @@ void product(const OperatorView<S>& op, const S* st, int lanes, bool chunked, S*
 // vectors (B = 32: the pairs of vectors of one pass are 1.2x faster than two passes)
 template <class S>
 const KernelSet<S>& kernel_set() {
-  static constexpr KernelSet<S> kSet{Simd<S>::kW, true, &product<S>, &readout_single<S>, &readout_batch<S>};
+  static constexpr KernelSet<S> kSet{Simd<S>::kW, true, &product<S>, &readout_single<S>, &readout_batch<S>, &readout_shared<S>};
   return kSet;
 }
 template const KernelSet<float>& kernel_set<float>();

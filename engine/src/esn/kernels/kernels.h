@@ -61,6 +61,9 @@ struct KernelSet {
   void (*readout_single)(const S* z, const double* w, int rows, int outputs, double* yhat) = nullptr;
   // yhat[o * nb + b] for nb > 1 runs: z is rows x nb, w in the chunked layout
   void (*readout_batch)(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) = nullptr;
+  // the same for nb > 1 runs that share one readout: w in the one-run layout (w[j * outputs + o]),
+  // each weight broadcast over the runs (a batch's weights are read once per step, not once per run)
+  void (*readout_shared)(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) = nullptr;
 };
 
 namespace {  // internal linkage: each unit keeps its own copy (see the top)

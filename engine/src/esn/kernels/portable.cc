@@ -9,7 +9,7 @@ namespace rcnav::esn::kernels::portable {
 
 template <class S>
 const KernelSet<S>& kernel_set() {
-  static constexpr KernelSet<S> kSet{0, false, &product<S>, &readout_single<S>, &readout_batch<S>};
+  static constexpr KernelSet<S> kSet{0, false, &product<S>, &readout_single<S>, &readout_batch<S>, &readout_shared<S>};
   return kSet;
 }
 template const KernelSet<float>& kernel_set<float>();

@@ -82,6 +82,29 @@ void readout_batch(const S* z, const double* w, int rows, int outputs, int nb, d
   });
 }
 
+// runs b0 .. min(b0 + 8, nb) - 1 sharing one readout (one-run layout), outputs o0 .. o0 + G - 1:
+// the same terms in the same order as readout_chunk
+template <class S, int G>
+void readout_shared_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0, double* yhat) {
+  const int m = imin(8, nb - b0);
+  double acc[G][8] = {};
+  for (int j = 0; j < rows; ++j) {
+    const S* __restrict zj = z + static_cast<std::size_t>(j) * nb + b0;
+    const double* wj = w + static_cast<std::size_t>(j) * outputs + o0;
+    for (int g = 0; g < G; ++g)
+      for (int i = 0; i < m; ++i) acc[g][i] += wj[g] * static_cast<double>(zj[i]);
+  }
+  for (int g = 0; g < G; ++g)
+    for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o0 + g) * nb + b0 + i] = acc[g][i];
+}
+
+template <class S>
+void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
+  for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
+    readout_shared_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+  });
+}
+
 template <class S>
 void readout_single(const S* z, const double* w, int rows, int outputs, double* yhat) {
   for (int o = 0; o < outputs; ++o) {
