@@ -7,7 +7,7 @@
 // accumulators, the broadcast weight and the loads), the last vector of runs masked. The loop the
 // compiler made of the portable columns loop kept the sums in memory (a load and a store per
 // product): 6 GFLOP/s at N = 800, B = 32 (reservoir_bench BM_Step; docs/PERFORMANCE.md).
-// The batched prediction sums are written with intrinsics too (readout_batch_avx2). The rows
+// The batched prediction sums are written with intrinsics too (readout_sums_avx2). The rows
 // kernel (B < kColumnsMinB) and the one-run prediction sums are the portable loops of portable.inc
 // compiled with these flags (hand-written AVX2 rows kernels were measured no faster: Zen 3's
 // gathers and scalar loads bound them). Same products in the same order per (row, run),
@@ -166,13 +166,19 @@ void spmm_columns_avx2(const OperatorView<S>& op, const S* __restrict st, int ba
 // in registers (the portable loop compiled here kept them in memory: 27 % of the faulty-sensor
 // experiment). Each term a multiply then an add in double, rows ascending: the same bits as
 // portable.inc (kernels.h). The last chunk's missing runs are masked on load and store.
-template <class S, int G>
+// SHARED: the runs share one readout, w in the one-run layout (w[j * outputs + o]), each weight
+// broadcast over the 8 runs — a step reads the weights once instead of once per run; otherwise w
+// is in the chunked layout (a weight per run).
+template <class S, int G, bool SHARED>
 inline void readout_chunk4(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0, double* yhat) {
   const int m = imin(8, nb - b0);
-  const double* wc = w + chunked_weight(rows, outputs, b0, 0, o0);
-  const std::size_t wstep = static_cast<std::size_t>(outputs) * 8;
+  const double* wc = SHARED ? w + o0 : w + chunked_weight(rows, outputs, b0, 0, o0);
+  const std::size_t wstep = static_cast<std::size_t>(outputs) * (SHARED ? 1 : 8);
   const __m256i lo_mask = Simd<double>::mask(imin(4, m)), hi_mask = Simd<double>::mask(imin(4, m - 4 < 0 ? 0 : m - 4));
   __m256d l0 = _mm256_setzero_pd(), h0 = l0, l1 = l0, h1 = l0, l2 = l0, h2 = l0, l3 = l0, h3 = l0;
+  // the weights of output o0 + g for the low and the high 4 runs
+  auto wlo = [&](int g) { return SHARED ? _mm256_set1_pd(wc[g]) : _mm256_loadu_pd(wc + 8 * g); };
+  auto whi = [&](int g) { return SHARED ? _mm256_set1_pd(wc[g]) : _mm256_loadu_pd(wc + 8 * g + 4); };
   for (int j = 0; j < rows; ++j, wc += wstep) {
     const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
     __m256d zl, zh;
@@ -185,19 +191,19 @@ inline void readout_chunk4(const S* z, const double* w, int rows, int outputs, i
     } else {
       zl = _mm256_maskload_pd(zj, lo_mask), zh = _mm256_maskload_pd(zj + 4, hi_mask);
     }
-    l0 = _mm256_add_pd(l0, _mm256_mul_pd(_mm256_loadu_pd(wc), zl));
-    h0 = _mm256_add_pd(h0, _mm256_mul_pd(_mm256_loadu_pd(wc + 4), zh));
+    l0 = _mm256_add_pd(l0, _mm256_mul_pd(wlo(0), zl));
+    h0 = _mm256_add_pd(h0, _mm256_mul_pd(whi(0), zh));
     if constexpr (G >= 2) {
-      l1 = _mm256_add_pd(l1, _mm256_mul_pd(_mm256_loadu_pd(wc + 8), zl));
-      h1 = _mm256_add_pd(h1, _mm256_mul_pd(_mm256_loadu_pd(wc + 12), zh));
+      l1 = _mm256_add_pd(l1, _mm256_mul_pd(wlo(1), zl));
+      h1 = _mm256_add_pd(h1, _mm256_mul_pd(whi(1), zh));
     }
     if constexpr (G >= 3) {
-      l2 = _mm256_add_pd(l2, _mm256_mul_pd(_mm256_loadu_pd(wc + 16), zl));
-      h2 = _mm256_add_pd(h2, _mm256_mul_pd(_mm256_loadu_pd(wc + 20), zh));
+      l2 = _mm256_add_pd(l2, _mm256_mul_pd(wlo(2), zl));
+      h2 = _mm256_add_pd(h2, _mm256_mul_pd(whi(2), zh));
     }
     if constexpr (G >= 4) {
-      l3 = _mm256_add_pd(l3, _mm256_mul_pd(_mm256_loadu_pd(wc + 24), zl));
-      h3 = _mm256_add_pd(h3, _mm256_mul_pd(_mm256_loadu_pd(wc + 28), zh));
+      l3 = _mm256_add_pd(l3, _mm256_mul_pd(wlo(3), zl));
+      h3 = _mm256_add_pd(h3, _mm256_mul_pd(whi(3), zh));
     }
   }
   auto put = [&](int g, __m256d lo, __m256d hi) {
@@ -214,82 +220,15 @@ inline void readout_chunk4(const S* z, const double* w, int rows, int outputs, i
   if constexpr (G >= 4) put(3, l3, h3);
 }
 
-// The same sums for runs sharing one readout (one-run layout w[j * outputs + o]): each weight is
-// broadcast over the 8 runs instead of loaded per run, so a step reads the weights once (rows x
-// outputs doubles) instead of once per run. The same terms in the same order: the same bits.
-template <class S, int G>
-inline void readout_shared4(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0, double* yhat) {
-  const int m = imin(8, nb - b0);
-  const __m256i lo_mask = Simd<double>::mask(imin(4, m)), hi_mask = Simd<double>::mask(imin(4, m - 4 < 0 ? 0 : m - 4));
-  __m256d l0 = _mm256_setzero_pd(), h0 = l0, l1 = l0, h1 = l0, l2 = l0, h2 = l0, l3 = l0, h3 = l0;
-  for (int j = 0; j < rows; ++j) {
-    const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
-    const double* wj = w + static_cast<std::size_t>(j) * outputs + o0;
-    __m256d zl, zh;
-    if constexpr (std::is_same_v<S, float>) {
-      const __m256 zf = m == 8 ? _mm256_loadu_ps(zj) : _mm256_maskload_ps(zj, Simd<float>::mask(m));
-      zl = _mm256_cvtps_pd(_mm256_castps256_ps128(zf));
-      zh = _mm256_cvtps_pd(_mm256_extractf128_ps(zf, 1));
-    } else if (m == 8) {
-      zl = _mm256_loadu_pd(zj), zh = _mm256_loadu_pd(zj + 4);
-    } else {
-      zl = _mm256_maskload_pd(zj, lo_mask), zh = _mm256_maskload_pd(zj + 4, hi_mask);
-    }
-    const __m256d w0 = _mm256_set1_pd(wj[0]);
-    l0 = _mm256_add_pd(l0, _mm256_mul_pd(w0, zl));
-    h0 = _mm256_add_pd(h0, _mm256_mul_pd(w0, zh));
-    if constexpr (G >= 2) {
-      const __m256d w1 = _mm256_set1_pd(wj[1]);
-      l1 = _mm256_add_pd(l1, _mm256_mul_pd(w1, zl));
-      h1 = _mm256_add_pd(h1, _mm256_mul_pd(w1, zh));
-    }
-    if constexpr (G >= 3) {
-      const __m256d w2 = _mm256_set1_pd(wj[2]);
-      l2 = _mm256_add_pd(l2, _mm256_mul_pd(w2, zl));
-      h2 = _mm256_add_pd(h2, _mm256_mul_pd(w2, zh));
-    }
-    if constexpr (G >= 4) {
-      const __m256d w3 = _mm256_set1_pd(wj[3]);
-      l3 = _mm256_add_pd(l3, _mm256_mul_pd(w3, zl));
-      h3 = _mm256_add_pd(h3, _mm256_mul_pd(w3, zh));
-    }
-  }
-  auto put = [&](int g, __m256d lo, __m256d hi) {
-    double* y = yhat + static_cast<std::size_t>(o0 + g) * nb + b0;
-    if (m == 8) {
-      _mm256_storeu_pd(y, lo), _mm256_storeu_pd(y + 4, hi);
-    } else {
-      _mm256_maskstore_pd(y, lo_mask, lo), _mm256_maskstore_pd(y + 4, hi_mask, hi);
-    }
-  };
-  put(0, l0, h0);
-  if constexpr (G >= 2) put(1, l1, h1);
-  if constexpr (G >= 3) put(2, l2, h2);
-  if constexpr (G >= 4) put(3, l3, h3);
-}
-
-template <class S>
-void readout_shared_avx2(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
+template <class S, bool SHARED>
+void readout_sums_avx2(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
   for (int b0 = 0; b0 < nb; b0 += 8)
     for (int o0 = 0; o0 < outputs; o0 += 4) {
       switch (imin(4, outputs - o0)) {
-        case 1: readout_shared4<S, 1>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        case 2: readout_shared4<S, 2>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        case 3: readout_shared4<S, 3>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        default: readout_shared4<S, 4>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-      }
-    }
-}
-
-template <class S>
-void readout_batch_avx2(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
-  for (int b0 = 0; b0 < nb; b0 += 8)
-    for (int o0 = 0; o0 < outputs; o0 += 4) {
-      switch (imin(4, outputs - o0)) {
-        case 1: readout_chunk4<S, 1>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        case 2: readout_chunk4<S, 2>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        case 3: readout_chunk4<S, 3>(z, w, rows, outputs, nb, b0, o0, yhat); break;
-        default: readout_chunk4<S, 4>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 1: readout_chunk4<S, 1, SHARED>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 2: readout_chunk4<S, 2, SHARED>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        case 3: readout_chunk4<S, 3, SHARED>(z, w, rows, outputs, nb, b0, o0, yhat); break;
+        default: readout_chunk4<S, 4, SHARED>(z, w, rows, outputs, nb, b0, o0, yhat); break;
       }
     }
 }
@@ -305,8 +244,8 @@ void product_avx2(const OperatorView<S>& op, const S* st, int lanes, bool, S* ou
 
 template <class S>
 const KernelSet<S>& kernel_set() {
-  static constexpr KernelSet<S> kSet{0, false, &product_avx2<S>, &readout_single<S>, &readout_batch_avx2<S>,
-                                     &readout_shared_avx2<S>};
+  static constexpr KernelSet<S> kSet{0, false, &product_avx2<S>, &readout_single<S>, &readout_sums_avx2<S, false>,
+                                     &readout_sums_avx2<S, true>};
   return kSet;
 }
 template const KernelSet<float>& kernel_set<float>();
