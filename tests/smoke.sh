@@ -274,5 +274,16 @@ echo "{\"dataset\": \"$TABLE\", \"reservoir\": {\"size\": 20, \"seed\": 1}, \"wa
 "$PY" -c "import json; d = json.load(open('$WORK/sweep_result.json')); b = d['leaderboard']; assert len(b) == 2 and b[0]['nmse']['mean'] <= b[1]['nmse']['mean']" &&
   ok || bad "rcnav sweep --out: the leaderboard"
 
+# an output that cannot be written is refused before the work starts (nothing is trained or stored)
+MODELS_BEFORE=$(ls "$DATA2/models" | wc -l)
+for args in "sweep $WORK/sweep.json --out $WORK/no_such_dir/r.json" "evaluate $CLI_MODEL $TABLE --out $WORK" \
+            "evaluate $CLI_MODEL $TABLE --out $WORK/no_such_dir/ev.json"; do
+  # shellcheck disable=SC2086
+  "$BIN" $args --data-dir "$DATA2" --quiet > "$WORK/cli.txt" 2>&1 && bad "rcnav $args: accepted" ||
+    { grep -q "^error: --out: " "$WORK/cli.txt" && ! grep -q "^best model" "$WORK/cli.txt" && ok ||
+      bad "rcnav $args: $(cat "$WORK/cli.txt")"; }
+done
+[ "$(ls "$DATA2/models" | wc -l)" -eq "$MODELS_BEFORE" ] && ok || bad "a refused --out stored a model"
+
 echo "smoke: $PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <mutex>
 
@@ -15,6 +14,7 @@
 
 #include "rcnav/core/context.h"
 #include "rcnav/core/error.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav::exp {
 
@@ -41,12 +41,7 @@ static double cpu_seconds() {
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-static void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(ErrorCode::kIo, p.string(), "cannot open file for writing");
-  out << text;
-  if (!out) throw Error(ErrorCode::kIo, p.string(), "write failed");
-}
+static void write_text(const fs::path& p, const std::string& text) { write_file(p.string(), text, p.string()); }
 
 std::string timings_markdown(const std::vector<Json>& results, double total_seconds, int threads, int ranks,
                              double cpu_seconds, const std::vector<UnitRecord>& from) {

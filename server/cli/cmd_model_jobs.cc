@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
 #include <string>
 
@@ -15,6 +14,7 @@
 #include "rcnav/core/json_read.h"
 #include "launched_farm.h"
 #include "rcnav/server/local_jobs.h"
+#include "rcnav/core/file_io.h"
 
 namespace {
 
@@ -80,10 +80,7 @@ rcnav::server::LocalJobResult execute(const Run& r, rcnav::server::LocalJob job)
 
 void write_result(const std::string& path, const Json& result) {
   if (path.empty()) return;
-  std::ofstream f(path);
-  f << rcnav::dump_json(result) << "\n";
-  f.close();
-  if (!f) throw Error(rcnav::ErrorCode::kIo, path, "cannot write the result");
+  rcnav::write_file(path, rcnav::dump_json(result) + "\n", path);
   std::printf("result: %s\n", path.c_str());
 }
 
@@ -153,6 +150,7 @@ int run_stored_model(rcnav::cli::Args& args, const Run& r, rcnav::server::LocalJ
   if (args.flag("full-arrays")) job.body["arrays"] = "full";
   const std::string out = args.str("out", "");
   args.finish();
+  rcnav::cli::check_output_file(out, "--out");
   if (args.positional().size() != 2) throw Error("MODEL", "give a model id and a dataset id or file");
   job.body["model"] = args.positional()[0];
   job.data = args.positional()[1];
@@ -239,10 +237,7 @@ const std::string kSweepUsage = std::string(
 bool is_json_path(const std::string& p) { return p.size() >= 5 && p.compare(p.size() - 5, 5, ".json") == 0; }
 
 void write_text_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  f.close();
-  if (!f) throw Error(rcnav::ErrorCode::kIo, "--out", "cannot write " + path.string());
+  rcnav::write_file(path.string(), text, "--out");
 }
 
 // The sweep's result without what only this run has (the stored model's id, wall seconds):
@@ -282,10 +277,7 @@ int run_sweep(rcnav::cli::Args& args) {
   }
   rcnav::server::Limits limits;
   if (!limits_file.empty()) {
-    std::ifstream lf(limits_file);
-    if (!lf) throw Error(rcnav::ErrorCode::kNotFound, "--limits", "cannot open " + limits_file);
-    std::string lt((std::istreambuf_iterator<char>(lf)), std::istreambuf_iterator<char>());
-    limits = rcnav::server::limits_from_json(rcnav::parse_json(lt, "--limits"));
+    limits = rcnav::server::limits_from_json(rcnav::parse_json(rcnav::read_file(limits_file, "--limits"), "--limits"));
   }
   const bool folder = !out.empty() && !is_json_path(out);
   if (!resume.empty()) {
@@ -295,14 +287,12 @@ int run_sweep(rcnav::cli::Args& args) {
     throw Error("CONFIG", "give one JSON file with the sweep request");
   }
   const std::string config = args.positional().empty() ? (fs::path(resume) / "config.json").string() : args.positional()[0];
-  std::ifstream f(config);
-  if (!f) throw Error(rcnav::ErrorCode::kNotFound, "CONFIG", "cannot open " + config);
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  job.body = rcnav::parse_json(text, "CONFIG");
+  job.body = rcnav::parse_json(rcnav::read_file(config, "CONFIG"), "CONFIG");
   if (!job.body.is_object()) throw Error("CONFIG", "expected a JSON object (a sweep request)");
   if (!job.body.contains("kind")) job.body["kind"] = "sweep";
   if (job.body["kind"] != "sweep") throw Error("CONFIG.kind", "must be \"sweep\"");
   if (farm && !folder) throw Error("--out", "an MPI run writes a folder: give --out DIR");
+  if (!folder) rcnav::cli::check_output_file(out, "--out");
   if (folder) {
     std::error_code ec;
     fs::create_directories(out, ec);

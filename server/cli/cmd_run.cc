@@ -1,10 +1,10 @@
 // `rcnav run <experiment.json | preset>`: run one experiment, print its table, save the result.
 #include <cstdio>
-#include <fstream>
 
 #include "command.h"
 #include "progress.h"
 #include "rcnav/core/error.h"
+#include "rcnav/core/file_io.h"
 #include "rcnav/exp/experiment.h"
 
 namespace {
@@ -32,6 +32,8 @@ int run_cmd(rcnav::cli::Args& args) {
   if (runs > 0) cfg["runs"] = runs;
   if (threads < 0) throw Error("--threads", "must be >= 0");
   const exp::Experiment e = exp::Experiment::parse(cfg);
+  if (out.empty()) out = e.name + ".result.json";
+  cli::check_output_file(out, "--out");
   if (!quiet) std::printf("%s\n", exp::estimate_line(e).c_str());
   ExecutionContext ctx(threads);
   cli::ProgressLine progress(!quiet);
@@ -44,10 +46,7 @@ int run_cmd(rcnav::cli::Args& args) {
   std::printf("%s (%s), %d runs, %.3f s on %d threads\n\n", res["name"].get<std::string>().c_str(),
               kind.name.c_str(), e.runs, res["timings"]["total_s"].get<double>(), ctx.threads());
   if (kind.report_markdown) std::printf("%s\n", kind.report_markdown(res).c_str());
-  if (out.empty()) out = res["name"].get<std::string>() + ".result.json";
-  std::ofstream f(out, std::ios::trunc);
-  if (!f) throw Error(ErrorCode::kIo, "--out", "cannot write " + out);
-  f << res.dump(1) << "\n";
+  write_file(out, res.dump(1) + "\n", "--out");
   std::printf("result: %s\n", out.c_str());
   return 0;
 }

@@ -51,6 +51,7 @@ int run_simulate(rcnav::cli::Args& args) {
   args.finish();
   if (env_name.empty()) throw rcnav::Error("--env", "is required");
   if (out.empty()) throw rcnav::Error("--out", "is required");
+  rcnav::cli::check_output_file(svg, "--svg");
   if (seed < 0) throw rcnav::Error("--seed", "must be >= 0");
   if (has_episodes && has_steps) throw rcnav::Error("--steps", "give either --episodes or --steps, not both");
   if (robots < 1 || robots > 100000) throw rcnav::Error("--robots", "must be in [1, 100000]");

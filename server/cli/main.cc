@@ -1,5 +1,10 @@
 // The rcnav program: `rcnav <command> [flags]`, `rcnav --help`, `rcnav <command> --help`.
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -88,6 +93,18 @@ bool Args::flag(const std::string& name) {
 void Args::finish() const {
   for (const auto& [k, v] : values_)
     if (!used_.count(k)) throw Error("--" + k, "unknown flag (see --help)");
+}
+
+void check_output_file(const std::string& path, const std::string& field) {
+  if (path.empty()) return;
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(path);
+  if (fs::is_directory(p, ec)) throw Error(field, path + " is a folder; give a file name");
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec)) throw Error(ErrorCode::kNotFound, field, "no folder " + dir.string() + " to write " + path + " in");
+  if (::access(dir.c_str(), W_OK) != 0 || (fs::exists(p, ec) && ::access(p.c_str(), W_OK) != 0))
+    throw Error(ErrorCode::kIo, field, "cannot write " + path + ": " + std::strerror(errno));
 }
 
 static void print_help() {

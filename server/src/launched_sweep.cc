@@ -22,6 +22,7 @@
 
 #include "rcnav/core/error.h"
 #include "rcnav/server/job_configs.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav::server {
 
@@ -35,19 +36,16 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
+// a file that may be missing (a launch that died early): its bytes, or "" when there is none
 std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  try {
+    return read_file(p.string(), "sweep_launcher");
+  } catch (const Error&) {
+    return "";
+  }
 }
 
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-  out.close();
-  if (!out) throw Error(ErrorCode::kIo, "sweep_launcher", "cannot write " + p.string());
-}
+void write_text(const fs::path& p, const std::string& text) { write_file(p.string(), text, "sweep_launcher"); }
 
 // the launched run's own error: its last line starting with "error", else the last line
 std::string error_line(const std::string& err) {

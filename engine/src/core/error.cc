@@ -38,10 +38,12 @@ void assert_fail(const char* expr, const char* file, int line) {
   std::abort();
 }
 
-void throw_write_error(const std::string& path, int err) {
+void throw_write_error(const std::string& path, int err, const std::string& field) {
+  const std::string f = field.empty() ? path : field;
+  const std::string what = f == path ? "write failed: " : "write of " + path + " failed: ";
   if (err == ENOSPC || err == EDQUOT)
-    throw Error(ErrorCode::kStorageFull, path, "write failed: no space left on the device (" + std::string(std::strerror(err)) + ")");
-  throw Error(ErrorCode::kIo, path, std::string("write failed: ") + (err != 0 ? std::strerror(err) : "unknown error"));
+    throw Error(ErrorCode::kStorageFull, f, what + "no space left on the device (" + std::string(std::strerror(err)) + ")");
+  throw Error(ErrorCode::kIo, f, what + (err != 0 ? std::strerror(err) : "unknown error"));
 }
 
 }  // namespace rcnav

@@ -1,11 +1,11 @@
 #include "rcnav/core/json_read.h"
 
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <sstream>
 
 #include "rcnav/core/text.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav {
 
@@ -75,13 +75,7 @@ Json parse_json(std::string_view text, const std::string& what) {
 
 std::string dump_json(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
 
-Json read_json_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kNotFound, path, "cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_json(ss.str(), path);
-}
+Json read_json_file(const std::string& path) { return parse_json(read_file(path, path), path); }
 
 std::string join_field(const std::string& parent, std::string_view key) {
   if (parent.empty()) return std::string(key);

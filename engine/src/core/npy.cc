@@ -5,13 +5,13 @@
 #include <charconv>
 #include <cstring>
 #include <cerrno>
-#include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/text.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav {
 
@@ -182,25 +182,8 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
   return a;
 }
 
-static std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kNotFound, path, "cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-static void write_file(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(ErrorCode::kIo, path, "cannot open file for writing");
-  errno = 0;
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  out.close();  // the last buffered bytes are written here: a full disk can show only now
-  if (!out) throw_write_error(path, errno);
-}
-
-void write_npy(const std::string& path, const NpyArray& a) { write_file(path, npy_bytes(a)); }
-NpyArray read_npy(const std::string& path) { return parse_npy(read_file(path), path); }
+void write_npy(const std::string& path, const NpyArray& a) { write_file(path, npy_bytes(a), path); }
+NpyArray read_npy(const std::string& path) { return parse_npy(read_file(path, path), path); }
 
 // ---- minimal ZIP (stored members, ZIP64 not needed below 4 GiB) ------------------------------
 namespace {
@@ -243,10 +226,10 @@ void write_npz(const std::string& path, const std::map<std::string, NpyArray>& a
   out += central;
   put32(out, 0x06054b50); put16(out, 0); put16(out, 0); put16(out, count); put16(out, count);
   put32(out, static_cast<std::uint32_t>(central.size())); put32(out, cd_offset); put16(out, 0);
-  write_file(path, out);
+  write_file(path, out, path);
 }
 
-std::map<std::string, NpyArray> read_npz(const std::string& path) { return parse_npz(read_file(path), path); }
+std::map<std::string, NpyArray> read_npz(const std::string& path) { return parse_npz(read_file(path, path), path); }
 
 std::map<std::string, NpyArray> parse_npz(const std::string& z, const std::string& path, std::size_t max_member_bytes,
                                           std::size_t max_total_bytes) {

@@ -13,6 +13,7 @@
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
 #include "rcnav/core/npy.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav::data {
 
@@ -205,11 +206,7 @@ void write_dataset(const Dataset& ds, const std::string& path, DatasetFormat for
         throw Error(ErrorCode::kIo, path, "cannot create directory: " + ec.message());
       for (const auto& [name, a] : to_arrays(ds)) write_npy((fs::path(path) / (name + ".npy")).string(), a);
       std::string meta_path = (fs::path(path) / "meta.json").string();
-      std::ofstream out(meta_path, std::ios::binary | std::ios::trunc);
-      if (!out) throw Error(ErrorCode::kIo, meta_path, "cannot open file for writing");
-      out << meta_json(ds).dump(2) << "\n";
-      out.close();
-      if (!out) throw_write_error(meta_path, errno);
+      write_file(meta_path, meta_json(ds).dump(2) + "\n", meta_path);
       return;
     }
   }

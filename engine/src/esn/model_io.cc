@@ -5,13 +5,12 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <cerrno>
-#include <fstream>
 #include <vector>
 
 #include "rcnav/core/error.h"
 #include "rcnav/core/json_read.h"
 #include "rcnav/core/npy.h"
+#include "rcnav/core/file_io.h"
 
 namespace rcnav::esn {
 
@@ -152,11 +151,7 @@ void save_model(const Model& model, const std::string& dir) {
               {"bias_penalised", model.readout.bias_penalised}}},
             {"arrays", meta_arrays}};
   const std::string path = (d / kMeta).string();
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(ErrorCode::kIo, path, "cannot open file for writing");
-  out << meta.dump(2) << "\n";
-  out.close();
-  if (!out) throw_write_error(path, errno);
+  write_file(path, meta.dump(2) + "\n", path);
 }
 
 Model load_model(const std::string& dir) {

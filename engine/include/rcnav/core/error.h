@@ -46,8 +46,9 @@ class Error : public std::runtime_error {
 };
 
 // The Error of a failed write of `path` from the errno of the failing call: kStorageFull when
-// the device or quota is full, kIo otherwise; the message says which.
-[[noreturn]] void throw_write_error(const std::string& path, int err);
+// the device or quota is full, kIo otherwise; the message says which. It names `field` (the path
+// itself when empty; otherwise the message names the path).
+[[noreturn]] void throw_write_error(const std::string& path, int err, const std::string& field = "");
 
 [[noreturn]] void assert_fail(const char* expr, const char* file, int line);
 
