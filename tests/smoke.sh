@@ -284,6 +284,9 @@ for args in "sweep $WORK/sweep.json --out $WORK/no_such_dir/r.json" "evaluate $C
       bad "rcnav $args: $(cat "$WORK/cli.txt")"; }
 done
 [ "$(ls "$DATA2/models" | wc -l)" -eq "$MODELS_BEFORE" ] && ok || bad "a refused --out stored a model"
+# an existing writable file is fine whatever its folder (/dev/null)
+"$BIN" evaluate "$CLI_MODEL" "$TABLE" --data-dir "$DATA2" --begin 900 --quiet --out /dev/null > "$WORK/cli.txt" 2>&1 &&
+  ok || bad "evaluate --out /dev/null: $(cat "$WORK/cli.txt")"
 
 echo "smoke: $PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

@@ -313,7 +313,8 @@ class ESN:
     # ---- pickling (multiprocessing, joblib, copy.deepcopy) -----------------------------------
     def __getstate__(self) -> Dict[str, Any]:
         """A fitted ESN pickles as its model directory's files (what ``save`` writes, the current
-        state included), an unfitted one as its parameters."""
+        state included) and its readout options (precision, CV grid, ridge options), an unfitted one
+        as its parameters: the copy runs and refits exactly as the original."""
         state: Dict[str, Any] = {"threads": self._threads, "info": copy.deepcopy(self.info)}
         if self.fitted:
             with tempfile.TemporaryDirectory(prefix="rcnav-pickle-") as d:
@@ -321,6 +322,7 @@ class ESN:
                 self._engine.save(model)
                 state["model_files"] = {name: open(os.path.join(model, name), "rb").read()
                                         for name in sorted(os.listdir(model))}
+            state["readout"] = self._engine.readout_json()  # precision, CV grid, ...: not in the files
         else:
             params = self.params
             for k in ("inputs", "outputs"):
@@ -342,6 +344,8 @@ class ESN:
                     with open(os.path.join(model, name), "wb") as f:
                         f.write(data)
                 self._engine = _rcnav.load(model, self._threads)
+            if "readout" in state:
+                self._engine.set_readout_options(state["readout"])
         else:
             self._engine = _rcnav.Engine(state["reservoir"], state["readout"], self._threads)
 

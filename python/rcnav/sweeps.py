@@ -102,6 +102,8 @@ def _table(data: Any, train: Union[int, float], inputs: Optional[List[str]], out
         values = data.array(names)
         rows = data.rows
         n = int(round(train * rows)) if isinstance(train, float) else int(train)
+        if not 0 < n < rows:
+            raise ConfigError(f"train: must leave rows on both sides of the split, got {n} of {rows}")
         return names, values, ins, outs, {"end": n, "test_begin": n, "test_end": rows}, json.dumps(data.task)
     if inputs is not None or outputs is not None:
         raise ConfigError("inputs/outputs: name a Dataset's columns; (X, Y) arrays are inputs and outputs already")

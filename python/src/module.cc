@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -120,7 +121,13 @@ Eigen::VectorXd row_of(const Rows& r, int row) {
 
 constexpr long long kMaxSteps = 100'000'000;  // rows a free run without inputs may generate
 
-rcnav::ExecutionContext& context(int threads) {
+// One engine call at a time from Python threads: an ExecutionContext runs one parallel job at a
+// time, and the context is remade when another thread count is asked for. EngineCall holds the
+// lock for the call and gives the context; take it with the GIL released (a sweep's progress
+// callback takes the GIL while holding it, so a thread waiting here must not hold the GIL).
+std::mutex g_engine_mu;
+
+rcnav::ExecutionContext& context_locked(int threads) {
   static std::optional<rcnav::ExecutionContext> ctx;
   static int made = -1;
   if (!ctx || made != threads) {
@@ -130,6 +137,12 @@ rcnav::ExecutionContext& context(int threads) {
   }
   return *ctx;
 }
+
+struct EngineCall {
+  std::unique_lock<std::mutex> lock{g_engine_mu};
+  rcnav::ExecutionContext& ctx;
+  explicit EngineCall(int threads) : ctx(context_locked(threads)) {}
+};
 
 class Esn {
  public:
@@ -236,10 +249,11 @@ class Esn {
     Eigen::VectorXd state(p.size);
     {
       py::gil_scoped_release nogil;
+      EngineCall call(threads_);
       m.reservoir = esn::build_reservoir(p);
       esn::TrainOptions o = readout;
       o.keep_final_states = true;
-      tr = esn::train(context(threads_), {&m.reservoir}, runs, o).at(0);
+      tr = esn::train(call.ctx, {&m.reservoir}, runs, o).at(0);
       const std::size_t last = S - 1;
       if (cv && S == 1) {  // the state at the end of the whole sequence, not of its last fold
         esn::RunSpec r;
@@ -250,7 +264,7 @@ class Esn {
         esn::RunOptions ro;
         ro.precision = readout.precision;
         ro.features = readout.features;
-        esn::run_reservoir(m.reservoir, {r}, ro, context(threads_));
+        esn::run_reservoir(m.reservoir, {r}, ro, call.ctx);
       } else {
         state = tr.final_states.back();
       }
@@ -345,10 +359,11 @@ class Esn {
     }
     {
       py::gil_scoped_release nogil;
+      EngineCall call(threads_);
       esn::RunOptions ro;
       ro.precision = precision_;
       ro.features = model_->readout.features;
-      esn::run_reservoir(model_->reservoir, specs, ro, context(threads_));
+      esn::run_reservoir(model_->reservoir, specs, ro, call.ctx);
     }
     if (cont && S == 1) {
       x_ = finals[0];
@@ -383,6 +398,14 @@ class Esn {
       y_ = Eigen::Map<const Eigen::VectorXd>(b.data(), b.shape(0));
     }
     x_ = Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
+  }
+  // the readout options of a pickled ESN (its precision, CV grid, ridge options, free-run
+  // training): the model files carry only the fitted readout
+  void set_readout_options(const std::string& readout_json) {
+    esn::ReadoutOptions r = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_json, "readout"), "readout");
+    r.validate("readout");
+    readout_ = r;
+    precision_ = r.precision;
   }
   void reset() {
     if (!model_) return;
@@ -479,7 +502,8 @@ py::tuple sweep(const std::string& request, const std::vector<std::string>& colu
   rcnav::server::LocalJobResult res;
   {
     py::gil_scoped_release nogil;
-    res = rcnav::server::run_local_job(dir.path, job, context(threads), report);
+    EngineCall call(threads);
+    res = rcnav::server::run_local_job(dir.path, job, call.ctx, report);
   }
   py::object best = py::none();
   const Json& b = res.metrics.value("best", Json());
@@ -497,7 +521,8 @@ py::list robot_tables(const std::string& request, const std::vector<std::string>
   rcnav::server::LocalJobResult res;
   {
     py::gil_scoped_release nogil;
-    res = rcnav::server::run_local_job(dir.path, job, context(threads), [](std::string_view, double) {});
+    EngineCall call(threads);
+    res = rcnav::server::run_local_job(dir.path, job, call.ctx, [](std::string_view, double) {});
   }
   const std::string env = job.body.at("environment").get<std::string>();
   const rcnav::data::ChannelMatrixOptions o = rcnav::server::channel_options(env);
@@ -549,6 +574,7 @@ PYBIND11_MODULE(_rcnav, m) {
       .def("last_output", &Esn::last_output)
       .def("set_state", &Esn::set_state)
       .def("reset", &Esn::reset)
+      .def("set_readout_options", &Esn::set_readout_options)
       .def("save", &Esn::save)
       .def("w_out", &Esn::w_out);
   m.def("load", [](const std::string& path, int threads) { return Esn(esn::load_model(path), threads); });

@@ -365,6 +365,18 @@ def test_an_esn_pickles_fitted_or_not(narma):
     # the same fit as a new ESN with these parameters
     fresh = rcnav.ESN(size=77, leak_rate=0.3, cv={"lambdas": [1e-6, 1e-3]}).fit(X[:600], Y[:600])
     assert np.array_equal(blank.fit(X[:600], Y[:600]).w_out, fresh.w_out)
+    # the readout options travel too: a float-precision, cross-validated model runs and refits the same
+    f32 = rcnav.ESN(size=50, seed=4, precision="float", cv={"lambdas": [1e-5, 1e-2], "folds": 2}).fit(X[:800], Y[:800])
+    twin = pickle.loads(pickle.dumps(f32))
+    assert twin.readout == f32.readout and twin.readout["precision"] == "float"
+    assert np.array_equal(twin.run(X[800:900], reset=True), f32.run(X[800:900], reset=True))
+    assert np.array_equal(twin.fit(X[:700], Y[:700]).w_out, f32.fit(X[:700], Y[:700]).w_out)
+    # the control: the model files alone (rcnav.load) run in double, not the same numbers
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        f32.save(os.path.join(d, "m"))
+        loaded = rcnav.load(os.path.join(d, "m"))
+    assert not np.array_equal(loaded.run(X[800:900], reset=True), f32.run(X[800:900], reset=True))
 
 
 def test_sweep_errors_name_the_arguments_of_sweep(narma):
@@ -373,6 +385,11 @@ def test_sweep_errors_name_the_arguments_of_sweep(narma):
     cases = [({"space": {"leak_rate": [2.0]}}, "space.leak_rate[0]"),
              ({"warmup": -1}, "warmup"), ({"test_warmup": 10**6}, "test_warmup"),
              ({"metrics": ["no_such_metric"]}, "metrics"), ({"reservoir": {"size": -3}}, "reservoir.size")]
+    mg = rcnav.datasets.mackey_glass(length=500, seed=1)
+    for train in (1.0, 0, 600):
+        with pytest.raises(rcnav.ConfigError) as e:
+            rcnav.sweep({"leak_rate": [0.5]}, mg, inputs=[], outputs=["x"], seeds=1, train=train)
+        assert e.value.field == "train", str(e.value)
     for kw, field in cases:
         args = {"space": {"leak_rate": [0.5]}, "seeds": 1, **kw}
         with pytest.raises(rcnav.ConfigError) as e:

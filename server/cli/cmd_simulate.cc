@@ -64,6 +64,9 @@ int run_simulate(rcnav::cli::Args& args) {
     format = ends(".csv") ? "csv" : ends(".npz") ? "npz" : ends(".npy") || ends("/") ? "npy" : "npz";
   }
   DatasetFormat fmt = parse_dataset_format(format, "--format");
+  // a file per robot (csv, npz) is written where --out says: its folder must take it (a npy
+  // dataset is a folder of its own, made when it is written)
+  if (fmt != DatasetFormat::kNpy) rcnav::cli::check_output_file(out, "--out");
 
   Environment env = load_environment(env_name);
   SimulateOptions o;

@@ -103,7 +103,10 @@ void check_output_file(const std::string& path, const std::string& field) {
   if (fs::is_directory(p, ec)) throw Error(field, path + " is a folder; give a file name");
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec)) throw Error(ErrorCode::kNotFound, field, "no folder " + dir.string() + " to write " + path + " in");
-  if (::access(dir.c_str(), W_OK) != 0 || (fs::exists(p, ec) && ::access(p.c_str(), W_OK) != 0))
+  // an existing file needs only to be writable itself (/dev/null, a file in a read-only folder);
+  // a new one needs a folder it can be created in
+  const bool exists = fs::exists(p, ec);
+  if (exists ? ::access(p.c_str(), W_OK) != 0 : ::access(dir.c_str(), W_OK | X_OK) != 0)
     throw Error(ErrorCode::kIo, field, "cannot write " + path + ": " + std::strerror(errno));
 }
 

@@ -104,6 +104,9 @@ Cost estimate_train(const RunShape& s, const TrainOptions& o, const std::string&
   constexpr double kWorkerFixed = 2.0 * 1024 * 1024;
   c.add_bytes(s.size_field, w * (gram + 3.0 * f * f * 8.0 + o.block_rows * f * (state_bytes(o.precision) + 8.0) +
                                  blas_panels + kWorkerFixed));
+  // one reservoir on several threads: the Gram's queue beside the harvest (trainer.cc,
+  // GramPipeline: up to 4 queued copies of a feature block, the helper's and the producer's)
+  if (k == 1) c.add_bytes(s.size_field, 6.0 * o.block_rows * (f * state_bytes(o.precision) + m * 8.0));
   if (frt.rounds > 0) {
     c.add_bytes(rounds_field, w * (gram + 4.0 * f * f * 8.0));  // the rounds' own accumulator, sums, solver
     c.add_bytes(s.rows_field, w * rows * n * 8.0);  // teacher-forced states: the anchors

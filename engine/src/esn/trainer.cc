@@ -9,7 +9,9 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <system_error>
 #include <thread>
 
 #include "rcnav/core/error.h"
@@ -174,8 +176,9 @@ RunOptions gram_sink_options(const TrainOptions& o, GramAccumulator& acc, GroupO
 // reservoir and an idle worker, e.g. one fit from Python or a train job): the run's sink copies
 // each feature block into a bounded queue and returns; the helper thread adds the blocks to the
 // accumulator in the order they were made — the same add() calls as the inline sink, so the same
-// bits. When the queue is full the producer adds the oldest block itself, so nothing waits on the
-// helper. The harvest and the Gram then overlap instead of following each other.
+// bits. When the queue is full the producer adds the oldest block itself (waiting at most for the
+// helper's block in progress), so the queue stays bounded. The harvest and the Gram then overlap
+// instead of following each other.
 class GramPipeline {
  public:
   explicit GramPipeline(GramAccumulator& acc) : acc_(acc), helper_([this] { consume(); }) {}
@@ -454,11 +457,17 @@ void harvest(ReservoirTraining& t, TrainedReadout& out, bool pipelined) {
   RunOptions ro = gram_sink_options(options, t.acc, group_of);
   std::int64_t rows = 0;  // feature rows the harvest makes
   for (const TrainingRun& run : runs) rows += resolved_end(run.seq, run.t_end) - run.t_begin - run.washout;
+  std::optional<GramPipeline> pipe;
   if (pipelined && rows >= 4LL * options.block_rows) {
-    GramPipeline pipe(t.acc);
-    ro.sink = [&pipe, group_of](const FeatureBlock& b) { pipe.push(b, group_of(b.run)); };
+    try {
+      pipe.emplace(t.acc);
+    } catch (const std::system_error&) {  // no thread to be had (a process limit): the inline sink
+    }
+  }
+  if (pipe) {
+    ro.sink = [&pipe, group_of](const FeatureBlock& b) { pipe->push(b, group_of(b.run)); };
     run_reservoir(t.res, harvest, ro, t.ctx);
-    pipe.finish();
+    pipe->finish();
     return;
   }
   run_reservoir(t.res, harvest, ro, t.ctx);  // nested inside this item: runs serially on this thread
