@@ -395,3 +395,34 @@ def test_sweep_errors_name_the_arguments_of_sweep(narma):
         with pytest.raises(rcnav.ConfigError) as e:
             rcnav.sweep(args.pop("space"), data, **args)
         assert e.value.field.startswith(field) and str(e.value).startswith(field), (kw, str(e.value))
+
+
+def test_python_threads_may_call_the_engine_at_once(narma):
+    """Fits and runs from several Python threads (different thread counts, so the engine's context
+    would be remade under another call) give the numbers of the same calls made one after another."""
+    import threading
+
+    X, Y = narma
+
+    def work(i):
+        e = rcnav.ESN(size=60, seed=10 + i, feedback=True, ridge=1e-4, threads=1 + i % 2).fit(X[:1500], Y[:1500], warmup=20)
+        return e.w_out, e.run(X[1500:1800], reset=True)
+
+    serial = [work(i) for i in range(6)]
+    got = [None] * 6
+    errors = []
+
+    def run(i):
+        try:
+            got[i] = work(i)
+        except Exception as exc:  # reported below, not lost in the thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors and all(not t.is_alive() for t in threads)
+    for (w0, p0), (w1, p1) in zip(serial, got):
+        assert np.array_equal(w0, w1) and np.array_equal(p0, p1)
