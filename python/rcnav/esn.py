@@ -322,13 +322,12 @@ class ESN:
                 self._engine.save(model)
                 state["model_files"] = {name: open(os.path.join(model, name), "rb").read()
                                         for name in sorted(os.listdir(model))}
-            state["readout"] = self._engine.readout_json()  # precision, CV grid, ...: not in the files
         else:
             params = self.params
             for k in ("inputs", "outputs"):
                 params.pop(k, None)
             state["reservoir"] = json.dumps(params)
-            state["readout"] = self._engine.readout_json()
+        state["readout"] = self._engine.readout_json()  # precision, CV grid, ...: not in the model files
         return state
 
     def __setstate__(self, state: Dict[str, Any]) -> None:

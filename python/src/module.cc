@@ -144,6 +144,13 @@ struct EngineCall {
   explicit EngineCall(int threads) : ctx(context_locked(threads)) {}
 };
 
+// readout options from their JSON text, validated (errors name "readout.<field>")
+esn::ReadoutOptions readout_of(const std::string& json) {
+  esn::ReadoutOptions r = esn::ReadoutOptions::from_json(rcnav::parse_json(json, "readout"), "readout");
+  r.validate("readout");
+  return r;
+}
+
 class Esn {
  public:
   Esn(const std::string& reservoir_json, const std::string& readout_json, int threads) : threads_(threads) {
@@ -153,8 +160,7 @@ class Esn {
       if (base_.contains(k)) throw Error(std::string("reservoir.") + k, "is set from the data at fit; do not give it");
     esn::ReservoirParams p = esn::ReservoirParams::from_json(base_, "reservoir");
     p.validate("reservoir");
-    readout_ = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_json, "readout"), "readout");
-    readout_.validate("readout");
+    readout_ = readout_of(readout_json);
   }
   explicit Esn(esn::Model m, int threads) : threads_(threads) {
     base_ = m.reservoir.params.to_json();
@@ -182,8 +188,7 @@ class Esn {
                const std::string& readout_override) {
     esn::ReadoutOptions readout = readout_;
     if (!readout_override.empty()) {
-      readout = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_override, "readout"), "readout");
-      readout.validate("readout");
+      readout = readout_of(readout_override);
     }
     if (ys.empty()) throw Error("Y", "needs at least one sequence");
     if (!xs.empty() && xs.size() != ys.size())
@@ -402,10 +407,8 @@ class Esn {
   // the readout options of a pickled ESN (its precision, CV grid, ridge options, free-run
   // training): the model files carry only the fitted readout
   void set_readout_options(const std::string& readout_json) {
-    esn::ReadoutOptions r = esn::ReadoutOptions::from_json(rcnav::parse_json(readout_json, "readout"), "readout");
-    r.validate("readout");
-    readout_ = r;
-    precision_ = r.precision;
+    readout_ = readout_of(readout_json);
+    precision_ = readout_.precision;
   }
   void reset() {
     if (!model_) return;

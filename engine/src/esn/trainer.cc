@@ -155,6 +155,13 @@ Readout trained_readout(const TrainOptions& o, Eigen::MatrixXd w_out, double lam
   return r;
 }
 
+// Adds a feature block's rows to group `group` of acc, in the block's precision.
+void add_block(GramAccumulator& acc, const FeatureBlock& b, int group) {
+  const int m = acc.outputs();
+  if (b.precision == Precision::kFloat) acc.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
+  else acc.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
+}
+
 // Runner options (precision, features, blocks, cancel flag of the training) whose sink streams
 // the feature rows of run b into group group_of(b) of acc.
 template <class GroupOf>
@@ -164,11 +171,7 @@ RunOptions gram_sink_options(const TrainOptions& o, GramAccumulator& acc, GroupO
   ro.features = o.features;
   ro.block_rows = o.block_rows;
   ro.cancel = o.cancel;
-  ro.sink = [&acc, group_of](const FeatureBlock& b) {
-    const int m = acc.outputs(), group = group_of(b.run);
-    if (b.precision == Precision::kFloat) acc.add(b.features_f32, b.stride, b.targets, m, b.rows, group);
-    else acc.add(b.features_f64, b.stride, b.targets, m, b.rows, group);
-  };
+  ro.sink = [&acc, group_of](const FeatureBlock& b) { add_block(acc, b, group_of(b.run)); };
   return ro;
 }
 
@@ -194,23 +197,19 @@ class GramPipeline {
 
   void push(const FeatureBlock& b, int group) {
     Block blk = spare();
-    blk.prec = b.precision;
-    blk.rows = b.rows;
-    blk.cols = b.cols;
     blk.group = group;
-    const std::size_t nf = static_cast<std::size_t>(b.rows) * static_cast<std::size_t>(b.cols);
-    for (int i = 0; i < b.rows; ++i) {  // packed (stride = cols)
-      const std::size_t at = static_cast<std::size_t>(i) * static_cast<std::size_t>(b.cols);
-      if (b.precision == Precision::kFloat) {
-        blk.f32.resize(nf);
-        std::copy_n(b.features_f32 + static_cast<std::size_t>(i) * b.stride, b.cols, blk.f32.data() + at);
-      } else {
-        blk.f64.resize(nf);
-        std::copy_n(b.features_f64 + static_cast<std::size_t>(i) * b.stride, b.cols, blk.f64.data() + at);
-      }
-    }
-    const int m = acc_.outputs();
-    blk.y.assign(b.targets, b.targets + static_cast<std::size_t>(b.rows) * m);
+    blk.view = b;  // then pointed at the copies, packed (stride = cols)
+    blk.view.stride = b.cols;
+    auto copy_rows = [&](const auto* src, auto& dst) {
+      dst.resize(static_cast<std::size_t>(b.rows) * static_cast<std::size_t>(b.cols));
+      for (int i = 0; i < b.rows; ++i)
+        std::copy_n(src + static_cast<std::size_t>(i) * b.stride, b.cols, dst.data() + static_cast<std::size_t>(i) * b.cols);
+      return dst.data();
+    };
+    if (b.precision == Precision::kFloat) blk.view.features_f32 = copy_rows(b.features_f32, blk.f32);
+    else blk.view.features_f64 = copy_rows(b.features_f64, blk.f64);
+    blk.y.assign(b.targets, b.targets + static_cast<std::size_t>(b.rows) * acc_.outputs());
+    blk.view.targets = blk.y.data();
     std::size_t queued = 0;
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -227,10 +226,10 @@ class GramPipeline {
  private:
   static constexpr std::size_t kMaxQueued = 4;
   struct Block {
-    Precision prec = Precision::kDouble;
-    std::vector<double> f64, y;
+    std::vector<double> f64, y;  // the copies
     std::vector<float> f32;
-    int rows = 0, cols = 0, group = 0;
+    FeatureBlock view;           // the block, pointing at the copies
+    int group = 0;
   };
 
   Block spare() {
@@ -252,11 +251,7 @@ class GramPipeline {
       b = std::move(queue_.front());
       queue_.pop_front();
     }
-    if (!abandon_.load(std::memory_order_relaxed)) {
-      const int m = acc_.outputs();
-      if (b.prec == Precision::kFloat) acc_.add(b.f32.data(), b.cols, b.y.data(), m, b.rows, b.group);
-      else acc_.add(b.f64.data(), b.cols, b.y.data(), m, b.rows, b.group);
-    }
+    if (!abandon_.load(std::memory_order_relaxed)) add_block(acc_, b.view, b.group);
     std::lock_guard<std::mutex> lock(mu_);
     pool_.push_back(std::move(b));
     return true;

@@ -67,11 +67,11 @@ inline double tanh_one(double v, double clamp) {
 }
 
 // Horner's rule is a chain of dependent multiplies and adds (13 steps, without FMA contraction:
-// -ffp-contract=off keeps every ISA's bits the same), so one SIMD vector at a time waits on their
-// latency (about 10 cycles per element measured). tanh_block evaluates 16 elements as 4
+// -ffp-contract=off keeps every ISA's bits the same). tanh_block evaluates 16 elements as 4
 // independent 4-lane vectors (GCC vector extensions: SSE pairs without AVX), step by step over
-// all four, so the chains overlap; every element still goes through the operations of
-// tanh_one in the same order (the same bits).
+// all four, so four chains are in flight; every element still goes through the operations of
+// tanh_one in the same order (the same bits). Measured about 10 % faster than the one-vector
+// loop: the divider and the FP pipes, not the latency, bound it (docs/PERFORMANCE.md).
 using V4 = double __attribute__((vector_size(32)));
 inline constexpr std::size_t kBlock = 16;
 

@@ -10,13 +10,14 @@ namespace {
 
 // outputs o0 .. o0 + G - 1 of runs b0 .. min(b0 + 8, nb) - 1 (chunk b0 / 8) in one pass over the
 // stacked rows, each sum in its own register: one sum per pass is a chain of dependent adds,
-// which made the pass latency-bound; the G chains overlap
-template <class S, int G>
+// which made the pass latency-bound; the G chains overlap. SHARED: the runs share one readout, w
+// in the one-run layout, each weight broadcast over the chunk; otherwise the chunked layout.
+template <class S, int G, bool SHARED>
 inline void readout_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0,
                           double* yhat) {
   const int m = imin(8, nb - b0);
-  const double* wc = w + chunked_weight(rows, outputs, b0, 0, o0);
-  const std::size_t wstep = static_cast<std::size_t>(outputs) * 8;
+  const double* wc = SHARED ? w + o0 : w + chunked_weight(rows, outputs, b0, 0, o0);
+  const std::size_t wstep = static_cast<std::size_t>(outputs) * (SHARED ? 1 : 8);
   const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
   __m512d acc[G];
 #pragma GCC unroll 8
@@ -27,29 +28,10 @@ inline void readout_chunk(const S* z, const double* w, int rows, int outputs, in
     if constexpr (std::is_same_v<S, float>) zv = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(mk, zj));
     else zv = _mm512_maskz_loadu_pd(mk, zj);
 #pragma GCC unroll 8
-    for (int g = 0; g < G; ++g) acc[g] = _mm512_add_pd(acc[g], _mm512_mul_pd(_mm512_loadu_pd(wc + g * 8), zv));
-  }
-#pragma GCC unroll 8
-  for (int g = 0; g < G; ++g) _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o0 + g) * nb + b0, mk, acc[g]);
-}
-
-// the same for runs sharing one readout (one-run layout): each weight broadcast over the chunk
-template <class S, int G>
-inline void readout_shared_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0,
-                                 double* yhat) {
-  const int m = imin(8, nb - b0);
-  const __mmask8 mk = static_cast<__mmask8>((1u << m) - 1u);
-  __m512d acc[G];
-#pragma GCC unroll 8
-  for (int g = 0; g < G; ++g) acc[g] = _mm512_setzero_pd();
-  for (int j = 0; j < rows; ++j) {
-    const S* zj = z + static_cast<std::size_t>(j) * nb + b0;
-    const double* wj = w + static_cast<std::size_t>(j) * outputs + o0;
-    __m512d zv;
-    if constexpr (std::is_same_v<S, float>) zv = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(mk, zj));
-    else zv = _mm512_maskz_loadu_pd(mk, zj);
-#pragma GCC unroll 8
-    for (int g = 0; g < G; ++g) acc[g] = _mm512_add_pd(acc[g], _mm512_mul_pd(_mm512_set1_pd(wj[g]), zv));
+    for (int g = 0; g < G; ++g) {
+      const __m512d wv = SHARED ? _mm512_set1_pd(wc[g]) : _mm512_loadu_pd(wc + g * 8);
+      acc[g] = _mm512_add_pd(acc[g], _mm512_mul_pd(wv, zv));
+    }
   }
 #pragma GCC unroll 8
   for (int g = 0; g < G; ++g) _mm512_mask_storeu_pd(yhat + static_cast<std::size_t>(o0 + g) * nb + b0, mk, acc[g]);
@@ -60,7 +42,7 @@ inline void readout_shared_chunk(const S* z, const double* w, int rows, int outp
 template <class S>
 void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
   for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
-    readout_shared_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+    readout_chunk<S, G, true>(z, w, rows, outputs, nb, b0, o0, yhat);
   });
 }
 
@@ -68,7 +50,7 @@ void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, 
 template <class S>
 void readout_batch(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
   for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
-    readout_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+    readout_chunk<S, G, false>(z, w, rows, outputs, nb, b0, o0, yhat);
   });
 }
 

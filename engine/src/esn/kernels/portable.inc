@@ -59,17 +59,18 @@ void product(const OperatorView<S>& op, const S* st, int lanes, bool, S* out, st
 
 // outputs o0 .. o0 + G - 1 of runs b0 .. min(b0 + 8, nb) - 1 in one pass over the stacked rows,
 // each sum in its own accumulator (one sum per pass is a chain of dependent adds; the G chains
-// overlap)
-template <class S, int G>
+// overlap). SHARED: the runs share one readout, w in the one-run layout (w[j * outputs + o], the
+// weight the same for every run); otherwise w in the chunked layout (a weight per run).
+template <class S, int G, bool SHARED>
 void readout_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0, double* yhat) {
   const int m = imin(8, nb - b0);
-  const double* wc = w + chunked_weight(rows, outputs, b0, 0, o0);
-  const std::size_t wstep = static_cast<std::size_t>(outputs) * 8;
+  const double* wc = SHARED ? w + o0 : w + chunked_weight(rows, outputs, b0, 0, o0);
+  const std::size_t wstep = static_cast<std::size_t>(outputs) * (SHARED ? 1 : 8);
   double acc[G][8] = {};
   for (int j = 0; j < rows; ++j, wc += wstep) {
     const S* __restrict zj = z + static_cast<std::size_t>(j) * nb + b0;
     for (int g = 0; g < G; ++g)
-      for (int i = 0; i < m; ++i) acc[g][i] += wc[g * 8 + i] * static_cast<double>(zj[i]);
+      for (int i = 0; i < m; ++i) acc[g][i] += (SHARED ? wc[g] : wc[g * 8 + i]) * static_cast<double>(zj[i]);
   }
   for (int g = 0; g < G; ++g)
     for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o0 + g) * nb + b0 + i] = acc[g][i];
@@ -78,30 +79,14 @@ void readout_chunk(const S* z, const double* w, int rows, int outputs, int nb, i
 template <class S>
 void readout_batch(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
   for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
-    readout_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+    readout_chunk<S, G, false>(z, w, rows, outputs, nb, b0, o0, yhat);
   });
-}
-
-// runs b0 .. min(b0 + 8, nb) - 1 sharing one readout (one-run layout), outputs o0 .. o0 + G - 1:
-// the same terms in the same order as readout_chunk
-template <class S, int G>
-void readout_shared_chunk(const S* z, const double* w, int rows, int outputs, int nb, int b0, int o0, double* yhat) {
-  const int m = imin(8, nb - b0);
-  double acc[G][8] = {};
-  for (int j = 0; j < rows; ++j) {
-    const S* __restrict zj = z + static_cast<std::size_t>(j) * nb + b0;
-    const double* wj = w + static_cast<std::size_t>(j) * outputs + o0;
-    for (int g = 0; g < G; ++g)
-      for (int i = 0; i < m; ++i) acc[g][i] += wj[g] * static_cast<double>(zj[i]);
-  }
-  for (int g = 0; g < G; ++g)
-    for (int i = 0; i < m; ++i) yhat[static_cast<std::size_t>(o0 + g) * nb + b0 + i] = acc[g][i];
 }
 
 template <class S>
 void readout_shared(const S* z, const double* w, int rows, int outputs, int nb, double* yhat) {
   for_each_readout_group(outputs, nb, [&]<int G>(int b0, int o0) {
-    readout_shared_chunk<S, G>(z, w, rows, outputs, nb, b0, o0, yhat);
+    readout_chunk<S, G, true>(z, w, rows, outputs, nb, b0, o0, yhat);
   });
 }
 
