@@ -48,8 +48,9 @@ struct Command {
 std::map<std::string, Command>& registry();
 
 // Checks, before any work starts, that the file `path` (given with the flag `field`) can be
-// written at the end: its folder exists and is writable, and the path is not a folder. Throws an
-// Error naming the flag otherwise. An empty path (no output asked for) passes.
+// written at the end: it is not a folder, its folder exists, and it is writable if it exists, or
+// its folder is if it does not. Throws an Error naming the flag otherwise. An empty path (no
+// output asked for) passes.
 void check_output_file(const std::string& path, const std::string& field);
 
 struct Registrar {
