@@ -67,17 +67,24 @@ inline double tanh_one(double v, double clamp) {
 }
 
 // Horner's rule is a chain of dependent multiplies and adds (13 steps, without FMA contraction:
-// -ffp-contract=off keeps every ISA's bits the same). tanh_block evaluates 16 elements as 4
-// independent 4-lane vectors (GCC vector extensions: SSE pairs without AVX), step by step over
-// all four, so four chains are in flight; every element still goes through the operations of
-// tanh_one in the same order (the same bits). Measured about 10 % faster than the one-vector
-// loop: the divider and the FP pipes, not the latency, bound it (docs/PERFORMANCE.md).
-using V4 = double __attribute__((vector_size(32)));
-inline constexpr std::size_t kBlock = 16;
+// -ffp-contract=off keeps every ISA's bits the same). tanh_block evaluates 4 independent vectors
+// of kLanes elements (GCC vector extensions: 8 lanes where the build targets AVX-512, one zmm
+// register each, else 4, split into SSE pairs without AVX), step by step over all four, so four
+// chains are in flight; every element still goes through the operations of tanh_one in the same
+// order (the same bits whatever the width). The FP pipes and the divider, not the latency, bound
+// it: the four chains measured about 10 % faster than one vector, and 8 lanes on AVX-512 twice
+// as fast as 4 (docs/PERFORMANCE.md).
+#if defined(__AVX512F__)
+inline constexpr std::size_t kLanes = 8;
+#else
+inline constexpr std::size_t kLanes = 4;
+#endif
+using VD = double __attribute__((vector_size(kLanes * sizeof(double))));
+inline constexpr std::size_t kBlock = 4 * kLanes;
 
 template <const auto& Cf, int... I>
-inline void horner4(const V4& s0, const V4& s1, const V4& s2, const V4& s3, V4& p0, V4& p1, V4& p2, V4& p3,
-                    V4& q0, V4& q1, V4& q2, V4& q3, std::integer_sequence<int, I...>) {
+inline void horner4(const VD& s0, const VD& s1, const VD& s2, const VD& s3, VD& p0, VD& p1, VD& p2, VD& p3,
+                    VD& q0, VD& q1, VD& q2, VD& q3, std::integer_sequence<int, I...>) {
   constexpr int K = static_cast<int>(Cf.num.size());
   ((p0 = p0 * s0 + Cf.num[K - 2 - I], p1 = p1 * s1 + Cf.num[K - 2 - I], p2 = p2 * s2 + Cf.num[K - 2 - I],
     p3 = p3 * s3 + Cf.num[K - 2 - I], q0 = q0 * s0 + Cf.den[K - 2 - I], q1 = q1 * s1 + Cf.den[K - 2 - I],
@@ -85,13 +92,13 @@ inline void horner4(const V4& s0, const V4& s1, const V4& s2, const V4& s3, V4& 
    ...);
 }
 
-inline V4 load4(const double* x) {
-  V4 v;
-  std::memcpy(&v, x, sizeof(V4));
+inline VD loadv(const double* x) {
+  VD v;
+  std::memcpy(&v, x, sizeof(VD));
   return v;
 }
 
-inline V4 clamp4(V4 v, const V4& lo, const V4& hi) {
+inline VD clampv(VD v, const VD& lo, const VD& hi) {
   v = v > hi ? hi : v;
   return v < lo ? lo : v;
 }
@@ -99,19 +106,20 @@ inline V4 clamp4(V4 v, const V4& lo, const V4& hi) {
 template <const auto& Cf>
 inline void tanh_block(const double* __restrict x, double* __restrict y, double clamp) {
   constexpr int K = static_cast<int>(Cf.num.size());
-  const V4 hi = {clamp, clamp, clamp, clamp}, lo = -hi, one = {1.0, 1.0, 1.0, 1.0}, m_one = -one;
-  const V4 v0 = clamp4(load4(x), lo, hi), v1 = clamp4(load4(x + 4), lo, hi);
-  const V4 v2 = clamp4(load4(x + 8), lo, hi), v3 = clamp4(load4(x + 12), lo, hi);
-  const V4 s0 = v0 * v0, s1 = v1 * v1, s2 = v2 * v2, s3 = v3 * v3;
-  V4 p0 = V4{} + Cf.num[K - 1], p1 = p0, p2 = p0, p3 = p0;
-  V4 q0 = V4{} + Cf.den[K - 1], q1 = q0, q2 = q0, q3 = q0;
+  constexpr std::size_t L = kLanes;
+  const VD hi = VD{} + clamp, lo = -hi, one = VD{} + 1.0, m_one = -one;
+  const VD v0 = clampv(loadv(x), lo, hi), v1 = clampv(loadv(x + L), lo, hi);
+  const VD v2 = clampv(loadv(x + 2 * L), lo, hi), v3 = clampv(loadv(x + 3 * L), lo, hi);
+  const VD s0 = v0 * v0, s1 = v1 * v1, s2 = v2 * v2, s3 = v3 * v3;
+  VD p0 = VD{} + Cf.num[K - 1], p1 = p0, p2 = p0, p3 = p0;
+  VD q0 = VD{} + Cf.den[K - 1], q1 = q0, q2 = q0, q3 = q0;
   horner4<Cf>(s0, s1, s2, s3, p0, p1, p2, p3, q0, q1, q2, q3, std::make_integer_sequence<int, K - 1>{});
-  const V4 r0 = clamp4(v0 * p0 / q0, m_one, one), r1 = clamp4(v1 * p1 / q1, m_one, one);
-  const V4 r2 = clamp4(v2 * p2 / q2, m_one, one), r3 = clamp4(v3 * p3 / q3, m_one, one);
-  std::memcpy(y, &r0, sizeof(V4));
-  std::memcpy(y + 4, &r1, sizeof(V4));
-  std::memcpy(y + 8, &r2, sizeof(V4));
-  std::memcpy(y + 12, &r3, sizeof(V4));
+  const VD r0 = clampv(v0 * p0 / q0, m_one, one), r1 = clampv(v1 * p1 / q1, m_one, one);
+  const VD r2 = clampv(v2 * p2 / q2, m_one, one), r3 = clampv(v3 * p3 / q3, m_one, one);
+  std::memcpy(y, &r0, sizeof(VD));
+  std::memcpy(y + L, &r1, sizeof(VD));
+  std::memcpy(y + 2 * L, &r2, sizeof(VD));
+  std::memcpy(y + 3 * L, &r3, sizeof(VD));
 }
 
 // T: input/output type (double; float uses Eigen's kernel below). Cf is a TanhCf constant.
