@@ -566,18 +566,23 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
     for (const auto& r : res) ptrs.push_back(&r);
     esn::TrainOptions opts = readout;
     opts.cancel = env.cancel;
-    // a trial whose training fails numerically (states that diverge: non-finite Gram sums) is
-    // scored non-finite and ranked last, not the end of the sweep: the batch is trained again one
-    // reservoir at a time (each trial's numbers do not depend on its batch)
+    // training and test runs in one pass per reservoir (esn::train_evaluate: the numbers of
+    // esn::train, then esn::evaluate in double). A trial whose training fails numerically (states
+    // that diverge: non-finite Gram sums) is scored non-finite and ranked last, not the end of the
+    // sweep: the batch is trained again one reservoir at a time (each trial's numbers do not
+    // depend on its batch)
     std::vector<esn::TrainedReadout> tr(K);
+    std::vector<esn::EvalResult> ev(K);
     std::vector<std::string> failure(K);
     try {
-      tr = esn::train(*env.ctx, ptrs, runs, opts);
+      tr = esn::train_evaluate(*env.ctx, ptrs, runs, opts, eval_runs, esn::Precision::kDouble, ev);
     } catch (const Error& e) {
       if (e.code() != ErrorCode::kNumerical) throw;
       for (std::size_t k = 0; k < K; ++k) {
         try {
-          tr[k] = esn::train(*env.ctx, {ptrs[k]}, runs, opts).at(0);
+          std::vector<esn::EvalResult> one;
+          tr[k] = esn::train_evaluate(*env.ctx, {ptrs[k]}, runs, opts, eval_runs, esn::Precision::kDouble, one).at(0);
+          ev[k] = std::move(one.at(0));
         } catch (const Error& e1) {
           if (e1.code() != ErrorCode::kNumerical) throw;
           failure[k] = e1.message();
@@ -585,12 +590,6 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
       }
     }
     env.check_cancel();
-    std::vector<const esn::Reservoir*> ok_res;
-    std::vector<const esn::Readout*> ro;
-    std::vector<std::size_t> ok_index(K, K);
-    for (std::size_t k = 0; k < K; ++k)
-      if (failure[k].empty()) ok_index[k] = ok_res.size(), ok_res.push_back(ptrs[k]), ro.push_back(&tr[k].readout);
-    std::vector<esn::EvalResult> ok_ev = ok_res.empty() ? std::vector<esn::EvalResult>{} : esn::evaluate(*env.ctx, ok_res, ro, eval_runs);
     if (env.reservoir_steps) env.reservoir_steps->fetch_add(static_cast<std::int64_t>(K) * (seq.length + test_steps));
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     double batch_units = 0;
@@ -611,7 +610,7 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
           failures.push_back({{"seed", s}, {"message", failure[k]}});
           continue;
         }
-        const esn::EvalResult& e = ok_ev[ok_index[k]];
+        const esn::EvalResult& e = ev[k];
         if (one_step)
           per_seed["one_step_nmse"].push_back(
               esn::compute_errors(stack_rows(e.predictions, 0, S), stack_rows(e.desired, 0, S)).nmse_mean);

@@ -613,6 +613,72 @@ TEST(Trainer, EvaluationIsNoiseFreeUnlessAsked) {
   }
 }
 
+// train_evaluate() fuses the test runs into the training harvest: the teacher-forced test runs
+// and the free runs' warm-ups step beside the training columns, the teacher-forced predictions
+// come from the kept states after the fit, a free run sharing a teacher-forced run's start takes
+// its warm state from it. The numbers must be train() then evaluate()'s, bit for bit: noisy and
+// noise-free test runs, warm-ups shared and not, x0 given, both precisions, 1 and 2 threads, and
+// (precisions that differ) the unfused path.
+TEST(Trainer, TrainEvaluateGivesTheBitsOfTrainThenEvaluate) {
+  Fixture f = make_fixture();
+  const Seq test = make_seq(60, 515);
+  std::vector<std::vector<double>> x0(2);
+  for (int k = 0; k < 2; ++k) {
+    x0[k].resize(static_cast<std::size_t>(f.res[k].params.size));
+    for (std::size_t j = 0; j < x0[k].size(); ++j) x0[k][j] = 0.05 * std::sin(1.0 + static_cast<double>(j + 7 * k));
+  }
+  const std::vector<const double*> x0p{x0[0].data(), x0[1].data()};
+  for (bool noise : {false, true}) {
+    std::vector<EvalRun> ev;
+    ev.push_back({test.view(), 0, -1, 5, RunMode::kTeacherForced, 77, {}, noise});   // teacher forced
+    ev.push_back({test.view(), 0, 40, 5, RunMode::kFree, 77, {}, noise});            // its warm-up shared
+    ev.push_back({test.view(), 0, 45, 8, RunMode::kFree, 78, {}, noise});            // its own warm-up
+    ev.push_back({test.view(), 10, 30, 0, RunMode::kFree, 79, x0p, noise});          // no warm-up, x0
+    ev.push_back({test.view(), 3, 50, 4, RunMode::kTeacherForced, 80, x0p, noise});  // teacher forced from x0
+    ev.push_back({test.view(), 3, 20, 6, RunMode::kFree, 80, x0p, noise});           // shares that one's
+    for (Precision prec : {Precision::kDouble, Precision::kFloat})
+      for (int threads : {1, 2}) {
+        ExecutionContext ctx(threads);
+        TrainOptions o;
+        o.precision = prec;
+        o.cv.folds = 2;
+        o.cv.lambdas = {1e-5, 1e-2};
+        const std::vector<TrainedReadout> want_tr = train(ctx, f.ptrs(), f.runs, o);
+        const std::vector<const Readout*> rd{&want_tr[0].readout, &want_tr[1].readout};
+        const std::vector<EvalResult> want = evaluate(ctx, f.ptrs(), rd, ev, prec);
+        for (Precision eval_prec : {prec, prec == Precision::kDouble ? Precision::kFloat : Precision::kDouble}) {
+          std::vector<EvalResult> got;
+          const std::vector<TrainedReadout> got_tr = train_evaluate(ctx, f.ptrs(), f.runs, o, ev, eval_prec, got);
+          ASSERT_EQ(got.size(), 2u);
+          const std::vector<EvalResult> ref =
+              eval_prec == prec ? want : evaluate(ctx, f.ptrs(), rd, ev, eval_prec);
+          for (int k = 0; k < 2; ++k) {
+            EXPECT_EQ(got_tr[k].readout.w_out, want_tr[k].readout.w_out);
+            EXPECT_EQ(got_tr[k].cv.mse, want_tr[k].cv.mse);
+            ASSERT_EQ(got[k].predictions.size(), ev.size());
+            for (std::size_t r = 0; r < ev.size(); ++r) {
+              EXPECT_EQ(got[k].predictions[r], ref[k].predictions[r]) << "noise " << noise << " run " << r << " k " << k;
+              EXPECT_EQ(got[k].desired[r], ref[k].desired[r]);
+            }
+            EXPECT_EQ(got[k].metrics.nmse_mean, ref[k].metrics.nmse_mean);
+          }
+        }
+        // the control: with the noise on, a warm-up keyed by another run id is another state, so
+        // taking run 2's warm state from run 0 (a different id) would show
+        if (noise) {
+          std::vector<EvalRun> other = ev;
+          other[2].run_id = 77;
+          other[2].warmup = 5;
+          std::vector<EvalRun> same_warmup = ev;
+          same_warmup[2].warmup = 5;
+          const std::vector<EvalResult> a = evaluate(ctx, f.ptrs(), rd, other, prec);
+          const std::vector<EvalResult> b = evaluate(ctx, f.ptrs(), rd, same_warmup, prec);
+          EXPECT_NE(a[0].predictions[2], b[0].predictions[2]);
+        }
+      }
+  }
+}
+
 TEST(Trainer, ValidationNamesTheField) {
   Fixture f = make_fixture();
   ExecutionContext ctx(1);

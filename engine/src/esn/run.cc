@@ -308,4 +308,39 @@ void run_reservoir(const Reservoir& reservoir, const std::vector<RunSpec>& runs,
   run_batch(batch, options, ctx);
 }
 
+namespace {
+
+template <class S>
+void predict_from_states(const Reservoir& res, const Readout& readout, const SequenceView& seq, int t_begin,
+                         int steps, const double* states, double* predictions) {
+  const ReservoirParams& p = res.params;
+  const int n = p.size, ni = p.inputs, no = p.outputs, rows = n + ni + no + 1;
+  std::vector<RunSpec> one(1);
+  one[0].readout = &readout;
+  const ReadoutWeights w(one, p);
+  const kernels::KernelSet<S>& set = kernel_set<S>(dispatched_kernel_isa());
+  std::vector<S> z(static_cast<std::size_t>(rows) + kernels::kPackedSlack, S(0));
+  std::vector<double> yhat(static_cast<std::size_t>(no));
+  for (int s = 0; s < steps; ++s) {
+    const std::size_t t = static_cast<std::size_t>(t_begin + s);
+    const double* x = states + static_cast<std::size_t>(s) * n;
+    for (int j = 0; j < n; ++j) z[j] = static_cast<S>(x[j]);
+    for (int j = 0; j < ni; ++j) z[n + j] = static_cast<S>(seq.u_at(t, j, ni));
+    for (int o = 0; o < no; ++o) z[n + ni + o] = static_cast<S>(seq.y_at(t, o, no));
+    z[rows - 1] = S(1);
+    w.predict(set, z.data(), yhat.data());
+    std::copy(yhat.begin(), yhat.end(), predictions + static_cast<std::size_t>(s) * no);
+  }
+}
+
+}  // namespace
+
+void predict_teacher_forced(const Reservoir& reservoir, const Readout& readout, const SequenceView& seq, int t_begin,
+                            int steps, const double* states, Precision precision, double* predictions) {
+  if (precision == Precision::kFloat)
+    predict_from_states<float>(reservoir, readout, seq, t_begin, steps, states, predictions);
+  else
+    predict_from_states<double>(reservoir, readout, seq, t_begin, steps, states, predictions);
+}
+
 }  // namespace rcnav::esn

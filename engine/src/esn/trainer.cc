@@ -363,15 +363,21 @@ RidgeResult free_run_training(const Reservoir& res, const std::vector<TrainingRu
   return rr;
 }
 
+// The end of run f's steps [t_begin, t_end) on seq, checked to be a range of the sequence.
+int checked_end(const SequenceView& seq, int t_begin, int t_end, const std::string& f) {
+  const int end = resolved_end(seq, t_end);
+  if (t_begin < 0 || end <= t_begin || end > seq.length - 1)
+    throw Error(join_field(f, "t_end"), "the run needs t_begin < t_end <= T-1");
+  return end;
+}
+
 // Checks the training runs (ranges, washouts, folds) and that every CV fold has a run.
 void check_training_runs(const std::vector<TrainingRun>& runs, bool use_cv, int groups) {
   std::vector<int> runs_per_fold(groups, 0);
   for (int r = 0; r < static_cast<int>(runs.size()); ++r) {
     const TrainingRun& tr = runs[r];
     const std::string f = index_field("runs", r);
-    const int end = resolved_end(tr.seq, tr.t_end);
-    if (tr.t_begin < 0 || end <= tr.t_begin || end > tr.seq.length - 1)
-      throw Error(join_field(f, "t_end"), "the run needs t_begin < t_end <= T-1");
+    const int end = checked_end(tr.seq, tr.t_begin, tr.t_end, f);
     if (tr.washout < 0 || tr.washout >= end - tr.t_begin)
       throw Error(join_field(f, "washout"), "must be in [0, steps of the run)");
     if (use_cv) {
@@ -383,6 +389,185 @@ void check_training_runs(const std::vector<TrainingRun>& runs, bool use_cv, int 
   for (int g = 0; use_cv && g < groups; ++g)
     if (runs_per_fold[g] == 0) throw Error("train.cv.folds", "fold " + std::to_string(g) + " has no training run");
 }
+
+// The checks of evaluate()'s runs (nk reservoirs).
+void check_eval_runs(const std::vector<EvalRun>& runs, int nk) {
+  if (runs.empty()) throw Error("runs", "at least one run is needed");
+  for (int r = 0; r < static_cast<int>(runs.size()); ++r) {
+    const EvalRun& e = runs[r];
+    const std::string f = index_field("runs", r);
+    const int end = checked_end(e.seq, e.t_begin, e.t_end, f);
+    if (e.warmup < 0 || e.warmup >= end - e.t_begin) throw Error(join_field(f, "warmup"), "must be in [0, steps)");
+    if (e.mode == RunMode::kMixed) throw Error(join_field(f, "mode"), "must be teacher-forced or free");
+    if (!e.x0.empty() && static_cast<int>(e.x0.size()) != nk)
+      throw Error(join_field(f, "x0"), "needs one state per reservoir (or none)");
+  }
+}
+
+// x(t_begin) of test run e on reservoir k (null: zeros)
+const double* eval_x0(const EvalRun& e, int k) { return e.x0.empty() ? nullptr : e.x0[k]; }
+
+// The teacher-forced warm-up of test run e on a reservoir with params p: x(t_begin + warmup) into warm.
+RunSpec warmup_spec(const EvalRun& e, const ReservoirParams& p, const double* x0, double* warm) {
+  RunSpec s;
+  s.seq = e.seq;
+  s.run_id = e.run_id;
+  s.t_begin = e.t_begin;
+  s.t_end = e.t_begin + e.warmup;
+  s.mode = RunMode::kTeacherForced;
+  s.noise = e.noise && training_noise(p, s.mode);
+  s.x0 = x0;
+  s.emit_features = false;
+  s.final_state = warm;
+  return s;
+}
+
+// The scored part of test run e (after its warm-up) from x0, with readout r.
+RunSpec scored_spec(const EvalRun& e, const ReservoirParams& p, const Readout* r, const double* x0) {
+  RunSpec s;
+  s.seq = e.seq;
+  s.run_id = e.run_id;
+  s.t_begin = e.t_begin + e.warmup;
+  s.t_end = resolved_end(e.seq, e.t_end);
+  s.mode = e.mode;
+  s.noise = e.noise && training_noise(p, s.mode);
+  s.x0 = x0;
+  s.readout = r;
+  s.emit_features = false;
+  return s;
+}
+
+// One reservoir's EvalResult from its scored runs and their row-major predictions.
+EvalResult eval_result(const std::vector<RunSpec>& scored, const std::vector<std::vector<double>>& pred, int m) {
+  const int nr = static_cast<int>(scored.size());
+  EvalResult out;
+  out.predictions.resize(nr);
+  out.desired.resize(nr);
+  std::int64_t total = 0;
+  for (const RunSpec& s : scored) total += s.t_end - s.t_begin;
+  Eigen::MatrixXd all_p(total, m), all_d(total, m);
+  Eigen::Index row = 0;
+  for (int r = 0; r < nr; ++r) {
+    const RunSpec& s = scored[r];
+    const int steps = s.t_end - s.t_begin;
+    Eigen::MatrixXd& p = out.predictions[r];
+    Eigen::MatrixXd& d = out.desired[r];
+    p.resize(steps, m);
+    d.resize(steps, m);
+    for (int i = 0; i < steps; ++i)
+      for (int o = 0; o < m; ++o) {
+        p(i, o) = pred[r][static_cast<std::size_t>(i) * m + o];
+        d(i, o) = s.seq.y_at(static_cast<std::size_t>(s.t_begin + i + 1), o, m);
+      }
+    all_p.middleRows(row, steps) = p;
+    all_d.middleRows(row, steps) = d;
+    row += steps;
+  }
+  out.metrics = compute_errors(all_p, all_d, index_field("runs", 0));
+  return out;
+}
+
+bool same_sequence(const SequenceView& a, const SequenceView& b) {
+  return a.u == b.u && a.y == b.y && a.length == b.length && a.u_f32 == b.u_f32 && a.y_f32 == b.y_f32 &&
+         a.y_first == b.y_first;
+}
+
+// train_evaluate(): the test runs of one reservoir that ride along its harvest (trainer.h). The
+// teacher-forced test runs are whole teacher-forced columns of the harvest whose states are kept;
+// a free run's warm-up is a column too, or, when a teacher-forced test run starts the same way
+// (the same sequence, start, run id, noise and x0, at least as long), that run's state after as
+// many steps. After the fit, the teacher-forced predictions are the readout on the kept states
+// (predict_teacher_forced: the runner's sums) and the free runs go from their warm states, all
+// of this reservoir's in one batch: the steps and sums evaluate() does, so the same numbers.
+class FusedEvaluation {
+ public:
+  // the states kept per reservoir are at most this many bytes (train_evaluate() checks)
+  static constexpr double kMaxStateBytes = 64.0 * 1024 * 1024;
+
+  explicit FusedEvaluation(const std::vector<EvalRun>& runs, Precision precision)
+      : runs_(runs), precision_(precision), warm_from_(runs.size(), -1) {
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const EvalRun& e = runs[r];
+      if (e.mode != RunMode::kFree || e.warmup == 0) continue;
+      for (std::size_t q = 0; q < runs.size() && warm_from_[r] < 0; ++q) {
+        const EvalRun& f = runs[q];
+        if (f.mode == RunMode::kTeacherForced && same_sequence(f.seq, e.seq) && f.t_begin == e.t_begin &&
+            f.run_id == e.run_id && f.noise == e.noise && f.x0 == e.x0 &&
+            resolved_end(f.seq, f.t_end) - f.t_begin >= e.warmup)
+          warm_from_[r] = static_cast<int>(q);
+      }
+    }
+  }
+
+  // bytes of the states kept for a reservoir of n units
+  double state_bytes(int n) const {
+    double b = 0;
+    for (const EvalRun& e : runs_)
+      if (e.mode == RunMode::kTeacherForced)
+        b += static_cast<double>(resolved_end(e.seq, e.t_end) - e.t_begin) * n * sizeof(double);
+    return b;
+  }
+
+  // the columns of reservoir k's harvest (after its training columns)
+  void add_columns(const Reservoir& res, int k, std::vector<RunSpec>& harvest) {
+    const ReservoirParams& p = res.params;
+    const int n = p.size;
+    states_.resize(runs_.size());
+    warm_.resize(runs_.size());
+    for (std::size_t r = 0; r < runs_.size(); ++r) {
+      const EvalRun& e = runs_[r];
+      if (e.mode == RunMode::kTeacherForced) {
+        const int end = resolved_end(e.seq, e.t_end);
+        states_[r].resize(static_cast<std::size_t>(end - e.t_begin) * n);
+        RunSpec s = warmup_spec(e, p, eval_x0(e, k), nullptr);
+        s.t_end = end;
+        s.states = states_[r].data();
+        harvest.push_back(s);
+      } else if (e.warmup > 0 && warm_from_[r] < 0) {
+        warm_[r].assign(static_cast<std::size_t>(n), 0.0);
+        harvest.push_back(warmup_spec(e, p, eval_x0(e, k), warm_[r].data()));
+      }
+    }
+  }
+
+  // after the fit: reservoir k's results with readout r
+  EvalResult finish(const Reservoir& res, int k, const Readout& readout, ExecutionContext& ctx) {
+    const ReservoirParams& p = res.params;
+    const int n = p.size, m = p.outputs, nr = static_cast<int>(runs_.size());
+    std::vector<RunSpec> scored(nr), free_runs;
+    std::vector<std::vector<double>> pred(nr);
+    for (int r = 0; r < nr; ++r) {
+      const EvalRun& e = runs_[r];
+      const double* x0 = eval_x0(e, k);
+      if (e.warmup > 0)
+        x0 = warm_from_[r] >= 0 ? states_[warm_from_[r]].data() + static_cast<std::size_t>(e.warmup - 1) * n
+                                : e.mode == RunMode::kTeacherForced ? nullptr : warm_[r].data();
+      scored[r] = scored_spec(e, p, &readout, x0);
+      const int steps = scored[r].t_end - scored[r].t_begin;
+      pred[r].resize(static_cast<std::size_t>(steps) * m);
+      if (e.mode == RunMode::kTeacherForced) {
+        predict_teacher_forced(res, readout, e.seq, scored[r].t_begin, steps,
+                               states_[r].data() + static_cast<std::size_t>(e.warmup) * n, precision_, pred[r].data());
+      } else {
+        free_runs.push_back(scored[r]);
+        free_runs.back().predictions = pred[r].data();
+      }
+    }
+    if (!free_runs.empty()) {
+      RunOptions ro;
+      ro.precision = precision_;
+      run_reservoir(res, free_runs, ro, ctx);  // nested inside the work item: serially on this thread
+    }
+    return eval_result(scored, pred, m);
+  }
+
+ private:
+  const std::vector<EvalRun>& runs_;
+  Precision precision_;
+  std::vector<int> warm_from_;                // per run: the teacher-forced run giving its warm state
+  std::vector<std::vector<double>> states_;   // per teacher-forced run: x(t+1) of every step
+  std::vector<std::vector<double>> warm_;     // per free run with its own warm-up column: its warm state
+};
 
 // What the stages of one reservoir's training share (one work item of train()).
 struct ReservoirTraining {
@@ -398,6 +583,8 @@ struct ReservoirTraining {
   std::unique_ptr<GramAccumulator>& scratch;     // the worker's accumulator of free-run rounds
   std::vector<Eigen::VectorXd>& warm;            // free-run CV: x where each run's features start
   std::vector<std::vector<double>> tf_states;    // free-run training: x(t+1) of every step, per run
+  FusedEvaluation* eval = nullptr;               // train_evaluate(): the test runs riding along
+  int index = 0;                                 // k of reservoirs[k]
 
   GramAccumulator& round_scratch() {
     if (!scratch || scratch->features() != features) scratch = std::make_unique<GramAccumulator>(features, m, groups);
@@ -446,6 +633,7 @@ void harvest(ReservoirTraining& t, TrainedReadout& out, bool pipelined) {
     harvest.push_back(s);
   }
   harvest.insert(harvest.end(), clean.begin(), clean.end());
+  if (t.eval != nullptr) t.eval->add_columns(t.res, t.index, harvest);
   const bool use_cv = t.use_cv;
   const std::vector<TrainingRun>& runs = t.runs;
   auto group_of = [&](int b) { return use_cv ? runs[b].fold : 0; };
@@ -601,8 +789,12 @@ void training_error(const GramAccumulator& a, int m, TrainedReadout& tr) {
 
 }  // namespace
 
-std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
-                                  const std::vector<TrainingRun>& runs, const TrainOptions& options) {
+namespace {
+
+// train(), and with `eval` (train_evaluate()'s fused path) each reservoir's test results into *eval_out
+std::vector<TrainedReadout> train_impl(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                       const std::vector<TrainingRun>& runs, const TrainOptions& options,
+                                       const std::vector<EvalRun>* eval, std::vector<EvalResult>* eval_out) {
   options.validate("train");
   check_reservoirs(reservoirs);
   if (runs.empty()) throw Error("runs", "at least one training run is needed");
@@ -639,6 +831,9 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     else acc->reset();
     ReservoirTraining t{res, runs, options, ctx, features, m, groups, bias_column(options.features, res.params.size, ni, m),
                         use_cv, free_run_cv, index_field("reservoirs", k), *acc, readout_ws[worker], frt_workspace[worker], warm[k], {}};
+    std::optional<FusedEvaluation> fused;
+    if (eval != nullptr) t.eval = &fused.emplace(*eval, options.precision);
+    t.index = k;
     TrainedReadout& tr = out[k];
 
     harvest(t, tr, pipelined);     // 1. teacher-forced harvest into the Gram statistics
@@ -653,8 +848,37 @@ std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const
     tr.readout = trained_readout(options, std::move(rr.w_out), rr.lambda);
     tr.jitter = rr.jitter;
     training_error(*acc, m, tr);   // 4. teacher-forced training error
+    if (fused) (*eval_out)[k] = fused->finish(res, k, tr.readout, ctx);  // 5. the fused test runs
   });
   return out;
+}
+
+}  // namespace
+
+std::vector<TrainedReadout> train(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                  const std::vector<TrainingRun>& runs, const TrainOptions& options) {
+  return train_impl(ctx, reservoirs, runs, options, nullptr, nullptr);
+}
+
+std::vector<TrainedReadout> train_evaluate(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
+                                           const std::vector<TrainingRun>& runs, const TrainOptions& options,
+                                           const std::vector<EvalRun>& eval_runs, Precision eval_precision,
+                                           std::vector<EvalResult>& results) {
+  options.validate("train");
+  check_reservoirs(reservoirs);
+  check_eval_runs(eval_runs, static_cast<int>(reservoirs.size()));
+  results.assign(reservoirs.size(), EvalResult{});
+  // fused when the test runs step in the training's precision and their kept states are small;
+  // otherwise the two calls (the same numbers)
+  bool fuse = eval_precision == options.precision;
+  const FusedEvaluation plan(eval_runs, eval_precision);
+  for (const Reservoir* r : reservoirs) fuse = fuse && plan.state_bytes(r->params.size) <= FusedEvaluation::kMaxStateBytes;
+  if (fuse) return train_impl(ctx, reservoirs, runs, options, &eval_runs, &results);
+  std::vector<TrainedReadout> tr = train(ctx, reservoirs, runs, options);
+  std::vector<const Readout*> ro;
+  for (const TrainedReadout& t : tr) ro.push_back(&t.readout);
+  results = evaluate(ctx, reservoirs, ro, eval_runs, eval_precision);
+  return tr;
 }
 
 std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const Reservoir*>& reservoirs,
@@ -663,24 +887,13 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
   check_reservoirs(reservoirs);
   const int nk = static_cast<int>(reservoirs.size()), nr = static_cast<int>(runs.size());
   if (static_cast<int>(readouts.size()) != nk) throw Error("readouts", "needs one readout per reservoir");
-  if (runs.empty()) throw Error("runs", "at least one run is needed");
+  check_eval_runs(runs, nk);
   const int m = reservoirs[0]->params.outputs;
   for (int k = 0; k < nk; ++k) {
     if (readouts[k] == nullptr) throw Error(index_field("readouts", k), "is null");
     const int f = readouts[k]->features.count(reservoirs[k]->params.size, reservoirs[k]->params.inputs, m);
     if (readouts[k]->w_out.rows() != m || readouts[k]->w_out.cols() != f)
       throw Error(join_field(index_field("readouts", k), "w_out"), "shape does not match the reservoir and features");
-  }
-  for (int r = 0; r < nr; ++r) {
-    const EvalRun& e = runs[r];
-    const std::string f = index_field("runs", r);
-    const int end = resolved_end(e.seq, e.t_end);
-    if (e.t_begin < 0 || end <= e.t_begin || end > e.seq.length - 1)
-      throw Error(join_field(f, "t_end"), "the run needs t_begin < t_end <= T-1");
-    if (e.warmup < 0 || e.warmup >= end - e.t_begin) throw Error(join_field(f, "warmup"), "must be in [0, steps)");
-    if (e.mode == RunMode::kMixed) throw Error(join_field(f, "mode"), "must be teacher-forced or free");
-    if (!e.x0.empty() && static_cast<int>(e.x0.size()) != nk)
-      throw Error(join_field(f, "x0"), "needs one state per reservoir (or none)");
   }
 
   // 1. teacher-forced warm-up columns give x(t_begin + warmup)
@@ -694,78 +907,30 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
       if (runs[r].warmup == 0) continue;
       any_warm = true;
       warm[k][r] = Eigen::VectorXd::Zero(reservoirs[k]->params.size);
-      RunSpec s;
-      s.seq = runs[r].seq;
-      s.run_id = runs[r].run_id;
-      s.t_begin = runs[r].t_begin;
-      s.t_end = runs[r].t_begin + runs[r].warmup;
-      s.mode = RunMode::kTeacherForced;
-      s.noise = runs[r].noise && training_noise(reservoirs[k]->params, s.mode);
-      s.x0 = runs[r].x0.empty() ? nullptr : runs[r].x0[k];
-      s.emit_features = false;
-      s.final_state = warm[k][r].data();
-      wb[k].runs.push_back(s);
+      wb[k].runs.push_back(warmup_spec(runs[r], reservoirs[k]->params, eval_x0(runs[r], k), warm[k][r].data()));
     }
   }
   RunOptions ro;
   ro.precision = precision;
   if (any_warm) run_batch(wb, ro, ctx);
 
-  // 2. scored runs
-  std::vector<EvalResult> out(nk);
+  // 2. scored runs, predictions row-major into pred
   std::vector<ReservoirRuns> batch(nk);
+  std::vector<std::vector<std::vector<double>>> pred(nk, std::vector<std::vector<double>>(nr));
   for (int k = 0; k < nk; ++k) {
     batch[k].reservoir = reservoirs[k];
-    out[k].predictions.resize(nr);
-    out[k].desired.resize(nr);
     for (int r = 0; r < nr; ++r) {
       const EvalRun& e = runs[r];
-      RunSpec s;
-      s.seq = e.seq;
-      s.run_id = e.run_id;
-      s.t_begin = e.t_begin + e.warmup;
-      s.t_end = resolved_end(e.seq, e.t_end);
-      s.mode = e.mode;
-      s.noise = e.noise && training_noise(reservoirs[k]->params, s.mode);
-      s.x0 = e.warmup > 0 ? warm[k][r].data() : (e.x0.empty() ? nullptr : e.x0[k]);
-      s.readout = readouts[k];
-      s.emit_features = false;
-      out[k].predictions[r].resize(s.t_end - s.t_begin, m);
+      RunSpec s = scored_spec(e, reservoirs[k]->params, readouts[k], e.warmup > 0 ? warm[k][r].data() : eval_x0(e, k));
+      pred[k][r].resize(static_cast<std::size_t>(s.t_end - s.t_begin) * m);
+      s.predictions = pred[k][r].data();
       batch[k].runs.push_back(s);
     }
   }
-  // the runner writes row-major; keep row-major scratch and copy into the Eigen matrices
-  std::vector<std::vector<std::vector<double>>> scratch(nk, std::vector<std::vector<double>>(nr));
-  for (int k = 0; k < nk; ++k)
-    for (int r = 0; r < nr; ++r) {
-      RunSpec& s = batch[k].runs[r];
-      scratch[k][r].resize(static_cast<std::size_t>(s.t_end - s.t_begin) * m);
-      s.predictions = scratch[k][r].data();
-    }
   run_batch(batch, ro, ctx);
 
-  for (int k = 0; k < nk; ++k) {
-    std::int64_t total = 0;
-    for (int r = 0; r < nr; ++r) total += batch[k].runs[r].t_end - batch[k].runs[r].t_begin;
-    Eigen::MatrixXd all_p(total, m), all_d(total, m);
-    Eigen::Index row = 0;
-    for (int r = 0; r < nr; ++r) {
-      const RunSpec& s = batch[k].runs[r];
-      const int steps = s.t_end - s.t_begin;
-      Eigen::MatrixXd& p = out[k].predictions[r];
-      Eigen::MatrixXd& d = out[k].desired[r];
-      d.resize(steps, m);
-      for (int i = 0; i < steps; ++i)
-        for (int o = 0; o < m; ++o) {
-          p(i, o) = scratch[k][r][static_cast<std::size_t>(i) * m + o];
-          d(i, o) = s.seq.y_at(static_cast<std::size_t>(s.t_begin + i + 1), o, m);
-        }
-      all_p.middleRows(row, steps) = p;
-      all_d.middleRows(row, steps) = d;
-      row += steps;
-    }
-    out[k].metrics = compute_errors(all_p, all_d, index_field("runs", 0));
-  }
+  std::vector<EvalResult> out(nk);
+  for (int k = 0; k < nk; ++k) out[k] = eval_result(batch[k].runs, pred[k], m);
   return out;
 }
 

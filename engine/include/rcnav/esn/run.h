@@ -166,4 +166,12 @@ void run_batch(const std::vector<ReservoirRuns>& batch, const RunOptions& option
 void run_reservoir(const Reservoir& reservoir, const std::vector<RunSpec>& runs,
                    const RunOptions& options, ExecutionContext& ctx);
 
+// The predictions yhat(t+1) = Wout z(t) of a teacher-forced run from the states it stored
+// (RunSpec::states): for steps t = t_begin .. t_begin + steps - 1, z(t) = [x(t+1); u(t); y_d(t); 1]
+// is rebuilt from states (row s = x(t_begin + s + 1)) and the sequence, in `precision`, and summed
+// as the runner sums it, so the numbers are the bits a teacher-forced run of these steps with this
+// readout gives (its `predictions`). This lets a run's readout be fitted after the run.
+void predict_teacher_forced(const Reservoir& reservoir, const Readout& readout, const SequenceView& seq, int t_begin,
+                            int steps, const double* states, Precision precision, double* predictions);
+
 }  // namespace rcnav::esn
