@@ -19,6 +19,7 @@
 #include "e4_shape.h"
 #include "rcnav/core/context.h"
 #include "rcnav/core/rng.h"
+#include "rcnav/esn/kernels.h"
 #include "rcnav/esn/reservoir.h"
 #include "rcnav/esn/run.h"
 #include "rcnav/esn/vmath.h"
@@ -223,3 +224,38 @@ BENCHMARK(BM_RngStreamNormal);
 }  // namespace
 
 int main(int argc, char** argv) { return rcnav::bench::run_benchmarks(argc, argv); }
+
+namespace {
+// The step of one N = 400, 10 % reservoir with B runs on each kernel set this CPU runs, side by
+// side (the shape of the reference sweep: 3 fold runs and a test run; 1 free run)
+void BM_StepByIsa(benchmark::State& state) {
+  const KernelIsa isa = static_cast<KernelIsa>(state.range(0));
+  const int nb = static_cast<int>(state.range(1));
+  if (!kernel_isa_supported(isa)) {
+    state.SkipWithError("kernel set not supported here");
+    return;
+  }
+  ExecutionContext ctx(1);
+  ReservoirParams p = e4_params(400, 0.1, 3);
+  p.state_noise = 0;
+  const Reservoir res = build_reservoir(p);
+  const Seq seq = make_seq(kSteps + 1, 17, 3, make_key(1));
+  std::vector<ReservoirRuns> batch(1);
+  batch[0].reservoir = &res;
+  for (int b = 0; b < nb; ++b) {
+    RunSpec r;
+    r.seq = seq.view();
+    r.run_id = b;
+    batch[0].runs.push_back(r);
+  }
+  RunOptions opt;
+  run_batch_with(isa, batch, opt, ctx);
+  for (auto _ : state) {
+    run_batch_with(isa, batch, opt, ctx);
+    benchmark::ClobberMemory();
+  }
+  state.counters["us/step"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * kSteps / 1e6, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_StepByIsa)->ArgsProduct({{static_cast<int>(KernelIsa::kPortable), static_cast<int>(KernelIsa::kAvx2), static_cast<int>(KernelIsa::kAvx512)}, {1, 2, 3, 4, 8}})->ArgNames({"isa", "B"})->UseRealTime();
+}  // namespace
