@@ -109,6 +109,7 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
       if (g != f) train += gram.group(g);
     const GramStats& held = gram.group(f);
     const Eigen::VectorXd var = held.y_variance();
+    Eigen::MatrixXd w_all(free_run ? 0 : static_cast<Eigen::Index>(n_lambda) * m, f_count);  // every λ's rows
     for (int l = 0; l < n_lambda; ++l) {
       RidgeResult r = solver.solve(train, cv.lambdas[l], unpenalised, ridge.jitter, ridge_field);
       if (free_run) {
@@ -117,13 +118,18 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
         c.fold = f;
         c.w_out = std::move(r.w_out);
       } else {
-        Eigen::VectorXd mse = gram_mse(held, r.w_out);
-        for (int o = 0; o < m; ++o) {
-          rep.mse[rep.index(l, f, o)] = mse(o);
-          rep.nmse[rep.index(l, f, o)] = nmse_of(mse(o), var(o));
-        }
+        w_all.middleRows(static_cast<Eigen::Index>(l) * m, m) = r.w_out;
       }
     }
+    if (free_run) return;
+    // the held-out MSE of every candidate from one product with the fold's XᵀX
+    const Eigen::VectorXd mse = gram_mse_rows(held, w_all);
+    for (int l = 0; l < n_lambda; ++l)
+      for (int o = 0; o < m; ++o) {
+        const double e = mse(static_cast<Eigen::Index>(l) * m + o);
+        rep.mse[rep.index(l, f, o)] = e;
+        rep.nmse[rep.index(l, f, o)] = nmse_of(e, var(o));
+      }
   };
   // serial: one set of F x F buffers reused for every fold and the refit (the caller's workspace,
   // so no page faults from fresh allocations); parallel: buffers per fold

@@ -48,15 +48,22 @@ Eigen::VectorXd GramStats::y_variance() const {
 }
 
 Eigen::VectorXd gram_mse(const GramStats& g, const Eigen::MatrixXd& w_out) {
-  RCNAV_ASSERT(w_out.rows() == g.outputs() && w_out.cols() == g.features());
+  RCNAV_ASSERT(w_out.rows() == g.outputs());
+  return gram_mse_rows(g, w_out);
+}
+
+Eigen::VectorXd gram_mse_rows(const GramStats& g, const Eigen::MatrixXd& w_rows) {
+  RCNAV_ASSERT(w_rows.rows() % g.outputs() == 0 && w_rows.cols() == g.features());
   const int m = g.outputs();
-  Eigen::VectorXd mse = Eigen::VectorXd::Zero(m);
+  const Eigen::Index rows = w_rows.rows();
+  Eigen::VectorXd mse = Eigen::VectorXd::Zero(rows);
   if (g.count == 0) return mse;
-  Eigen::MatrixXd p = g.xtx * w_out.transpose();  // F x M
-  for (int i = 0; i < m; ++i) {
-    double cross = w_out.row(i).dot(g.xty.col(i));
-    double quad = w_out.row(i).dot(p.col(i));
-    mse(i) = std::max(0.0, (g.yty(i, i) - 2.0 * cross + quad) / static_cast<double>(g.count));
+  const Eigen::MatrixXd p = g.xtx * w_rows.transpose();  // F x rows
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    const int i = static_cast<int>(r % m);
+    const double cross = w_rows.row(r).dot(g.xty.col(i));
+    const double quad = w_rows.row(r).dot(p.col(r));
+    mse(r) = std::max(0.0, (g.yty(i, i) - 2.0 * cross + quad) / static_cast<double>(g.count));
   }
   return mse;
 }

@@ -508,7 +508,8 @@ class FusedEvaluation {
     return b;
   }
 
-  // the columns of reservoir k's harvest (after its training columns)
+  // the columns of reservoir k's harvest (after its training columns); the buffers of the
+  // previous reservoir are reused (every row of the kept states is written by the run)
   void add_columns(const Reservoir& res, int k, std::vector<RunSpec>& harvest) {
     const ReservoirParams& p = res.params;
     const int n = p.size;
@@ -820,6 +821,7 @@ std::vector<TrainedReadout> train_impl(ExecutionContext& ctx, const std::vector<
   // Likewise the ridge solver and the F x F statistics of CV and free-run training (ReadoutWorkspace).
   std::vector<std::unique_ptr<GramAccumulator>> workspace(ctx.threads()), frt_workspace(ctx.threads());
   std::vector<ReadoutWorkspace> readout_ws(ctx.threads());
+  std::vector<std::unique_ptr<FusedEvaluation>> fused_ws(ctx.threads());  // train_evaluate(): the kept states
   // one reservoir and an idle worker: its harvest and its Gram run side by side (GramPipeline)
   const bool pipelined = nk == 1 && ctx.threads() >= 2;
   ctx.parallel_for(nk, [&](std::size_t ki, int worker) {
@@ -831,8 +833,9 @@ std::vector<TrainedReadout> train_impl(ExecutionContext& ctx, const std::vector<
     else acc->reset();
     ReservoirTraining t{res, runs, options, ctx, features, m, groups, bias_column(options.features, res.params.size, ni, m),
                         use_cv, free_run_cv, index_field("reservoirs", k), *acc, readout_ws[worker], frt_workspace[worker], warm[k], {}};
-    std::optional<FusedEvaluation> fused;
-    if (eval != nullptr) t.eval = &fused.emplace(*eval, options.precision);
+    std::unique_ptr<FusedEvaluation>& fused = fused_ws[worker];  // its buffers reused by the worker's next reservoir
+    if (eval != nullptr && !fused) fused = std::make_unique<FusedEvaluation>(*eval, options.precision);
+    t.eval = fused.get();
     t.index = k;
     TrainedReadout& tr = out[k];
 

@@ -63,6 +63,10 @@ struct GramStats {
 // The subtraction loses about eps * (YᵀY)_ii / (n MSE_i) in relative precision (harmless unless the
 // fit is almost exact); negative round-off is clamped to 0.
 Eigen::VectorXd gram_mse(const GramStats& g, const Eigen::MatrixXd& w_out);
+// The same for several readouts at once (the λ candidates of a CV fold): row r of w_rows is the
+// row of output r % M of one readout, and entry r of the result its MSE. X W'ᵀ is one product
+// over all the rows, so XᵀX is read once, not once per readout.
+Eigen::VectorXd gram_mse_rows(const GramStats& g, const Eigen::MatrixXd& w_rows);
 
 class GramAccumulator {
  public:
