@@ -421,7 +421,12 @@ Cost SweepJob::cost() const {
                     static_cast<double>(count) * seeds * test_steps * 2 * (nnz + 4.0 * n));
     biggest.reservoir.size = std::max(biggest.reservoir.size, n);
   }
-  const Cost one = biggest.cost().scaled(static_cast<double>(seeds) * batch_points);
+  Cost one = biggest.cost().scaled(static_cast<double>(seeds) * batch_points);
+  // the one-step test run's states, kept through each reservoir's training (esn::train_evaluate,
+  // which keeps at most kMaxFusedStateBytes per reservoir and otherwise evaluates after training)
+  if (one_step)
+    one.add_bytes("test_end", std::min(esn::kMaxFusedStateBytes, T * biggest.reservoir.size * sizeof(double)) *
+                                  static_cast<double>(seeds) * batch_points);
   c.peak_bytes = one.peak_bytes;
   c.bytes_by_field = one.bytes_by_field;
   return c;

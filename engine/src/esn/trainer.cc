@@ -481,9 +481,6 @@ bool same_sequence(const SequenceView& a, const SequenceView& b) {
 // of this reservoir's in one batch: the steps and sums evaluate() does, so the same numbers.
 class FusedEvaluation {
  public:
-  // the states kept per reservoir are at most this many bytes (train_evaluate() checks)
-  static constexpr double kMaxStateBytes = 64.0 * 1024 * 1024;
-
   explicit FusedEvaluation(const std::vector<EvalRun>& runs, Precision precision)
       : runs_(runs), precision_(precision), warm_from_(runs.size(), -1) {
     for (std::size_t r = 0; r < runs.size(); ++r) {
@@ -499,7 +496,7 @@ class FusedEvaluation {
     }
   }
 
-  // bytes of the states kept for a reservoir of n units
+  // bytes of the states kept for a reservoir of n units (at most kMaxFusedStateBytes to fuse)
   double state_bytes(int n) const {
     double b = 0;
     for (const EvalRun& e : runs_)
@@ -875,7 +872,7 @@ std::vector<TrainedReadout> train_evaluate(ExecutionContext& ctx, const std::vec
   // otherwise the two calls (the same numbers)
   bool fuse = eval_precision == options.precision;
   const FusedEvaluation plan(eval_runs, eval_precision);
-  for (const Reservoir* r : reservoirs) fuse = fuse && plan.state_bytes(r->params.size) <= FusedEvaluation::kMaxStateBytes;
+  for (const Reservoir* r : reservoirs) fuse = fuse && plan.state_bytes(r->params.size) <= kMaxFusedStateBytes;
   if (fuse) return train_impl(ctx, reservoirs, runs, options, &eval_runs, &results);
   std::vector<TrainedReadout> tr = train(ctx, reservoirs, runs, options);
   std::vector<const Readout*> ro;

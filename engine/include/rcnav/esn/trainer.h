@@ -175,10 +175,13 @@ std::vector<EvalResult> evaluate(ExecutionContext& ctx, const std::vector<const 
                                  const std::vector<const Readout*>& readouts, const std::vector<EvalRun>& runs,
                                  Precision precision = Precision::kDouble);
 
+// the states train_evaluate() keeps per reservoir at most (bytes)
+inline constexpr double kMaxFusedStateBytes = 16.0 * 1024 * 1024;
+
 // train() and then evaluate() of each reservoir with its trained readout on eval_runs (results[k]),
 // the same numbers as the two calls, in one pass: when the test runs step in the training's
-// precision and their kept states fit (at most 64 MiB per reservoir: a teacher-forced test run of
-// T steps keeps T x N doubles), the teacher-forced test runs and the free runs' warm-ups are
+// precision and their kept states fit (at most kMaxFusedStateBytes per reservoir: a teacher-forced
+// test run of T steps keeps T x N doubles), the teacher-forced test runs and the free runs' warm-ups are
 // columns of the training harvest, the teacher-forced predictions are made from their states
 // after the fit, and only the free runs step after the training (a free run's warm-up is taken
 // from a teacher-forced test run that starts the same way); otherwise the two calls.
