@@ -23,6 +23,18 @@ namespace {
 
 constexpr const char* kLambdaKey = "readout.ridge.lambda";
 
+// The bytes of test-run states one reservoir of n units keeps through its training when the sweep
+// scores the one-step NMSE (esn::train_evaluate fuses the test runs when the training runs in
+// double, as the test runs do, and the states fit its cap; otherwise it keeps none).
+double fused_state_bytes(const TrainJob& base, bool one_step, std::int64_t test_rows, int n) {
+  const double bytes = static_cast<double>(test_rows) * n * sizeof(double);
+  return one_step && base.readout.precision == esn::Precision::kDouble && bytes <= esn::kMaxFusedStateBytes ? bytes : 0.0;
+}
+
+bool scores_one_step(const std::vector<std::string>& scores) {
+  return std::find(scores.begin(), scores.end(), "one_step_nmse") != scores.end();
+}
+
 // the reservoir fields a sweep may vary: the field's path in ReservoirParams JSON
 const std::vector<std::pair<std::string, std::vector<std::string>>>& reservoir_fields() {
   static const std::vector<std::pair<std::string, std::vector<std::string>>> f = {
@@ -366,7 +378,10 @@ SweepJob SweepJob::from_json(const Json& body, const JobContext& ctx) {
   // the job memory limit (at least one point)
   TrainJob biggest = c.base;
   for (std::int64_t p = 0; p < c.points(); ++p) biggest.reservoir.size = std::max(biggest.reservoir.size, c.params(p, 0).size);
-  const double one_point = biggest.cost().peak_bytes * c.seeds;
+  const double one_point =
+      (biggest.cost().peak_bytes +
+       fused_state_bytes(c.base, scores_one_step(c.scores), c.test_end - c.test_begin, biggest.reservoir.size)) *
+      c.seeds;
   const int by_count = std::max(1, kBatchTrials / c.seeds);
   const int by_memory = static_cast<int>(std::min<double>(by_count, std::floor(0.5 * ctx.limits.max_job_memory / std::max(one_point, 1.0))));
   c.batch_points = static_cast<int>(std::min<std::int64_t>(std::max(1, by_memory), c.points()));
@@ -407,7 +422,7 @@ Cost SweepJob::cost() const {
   TrainJob biggest = base;
   Cost c;
   const double T = static_cast<double>(test_end - test_begin);
-  const bool one_step = std::find(scores.begin(), scores.end(), "one_step_nmse") != scores.end();
+  const bool one_step = scores_one_step(scores);
   const bool free = std::any_of(scores.begin(), scores.end(), is_free_score);
   const double test_steps = (one_step ? T : 0.0) + (free ? (horizon > 0 ? warmup + horizon : T) : 0.0);
   std::map<int, std::int64_t> points_by_size;
@@ -424,9 +439,8 @@ Cost SweepJob::cost() const {
   Cost one = biggest.cost().scaled(static_cast<double>(seeds) * batch_points);
   // the one-step test run's states, kept through each reservoir's training (esn::train_evaluate,
   // which keeps at most kMaxFusedStateBytes per reservoir and otherwise evaluates after training)
-  if (one_step)
-    one.add_bytes("test_end", std::min(esn::kMaxFusedStateBytes, T * biggest.reservoir.size * sizeof(double)) *
-                                  static_cast<double>(seeds) * batch_points);
+  if (const double kept = fused_state_bytes(base, one_step, test_end - test_begin, biggest.reservoir.size); kept > 0)
+    one.add_bytes("test_end", kept * static_cast<double>(seeds) * batch_points);
   c.peak_bytes = one.peak_bytes;
   c.bytes_by_field = one.bytes_by_field;
   return c;
@@ -452,7 +466,7 @@ JobOutput run(const SweepJob& c, const JobEnv& env) {
   };
   const esn::SequenceView seq = view(b.begin, b.end), test = view(c.test_begin, c.test_end);
   const std::vector<esn::TrainingRun> runs = training_runs(b, seq);
-  const bool one_step = std::find(c.scores.begin(), c.scores.end(), "one_step_nmse") != c.scores.end();
+  const bool one_step = scores_one_step(c.scores);
   const bool free = std::any_of(c.scores.begin(), c.scores.end(), is_free_score);
   // the test runs, one per sequence of the test rows: teacher forced over the rows, free over the
   // warm-up and the horizon; runs [0, S) one step, then [free_first, free_first + S) free

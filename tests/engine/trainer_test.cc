@@ -643,6 +643,11 @@ TEST(Trainer, TrainEvaluateGivesTheBitsOfTrainThenEvaluate) {
         o.precision = prec;
         o.cv.folds = 2;
         o.cv.lambdas = {1e-5, 1e-2};
+        // a second variant: no bias feature, and the training's noise-free final states kept (the
+        // harvest then has the "clean" columns too, beside the fused ones)
+        const bool variant = threads == 2;
+        o.features.bias = !variant;
+        o.keep_final_states = variant;
         const std::vector<TrainedReadout> want_tr = train(ctx, f.ptrs(), f.runs, o);
         const std::vector<const Readout*> rd{&want_tr[0].readout, &want_tr[1].readout};
         const std::vector<EvalResult> want = evaluate(ctx, f.ptrs(), rd, ev, prec);
@@ -655,6 +660,10 @@ TEST(Trainer, TrainEvaluateGivesTheBitsOfTrainThenEvaluate) {
           for (int k = 0; k < 2; ++k) {
             EXPECT_EQ(got_tr[k].readout.w_out, want_tr[k].readout.w_out);
             EXPECT_EQ(got_tr[k].cv.mse, want_tr[k].cv.mse);
+            EXPECT_EQ(got_tr[k].train_mse, want_tr[k].train_mse);
+            ASSERT_EQ(got_tr[k].final_states.size(), want_tr[k].final_states.size());
+            for (std::size_t r = 0; r < want_tr[k].final_states.size(); ++r)
+              EXPECT_EQ(got_tr[k].final_states[r], want_tr[k].final_states[r]);
             ASSERT_EQ(got[k].predictions.size(), ev.size());
             for (std::size_t r = 0; r < ev.size(); ++r) {
               EXPECT_EQ(got[k].predictions[r], ref[k].predictions[r]) << "noise " << noise << " run " << r << " k " << k;
@@ -677,6 +686,33 @@ TEST(Trainer, TrainEvaluateGivesTheBitsOfTrainThenEvaluate) {
         }
       }
   }
+}
+
+// predict_teacher_forced checks its arguments before it reads anything
+TEST(Trainer, PredictFromStatesNamesWhatIsWrong) {
+  Fixture f = make_fixture();
+  ExecutionContext ctx(1);
+  TrainOptions o;
+  o.cv.lambdas.clear();
+  const TrainedReadout tr = train(ctx, {&f.res[0]}, f.runs, o).at(0);
+  const Seq test = make_seq(30, 77);
+  std::vector<double> states(static_cast<std::size_t>(29) * f.res[0].params.size, 0.0), pred(29 * 2);
+  auto field_of = [&](auto call) {
+    try {
+      call();
+    } catch (const Error& e) {
+      return e.field();
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(field_of([&] { predict_teacher_forced(f.res[0], tr.readout, test.view(), 0, 29, states.data(), Precision::kDouble, pred.data()); }),
+            "no error");
+  EXPECT_EQ(field_of([&] { predict_teacher_forced(f.res[0], tr.readout, test.view(), 1, 29, states.data(), Precision::kDouble, pred.data()); }),
+            "t_begin");
+  EXPECT_EQ(field_of([&] { predict_teacher_forced(f.res[0], tr.readout, test.view(), 0, 5, nullptr, Precision::kDouble, pred.data()); }),
+            "states");
+  EXPECT_EQ(field_of([&] { predict_teacher_forced(f.res[1], tr.readout, test.view(), 0, 5, states.data(), Precision::kDouble, pred.data()); }),
+            "readout.w_out");
 }
 
 TEST(Trainer, ValidationNamesTheField) {

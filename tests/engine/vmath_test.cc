@@ -72,7 +72,7 @@ TEST(Vmath, TanhIsOddAndInPlaceSafe) {
 }
 
 TEST(Vmath, TanhIsThePureFunctionOfEachElementWhateverTheSplit) {
-  // the 16-element blocks and the element-by-element tail give the same bits: an array's values do
+  // the blocks (16 or 32 elements by the build) and the element-by-element tail give the same bits: an array's values do
   // not depend on where it starts, on its length or on in-place use
   const std::vector<double> x = grid();
   std::vector<double> whole(x.size());

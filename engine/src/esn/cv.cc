@@ -1,6 +1,7 @@
 // k-fold cross-validation of the ridge λ from Gram statistics (cv.h).
 #include "rcnav/esn/cv.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -109,7 +110,22 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
       if (g != f) train += gram.group(g);
     const GramStats& held = gram.group(f);
     const Eigen::VectorXd var = held.y_variance();
-    Eigen::MatrixXd w_all(free_run ? 0 : static_cast<Eigen::Index>(n_lambda) * m, f_count);  // every λ's rows
+    // Gram validation: the held-out MSE of `per_product` candidates at a time from one product
+    // with the fold's XᵀX (their rows, at most about F of them, so the buffers stay within F x F)
+    const int per_product = std::max(1, f_count / m);
+    Eigen::MatrixXd w_rows;
+    int first = 0;  // the first λ in w_rows
+    auto score = [&](int end) {
+      const Eigen::VectorXd mse = gram_mse_rows(held, w_rows.topRows(static_cast<Eigen::Index>(end - first) * m));
+      for (int l = first; l < end; ++l)
+        for (int o = 0; o < m; ++o) {
+          const double e = mse(static_cast<Eigen::Index>(l - first) * m + o);
+          rep.mse[rep.index(l, f, o)] = e;
+          rep.nmse[rep.index(l, f, o)] = nmse_of(e, var(o));
+        }
+      first = end;
+    };
+    if (!free_run) w_rows.resize(static_cast<Eigen::Index>(std::min(n_lambda, per_product)) * m, f_count);
     for (int l = 0; l < n_lambda; ++l) {
       RidgeResult r = solver.solve(train, cv.lambdas[l], unpenalised, ridge.jitter, ridge_field);
       if (free_run) {
@@ -117,19 +133,11 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
         c.lambda_index = l;
         c.fold = f;
         c.w_out = std::move(r.w_out);
-      } else {
-        w_all.middleRows(static_cast<Eigen::Index>(l) * m, m) = r.w_out;
+        continue;
       }
+      w_rows.middleRows(static_cast<Eigen::Index>(l - first) * m, m) = r.w_out;
+      if (l + 1 - first == per_product || l + 1 == n_lambda) score(l + 1);
     }
-    if (free_run) return;
-    // the held-out MSE of every candidate from one product with the fold's XᵀX
-    const Eigen::VectorXd mse = gram_mse_rows(held, w_all);
-    for (int l = 0; l < n_lambda; ++l)
-      for (int o = 0; o < m; ++o) {
-        const double e = mse(static_cast<Eigen::Index>(l) * m + o);
-        rep.mse[rep.index(l, f, o)] = e;
-        rep.nmse[rep.index(l, f, o)] = nmse_of(e, var(o));
-      }
   };
   // serial: one set of F x F buffers reused for every fold and the refit (the caller's workspace,
   // so no page faults from fresh allocations); parallel: buffers per fold

@@ -337,6 +337,14 @@ void predict_from_states(const Reservoir& res, const Readout& readout, const Seq
 
 void predict_teacher_forced(const Reservoir& reservoir, const Readout& readout, const SequenceView& seq, int t_begin,
                             int steps, const double* states, Precision precision, double* predictions) {
+  const ReservoirParams& p = reservoir.params;
+  const int f = readout.features.count(p.size, p.inputs, p.outputs);
+  if (readout.w_out.rows() != p.outputs || readout.w_out.cols() != f)
+    throw Error("readout.w_out", "shape does not match the reservoir and features");
+  if (steps < 0 || t_begin < 0 || static_cast<long long>(t_begin) + steps > seq.length - 1)
+    throw Error("t_begin", "the steps need 0 <= t_begin and t_begin + steps <= T-1");
+  if (steps > 0 && (states == nullptr || predictions == nullptr || !seq.has_y() || (p.inputs > 0 && !seq.has_u())))
+    throw Error("states", "the states, the predictions and the sequence's arrays are needed");
   if (precision == Precision::kFloat)
     predict_from_states<float>(reservoir, readout, seq, t_begin, steps, states, predictions);
   else
