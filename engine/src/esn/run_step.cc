@@ -8,7 +8,7 @@
 
 namespace rcnav::esn {
 
-using kernels::kColumnsMinB;
+using kernels::kCol16MaxStride;
 using kernels::kSlice;
 
 template <class S>
@@ -72,7 +72,7 @@ void pack_operator(const Reservoir& res, int stride, bool with_col16, Operator<S
     }
   }
   op.col16.clear();
-  if (with_col16 && stride < kColumnsMinB && static_cast<long long>(one_row) * stride < 65536)
+  if (with_col16 && stride <= kCol16MaxStride && static_cast<long long>(one_row) * stride < 65536)
     op.col16.assign(op.col.begin(), op.col.end());
 }
 

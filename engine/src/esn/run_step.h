@@ -28,14 +28,14 @@ struct Operator {
   std::vector<int> slice_len;  // entries per row in the slice
   Aligned<S> val;
   Aligned<int> col;            // stacked row index times the state stride
-  std::vector<std::uint16_t> col16;  // col in 16 bits (rows kernel), empty if not wanted or too wide
+  std::vector<std::uint16_t> col16;  // col in 16 bits (rows and packed kernels), empty if not wanted or too wide
   std::vector<int> row;        // slices * C: the unit held by lane l of slice s (row[s*C + l]), n.. = padding
 
   kernels::OperatorView<S> view() const;
 };
 
 // Packs the reservoir's weights for a state stride of `stride` runs; with_col16: also the 16-bit
-// offsets, when the rows kernel would run (stride < kColumnsMinB) and they fit
+// offsets, when the rows or the packed kernel may run (stride <= kCol16MaxStride) and they fit
 template <class S>
 void pack_operator(const Reservoir& res, int stride, bool with_col16, Operator<S>& op);
 

@@ -30,6 +30,7 @@ namespace rcnav::esn::kernels {
 inline constexpr int kSlice = 16;        // rows per SELL slice
 inline constexpr int kColumnsMinB = 3;   // columns kernel from this many runs per reservoir (measured)
 inline constexpr int kPackedSlack = 8;   // elements the step buffers hold past the stacked block (packed kernel)
+inline constexpr int kCol16MaxStride = 16;  // 16-bit offsets up to this state stride (rows and packed kernels)
 
 // the packed operator, read-only (owned by the runner's Operator, run_step.h)
 template <class S>
@@ -40,7 +41,7 @@ struct OperatorView {
   const int* slice_len = nullptr;  // entries per row in the slice
   const S* val = nullptr;
   const int* col = nullptr;        // stacked row index times the state stride
-  const std::uint16_t* col16 = nullptr;  // col in 16 bits (rows kernel), null if not built
+  const std::uint16_t* col16 = nullptr;  // col in 16 bits (rows and packed kernels), null if not built
   const int* row = nullptr;        // slices * C: the unit of lane l of slice s (row[s*C + l]), n.. = padding
 };
 
@@ -50,7 +51,7 @@ struct KernelSet {
   // a batch of nb = q W + r runs with W = chunk_lanes and 0 < r <= W/2 goes in chunks of W runs,
   // each on its own copy of the state (StepProduct, run_step.h); 0 = never chunk
   int chunk_lanes = 0;
-  // the rows kernel reads 16-bit offsets (OperatorView::col16) when they fit
+  // the rows and packed kernels read 16-bit offsets (OperatorView::col16) when they fit
   bool col16 = false;
   // A = W S for `lanes` runs: st holds the stacked state (row j at st + j * stride, the stride op.col
   // was premultiplied by), out row i at out + i * out_stride; `chunked`: the runs are one chunk of
