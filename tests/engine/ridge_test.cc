@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <Eigen/Dense>
 
 #include "rcnav/core/error.h"
@@ -141,6 +143,34 @@ TEST_P(RidgeBackends, IndefiniteMatrixIsANumericalError) {
 
 INSTANTIATE_TEST_SUITE_P(Backends, RidgeBackends, ::testing::Values(RidgeBackend::kLapack, RidgeBackend::kCholmod, RidgeBackend::kEigen),
                          [](const auto& info) { return std::string(ridge_backend_name(info.param)); });
+
+// The Eigen backend's own blocked factorisation (ridge.cc: panel solve by rows, Eigen's unblocked
+// diagonal blocks and rank updates) at sizes around its block and panel edges: its solve of
+// A x = b must leave a residual at rounding level (an independent check that needs no other
+// factorisation), and a matrix whose leading minor fails inside a later block must be reported.
+TEST(Ridge, EigenBlockedCholeskySolvesAtEverySizeAndFindsALateIndefiniteMinor) {
+  for (int n : {1, 2, 31, 32, 47, 48, 49, 63, 130, 257, 402, 1030}) {
+    RngStream rng(make_key(77, static_cast<std::uint64_t>(n)));
+    Eigen::MatrixXd x(n + 20, n), b(n, 2);
+    for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
+    for (Eigen::Index i = 0; i < b.size(); ++i) b.data()[i] = rng.normal();
+    const Eigen::MatrixXd a = x.transpose() * x + 1e-3 * Eigen::MatrixXd::Identity(n, n);
+    std::unique_ptr<CholeskySolver> chol = make_cholesky_solver(RidgeBackend::kEigen, n);
+    Eigen::MatrixXd work = a, sol = b;
+    ASSERT_TRUE(chol->factor(work)) << "n=" << n;
+    chol->solve(sol);
+    const double residual = (a * sol - b).norm() / (a.norm() * sol.norm() + b.norm());
+    EXPECT_LT(residual, 1e-14) << "n=" << n;
+    if (n >= 130) {  // row and column k := those of k-1, and a_kk 1 less: pivot k is -1
+      Eigen::MatrixXd bad = a;
+      const Eigen::Index k = n - 4;
+      bad.row(k) = bad.row(k - 1);
+      bad.col(k) = bad.col(k - 1);
+      bad(k, k) = bad(k - 1, k - 1) - 1.0;
+      EXPECT_FALSE(chol->factor(bad)) << "n=" << n;
+    }
+  }
+}
 
 TEST(Ridge, BackendsAgreeOnLargerSystem) {
   Problem p = make_problem(600, 257, 3, 6);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -94,8 +95,58 @@ class LapackCholesky final : public CholeskySolver {
   Eigen::MatrixXd l_;
 };
 
-// Eigen's blocked LLT in place on the lower triangle (its own AVX-512 kernels with -march=native,
-// independent of the OpenBLAS kernel the machine pins)
+// A21 := A21 L11⁻ᵀ, the panel of a blocked Cholesky: r x b at a, L11 b x b lower at l (both
+// column-major, leading dimension lda). Each row of A21 is a forward substitution of its own;
+// they go kRows at a time, so that every step is one vector operation over the rows. Eigen's own
+// triangular solve is slower on these thin panels: 8 ridge solves at F = 400 take 3.76 ms with
+// it and 3.45 ms with this (bench/readout_bench.cc RidgeGrid/eigen/400, docs/PERFORMANCE.md).
+template <int M>  // M rows of the panel at a (M = kRows for full blocks, 0: m rows, the last ones)
+void panel_rows(const double* l, double* a, int m, Eigen::Index b, Eigen::Index lda) {
+  constexpr int kMax = M > 0 ? M : 16;
+  const int rows = M > 0 ? M : m;
+  for (Eigen::Index j = 0; j < b; ++j) {
+    double* aj = a + j * lda;
+    double v[kMax];
+    for (int q = 0; q < rows; ++q) v[q] = aj[q];
+    for (Eigen::Index k = 0; k < j; ++k) {
+      const double ljk = l[j + k * lda];
+      const double* ak = a + k * lda;
+      for (int q = 0; q < rows; ++q) v[q] -= ljk * ak[q];
+    }
+    const double d = l[j + j * lda];
+    for (int q = 0; q < rows; ++q) aj[q] = v[q] / d;
+  }
+}
+
+void panel_solve(const double* l, double* a, Eigen::Index r, Eigen::Index b, Eigen::Index lda) {
+  constexpr int kRows = 16;
+  Eigen::Index i = 0;
+  for (; i + kRows <= r; i += kRows) panel_rows<kRows>(l, a + i, kRows, b, lda);
+  if (i < r) panel_rows<0>(l, a + i, static_cast<int>(r - i), b, lda);
+}
+
+// The blocked right-looking Cholesky of Eigen's LLT (L L^T = A on the lower triangle of a, in
+// place), with panel_solve for the panels: Eigen's unblocked factorisation of each diagonal block
+// and its rank update of the trailing matrix. False when A is not numerically positive definite.
+bool blocked_llt_lower(Eigen::MatrixXd& a) {
+  const Eigen::Index n = a.rows();
+  if (n < 32) return Eigen::internal::llt_inplace<double, Eigen::Lower>::unblocked(a) == -1;
+  // Eigen's block size (48 at F = 402, 128 from F = 1024 on): measured as good as any other
+  // with this panel solve at F = 400-4000
+  const Eigen::Index block = std::clamp<Eigen::Index>(n / 8 / 16 * 16, 8, 128);
+  for (Eigen::Index k = 0; k < n; k += block) {
+    const Eigen::Index b = std::min(block, n - k), r = n - k - b;
+    auto a11 = a.block(k, k, b, b);
+    if (Eigen::internal::llt_inplace<double, Eigen::Lower>::unblocked(a11) != -1) return false;
+    if (r == 0) continue;
+    panel_solve(&a(k, k), &a(k + b, k), r, b, n);
+    a.block(k + b, k + b, r, r).selfadjointView<Eigen::Lower>().rankUpdate(a.block(k + b, k, r, b), -1.0);
+  }
+  return true;
+}
+
+// Eigen's LLT in place on the lower triangle (its own AVX-512 kernels with -march=native,
+// independent of the OpenBLAS kernel the machine pins), with the panels by panel_solve
 class EigenCholesky final : public CholeskySolver {
  public:
   explicit EigenCholesky(int n) : n_(n), l_(n, n) {}  // not zeroed: see LapackCholesky
@@ -103,7 +154,7 @@ class EigenCholesky final : public CholeskySolver {
     RCNAV_ASSERT(a.rows() == n_ && a.cols() == n_);
     // blocked right-looking Cholesky on the lower triangle of a (column-major, the fast
     // direction for Eigen): L Lᵀ = A
-    const bool ok = Eigen::internal::llt_inplace<double, Eigen::Lower>::blocked(a) == -1;
+    const bool ok = blocked_llt_lower(a);
     l_.swap(a);
     return ok;
   }
