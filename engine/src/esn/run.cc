@@ -13,6 +13,10 @@
 #include <cstring>
 #include <type_traits>
 
+#ifdef __AVX__
+#include <immintrin.h>
+#endif
+
 #include "rcnav/core/error.h"
 #include "rcnav/core/rng.h"
 #include "rcnav/esn/kernels.h"
@@ -46,6 +50,31 @@ std::vector<RunState> run_states(const ReservoirParams& p, const std::vector<Run
   return rs;
 }
 
+// Rows 0 .. n-1 of the four columns of a stacked state of four runs (z[j*4 + b]) into dst[b], n
+// values each (null: run b is not wanted): a 4 x 4 transpose per four rows where the build has AVX,
+// instead of four strided copies (the same values: copies only)
+void transpose4(const double* __restrict z, int n, double* const* dst) {
+  double* d[4];
+  double sink[4];
+  for (int b = 0; b < 4; ++b) d[b] = dst[b];
+  int j = 0;
+#ifdef __AVX__
+  alignas(32) double scratch[4];
+  for (; j + 4 <= n; j += 4) {
+    const double* zj = z + static_cast<std::size_t>(j) * 4;
+    const __m256d r0 = _mm256_loadu_pd(zj), r1 = _mm256_loadu_pd(zj + 4), r2 = _mm256_loadu_pd(zj + 8),
+                  r3 = _mm256_loadu_pd(zj + 12);
+    const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+    const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+    const __m256d c[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+                          _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+    for (int b = 0; b < 4; ++b) _mm256_storeu_pd(d[b] != nullptr ? d[b] + j : scratch, c[b]);
+  }
+#endif
+  for (; j < n; ++j)
+    for (int b = 0; b < 4; ++b) (d[b] != nullptr ? d[b][j] : sink[b]) = z[static_cast<std::size_t>(j) * 4 + b];
+}
+
 // The feature rows z(t) (laid out by RunOptions::features) and targets y_d(t+1) of the runs that
 // emit them, buffered per run (allocated once) and delivered to the sink in blocks of up to
 // block_rows rows, in step order.
@@ -65,6 +94,7 @@ class FeatureEmitter {
     // all blocks on and one run: a feature row is the stacked column itself (one memcpy)
     copy_ = nb_ == 1 && cols_ == n + ni + no + 1;
     for (int c = 0; copy_ && c < cols_; ++c) copy_ = rows_[c] == c;
+    state_block_ = opt.features.state ? n : 0;
     fbuf_.resize(nb_);
     tbuf_.resize(nb_);
     count_.assign(nb_, 0);
@@ -77,13 +107,22 @@ class FeatureEmitter {
     }
   }
 
-  // row z(t) of run b from the stacked state z (rows x nb); delivers the block when it is full or
-  // when this is the run's last step
-  void add(int b, int t, const S* z, bool last) {
+  // the leading columns of a row that are the state block x (rows 0 .. N-1 of z, in order; 0
+  // without state features)
+  int state_block() const { return state_block_; }
+
+  // where run b's next row goes (a caller may fill its state block before add(..., true))
+  S* next_row(int b) { return fbuf_[b].data() + static_cast<std::size_t>(count_[b]) * cols_; }
+
+  // row z(t) of run b from the stacked state z (rows x nb), its state block already in place when
+  // state_done; delivers the block when it is full or when this is the run's last step
+  void add(int b, int t, const S* z, bool last, bool state_done = false) {
     if (count_[b] == 0) start_[b] = t;
-    S* frow = fbuf_[b].data() + static_cast<std::size_t>(count_[b]) * cols_;
+    S* frow = next_row(b);
     if (copy_) std::memcpy(frow, z, static_cast<std::size_t>(cols_) * sizeof(S));
-    else for (int c = 0; c < cols_; ++c) frow[c] = z[static_cast<std::size_t>(rows_[c]) * nb_ + b];
+    else
+      for (int c = state_done ? state_block_ : 0; c < cols_; ++c)
+        frow[c] = z[static_cast<std::size_t>(rows_[c]) * nb_ + b];
     double* trow = tbuf_[b].data() + static_cast<std::size_t>(count_[b]) * no_;
     const SequenceView& seq = runs_[b].seq;
     for (int o = 0; o < no_; ++o) trow[o] = seq.y_at(static_cast<std::size_t>(t + 1), o, no_);
@@ -120,6 +159,7 @@ class FeatureEmitter {
   int cols_ = 0;                          // features.count(N, inputs, outputs)
   std::vector<int> rows_;                 // the stacked row of each feature column
   bool copy_ = false;
+  int state_block_ = 0;                   // leading columns that are x
   std::vector<std::vector<S>> fbuf_;      // per run: up to block_rows feature rows
   std::vector<std::vector<double>> tbuf_;  // per run: their targets
   std::vector<int> count_, start_;        // per run: rows buffered, step t of the first
@@ -216,6 +256,29 @@ class ReservoirRun {
 
   // step s, per run: its outputs and features, then the next step's u(t+1), y(t+1)
   void deliver(int s) {
+    // four double runs: the state x of each run that keeps it this step (its feature row's state
+    // block, else its kept states) in one transposing pass over the stacked state
+    std::uint8_t state_done[4] = {0, 0, 0, 0};  // 1: the feature row's block, 2: the kept states
+    if constexpr (std::is_same_v<S, double>) {
+      if (nb_ == 4) {
+        double* dst[4];
+        bool any = false;
+        for (int b = 0; b < 4; ++b) {
+          const RunSpec& r = runs_[b];
+          dst[b] = nullptr;
+          if (s >= rs_[b].steps) continue;
+          if (rs_[b].emit && s >= r.washout && features_.state_block() == n_) {
+            dst[b] = features_.next_row(b);
+            state_done[b] = 1;
+          } else if (r.states != nullptr) {
+            dst[b] = r.states + static_cast<std::size_t>(s) * n_;
+            state_done[b] = 2;
+          }
+          any = any || dst[b] != nullptr;
+        }
+        if (any) transpose4(next_.data(), n_, dst);
+      }
+    }
     for (int b = 0; b < nb_; ++b) {
       const RunSpec& r = runs_[b];
       const RunState& st = rs_[b];
@@ -223,7 +286,8 @@ class ReservoirRun {
       const int t = r.t_begin + s;
       const bool last = s == st.steps - 1;
       auto z = [&](int j) { return at(next_, j, b); };
-      if (r.states != nullptr) {
+      const std::uint8_t done = nb_ == 4 ? state_done[b] : 0;
+      if (r.states != nullptr && done != 2) {
         double* out = r.states + static_cast<std::size_t>(s) * n_;
         for (int j = 0; j < n_; ++j) out[j] = static_cast<double>(z(j));
       }
@@ -234,7 +298,7 @@ class ReservoirRun {
       if (r.predictions_f32 != nullptr)
         for (int o = 0; o < no_; ++o)
           r.predictions_f32[static_cast<std::size_t>(s) * no_ + o] = static_cast<float>(yhat_[o * nb_ + b]);
-      if (st.emit && s >= r.washout) features_.add(b, t, next_.data(), last);
+      if (st.emit && s >= r.washout) features_.add(b, t, next_.data(), last, done == 1);
       if (last) {
         if (r.final_state != nullptr)
           for (int j = 0; j < n_; ++j) r.final_state[j] = static_cast<double>(z(j));
