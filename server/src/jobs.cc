@@ -256,6 +256,8 @@ JobRecord JobManager::cancel(const std::string& id) {
     throw AlreadyFinished("job " + id + " already " + job_state_name(j->state));
   }
   std::shared_ptr<Active> a = it->second;
+  // finished, its worker not yet back for the next job: as finished as one no longer active
+  if (is_terminal(a->rec.state)) throw AlreadyFinished("job " + id + " already " + job_state_name(a->rec.state));
   a->user_cancel = true;
   a->cancel = true;
   if (!a->running) {
