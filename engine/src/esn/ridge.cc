@@ -100,7 +100,7 @@ class LapackCholesky final : public CholeskySolver {
 // they go kRows at a time, so that every step is one vector operation over the rows. Eigen's own
 // triangular solve is slower on these thin panels: 8 ridge solves at F = 400 take 3.76 ms with
 // it and 3.45 ms with this (bench/readout_bench.cc RidgeGrid/eigen/400, docs/PERFORMANCE.md).
-template <int M>  // M rows of the panel at a (M = kRows for full blocks, 0: m rows, the last ones)
+template <int M>  // M rows of the panel at a (M > 0: a full block of M; 0: m < 16 rows, the last ones)
 void panel_rows(const double* l, double* a, int m, Eigen::Index b, Eigen::Index lda) {
   constexpr int kMax = M > 0 ? M : 16;
   const int rows = M > 0 ? M : m;
@@ -119,9 +119,8 @@ void panel_rows(const double* l, double* a, int m, Eigen::Index b, Eigen::Index 
 }
 
 void panel_solve(const double* l, double* a, Eigen::Index r, Eigen::Index b, Eigen::Index lda) {
-  constexpr int kRows = 16;
   Eigen::Index i = 0;
-  for (; i + kRows <= r; i += kRows) panel_rows<kRows>(l, a + i, kRows, b, lda);
+  for (; i + 16 <= r; i += 16) panel_rows<16>(l, a + i, 16, b, lda);
   if (i < r) panel_rows<0>(l, a + i, static_cast<int>(r - i), b, lda);
 }
 
@@ -130,10 +129,11 @@ void panel_solve(const double* l, double* a, Eigen::Index r, Eigen::Index b, Eig
 // and its rank update of the trailing matrix. False when A is not numerically positive definite.
 bool blocked_llt_lower(Eigen::MatrixXd& a) {
   const Eigen::Index n = a.rows();
-  if (n < 32) return Eigen::internal::llt_inplace<double, Eigen::Lower>::unblocked(a) == -1;
-  // Eigen's block size (48 at F = 402, 128 from F = 1024 on): measured as good as any other
-  // with this panel solve at F = 400-4000
+  // Eigen's block size (48 at F = 402, 128 from F = 1024 on). With blocks of 128 panel_solve was
+  // not faster than Eigen's triangular solve (8 solves at F = 4000: 3.4-4.0 against 3.4-3.6 s),
+  // so there Eigen's LLT runs as it is
   const Eigen::Index block = std::clamp<Eigen::Index>(n / 8 / 16 * 16, 8, 128);
+  if (n < 32 || block >= 128) return Eigen::internal::llt_inplace<double, Eigen::Lower>::blocked(a) == -1;
   for (Eigen::Index k = 0; k < n; k += block) {
     const Eigen::Index b = std::min(block, n - k), r = n - k - b;
     auto a11 = a.block(k, k, b, b);
