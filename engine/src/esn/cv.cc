@@ -80,6 +80,22 @@ Json CvReport::to_json() const {
               {"nmse", nmse},         {"mean_nmse", mean_nmse}, {"best", best}, {"lambda", lambda}};
 }
 
+namespace {
+
+// the sum of gram's groups other than `skip` (-1: all of them), in group order: the first copied,
+// the others added (rather than zeroing and adding each: one pass over the F x F matrix less)
+void sum_groups(const GramAccumulator& gram, int skip, GramStats& out) {
+  bool first = true;
+  for (int g = 0; g < gram.groups(); ++g) {
+    if (g == skip) continue;
+    if (first) out = gram.group(g);
+    else out += gram.group(g);
+    first = false;
+  }
+}
+
+}  // namespace
+
 CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const RidgeOptions& ridge, int bias_col,
                         const CandidateValidator& validator, ExecutionContext* ctx, const std::string& field,
                         ReadoutWorkspace* workspace) {
@@ -105,9 +121,7 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
   std::vector<CvCandidate> candidates(static_cast<std::size_t>(n_lambda) * folds);
   // one item per fold: training statistics (sum of the other groups, in group order), every λ
   auto run_fold = [&](int f, GramStats& train, RidgeSolver& solver) {
-    train.set_zero();
-    for (int g = 0; g < folds; ++g)
-      if (g != f) train += gram.group(g);
+    sum_groups(gram, f, train);
     const GramStats& held = gram.group(f);
     const Eigen::VectorXd var = held.y_variance();
     // Gram validation: the held-out MSE of `per_product` candidates at a time from one product
@@ -187,8 +201,7 @@ CvResult cross_validate(const GramAccumulator& gram, const CvOptions& cv, const 
   }
   rep.lambda = cv.lambdas[rep.best];
 
-  train.set_zero();
-  for (int g = 0; g < folds; ++g) train += gram.group(g);
+  sum_groups(gram, -1, train);
   // the validator may have used the workspace's solver too: fetch it again
   out.readout = ws.solver(f_count, m, ridge.backend).solve(train, rep.lambda, unpenalised, ridge.jitter, ridge_field);
   return out;
