@@ -7,7 +7,8 @@
 // and returns w_out = W (M x F, y = w_out z). The symmetric positive definite system is solved by
 // a Cholesky factorisation behind a small backend factory:
 //   kEigen   — Eigen's blocked in-place LLT on the dense lower triangle (its own vectorised
-//              kernels, AVX-512 with -march=native);
+//              kernels, AVX-512 with -march=native; below F = 1024 with the engine's own
+//              panel solve, ridge.cc);
 //   kLapack  — LAPACK dpotrf/dpotrs from OpenBLAS on the dense upper triangle;
 //   kCholmod — SuiteSparse CHOLMOD (supernodal, natural ordering) on the dense upper triangle
 //              stored as a CHOLMOD sparse matrix; the symbolic analysis is done once per size.
