@@ -52,9 +52,9 @@ struct Packed<double, 4> {  // 2 rows per vector
 
 }  // namespace
 
-// one slice's len steps into acc: the weights of a step are loaded once (16 of them, one or two
-// vectors) and spread over their rows' lanes; the offsets come from col, or from col16 four to a
-// 64-bit load (the loads, not the shuffles, bound this loop: fewer of them is faster)
+// one slice's len steps into acc: the 16 weights of a step (one or two vectors) are spread over
+// their rows' lanes; the offsets come from col, or from col16 four to a 64-bit load (the loads,
+// not the shuffles, bound this loop: fewer of them is faster)
 template <class S, int L, bool kCol16>
 inline void slice_steps(const S* __restrict v, const int* __restrict c, const std::uint16_t* __restrict c16, int len,
                         const S* __restrict st, const __m512i* perm, typename Simd<S>::V* acc) {
@@ -64,13 +64,11 @@ inline void slice_steps(const S* __restrict v, const int* __restrict c, const st
   for (int k = 0; k < len; ++k) {
     V wv[NV];
 #pragma GCC unroll 2
-    for (int i = 0; i < NV; ++i) {
-      wv[i] = X::load(v + k * kSlice + i * W);
-      asm("" : "+v"(wv[i]));  // in a register: not reloaded by each permute
-    }
+    for (int i = 0; i < NV; ++i) wv[i] = X::load(v + k * kSlice + i * W);
     std::uint64_t w16[kSlice / 4];
+    const int* ck = nullptr;
     if constexpr (kCol16) std::memcpy(w16, c16 + k * kSlice, sizeof w16);
-    const int* ck = c + k * kSlice;
+    else ck = c + k * kSlice;
 #pragma GCC unroll 8
     for (int q = 0; q < Q; ++q) {
       auto off = [&](int r) -> std::size_t {
