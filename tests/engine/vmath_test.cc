@@ -3,14 +3,12 @@
 
 #include <gtest/gtest.h>
 
-#include <bit>
-#include <cstdint>
-
-#include <cstring>
-#include <limits>
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -28,12 +26,13 @@ std::vector<double> grid() {
   return x;
 }
 
-// the largest relative error of y[i] against std::tanh(x[i]) (absolute where tanh is 0)
-double worst_tanh_error(const std::vector<double>& x, const std::vector<double>& y) {
+// the largest relative error of y[i] against std::tanh(x[i]) in double (absolute where tanh is 0)
+template <class T>
+double worst_tanh_error(const std::vector<T>& x, const std::vector<T>& y) {
   double worst = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
-    const double want = std::tanh(x[i]);
-    worst = std::max(worst, want == 0 ? std::abs(y[i]) : std::abs(y[i] - want) / std::abs(want));
+    const double want = std::tanh(static_cast<double>(x[i])), got = static_cast<double>(y[i]);
+    worst = std::max(worst, want == 0 ? std::abs(got) : std::abs(got - want) / std::abs(want));
   }
   return worst;
 }
@@ -52,13 +51,8 @@ TEST(Vmath, TanhFloatMatchesStdTanh) {
   const std::vector<double> xd = grid();
   std::vector<float> x(xd.begin(), xd.end()), y(x.size());
   tanh(x.data(), y.data(), x.size());
-  double worst = 0;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const double want = std::tanh(static_cast<double>(x[i]));
-    const double rel = want == 0 ? std::abs(y[i]) : std::abs(y[i] - want) / std::abs(want);
-    worst = std::max(worst, rel);
-    ASSERT_LE(std::abs(y[i]), 1.0f);
-  }
+  for (std::size_t i = 0; i < x.size(); ++i) ASSERT_LE(std::abs(y[i]), 1.0f) << x[i];
+  const double worst = worst_tanh_error(x, y);
   std::printf("max relative error of vmath::tanh (float): %.3g\n", worst);
   // Eigen's rational approximation: 2.6e-7 measured with FMA (AVX2, AVX-512), 3.25e-7 in the
   // SSE2-only build (-DRCNAV_MARCH=, no FMA), i.e. about 2.2 and 2.7 float ulp
